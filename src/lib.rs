@@ -1,0 +1,10 @@
+//! lanetrack: dashcam video in, annotated lane-tracking video out.
+//!
+//! The library owns every stage; the `lanetrack` binary only parses flags, shows progress and
+//! maps errors to exit codes. Frames are planar YUV 4:2:0 ([`frame::Yuv420`]) from decoding to
+//! encoding, so the lane maths and the overlay build and test without FFmpeg.
+
+pub mod camera;
+pub mod color;
+pub mod frame;
+pub mod remap;

@@ -1,0 +1,42 @@
+//! The `lanetrack` command line: flags, progress and exit codes. The work lives in the library.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+/// Turn dashcam video into annotated lane-tracking video.
+#[derive(Parser, Debug)]
+#[command(name = "lanetrack", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Process a video: find and track the lane, write an annotated MP4.
+    Run(cli::run::RunArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            // clap prints help/version with exit 0 and usage errors with exit 2.
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    let result = match cli.command {
+        Command::Run(args) => cli::run::run(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("lanetrack: error: {}", cli::error_chain(&e));
+            ExitCode::from(1)
+        }
+    }
+}
