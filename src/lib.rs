@@ -7,4 +7,9 @@
 pub mod camera;
 pub mod color;
 pub mod frame;
+pub mod output;
+pub mod overlay;
+pub mod pipeline;
 pub mod remap;
+pub mod report;
+pub mod video;

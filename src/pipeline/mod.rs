@@ -1,0 +1,539 @@
+//! The staged, multi-threaded frame pipeline.
+//!
+//! ```text
+//! decode ──► worker × N ──► track (in order) ──► render ──► encode
+//!   │  (stateless, any order)   reorder by index                ▲
+//!   └──────────────────────────── audio packets ───────────────┘
+//! ```
+//!
+//! Every stage is a named thread inside `std::thread::scope`, joined by bounded
+//! `crossbeam-channel` queues, so memory does not grow with the video's length. Frames carry
+//! their index and timestamp; the `track` stage re-orders what the workers fan out and sees
+//! frames strictly in order. Shutdown: the end of input drops the decoder's senders and every
+//! stage drains and ends in turn. On an error or panic the stage records it and raises the shared
+//! abort flag; blocking sends and receives poll that flag, so no stage waits forever on a peer that
+//! died. The first real error wins over the "channel closed"/"aborted" that follow it.
+//! Docs: `docs/ARCHITECTURE.md`.
+
+mod fault;
+mod process;
+mod reorder;
+mod stats;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, SendTimeoutError, Sender};
+
+pub use fault::{Fault, FAULT_ENV};
+pub use process::{Processing, WorkItem};
+pub use stats::{StageStat, Stats};
+
+use crate::report::{FrameRecord, JsonLines};
+use crate::video::{AudioPacket, InputDamage, VideoError, VideoReader, VideoWriter};
+use reorder::Reorder;
+use stats::Busy;
+
+/// How often a blocked send/receive wakes to look at the abort flag. Short enough that an abort
+/// is felt at once, long enough to cost nothing.
+const POLL: Duration = Duration::from_millis(20);
+
+/// Everything that can end a run.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    #[error(transparent)]
+    Video(#[from] VideoError),
+    #[error("writing the report failed: {0}")]
+    Report(std::io::Error),
+    #[error("injected fault in stage {stage} at frame {frame}")]
+    Injected { stage: &'static str, frame: u64 },
+    #[error("internal error: stage {stage} panicked: {message}")]
+    Panic {
+        stage: &'static str,
+        message: String,
+    },
+    #[error("internal error: frame {0} never reached the tracker")]
+    LostFrame(u64),
+    /// A stage stopped because another one failed; never the root cause.
+    #[error("aborted")]
+    Aborted,
+}
+
+impl PipelineError {
+    /// Higher is more likely the root cause (gifski's `combine_res` idea).
+    fn rank(&self) -> u8 {
+        match self {
+            PipelineError::Aborted => 0,
+            PipelineError::LostFrame(_) => 1,
+            _ => 2,
+        }
+    }
+}
+
+/// Options of one run that are not part of the processing itself.
+pub struct RunOptions<'a> {
+    /// Workers for the stateless per-frame stage (at least 1).
+    pub threads: usize,
+    /// Set from a signal handler: stop reading, finish what was read, keep a valid output.
+    pub stop: Option<&'a AtomicBool>,
+    pub fault: Option<Fault>,
+}
+
+/// Told about finished frames; return `false` to stop the run gracefully (like Ctrl-C).
+pub trait Progress: Sync {
+    fn frame_done(&self, frames_done: u64) -> bool;
+}
+
+/// Progress that shows nothing.
+pub struct NoProgress;
+
+impl Progress for NoProgress {
+    fn frame_done(&self, _: u64) -> bool {
+        true
+    }
+}
+
+/// What a finished (or gracefully stopped) run did.
+#[derive(Debug)]
+pub struct RunResult {
+    pub frames: u64,
+    pub wall: Duration,
+    pub stages: std::collections::BTreeMap<String, StageStat>,
+    pub interrupted: bool,
+    pub damage: Vec<InputDamage>,
+}
+
+/// Shared state of one run: the abort flag and the best error seen.
+struct Shared<'a> {
+    abort: AtomicBool,
+    error: Mutex<Option<PipelineError>>,
+    stats: Stats,
+    opts: &'a RunOptions<'a>,
+    started: Instant,
+}
+
+impl Shared<'_> {
+    fn fail(&self, e: PipelineError) {
+        self.abort.store(true, Ordering::SeqCst);
+        if let Ok(mut slot) = self.error.lock() {
+            if slot.as_ref().is_none_or(|old| e.rank() > old.rank()) {
+                *slot = Some(e);
+            }
+        }
+    }
+
+    fn aborted(&self) -> bool {
+        self.abort.load(Ordering::Relaxed)
+    }
+
+    fn stopping(&self) -> bool {
+        self.opts.stop.is_some_and(|s| s.load(Ordering::Relaxed))
+    }
+
+    /// Send, waking to check the abort flag. `false`: the receiver is gone or the run aborted.
+    fn send<T>(&self, tx: &Sender<T>, mut msg: T) -> bool {
+        loop {
+            match tx.send_timeout(msg, POLL) {
+                Ok(()) => return true,
+                Err(SendTimeoutError::Timeout(m)) => {
+                    if self.aborted() {
+                        return false;
+                    }
+                    msg = m;
+                }
+                Err(SendTimeoutError::Disconnected(_)) => return false,
+            }
+        }
+    }
+
+    /// Receive, waking to check the abort flag. `None`: end of input or abort.
+    fn recv<T>(&self, rx: &Receiver<T>) -> Option<T> {
+        loop {
+            match rx.recv_timeout(POLL) {
+                Ok(m) => return Some(m),
+                Err(RecvTimeoutError::Timeout) => {
+                    if self.aborted() {
+                        return None;
+                    }
+                }
+                Err(RecvTimeoutError::Disconnected) => return None,
+            }
+        }
+    }
+
+    /// Run one stage body, turning a panic into a reported error.
+    fn stage(&self, name: &'static str, body: impl FnOnce() -> Result<(), PipelineError>) {
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(body));
+        match r {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => self.fail(e),
+            Err(payload) => {
+                let message = payload
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| payload.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "unknown panic".into());
+                self.fail(PipelineError::Panic {
+                    stage: name,
+                    message,
+                });
+            }
+        }
+    }
+}
+
+/// A frame between `track` and the end: its buffers plus the record the tracker made.
+struct Tracked {
+    item: Box<WorkItem>,
+    record: FrameRecord,
+}
+
+/// Run the whole pipeline: decode `reader`, process every frame, encode into `writer` (or drop
+/// the frames when it is `None`), writing one report line per frame into `report`.
+///
+/// # Errors
+/// The first real error of any stage; a panic in a stage is reported as an error, never
+/// propagated. On error the writer is not finished: the caller must discard its output.
+pub fn run(
+    mut reader: VideoReader,
+    writer: Option<VideoWriter>,
+    processing: &Processing,
+    report: Option<&mut JsonLines<Box<dyn std::io::Write + Send>>>,
+    opts: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<RunResult, PipelineError> {
+    let threads = opts.threads.max(1);
+    let shared = Shared {
+        abort: AtomicBool::new(false),
+        error: Mutex::new(None),
+        stats: Stats::default(),
+        opts,
+        started: Instant::now(),
+    };
+    // One frame waiting per worker keeps them all busy; more only adds latency and memory.
+    let (work_tx, work_rx) = bounded::<Box<WorkItem>>(threads);
+    // Out-of-order results: as many as there are workers.
+    let (done_tx, done_rx) = bounded::<Box<WorkItem>>(threads);
+    // Caps frames between decode and track (so the reorder buffer is bounded even when one
+    // worker stalls): each frame takes a token at decode and gives it back at track.
+    let (token_tx, token_rx) = bounded::<()>(2 * threads + 2);
+    // Two frames absorb jitter between the sequential stages; the encoder sets the pace.
+    let (tracked_tx, tracked_rx) = bounded::<Tracked>(2);
+    let (render_tx, render_rx) = bounded::<Tracked>(2);
+    // About 1.5 s of AAC: the encoder drains audio whenever it arrives, so this never fills
+    // for long; it only decouples the decoder from the muxer.
+    let (audio_tx, audio_rx) = bounded::<AudioPacket>(64);
+    // Spent frame buffers flow back to the decoder so steady state allocates nothing.
+    let (recycle_tx, recycle_rx) = bounded::<Box<WorkItem>>(4 * threads + 8);
+    let has_writer = writer.is_some();
+    let frames_total = std::sync::atomic::AtomicU64::new(0);
+    let interrupted = AtomicBool::new(false);
+
+    std::thread::scope(|s| {
+        let shared = &shared;
+        let mut handles = Vec::new();
+
+        // decode
+        {
+            let (work_tx, token_tx, recycle_rx, audio_tx) =
+                (work_tx, token_tx, recycle_rx, audio_tx);
+            let reader = &mut reader;
+            let interrupted = &interrupted;
+            handles.push(spawn(s, "decode".into(), move || {
+                shared.stage("decode", || {
+                    decode_stage(
+                        shared,
+                        reader,
+                        &work_tx,
+                        &token_tx,
+                        &recycle_rx,
+                        has_writer.then_some(&audio_tx),
+                        interrupted,
+                    )
+                })
+            }));
+        }
+        // workers
+        for w in 0..threads {
+            let (work_rx, done_tx) = (work_rx.clone(), done_tx.clone());
+            handles.push(spawn(s, format!("worker-{w}"), move || {
+                shared.stage("worker", || {
+                    worker_stage(shared, processing, &work_rx, &done_tx)
+                })
+            }));
+        }
+        drop((work_rx, done_tx));
+        // track
+        {
+            let report = report;
+            handles.push(spawn(s, "track".into(), move || {
+                shared.stage("track", || {
+                    track_stage(shared, processing, &done_rx, &token_rx, &tracked_tx, report)
+                })
+            }));
+        }
+        // render
+        handles.push(spawn(s, "render".into(), move || {
+            shared.stage("render", || {
+                render_stage(shared, processing, &tracked_rx, &render_tx)
+            })
+        }));
+        // encode
+        {
+            let frames_total = &frames_total;
+            handles.push(spawn(s, "encode".into(), move || {
+                shared.stage("encode", || {
+                    encode_stage(
+                        shared,
+                        writer,
+                        &render_rx,
+                        &audio_rx,
+                        &recycle_tx,
+                        progress,
+                        frames_total,
+                    )
+                })
+            }));
+        }
+        for h in handles {
+            match h {
+                Ok(h) => {
+                    // Panics were caught inside the stage; a join error cannot carry a new one.
+                    let _ = h.join();
+                }
+                Err(e) => shared.fail(PipelineError::Panic {
+                    stage: "spawn",
+                    message: e.to_string(),
+                }),
+            }
+        }
+    });
+
+    let error = shared.error.lock().ok().and_then(|mut e| e.take());
+    if let Some(e) = error {
+        return Err(e);
+    }
+    Ok(RunResult {
+        frames: frames_total.load(Ordering::SeqCst),
+        wall: shared.started.elapsed(),
+        stages: shared.stats.snapshot(),
+        interrupted: interrupted.load(Ordering::SeqCst),
+        damage: reader.damage().to_vec(),
+    })
+}
+
+/// Start a named thread in the scope (names show up in panics, `top -H` and profilers).
+fn spawn<'scope, 'env, F: FnOnce() + Send + 'scope>(
+    s: &'scope std::thread::Scope<'scope, 'env>,
+    name: String,
+    f: F,
+) -> std::io::Result<std::thread::ScopedJoinHandle<'scope, ()>> {
+    std::thread::Builder::new().name(name).spawn_scoped(s, f)
+}
+
+fn decode_stage(
+    shared: &Shared,
+    reader: &mut VideoReader,
+    work_tx: &Sender<Box<WorkItem>>,
+    token_tx: &Sender<()>,
+    recycle_rx: &Receiver<Box<WorkItem>>,
+    audio_tx: Option<&Sender<AudioPacket>>,
+    interrupted: &AtomicBool,
+) -> Result<(), PipelineError> {
+    let mut busy = Busy::new();
+    let info = reader.info().clone();
+    let mut index = 0u64;
+    let mut audio_gone = false;
+    let result = loop {
+        if shared.aborted() {
+            break Err(PipelineError::Aborted);
+        }
+        if shared.stopping() {
+            interrupted.store(true, Ordering::SeqCst);
+            break Ok(());
+        }
+        let mut item = recycle_rx
+            .try_recv()
+            .unwrap_or_else(|_| Box::new(WorkItem::new(&info)));
+        let mut on_audio = |p: AudioPacket| {
+            if let (Some(tx), false) = (audio_tx, audio_gone) {
+                audio_gone = !shared.send(tx, p);
+            }
+        };
+        let time = match busy.time_extra(|| reader.next_frame(&mut item.frame, &mut on_audio)) {
+            Ok(Some(t)) => {
+                busy.frames += 1;
+                t
+            }
+            Ok(None) => break Ok(()),
+            Err(e) => break Err(e.into()),
+        };
+        fault::check(&shared.opts.fault, "decode", index)?;
+        item.index = index;
+        item.time = time;
+        if !shared.send(token_tx, ()) || !shared.send(work_tx, item) {
+            break if shared.aborted() {
+                Err(PipelineError::Aborted)
+            } else {
+                Ok(())
+            };
+        }
+        index += 1;
+    };
+    busy.report(&shared.stats, "decode");
+    result
+}
+
+fn worker_stage(
+    shared: &Shared,
+    processing: &Processing,
+    work_rx: &Receiver<Box<WorkItem>>,
+    done_tx: &Sender<Box<WorkItem>>,
+) -> Result<(), PipelineError> {
+    let mut busy = Busy::new();
+    let mut result = Ok(());
+    while let Some(mut item) = shared.recv(work_rx) {
+        if let Err(e) = fault::check(&shared.opts.fault, "worker", item.index) {
+            result = Err(e);
+            break;
+        }
+        busy.time(|| processing.prepare(&mut item));
+        if !shared.send(done_tx, item) {
+            break;
+        }
+    }
+    busy.report(&shared.stats, "worker");
+    result
+}
+
+fn track_stage(
+    shared: &Shared,
+    processing: &Processing,
+    done_rx: &Receiver<Box<WorkItem>>,
+    token_rx: &Receiver<()>,
+    tracked_tx: &Sender<Tracked>,
+    mut report: Option<&mut JsonLines<Box<dyn std::io::Write + Send>>>,
+) -> Result<(), PipelineError> {
+    let mut busy = Busy::new();
+    let mut reorder = Reorder::new();
+    let mut state = processing.new_sequential_state();
+    let mut next = 0u64;
+    while let Some(item) = shared.recv(done_rx) {
+        reorder.push(item.index, item);
+        while let Some(mut item) = reorder.pop_ready() {
+            // The frame has left the fan-out: give its in-flight token back.
+            let _ = token_rx.try_recv();
+            fault::check(&shared.opts.fault, "track", item.index)?;
+            let record = busy.time(|| processing.sequential(&mut state, &mut item));
+            if let Some(r) = report.as_deref_mut() {
+                r.write(&record).map_err(PipelineError::Report)?;
+            }
+            next = item.index + 1;
+            if !shared.send(tracked_tx, Tracked { item, record }) {
+                busy.report(&shared.stats, "track");
+                return Ok(());
+            }
+        }
+    }
+    busy.report(&shared.stats, "track");
+    if reorder.pending() > 0 && !shared.aborted() {
+        return Err(PipelineError::LostFrame(next));
+    }
+    Ok(())
+}
+
+fn render_stage(
+    shared: &Shared,
+    processing: &Processing,
+    tracked_rx: &Receiver<Tracked>,
+    render_tx: &Sender<Tracked>,
+) -> Result<(), PipelineError> {
+    let mut busy = Busy::new();
+    let mut rendered = 0u64;
+    let mut result = Ok(());
+    while let Some(mut t) = shared.recv(tracked_rx) {
+        if let Err(e) = fault::check(&shared.opts.fault, "render", t.item.index) {
+            result = Err(e);
+            break;
+        }
+        rendered += 1;
+        let fps = rendered as f64 / shared.started.elapsed().as_secs_f64().max(1e-3);
+        busy.time(|| processing.render(&mut t.item, &t.record, fps));
+        if !shared.send(render_tx, t) {
+            break;
+        }
+    }
+    busy.report(&shared.stats, "render");
+    result
+}
+
+fn encode_stage(
+    shared: &Shared,
+    mut writer: Option<VideoWriter>,
+    render_rx: &Receiver<Tracked>,
+    audio_rx: &Receiver<AudioPacket>,
+    recycle_tx: &Sender<Box<WorkItem>>,
+    progress: &dyn Progress,
+    frames_total: &std::sync::atomic::AtomicU64,
+) -> Result<(), PipelineError> {
+    let mut busy = Busy::new();
+    let mut frames = 0u64;
+    let mut encode = |t: Tracked, writer: &mut Option<VideoWriter>| -> Result<(), PipelineError> {
+        fault::check(&shared.opts.fault, "encode", t.item.index)?;
+        if let Some(w) = writer.as_mut() {
+            busy.time(|| w.write_frame(&t.item.frame, t.item.time.pts))?;
+        }
+        frames += 1;
+        frames_total.store(frames, Ordering::SeqCst);
+        if !progress.frame_done(frames) {
+            // The caller asked to stop: handled like a signal, the output stays valid.
+            if let Some(stop) = shared.opts.stop {
+                stop.store(true, Ordering::SeqCst);
+            }
+        }
+        let _ = recycle_tx.try_send(t.item);
+        Ok(())
+    };
+    let mut audio_open = true;
+    while audio_open {
+        if shared.aborted() {
+            return Err(PipelineError::Aborted);
+        }
+        // Drain audio whenever it is there, so the decoder never waits on the muxer.
+        crossbeam_channel::select! {
+            recv(audio_rx) -> p => match p {
+                Ok(p) => {
+                    if let Some(w) = writer.as_mut() {
+                        w.write_audio(p)?;
+                    }
+                }
+                Err(_) => audio_open = false,
+            },
+            recv(render_rx) -> t => match t {
+                Ok(t) => encode(t, &mut writer)?,
+                Err(_) => break,
+            },
+            default(POLL) => {}
+        }
+    }
+    // The decoder has finished (audio closed) or video has ended: finish the video frames.
+    while let Some(t) = shared.recv(render_rx) {
+        encode(t, &mut writer)?;
+    }
+    if shared.aborted() {
+        return Err(PipelineError::Aborted);
+    }
+    // Audio still queued after the last video frame belongs at the end of the file.
+    while let Ok(p) = audio_rx.try_recv() {
+        if let Some(w) = writer.as_mut() {
+            w.write_audio(p)?;
+        }
+    }
+    if let Some(w) = writer.take() {
+        // Flushing x264's look-ahead is encoding work too; it belongs to no single frame.
+        busy.time_extra(|| w.finish())?;
+    }
+    busy.report(&shared.stats, "encode");
+    Ok(())
+}

@@ -1,0 +1,487 @@
+//! Demux and decode the best video stream into [`Yuv420`] frames.
+//!
+//! Packets are read one at a time (not with `Input::packets()`, whose iterator ends silently on
+//! I/O errors) so that the end of file, damaged data and real read errors are told apart. Audio
+//! packets met on the way are handed to the caller untouched for stream copy.
+
+use std::path::{Path, PathBuf};
+
+use ffmpeg::codec::threading;
+use ffmpeg::format::Pixel;
+use ffmpeg::software::scaling;
+use ffmpeg::{ffi, media, Rational};
+use ffmpeg_next as ffmpeg;
+
+use super::{log, VideoError};
+use crate::color::{ColorInfo, Matrix};
+use crate::frame::Yuv420;
+
+/// Consecutive unreadable packets after which we stop reading instead of hoping for more.
+const MAX_CONSECUTIVE_READ_ERRORS: usize = 64;
+/// Damage records kept per input; a badly broken file must not grow memory without bound.
+const MAX_DAMAGE_RECORDS: usize = 100;
+
+/// What the video stream is, as far as the rest of the pipeline needs to know.
+#[derive(Clone, Debug)]
+pub struct VideoInfo {
+    pub width: usize,
+    pub height: usize,
+    /// The stream's real base frame rate (`r_frame_rate`), used as the encoder's time base.
+    pub frame_rate: Rational,
+    pub avg_frame_rate: Rational,
+    /// Time base of the input stream's timestamps.
+    pub time_base: Rational,
+    /// Frame count from the container, when it says.
+    pub frames_hint: Option<u64>,
+    pub duration_s: Option<f64>,
+    pub color: ColorInfo,
+    /// The stream's display matrix (rotation), to be copied to the output.
+    pub display_matrix: Option<[i32; 9]>,
+    /// Indices of the input's audio streams, for stream copy.
+    pub audio_streams: Vec<usize>,
+    pub codec_name: String,
+}
+
+/// When a decoded frame is to be shown.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameTime {
+    /// Timestamp in the input stream's time base.
+    pub pts: i64,
+    /// The same in seconds.
+    pub pts_s: f64,
+}
+
+/// Something wrong with the input that did not stop decoding.
+#[derive(Clone, Debug)]
+pub struct InputDamage {
+    /// Index of the next frame to be returned when the damage was met.
+    pub at_frame: u64,
+    /// Byte position of the packet in the file, when known.
+    pub byte_pos: Option<u64>,
+    pub message: String,
+}
+
+/// A `SwsContext` wrapper that may move between threads.
+struct Scaler {
+    ctx: scaling::Context,
+    key: (Pixel, u32, u32),
+}
+// SAFETY: an SwsContext holds no thread-local state; we only ever use it from one thread at a
+// time (the reader is owned by the decode thread), which is all FFmpeg requires.
+unsafe impl Send for Scaler {}
+
+/// An open input file with its video decoder.
+pub struct VideoReader {
+    path: PathBuf,
+    input: ffmpeg::format::context::Input,
+    decoder: ffmpeg::decoder::Video,
+    stream_index: usize,
+    info: VideoInfo,
+    raw: ffmpeg::frame::Video,
+    converted: ffmpeg::frame::Video,
+    scaler: Option<Scaler>,
+    eof_sent: bool,
+    frames_out: u64,
+    last_pts: Option<i64>,
+    damage: Vec<InputDamage>,
+    consecutive_read_errors: usize,
+}
+
+impl VideoReader {
+    /// Open `path` and its best video stream, with frame-threaded decoding.
+    ///
+    /// # Errors
+    /// A missing file, a directory, an empty file, something FFmpeg cannot read, or a file with no
+    /// video stream: each a [`VideoError`] naming the file.
+    pub fn open(path: &Path) -> Result<Self, VideoError> {
+        log::init();
+        check_readable_file(path)?;
+        log::clear();
+        let input = ffmpeg::format::input(&path)
+            .map_err(|e| VideoError::ffmpeg(path, "cannot open as video", e))?;
+        let stream = match input.streams().best(media::Type::Video) {
+            Some(s) => s,
+            None => {
+                let found: Vec<String> = input
+                    .streams()
+                    .map(|s| format!("{:?}", s.parameters().medium()).to_lowercase())
+                    .collect();
+                let found = if found.is_empty() {
+                    "no streams".into()
+                } else {
+                    found.join(", ")
+                };
+                return Err(VideoError::NoVideoStream {
+                    path: path.to_path_buf(),
+                    found,
+                });
+            }
+        };
+        let stream_index = stream.index();
+        let time_base = stream.time_base();
+        let frame_rate = stream.rate();
+        let avg_frame_rate = stream.avg_frame_rate();
+        let frames_hint = (stream.frames() > 0).then_some(stream.frames() as u64);
+        let duration_s = if stream.duration() > 0 {
+            Some(stream.duration() as f64 * f64::from(time_base))
+        } else if input.duration() > 0 {
+            Some(input.duration() as f64 / f64::from(ffi::AV_TIME_BASE))
+        } else {
+            None
+        };
+        let display_matrix = display_matrix(&stream);
+
+        let mut ctx = ffmpeg::codec::context::Context::from_parameters(stream.parameters())
+            .map_err(|e| VideoError::ffmpeg(path, "read video stream parameters", e))?;
+        // The library API defaults to one decoding thread (the CLI uses all cores); frame threads
+        // with count 0 means "one per core".
+        ctx.set_threading(threading::Config {
+            kind: threading::Type::Frame,
+            count: 0,
+            ..Default::default()
+        });
+        let mut decoder = ctx.decoder().video().map_err(|e| {
+            VideoError::ffmpeg(path, "open video decoder (codec not supported?)", e)
+        })?;
+        decoder.set_packet_time_base(time_base);
+
+        let (width, height) = (decoder.width() as usize, decoder.height() as usize);
+        if width == 0 || height == 0 {
+            return Err(VideoError::Unsupported {
+                path: path.to_path_buf(),
+                reason: format!("video stream has no size ({width}x{height})"),
+            });
+        }
+        let color = color_info(
+            decoder.format(),
+            decoder.color_space(),
+            decoder.color_range(),
+        );
+        let audio_streams = input
+            .streams()
+            .filter(|s| s.parameters().medium() == media::Type::Audio)
+            .map(|s| s.index())
+            .collect();
+        let codec_name = decoder
+            .codec()
+            .map(|c| c.name().to_string())
+            .unwrap_or_default();
+        let info = VideoInfo {
+            width,
+            height,
+            frame_rate,
+            avg_frame_rate,
+            time_base,
+            frames_hint,
+            duration_s,
+            color,
+            display_matrix,
+            audio_streams,
+            codec_name,
+        };
+        Ok(VideoReader {
+            path: path.to_path_buf(),
+            input,
+            decoder,
+            stream_index,
+            info,
+            raw: ffmpeg::frame::Video::empty(),
+            converted: ffmpeg::frame::Video::empty(),
+            scaler: None,
+            eof_sent: false,
+            frames_out: 0,
+            last_pts: None,
+            damage: Vec::new(),
+            consecutive_read_errors: 0,
+        })
+    }
+
+    pub fn info(&self) -> &VideoInfo {
+        &self.info
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The input container, for setting up stream copy of its audio.
+    pub fn input(&self) -> &ffmpeg::format::context::Input {
+        &self.input
+    }
+
+    /// Damage met so far (corrupt packets, read errors, early end).
+    pub fn damage(&self) -> &[InputDamage] {
+        &self.damage
+    }
+
+    /// Decode the next frame into `out` (reshaped to the stream's size). Audio packets read on the
+    /// way go to `on_audio`. Returns `None` at the end of the stream, after draining the decoder.
+    ///
+    /// # Errors
+    /// Only failures that make further decoding impossible; damaged data is recorded in
+    /// [`damage`](Self::damage) and decoding goes on.
+    pub fn next_frame(
+        &mut self,
+        out: &mut Yuv420,
+        on_audio: &mut dyn FnMut(ffmpeg::Packet),
+    ) -> Result<Option<FrameTime>, VideoError> {
+        loop {
+            match self.decoder.receive_frame(&mut self.raw) {
+                Ok(()) => {
+                    let time = self.frame_time();
+                    self.convert_into(out)?;
+                    self.frames_out += 1;
+                    return Ok(Some(time));
+                }
+                Err(ffmpeg::Error::Eof) => {
+                    self.check_complete();
+                    return Ok(None);
+                }
+                Err(ffmpeg::Error::Other { errno }) if errno == ffi::EAGAIN => {}
+                Err(e) => {
+                    // A frame the decoder could not finish: note it and keep going.
+                    self.note_damage(None, format!("decoding failed: {e}"));
+                    if self.eof_sent {
+                        return Ok(None);
+                    }
+                }
+            }
+            if self.eof_sent {
+                // The decoder said EAGAIN after EOF: nothing more will come.
+                return Ok(None);
+            }
+            self.feed_decoder(on_audio)?;
+        }
+    }
+
+    /// Read packets until one has been sent to the decoder, or the end of input is signalled.
+    fn feed_decoder(&mut self, on_audio: &mut dyn FnMut(ffmpeg::Packet)) -> Result<(), VideoError> {
+        loop {
+            let mut packet = ffmpeg::Packet::empty();
+            match packet.read(&mut self.input) {
+                Ok(()) => {
+                    self.consecutive_read_errors = 0;
+                    if packet.stream() == self.stream_index {
+                        let pos = (packet.position() >= 0).then_some(packet.position() as u64);
+                        match self.decoder.send_packet(&packet) {
+                            Ok(()) => return Ok(()),
+                            Err(ffmpeg::Error::InvalidData) => {
+                                let why =
+                                    log::take_recent().unwrap_or_else(|| "invalid data".into());
+                                self.note_damage(
+                                    pos,
+                                    format!("corrupt video packet skipped: {why}"),
+                                );
+                            }
+                            Err(e) => {
+                                self.note_damage(pos, format!("video packet rejected: {e}"));
+                            }
+                        }
+                    } else if self.info.audio_streams.contains(&packet.stream()) {
+                        on_audio(packet);
+                    }
+                }
+                Err(ffmpeg::Error::Eof) => return self.send_eof(),
+                Err(e) => {
+                    self.consecutive_read_errors += 1;
+                    let why = log::take_recent()
+                        .map(|d| format!(" ({d})"))
+                        .unwrap_or_default();
+                    self.note_damage(None, format!("read error: {e}{why}"));
+                    if self.consecutive_read_errors >= MAX_CONSECUTIVE_READ_ERRORS {
+                        return self.send_eof();
+                    }
+                }
+            }
+        }
+    }
+
+    fn send_eof(&mut self) -> Result<(), VideoError> {
+        self.eof_sent = true;
+        self.decoder
+            .send_eof()
+            .map_err(|e| VideoError::ffmpeg(&self.path, "flush video decoder", e))
+    }
+
+    fn note_damage(&mut self, byte_pos: Option<u64>, message: String) {
+        if self.damage.len() < MAX_DAMAGE_RECORDS {
+            self.damage.push(InputDamage {
+                at_frame: self.frames_out,
+                byte_pos,
+                message,
+            });
+        }
+    }
+
+    /// A container that promised more frames than it delivered was cut off.
+    fn check_complete(&mut self) {
+        if let Some(expected) = self.info.frames_hint {
+            // A frame or two of slack: edit lists and B-frame delay can hide the last frames.
+            if self.frames_out + 2 < expected
+                && !self.damage.iter().any(|d| d.message.contains("ends early"))
+            {
+                let msg = format!(
+                    "input ends early: decoded {} of {} frames (file truncated?)",
+                    self.frames_out, expected
+                );
+                self.note_damage(None, msg);
+            }
+        }
+    }
+
+    fn frame_time(&mut self) -> FrameTime {
+        let tb = f64::from(self.info.time_base);
+        // Best-effort timestamp; when it is missing or goes backwards, step one nominal frame.
+        let step = nominal_step(&self.info);
+        let pts = match (self.raw.timestamp(), self.last_pts) {
+            (Some(p), Some(last)) if p <= last => last + step,
+            (Some(p), _) => p,
+            (None, Some(last)) => last + step,
+            (None, None) => 0,
+        };
+        self.last_pts = Some(pts);
+        FrameTime {
+            pts,
+            pts_s: pts as f64 * tb,
+        }
+    }
+
+    /// Copy (or convert, for other formats and mid-stream size changes) the decoded frame.
+    fn convert_into(&mut self, out: &mut Yuv420) -> Result<(), VideoError> {
+        let (w, h) = (self.info.width, self.info.height);
+        out.reshape(w, h);
+        out.color = self.info.color;
+        let fmt = self.raw.format();
+        let same_size = self.raw.width() as usize == w && self.raw.height() as usize == h;
+        let src = if same_size && matches!(fmt, Pixel::YUV420P | Pixel::YUVJ420P) {
+            &self.raw
+        } else {
+            let target = if self.info.color.full_range {
+                Pixel::YUVJ420P
+            } else {
+                Pixel::YUV420P
+            };
+            let key = (fmt, self.raw.width(), self.raw.height());
+            if self.scaler.as_ref().is_none_or(|s| s.key != key) {
+                let ctx = scaling::Context::get(
+                    fmt,
+                    key.1,
+                    key.2,
+                    target,
+                    w as u32,
+                    h as u32,
+                    scaling::Flags::BILINEAR,
+                )
+                .map_err(|e| VideoError::ffmpeg(&self.path, "set up pixel format conversion", e))?;
+                self.scaler = Some(Scaler { ctx, key });
+            }
+            if let Some(s) = self.scaler.as_mut() {
+                s.ctx
+                    .run(&self.raw, &mut self.converted)
+                    .map_err(|e| VideoError::ffmpeg(&self.path, "convert pixel format", e))?;
+            }
+            &self.converted
+        };
+        let (cw, ch) = (out.chroma_width(), out.chroma_height());
+        copy_plane(src.data(0), src.stride(0), w, h, &mut out.y);
+        copy_plane(src.data(1), src.stride(1), cw, ch, &mut out.u);
+        copy_plane(src.data(2), src.stride(2), cw, ch, &mut out.v);
+        Ok(())
+    }
+}
+
+fn nominal_step(info: &VideoInfo) -> i64 {
+    let rate = if info.frame_rate.numerator() > 0 {
+        info.frame_rate
+    } else {
+        info.avg_frame_rate
+    };
+    if rate.numerator() <= 0 || rate.denominator() <= 0 {
+        return 1;
+    }
+    // One frame in stream time-base units, at least 1.
+    let step = f64::from(rate.invert()) / f64::from(info.time_base);
+    (step.round() as i64).max(1)
+}
+
+/// Copy `h` rows of `w` bytes out of a plane with padded `stride`.
+fn copy_plane(src: &[u8], stride: usize, w: usize, h: usize, dst: &mut [u8]) {
+    for (row, d) in dst.chunks_exact_mut(w).take(h).enumerate() {
+        d.copy_from_slice(&src[row * stride..row * stride + w]);
+    }
+}
+
+fn check_readable_file(path: &Path) -> Result<(), VideoError> {
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(VideoError::NotFound(path.to_path_buf()))
+        }
+        Err(e) => {
+            return Err(VideoError::Unreadable {
+                path: path.to_path_buf(),
+                source: e,
+            })
+        }
+    };
+    if meta.is_dir() {
+        return Err(VideoError::IsDirectory(path.to_path_buf()));
+    }
+    if meta.len() == 0 {
+        return Err(VideoError::Empty(path.to_path_buf()));
+    }
+    // Open it ourselves first: FFmpeg reports permission problems as a bare errno.
+    std::fs::File::open(path)
+        .map(drop)
+        .map_err(|e| VideoError::Unreadable {
+            path: path.to_path_buf(),
+            source: e,
+        })
+}
+
+fn color_info(fmt: Pixel, space: ffmpeg::color::Space, range: ffmpeg::color::Range) -> ColorInfo {
+    use ffmpeg::color::{Range, Space};
+    let matrix = match space {
+        Space::BT709 => Matrix::Bt709,
+        Space::BT2020NCL | Space::BT2020CL => Matrix::Bt2020,
+        // Untagged and everything else: BT.601, as FFmpeg itself assumes.
+        _ => Matrix::Bt601,
+    };
+    let jpeg_format = matches!(
+        fmt,
+        Pixel::YUVJ420P | Pixel::YUVJ422P | Pixel::YUVJ444P | Pixel::YUVJ440P
+    );
+    ColorInfo {
+        matrix,
+        full_range: jpeg_format || range == Range::JPEG,
+    }
+}
+
+/// The stream's display matrix side data, if any (phone video's rotation lives there).
+fn display_matrix(stream: &ffmpeg::format::stream::Stream) -> Option<[i32; 9]> {
+    // Read through the FFI: ffmpeg-next's side-data iterator panics on side-data kinds it does
+    // not know, and all we need is one well-defined kind.
+    // SAFETY: the stream pointer is valid for the life of `stream`; FFmpeg guarantees
+    // `side_data` has `nb_side_data` entries and each entry's `data` has `size` bytes.
+    unsafe {
+        let st = stream.as_ptr();
+        let n = (*st).nb_side_data.max(0) as usize;
+        for i in 0..n {
+            let sd = &*(*st).side_data.add(i);
+            if sd.type_ == ffi::AVPacketSideDataType::AV_PKT_DATA_DISPLAYMATRIX && sd.size >= 36 {
+                let bytes = std::slice::from_raw_parts(sd.data, 36);
+                let mut m = [0i32; 9];
+                for (k, v) in m.iter_mut().enumerate() {
+                    *v = i32::from_ne_bytes([
+                        bytes[4 * k],
+                        bytes[4 * k + 1],
+                        bytes[4 * k + 2],
+                        bytes[4 * k + 3],
+                    ]);
+                }
+                return Some(m);
+            }
+        }
+    }
+    None
+}

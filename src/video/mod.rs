@@ -1,0 +1,72 @@
+//! Video in and out through FFmpeg (`ffmpeg-next`): decoding into [`Yuv420`](crate::frame::Yuv420)
+//! frames, encoding them with libx264 into MP4, and copying audio unchanged.
+//!
+//! Everything FFmpeg-specific stays in this module; the rest of the crate sees our own frame type
+//! and plain numbers.
+
+mod decode;
+mod encode;
+mod log;
+
+use std::path::{Path, PathBuf};
+
+use ffmpeg_next as ffmpeg;
+
+pub use decode::{FrameTime, InputDamage, VideoInfo, VideoReader};
+pub use encode::{EncodeSettings, VideoWriter, X264_PRESETS};
+pub use log::init;
+
+/// Re-exported so callers can pass audio packets between threads without naming ffmpeg-next.
+pub type AudioPacket = ffmpeg::Packet;
+
+/// Everything that can go wrong reading or writing video. Each variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum VideoError {
+    #[error("{}: no such file", .0.display())]
+    NotFound(PathBuf),
+    #[error("{}: is a directory, not a video file", .0.display())]
+    IsDirectory(PathBuf),
+    #[error("{}: file is empty", .0.display())]
+    Empty(PathBuf),
+    #[error("{}: cannot read: {source}", path.display())]
+    Unreadable {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}: {action}: {source}{}", path.display(), detail_suffix(.detail))]
+    Ffmpeg {
+        path: PathBuf,
+        action: &'static str,
+        source: ffmpeg::Error,
+        /// What FFmpeg logged about it, when it said anything.
+        detail: Option<String>,
+    },
+    #[error("{}: no video stream (found: {found})", path.display())]
+    NoVideoStream { path: PathBuf, found: String },
+    #[error("{}: unsupported video: {reason}", path.display())]
+    Unsupported { path: PathBuf, reason: String },
+    #[error("{}: cannot write output: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+fn detail_suffix(detail: &Option<String>) -> String {
+    match detail {
+        Some(d) => format!(" ({d})"),
+        None => String::new(),
+    }
+}
+
+impl VideoError {
+    /// Wrap an FFmpeg error with what we were doing, quoting FFmpeg's own log if it said why.
+    pub(crate) fn ffmpeg(path: &Path, action: &'static str, source: ffmpeg::Error) -> Self {
+        VideoError::Ffmpeg {
+            path: path.to_path_buf(),
+            action,
+            source,
+            detail: log::take_recent(),
+        }
+    }
+}
