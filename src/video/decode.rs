@@ -242,12 +242,14 @@ impl VideoReader {
                     // A frame the decoder could not finish: note it and keep going.
                     self.note_damage(None, format!("decoding failed: {e}"));
                     if self.eof_sent {
+                        self.check_complete();
                         return Ok(None);
                     }
                 }
             }
             if self.eof_sent {
                 // The decoder said EAGAIN after EOF: nothing more will come.
+                self.check_complete();
                 return Ok(None);
             }
             self.feed_decoder(on_audio)?;

@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# One entry point for people and CI: installs what is missing, then runs, tests or benchmarks.
+#   scripts/dev.sh setup   install Debian packages (FFmpeg libraries, clang, pkg-config) if missing
+#   scripts/dev.sh run     setup, build, process the bundled sample clip, print the output's path
+#   scripts/dev.sh test    setup, build, run the whole test suite
+#   scripts/dev.sh bench   setup, build, end-to-end benchmark against ffmpeg (scripts/bench.sh)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# Debian/Ubuntu packages the build and the tests need: FFmpeg's libraries and headers for
+# ffmpeg-next, libclang for its bindgen, pkg-config to find them, the ffmpeg CLI for tests.
+PACKAGES=(ffmpeg libavcodec-dev libavformat-dev libavutil-dev libswscale-dev libclang-dev clang pkg-config)
+
+as_root() {
+  if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi
+}
+
+setup() {
+  local missing=()
+  for p in "${PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    echo "setup: installing ${missing[*]}" >&2
+    as_root apt-get update -qq
+    as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  fi
+  if ! command -v cargo >/dev/null 2>&1; then
+    [ -f "$HOME/.cargo/env" ] && . "$HOME/.cargo/env"
+  fi
+  if ! command -v cargo >/dev/null 2>&1; then
+    echo "setup: no Rust toolchain found; installing rustup from Debian's packages" >&2
+    as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq rustup >/dev/null
+    rustup default stable
+  fi
+}
+
+case "${1:-}" in
+  setup) setup ;;
+  run)
+    setup
+    cargo build --release --locked
+    mkdir -p out
+    ./target/release/lanetrack run -o out/sample.lanes.mp4 --report out/sample.jsonl --summary out/sample.summary.json
+    echo "annotated video: $(pwd)/out/sample.lanes.mp4"
+    ;;
+  test)
+    setup
+    # Release mode: the tests push real video through the pipeline, which is slow unoptimised.
+    cargo test --release --locked
+    ;;
+  bench)
+    setup
+    cargo build --release --locked
+    scripts/bench.sh "${@:2}"
+    ;;
+  *)
+    echo "usage: scripts/dev.sh setup|run|test|bench" >&2
+    exit 2
+    ;;
+esac

@@ -1,0 +1,145 @@
+//! Helpers shared by the integration tests: the real binary, ffmpeg/ffprobe and test data.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The bundled 5 s sample clip (Udacity project video, MIT licence).
+pub fn sample_clip() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sample.mp4")
+}
+
+/// `../shared/data/udacity/<name>` when that workplace folder exists; otherwise `None` after
+/// saying plainly that the test is skipped.
+pub fn shared_data(name: &str, test: &str) -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/udacity")
+        .join(name);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!(
+            "SKIPPED {test}: {} not found (full-length footage is not in the repo)",
+            p.display()
+        );
+        None
+    }
+}
+
+pub fn lanetrack() -> assert_cmd::Command {
+    assert_cmd::Command::cargo_bin("lanetrack").expect("lanetrack binary")
+}
+
+/// Run the ffmpeg CLI quietly; panics with its stderr if it fails (test setup, not the product).
+pub fn ffmpeg(args: &[&str]) {
+    let out = Command::new("ffmpeg")
+        .args(["-v", "error", "-y", "-nostdin"])
+        .args(args)
+        .output()
+        .expect("ffmpeg CLI (installed by scripts/dev.sh setup)");
+    assert!(
+        out.status.success(),
+        "ffmpeg {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// ffprobe's JSON for streams and format, with frames counted.
+pub fn probe(path: &Path) -> serde_json::Value {
+    let out = Command::new("ffprobe")
+        .args([
+            "-v",
+            "error",
+            "-count_frames",
+            "-show_streams",
+            "-show_format",
+            "-of",
+            "json",
+        ])
+        .arg(path)
+        .output()
+        .expect("ffprobe");
+    assert!(
+        out.status.success(),
+        "ffprobe {}: {}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("ffprobe JSON")
+}
+
+/// The first stream of `kind` ("video"/"audio") in a probe.
+pub fn stream<'a>(probe: &'a serde_json::Value, kind: &str) -> Option<&'a serde_json::Value> {
+    probe["streams"]
+        .as_array()?
+        .iter()
+        .find(|s| s["codec_type"] == kind)
+}
+
+pub fn num(v: &serde_json::Value) -> f64 {
+    match v {
+        serde_json::Value::String(s) => s.parse().unwrap_or(f64::NAN),
+        serde_json::Value::Number(n) => n.as_f64().unwrap_or(f64::NAN),
+        _ => f64::NAN,
+    }
+}
+
+/// Presentation times of every video frame, in seconds.
+pub fn frame_times(path: &Path) -> Vec<f64> {
+    let out = Command::new("ffprobe")
+        .args([
+            "-v",
+            "error",
+            "-select_streams",
+            "v:0",
+            "-show_entries",
+            "frame=pts_time",
+            "-of",
+            "csv=p=0",
+        ])
+        .arg(path)
+        .output()
+        .expect("ffprobe");
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| l.trim().trim_end_matches(',').parse().ok())
+        .collect()
+}
+
+/// Decode the whole file with ffmpeg and return what it complained about (empty = clean).
+pub fn decode_errors(path: &Path) -> String {
+    let out = Command::new("ffmpeg")
+        .args(["-v", "error", "-nostdin", "-i"])
+        .arg(path)
+        .args(["-f", "null", "-"])
+        .output()
+        .expect("ffmpeg");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Frame `n` of a video as 8-bit grayscale (luma as ffmpeg converts it), for pixel comparisons.
+pub fn gray_frame(path: &Path, n: usize, dir: &Path) -> image::GrayImage {
+    let png = dir.join(format!(
+        "{}-{n}.png",
+        path.file_stem().unwrap().to_string_lossy()
+    ));
+    ffmpeg(&[
+        "-i",
+        path.to_str().unwrap(),
+        "-vf",
+        &format!("select=eq(n\\,{n}),format=gray"),
+        "-frames:v",
+        "1",
+        png.to_str().unwrap(),
+    ]);
+    image::open(&png).expect("frame png").to_luma8()
+}
+
+/// Parse a JSON Lines report.
+pub fn read_jsonl(path: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(path)
+        .expect("report")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("report line is JSON"))
+        .collect()
+}
