@@ -418,7 +418,7 @@ fn sigint_and_sigterm_finish_a_valid_file_of_the_frames_done() {
         let out = dir.path().join("i.mp4");
         let report = dir.path().join("i.jsonl");
         // A slow preset so the run is still going when the signal arrives.
-        let mut child = Command::new(assert_cmd::cargo::cargo_bin("lanetrack"))
+        let child = Command::new(assert_cmd::cargo::cargo_bin("lanetrack"))
             .args(["run", "--quiet", "--preset", "medium", "-o"])
             .arg(&out)
             .arg("--report")
