@@ -51,6 +51,11 @@ case "${1:-}" in
     ;;
   bench)
     setup
+    # GNU time measures peak memory, bc does the ratios.
+    for p in time bc; do
+      dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" ||
+        as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$p" >/dev/null
+    done
     cargo build --release --locked
     scripts/bench.sh "${@:2}"
     ;;

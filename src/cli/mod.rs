@@ -14,3 +14,16 @@ pub fn error_chain(e: &anyhow::Error) -> String {
     }
     s
 }
+
+/// A flag value that cannot work, found before anything was opened: exit code 2, like clap's own.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+/// `bail!` for usage errors.
+macro_rules! usage {
+    ($($arg:tt)*) => {
+        return Err(anyhow::Error::new($crate::cli::UsageError(format!($($arg)*))))
+    };
+}
+pub(crate) use usage;

@@ -6,10 +6,11 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
+use super::usage;
 use lanetrack::output::PendingFile;
 use lanetrack::pipeline::{self, Fault, Processing, Progress, RunOptions};
 use lanetrack::report::{JsonLines, Summary};
@@ -70,18 +71,18 @@ fn plan(args: &RunArgs) -> anyhow::Result<Plan> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(SAMPLE_CLIP));
     if !X264_PRESETS.contains(&args.preset.as_str()) {
-        bail!(
+        usage!(
             "invalid --preset {:?} (expected one of: {})",
             args.preset,
             X264_PRESETS.join(", ")
         );
     }
     if !(0.0..=51.0).contains(&args.crf) {
-        bail!("invalid --crf {} (expected 0 to 51)", args.crf);
+        usage!("invalid --crf {} (expected 0 to 51)", args.crf);
     }
     let threads = match args.threads {
-        Some(0) => bail!("invalid --threads 0 (expected at least 1)"),
-        Some(n) if n > 256 => bail!("invalid --threads {n} (expected at most 256)"),
+        Some(0) => usage!("invalid --threads 0 (expected at least 1)"),
+        Some(n) if n > 256 => usage!("invalid --threads {n} (expected at most 256)"),
         Some(n) => n,
         None => std::thread::available_parallelism()
             .map(|n| n.get())
@@ -95,7 +96,7 @@ fn plan(args: &RunArgs) -> anyhow::Result<Plan> {
             .clone()
             .unwrap_or_else(|| default_output(&input));
         if same_file(&input, &out) {
-            bail!(
+            usage!(
                 "{}: output would overwrite the input; choose another -o",
                 out.display()
             );
