@@ -146,6 +146,10 @@ static SIGNAL: AtomicUsize = AtomicUsize::new(0);
 
 fn install_signal_handlers(stop: &Arc<AtomicBool>) -> anyhow::Result<()> {
     use signal_hook::consts::{SIGINT, SIGTERM};
+    // A file-size limit (ulimit -f) must surface as a write error we can clean up after, not
+    // kill the process with SIGXFSZ and leave a temporary file behind.
+    // SAFETY: setting a signal's disposition to SIG_IGN has no preconditions.
+    unsafe { libc::signal(libc::SIGXFSZ, libc::SIG_IGN) };
     for sig in [SIGINT, SIGTERM] {
         // A second signal while stopping exits at once (exit code 1), for a user who means it.
         signal_hook::flag::register_conditional_shutdown(sig, 1, Arc::clone(stop))
@@ -173,6 +177,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let writer = match &pending_video {
         Some(p) => Some(VideoWriter::create(
             p.temp_path(),
+            p.target(),
             &info,
             reader.input(),
             &plan.encode,

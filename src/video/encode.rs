@@ -77,7 +77,8 @@ pub struct VideoWriter {
 
 impl VideoWriter {
     /// Create `path` (its extension picks the container) for frames shaped like `info`, copying
-    /// the audio streams of `input` when `settings.copy_audio`.
+    /// the audio streams of `input` when `settings.copy_audio`. Errors name `shown_as` (the final
+    /// target when `path` is a temporary file).
     ///
     /// Odd widths or heights are padded by one replicated column/row: 4:2:0 H.264 needs even sizes.
     ///
@@ -85,6 +86,7 @@ impl VideoWriter {
     /// The container or encoder cannot be set up (unknown extension, libx264 missing, bad preset).
     pub fn create(
         path: &Path,
+        shown_as: &Path,
         info: &VideoInfo,
         input: &ffmpeg::format::context::Input,
         settings: &EncodeSettings,
@@ -92,7 +94,8 @@ impl VideoWriter {
         super::log::init();
         super::log::clear();
         let mut octx = ffmpeg::format::output(&path)
-            .map_err(|e| VideoError::ffmpeg(path, "create output container", e))?;
+            .map_err(|e| VideoError::ffmpeg(shown_as, "create output container", e))?;
+        let path = shown_as;
         let global_header = octx
             .format()
             .flags()
