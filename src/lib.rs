@@ -8,3 +8,4 @@ pub mod camera;
 pub mod color;
 pub mod frame;
 pub mod remap;
+pub mod track;

@@ -1,0 +1,252 @@
+//! Tracker configuration: noise levels, gates and timings, with documented defaults and a
+//! [`TrackerConfig::validate`] that runs before the first frame.
+//!
+//! Every field has a default, so a config file only names what it changes, and unknown fields are
+//! an error so that a misspelt name is not silently ignored.
+
+use serde::Deserialize;
+use thiserror::Error;
+
+/// Spectral densities of the white noise driving each random-walk state variable (see
+/// [`super::model::LaneTransition`]). Over `dt` seconds a variable with density `q` gains
+/// variance `q·dt`, i.e. a standard deviation of `√q` after one second.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ProcessNoise {
+    /// Direct lateral jitter of the lane centre (camera shake, pitch, bumps), m²/s.
+    /// Default `0.01`: 0.1 m after one second.
+    pub centre_psd: f64,
+    /// Change of the lane's heading relative to the car (steering), 1/s.
+    /// Default `4e-4`: a slope change of 0.02 (about 1.1°) in one second.
+    pub slope_psd: f64,
+    /// Direct change of curvature, 1/(m²·s). Default `1e-9`: 3e-5 /m in a second.
+    pub curvature_psd: f64,
+    /// Change of the curvature rate (how clothoid segments join), 1/(m⁴·s).
+    /// Default `1e-10`: 1e-5 /m² in a second, i.e. curvature varying by 1e-3 /m over 100 m.
+    pub curvature_rate_psd: f64,
+    /// Change of lane width, m²/s. Default `1e-3`: 3 cm after one second.
+    pub width_psd: f64,
+}
+
+impl Default for ProcessNoise {
+    fn default() -> Self {
+        ProcessNoise {
+            centre_psd: 0.01,
+            slope_psd: 4e-4,
+            curvature_psd: 1e-9,
+            curvature_rate_psd: 1e-10,
+            width_psd: 1e-3,
+        }
+    }
+}
+
+/// How much a lane finder's fit is trusted (see [`super::model::LineModel`]).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MeasurementNoise {
+    /// Standard deviation of a fit's column at the car, px. Default `4`.
+    pub sigma_near_px: f64,
+    /// Standard deviation of a fit's column at the far end of the view, px. Default `15`.
+    pub sigma_far_px: f64,
+    /// A fit from fewer pixels than this has its variance scaled up by `reference_pixels/pixels`.
+    /// Default `2000`.
+    pub reference_pixels: f64,
+    /// Fits from fewer pixels than this are not used at all. Default `50`.
+    pub min_pixels: usize,
+}
+
+impl Default for MeasurementNoise {
+    fn default() -> Self {
+        MeasurementNoise {
+            sigma_near_px: 4.0,
+            sigma_far_px: 15.0,
+            reference_pixels: 2000.0,
+            min_pixels: 50,
+        }
+    }
+}
+
+/// Initial standard deviations when a track starts from one frame's pair of fits. Wide enough that
+/// the first few frames settle the state, narrow enough that the gate is meaningful at once.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialSigma {
+    /// Default `0.3` m.
+    pub centre_m: f64,
+    /// Default `0.05`.
+    pub slope: f64,
+    /// Default `2e-3` /m (a 500 m radius either way).
+    pub curvature_per_m: f64,
+    /// Default `5e-5` /m².
+    pub curvature_rate_per_m2: f64,
+    /// Default `0.3` m.
+    pub width_m: f64,
+}
+
+impl Default for InitialSigma {
+    fn default() -> Self {
+        InitialSigma {
+            centre_m: 0.3,
+            slope: 0.05,
+            curvature_per_m: 2e-3,
+            curvature_rate_per_m2: 5e-5,
+            width_m: 0.3,
+        }
+    }
+}
+
+/// Everything the tracker can be told.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackerConfig {
+    /// Assumed vehicle speed, m/s, which turns time into distance travelled. Default `25`
+    /// (90 km/h). Only the curvature-rate and heading-drift terms depend on it.
+    pub speed_mps: f64,
+    pub process: ProcessNoise,
+    pub measurement: MeasurementNoise,
+    pub initial: InitialSigma,
+    /// Chi-square bound on one line's squared Mahalanobis distance (3 degrees of freedom) above
+    /// which that line is rejected. Default `16.27`, the 99.9 % point.
+    pub gate_chi2: f64,
+    /// Seconds without an accepted measurement after which the track is lost. Default `2.0`.
+    pub coast_timeout_s: f64,
+    /// Consecutive accepted frames that turn `acquiring` into `tracking`. Default `3`.
+    pub confirm_frames: u32,
+    /// Plausible lane widths, metres; a pair outside this cannot start a track. Defaults `2.5`
+    /// and `5.0`.
+    pub min_lane_width_m: f64,
+    pub max_lane_width_m: f64,
+    /// Time constant of the recent-acceptance average that feeds `confidence`, s. Default `0.5`.
+    pub acceptance_time_constant_s: f64,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        TrackerConfig {
+            speed_mps: 25.0,
+            process: ProcessNoise::default(),
+            measurement: MeasurementNoise::default(),
+            initial: InitialSigma::default(),
+            gate_chi2: 16.27,
+            coast_timeout_s: 2.0,
+            confirm_frames: 3,
+            min_lane_width_m: 2.5,
+            max_lane_width_m: 5.0,
+            acceptance_time_constant_s: 0.5,
+        }
+    }
+}
+
+/// A configuration value outside what the tracker can work with.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum ConfigError {
+    #[error("invalid {field} {value} (expected a finite value in {min}..={max})")]
+    OutOfRange {
+        field: &'static str,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
+    #[error("invalid lane width range {min}..{max} m (expected min_lane_width_m < max_lane_width_m)")]
+    WidthRange { min: f64, max: f64 },
+    #[error("invalid confirm_frames {0} (expected 1..=1000)")]
+    ConfirmFrames(u32),
+    #[error("invalid measurement.min_pixels {0} (expected >= 1)")]
+    MinPixels(usize),
+}
+
+impl TrackerConfig {
+    /// Check every value against the range the filter can work with.
+    ///
+    /// # Errors
+    /// The first bad value, with its name and allowed range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let p = &self.process;
+        let m = &self.measurement;
+        let i = &self.initial;
+        // Ranges are generous: they exclude what breaks the maths (zero or negative variances,
+        // overflow when squared), not what is merely unusual.
+        let checks: [(&'static str, f64, f64, f64); 19] = [
+            ("speed_mps", self.speed_mps, 0.0, 100.0),
+            ("process.centre_psd", p.centre_psd, 1e-12, 1e3),
+            ("process.slope_psd", p.slope_psd, 1e-14, 1.0),
+            ("process.curvature_psd", p.curvature_psd, 1e-20, 1e-2),
+            ("process.curvature_rate_psd", p.curvature_rate_psd, 1e-24, 1e-4),
+            ("process.width_psd", p.width_psd, 1e-12, 1e2),
+            ("measurement.sigma_near_px", m.sigma_near_px, 0.01, 1e3),
+            ("measurement.sigma_far_px", m.sigma_far_px, 0.01, 1e3),
+            ("measurement.reference_pixels", m.reference_pixels, 1.0, 1e9),
+            ("initial.centre_m", i.centre_m, 1e-4, 10.0),
+            ("initial.slope", i.slope, 1e-6, 1.0),
+            ("initial.curvature_per_m", i.curvature_per_m, 1e-8, 1.0),
+            ("initial.curvature_rate_per_m2", i.curvature_rate_per_m2, 1e-12, 1.0),
+            ("initial.width_m", i.width_m, 1e-4, 10.0),
+            ("gate_chi2", self.gate_chi2, 0.1, 1e6),
+            ("coast_timeout_s", self.coast_timeout_s, 0.0, 60.0),
+            ("min_lane_width_m", self.min_lane_width_m, 0.5, 20.0),
+            ("max_lane_width_m", self.max_lane_width_m, 0.5, 20.0),
+            ("acceptance_time_constant_s", self.acceptance_time_constant_s, 1e-3, 60.0),
+        ];
+        for (field, value, min, max) in checks {
+            if !(min..=max).contains(&value) {
+                return Err(ConfigError::OutOfRange {
+                    field,
+                    value,
+                    min,
+                    max,
+                });
+            }
+        }
+        if self.min_lane_width_m >= self.max_lane_width_m {
+            return Err(ConfigError::WidthRange {
+                min: self.min_lane_width_m,
+                max: self.max_lane_width_m,
+            });
+        }
+        if !(1..=1000).contains(&self.confirm_frames) {
+            return Err(ConfigError::ConfirmFrames(self.confirm_frames));
+        }
+        if m.min_pixels == 0 {
+            return Err(ConfigError::MinPixels(m.min_pixels));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        TrackerConfig::default().validate().unwrap();
+    }
+
+    #[test]
+    fn bad_value_is_named_with_its_range() {
+        let mut c = TrackerConfig::default();
+        c.process.slope_psd = -1.0;
+        let msg = c.validate().unwrap_err().to_string();
+        assert_eq!(
+            msg,
+            "invalid process.slope_psd -1 (expected a finite value in 0.00000000000001..=1)"
+        );
+        c = TrackerConfig::default();
+        c.gate_chi2 = f64::NAN;
+        assert!(c.validate().unwrap_err().to_string().contains("gate_chi2 NaN"));
+        c = TrackerConfig::default();
+        c.max_lane_width_m = 2.0;
+        assert!(matches!(c.validate(), Err(ConfigError::WidthRange { .. })));
+    }
+
+    #[test]
+    fn partial_toml_keeps_defaults_and_unknown_fields_fail() {
+        let c: TrackerConfig = toml::from_str("coast_timeout_s = 1.5\n[process]\nwidth_psd = 0.01\n")
+            .unwrap();
+        assert_eq!(c.coast_timeout_s, 1.5);
+        assert_eq!(c.process.width_psd, 0.01);
+        assert_eq!(c.process.slope_psd, ProcessNoise::default().slope_psd);
+        assert!(toml::from_str::<TrackerConfig>("coast_timout_s = 1.5").is_err());
+        assert!(toml::from_str::<TrackerConfig>("[process]\nslope = 1.0").is_err());
+    }
+}

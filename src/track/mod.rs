@@ -1,0 +1,73 @@
+//! Lane tracking over time: an extended Kalman filter that turns the lane finder's noisy,
+//! sometimes missing, sometimes wrong per-frame parabola fits into one smooth lane estimate.
+//!
+//! # State: the lane as one object
+//!
+//! The two lines of a lane are not independent: they share heading and curvature and sit one lane
+//! width apart. So the state is the lane's centre line in the car's road frame (`s` metres ahead,
+//! `x` metres to the right of the car) as a cubic, plus the width:
+//!
+//! ```text
+//!       ⎡ x_c    ⎤  lateral position of the lane centre at the car, m (offset = −x_c)
+//!       ⎢ x_c'   ⎥  slope dx/ds: tangent of the lane heading relative to the car
+//!   x = ⎢ x_c''  ⎥  curvature (for small slopes), 1/m
+//!       ⎢ x_c''' ⎥  curvature rate along the road (clothoid parameter), 1/m²
+//!       ⎣ w      ⎦  lane width across the lane, m
+//! ```
+//!
+//! with the centre at `x_c(s) = x_c + x_c'·s + x_c''·s²/2 + x_c'''·s³/6`. This is the classic
+//! clothoid road model: every variable is a physical quantity with a known scale (so noise levels
+//! can be set from how roads and drivers behave, not tuned per pixel), one line alone still
+//! updates the shared shape, and a lane change is a shift of `x_c` by one width. Two sets of
+//! parabola coefficients with a shared-shape constraint would say the same with less meaning and
+//! with coefficients whose scales differ by 10⁶.
+//!
+//! # The filter
+//!
+//! * `F`, `Q` — [`model::LaneTransition`]: the car drifts laterally by `slope · v·dt`, the
+//!   curvature changes by `curvature_rate · v·dt`; slope, curvature rate and width are random
+//!   walks. `v` is [`TrackerConfig::speed_mps`] and `dt` the real interval between timestamps.
+//!   `Q` is white noise on the derivatives, spectral densities in [`ProcessNoise`].
+//! * `H`, `R` — [`model::LineModel`]: a measurement is one line's parabola sampled at three
+//!   bird's-eye rows (car, middle, far end), in pixels. The boundary lies `w/2 · √(1 + x_c'(s)²)`
+//!   across from the centre along a row, so `h` is non-linear and `H = ∂h/∂x` is evaluated at the
+//!   prediction (tested against finite differences). `R` grows towards the far rows, with the
+//!   fit's residual, and when the fit rests on few pixels ([`MeasurementNoise`]).
+//! * `P` — the state covariance, started wide from the first plausible pair
+//!   ([`InitialSigma`]), grown by `Q` every frame and shrunk by every accepted line. Updates use
+//!   the Joseph form and re-symmetrise, so `P` stays symmetric positive definite ([`ekf`]).
+//!
+//! # Gating and lane changes
+//!
+//! Each line is compared with the prediction on its own: a line whose squared Mahalanobis
+//! distance exceeds [`TrackerConfig::gate_chi2`] is rejected and reported, and the other line can
+//! still be accepted. When every valid line misses, the tracker asks whether they fit the lane to
+//! the left or right (the lane finder labels lines by which side of the car they are on, so after
+//! a lane change it reports the neighbouring lane); if so the state is moved across one width,
+//! with its covariance carried through the shift's Jacobian, and the change is reported.
+//!
+//! # Track life
+//!
+//! `acquiring` (no track yet, or one started from a pair and not yet confirmed by
+//! [`TrackerConfig::confirm_frames`] accepted frames) → `tracking` → `coasting` (no line accepted:
+//! predict only, `P` grows) → `lost` after [`TrackerConfig::coast_timeout_s`] without an accepted
+//! line, when estimates become `None` and [`Tracker::wants_full_search`] is true until a plausible
+//! pair starts a new track. While a track exists, [`Tracker::search_seed`] predicts the fits for
+//! the next frame's narrow search.
+
+pub mod config;
+pub mod ekf;
+pub mod model;
+pub mod observation;
+pub mod sim;
+mod tracker;
+
+pub use config::{ConfigError, InitialSigma, MeasurementNoise, ProcessNoise, TrackerConfig};
+pub use observation::{BirdsEyeScale, LaneObservation, LineObservation, RawGeometry, ScaleError};
+pub use tracker::{
+    LaneChange, LineReport, LineVerdict, TrackOutput, TrackStatus, Tracker, TrackerError,
+    MAX_RADIUS_M,
+};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,503 @@
+//! Scenario tests: synthetic drives with known truth through the whole tracker.
+//!
+//! Run with `--nocapture` to see the measured figures.
+
+use proptest::prelude::*;
+
+use super::model::{CENTRE, N};
+use super::sim::{generate, Rng, Scenario, SimFrame};
+use super::*;
+
+fn tracker() -> Tracker {
+    Tracker::new(TrackerConfig::default(), BirdsEyeScale::UDACITY).unwrap()
+}
+
+fn run(frames: &[SimFrame]) -> (Tracker, Vec<TrackOutput>) {
+    let mut t = tracker();
+    let out = frames.iter().map(|f| t.step(f.pts_s, &f.obs)).collect();
+    (t, out)
+}
+
+fn rms(errors: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = errors.fold((0.0, 0usize), |(s, n), e| (s + e * e, n + 1));
+    assert!(n > 0, "no samples");
+    (sum / n as f64).sqrt()
+}
+
+/// Raw and filtered RMS errors of offset and curvature over frames where both exist, after
+/// `warmup` frames.
+struct Errors {
+    raw_offset: f64,
+    filtered_offset: f64,
+    raw_curvature: f64,
+    filtered_curvature: f64,
+}
+
+fn errors(frames: &[SimFrame], out: &[TrackOutput], warmup: usize) -> Errors {
+    let scale = BirdsEyeScale::UDACITY;
+    let pairs: Vec<_> = frames
+        .iter()
+        .zip(out)
+        .skip(warmup)
+        .filter_map(|(f, o)| {
+            let (l, r) = (f.obs.left?, f.obs.right?);
+            let raw = RawGeometry::from_pair(&l.fit, &r.fit, &scale);
+            Some((f.truth, raw, o.offset_m?, o.curvature_per_m?))
+        })
+        .collect();
+    Errors {
+        raw_offset: rms(pairs.iter().map(|(t, r, _, _)| r.offset_m() - t.offset_m)),
+        filtered_offset: rms(pairs.iter().map(|(t, _, o, _)| o - t.offset_m)),
+        raw_curvature: rms(pairs.iter().map(|(t, r, _, _)| r.curvature_per_m() - t.curvature_per_m)),
+        filtered_curvature: rms(pairs.iter().map(|(t, _, _, k)| k - t.curvature_per_m)),
+    }
+}
+
+#[test]
+fn filtered_offset_and_curvature_beat_raw_measurements_by_two() {
+    let frames = generate(&Scenario::default(), &BirdsEyeScale::UDACITY);
+    let (_, out) = run(&frames);
+    let e = errors(&frames, &out, 25);
+    eprintln!(
+        "offset RMS raw {:.4} m filtered {:.4} m ({:.1}x); curvature RMS raw {:.2e} filtered {:.2e} /m ({:.1}x)",
+        e.raw_offset,
+        e.filtered_offset,
+        e.raw_offset / e.filtered_offset,
+        e.raw_curvature,
+        e.filtered_curvature,
+        e.raw_curvature / e.filtered_curvature
+    );
+    assert!(e.filtered_offset * 2.0 <= e.raw_offset);
+    assert!(e.filtered_curvature * 2.0 <= e.raw_curvature);
+    let tracking = out.iter().filter(|o| o.status == TrackStatus::Tracking).count();
+    assert!(tracking > frames.len() - 30, "tracking on {tracking} frames");
+}
+
+#[test]
+fn several_seeds_all_beat_raw() {
+    for seed in 2..7 {
+        let frames = generate(
+            &Scenario {
+                seed,
+                ..Scenario::default()
+            },
+            &BirdsEyeScale::UDACITY,
+        );
+        let (_, out) = run(&frames);
+        let e = errors(&frames, &out, 25);
+        assert!(e.filtered_offset * 2.0 <= e.raw_offset, "seed {seed}");
+        assert!(e.filtered_curvature * 2.0 <= e.raw_curvature, "seed {seed}");
+    }
+}
+
+#[test]
+fn udacity_highway_radius_and_offset_are_realistic() {
+    // A steady 1 km bend with the car drifting ±0.3 m: the filtered radius should sit near 1 km
+    // and the offset within a few centimetres, as on the Udacity project video.
+    let sc = Scenario {
+        mean_curvature: 1e-3,
+        ..Scenario::default()
+    };
+    let frames = generate(&sc, &BirdsEyeScale::UDACITY);
+    let (_, out) = run(&frames);
+    for (f, o) in frames.iter().zip(&out).skip(50) {
+        let radius = o.radius_m.unwrap();
+        let true_radius = 1.0 / f.truth.curvature_per_m;
+        assert!(
+            (radius - true_radius).abs() < 0.35 * true_radius,
+            "frame {}: radius {radius} vs {true_radius}",
+            f.index
+        );
+        assert!((o.offset_m.unwrap() - f.truth.offset_m).abs() < 0.1);
+        assert!((o.lane_width_m.unwrap() - f.truth.state[model::WIDTH]).abs() < 0.15);
+    }
+}
+
+#[test]
+fn outlier_burst_is_rejected_not_averaged_in() {
+    let burst = 300..315;
+    let frames = generate(
+        &Scenario {
+            outliers: vec![burst.clone()],
+            single_line_loss: 0.0,
+            ..Scenario::default()
+        },
+        &BirdsEyeScale::UDACITY,
+    );
+    let (_, out) = run(&frames);
+    let mut rejected_lines = 0;
+    let mut worst = 0.0f64;
+    for (f, o) in frames.iter().zip(&out).skip(burst.start).take(burst.len()) {
+        for line in [o.left, o.right] {
+            assert_ne!(line.verdict, LineVerdict::Accepted, "frame {}", f.index);
+            rejected_lines += usize::from(line.verdict == LineVerdict::Rejected);
+        }
+        assert!(!o.measurement_accepted);
+        assert_eq!(o.status, TrackStatus::Coasting);
+        worst = worst.max((o.offset_m.unwrap() - f.truth.offset_m).abs());
+    }
+    eprintln!("outlier burst: {rejected_lines} lines rejected by the gate, worst offset error {worst:.3} m");
+    assert!(rejected_lines > burst.len());
+    assert!(worst < 0.2);
+    // Back to tracking right after.
+    assert!(out[burst.end + 1..burst.end + 10]
+        .iter()
+        .all(|o| o.status == TrackStatus::Tracking));
+}
+
+#[test]
+fn one_bad_line_does_not_take_the_good_one_with_it() {
+    let mut frames = generate(&Scenario::default(), &BirdsEyeScale::UDACITY);
+    for f in &mut frames[200..260] {
+        if let Some(l) = &mut f.obs.left {
+            l.fit[2] += 150.0; // a kerb or a crack ~1 m off the real line
+        }
+    }
+    let (_, out) = run(&frames);
+    for (f, o) in frames.iter().zip(&out).skip(200).take(60) {
+        if f.obs.left.is_some() {
+            assert_eq!(o.left.verdict, LineVerdict::Rejected, "frame {}", f.index);
+        }
+        if f.obs.right.is_some() {
+            assert_eq!(o.right.verdict, LineVerdict::Accepted, "frame {}", f.index);
+            assert_eq!(o.status, TrackStatus::Tracking);
+        }
+        assert!((o.offset_m.unwrap() - f.truth.offset_m).abs() < 0.15);
+    }
+}
+
+#[test]
+fn coasting_through_a_one_second_dropout_stays_within_twenty_centimetres() {
+    let gap = 400..425; // 25 frames = 1 s at 25 fps
+    let frames = generate(
+        &Scenario {
+            dropouts: vec![gap.clone()],
+            ..Scenario::default()
+        },
+        &BirdsEyeScale::UDACITY,
+    );
+    let (_, out) = run(&frames);
+    let mut worst = 0.0f64;
+    for (f, o) in frames.iter().zip(&out).skip(gap.start).take(gap.len()) {
+        assert_eq!(o.status, TrackStatus::Coasting, "frame {}", f.index);
+        assert!(o.innovation.is_none());
+        worst = worst.max((o.offset_m.unwrap() - f.truth.offset_m).abs());
+    }
+    eprintln!("1 s dropout: worst coasting offset error {worst:.3} m");
+    assert!(worst <= 0.2);
+    // Confidence falls while coasting and recovers after.
+    assert!(out[gap.end - 1].confidence < 0.5 * out[gap.start - 1].confidence);
+    assert_eq!(out[gap.end].status, TrackStatus::Tracking);
+    assert!(out[gap.end + 25].confidence > 0.8);
+}
+
+#[test]
+fn dropouts_of_five_to_thirty_frames_never_lose_the_track() {
+    let gaps = vec![100..105, 200..215, 300..330, 450..470, 600..608];
+    let frames = generate(
+        &Scenario {
+            dropouts: gaps.clone(),
+            ..Scenario::default()
+        },
+        &BirdsEyeScale::UDACITY,
+    );
+    let (_, out) = run(&frames);
+    assert!(out[10..].iter().all(|o| o.status != TrackStatus::Lost));
+    for g in gaps {
+        let worst = out[g.clone()]
+            .iter()
+            .zip(&frames[g.clone()])
+            .map(|(o, f)| (o.offset_m.unwrap() - f.truth.offset_m).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 0.25, "gap {g:?}: {worst}");
+    }
+}
+
+#[test]
+fn long_dropout_goes_lost_then_reacquires() {
+    let gap = 200..300; // 4 s, beyond the 2 s coast timeout
+    let frames = generate(
+        &Scenario {
+            dropouts: vec![gap.clone()],
+            single_line_loss: 0.0,
+            ..Scenario::default()
+        },
+        &BirdsEyeScale::UDACITY,
+    );
+    let mut t = tracker();
+    let mut statuses = Vec::new();
+    for f in &frames {
+        let o = t.step(f.pts_s, &f.obs);
+        if o.status == TrackStatus::Lost {
+            assert!(o.offset_m.is_none() && o.left_fit.is_none() && o.radius_m.is_none());
+            assert_eq!(o.confidence, 0.0);
+            assert!(t.wants_full_search());
+            assert!(t.search_seed(f.pts_s + 0.04).is_none());
+        }
+        statuses.push(o.status);
+    }
+    let lost_at = statuses.iter().position(|s| *s == TrackStatus::Lost).unwrap();
+    // Lost once 2 s have passed without an accepted line (50 frames into the gap).
+    assert!((gap.start + 49..=gap.start + 52).contains(&lost_at), "lost at {lost_at}");
+    assert!(statuses[gap.start..lost_at]
+        .iter()
+        .all(|s| *s == TrackStatus::Coasting));
+    // The first frame after the gap starts a new track, confirmed after `confirm_frames`.
+    assert_eq!(statuses[gap.end], TrackStatus::Acquiring);
+    assert_eq!(statuses[gap.end + 1], TrackStatus::Acquiring);
+    assert_eq!(statuses[gap.end + 2], TrackStatus::Tracking);
+    assert!(!t.wants_full_search());
+    assert!(t.search_seed(frames.last().unwrap().pts_s + 0.04).is_some());
+}
+
+#[test]
+fn lane_change_is_relabelled_not_lost() {
+    let frames = generate(
+        &Scenario {
+            lane_change: Some((8.0, 4.0, 1.0)),
+            single_line_loss: 0.0,
+            ..Scenario::default()
+        },
+        &BirdsEyeScale::UDACITY,
+    );
+    let (_, out) = run(&frames);
+    let changes: Vec<_> = out
+        .iter()
+        .enumerate()
+        .filter_map(|(i, o)| o.lane_change.map(|c| (i, c)))
+        .collect();
+    let crossing = frames
+        .windows(2)
+        .position(|w| w[1].truth.lane != w[0].truth.lane)
+        .unwrap()
+        + 1;
+    eprintln!("lane change at frame {crossing}, tracker reported {changes:?}");
+    assert_eq!(changes.len(), 1);
+    assert_eq!(changes[0].1, LaneChange::Right);
+    assert!(changes[0].0.abs_diff(crossing) <= 1);
+    for (f, o) in frames.iter().zip(&out).skip(50) {
+        assert!(o.status == TrackStatus::Tracking || o.status == TrackStatus::Coasting);
+        assert!(
+            (o.offset_m.unwrap() - f.truth.offset_m).abs() < 0.2,
+            "frame {}: {:?} vs {}",
+            f.index,
+            o.offset_m,
+            f.truth.offset_m
+        );
+    }
+}
+
+#[test]
+fn first_frames_acquire_then_track() {
+    let frames = generate(
+        &Scenario {
+            single_line_loss: 0.0,
+            ..Scenario::default()
+        },
+        &BirdsEyeScale::UDACITY,
+    );
+    let (_, out) = run(&frames[..5]);
+    let s: Vec<_> = out.iter().map(|o| o.status).collect();
+    use TrackStatus::*;
+    assert_eq!(s, [Acquiring, Acquiring, Tracking, Tracking, Tracking]);
+    assert!(out[0].offset_m.is_some());
+    assert!(out[0].confidence < out[4].confidence);
+}
+
+#[test]
+fn a_single_line_cannot_start_a_track() {
+    let frames = generate(&Scenario::default(), &BirdsEyeScale::UDACITY);
+    let mut t = tracker();
+    let obs = LaneObservation {
+        left: frames[0].obs.left,
+        right: None,
+    };
+    let o = t.step(0.0, &obs);
+    assert_eq!(o.status, TrackStatus::Acquiring);
+    assert_eq!(o.left.verdict, LineVerdict::Unused);
+    assert!(o.offset_m.is_none());
+    assert!(t.wants_full_search());
+}
+
+#[test]
+fn timestamps_that_repeat_go_back_or_jump_are_handled() {
+    let frames = generate(&Scenario::default(), &BirdsEyeScale::UDACITY);
+    let mut t = tracker();
+    for f in &frames[..50] {
+        t.step(f.pts_s, &f.obs);
+    }
+    let before = *t.belief().unwrap();
+    // Same timestamp again and one from the past: no prediction, still a sane update.
+    for pts in [frames[49].pts_s, 0.5, f64::NAN] {
+        let o = t.step(pts, &frames[49].obs);
+        assert_eq!(o.status, TrackStatus::Tracking, "pts {pts}");
+        let b = t.belief().unwrap();
+        assert!((b.x[CENTRE] - before.x[CENTRE]).abs() < 0.05);
+    }
+    // A ten-second gap: lost at once, not predicted across; the same frame restarts a track.
+    let o = t.step(frames[49].pts_s + 10.0, &frames[50].obs);
+    assert_eq!(o.status, TrackStatus::Acquiring);
+    let o = t.step(frames[49].pts_s + 30.0, &LaneObservation::default());
+    assert_eq!(o.status, TrackStatus::Lost);
+}
+
+#[test]
+fn output_serialises_with_lowercase_status() {
+    let frames = generate(&Scenario::default(), &BirdsEyeScale::UDACITY);
+    let (_, out) = run(&frames[..3]);
+    let json = serde_json::to_string(&out[2]).unwrap();
+    assert!(json.contains("\"status\":\"tracking\""), "{json}");
+    assert!(json.contains("\"verdict\":\"accepted\""), "{json}");
+    let lost = tracker().step(0.0, &LaneObservation::default());
+    let json = serde_json::to_value(&lost).unwrap();
+    assert_eq!(json["offset_m"], serde_json::Value::Null);
+    assert_eq!(json["status"], "acquiring");
+}
+
+/// Symmetric and positive definite, with a relative tolerance on the symmetry.
+#[allow(non_snake_case)] // P as in the filter.
+fn assert_spd(P: &nalgebra::SMatrix<f64, N, N>, step: usize) {
+    let scale = P.amax();
+    assert!(P.iter().all(|v| v.is_finite()), "step {step}: {P}");
+    assert!((P - P.transpose()).amax() <= 1e-12 * scale, "step {step}: not symmetric {P}");
+    assert!(P.cholesky().is_some(), "step {step}: not positive definite {P}");
+    let min_eig = P.symmetric_eigenvalues().min();
+    assert!(min_eig > 0.0, "step {step}: eigenvalue {min_eig}");
+}
+
+/// A random observation: mostly near the truth, sometimes garbage, missing, or absurd.
+fn random_line(rng: &mut Rng, truth: &[f64; 3]) -> Option<LineObservation> {
+    let p = rng.uniform();
+    let mut fit = *truth;
+    if p < 0.1 {
+        return None;
+    } else if p < 0.75 {
+        fit[2] += 5.0 * rng.normal();
+        fit[1] += 0.01 * rng.normal();
+        fit[0] += 1e-5 * rng.normal();
+    } else if p < 0.9 {
+        fit = [1e-3 * rng.normal(), rng.normal(), 640.0 * rng.uniform()];
+    } else {
+        let magnitude = 10f64.powf(rng.uniform() * 40.0 - 20.0);
+        fit[(rng.next_u64() % 3) as usize] = magnitude * rng.normal();
+    }
+    Some(LineObservation {
+        fit,
+        pixels: (rng.next_u64() % 10_000) as usize,
+        residual_px: 10.0 * rng.uniform(),
+    })
+}
+
+#[test]
+fn covariance_stays_symmetric_positive_definite_over_100k_random_steps() {
+    let frames = generate(&Scenario::default(), &BirdsEyeScale::UDACITY);
+    let mut rng = Rng::new(42);
+    let mut t = tracker();
+    let mut pts = 0.0;
+    let mut with_belief = 0;
+    for step in 0..100_000 {
+        let f = &frames[step % frames.len()];
+        // Mostly 25 fps, sometimes repeated, backwards, or long gaps.
+        pts += match rng.next_u64() % 50 {
+            0 => 0.0,
+            1 => -0.2,
+            2 => 0.5 + 3.0 * rng.uniform(),
+            _ => 0.02 + 0.04 * rng.uniform(),
+        };
+        let obs = LaneObservation {
+            left: random_line(&mut rng, &f.truth.fits.0),
+            right: random_line(&mut rng, &f.truth.fits.1),
+        };
+        let o = t.step(pts, &obs);
+        assert!((0.0..=1.0).contains(&o.confidence));
+        if let Some(b) = t.belief() {
+            with_belief += 1;
+            assert_spd(&b.P, step);
+        }
+    }
+    eprintln!("100k random steps: a track existed on {with_belief}");
+    assert!(with_belief > 50_000);
+}
+
+fn any_f64() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        prop::num::f64::ANY,
+        -1e3..1e3f64,
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(1e300),
+        Just(-1e300),
+        Just(1e-300),
+    ]
+}
+
+fn any_line() -> impl Strategy<Value = Option<LineObservation>> {
+    prop::option::of(
+        ([any_f64(), any_f64(), any_f64()], any::<usize>(), any_f64()).prop_map(
+            |(fit, pixels, residual_px)| LineObservation {
+                fit,
+                pixels,
+                residual_px,
+            },
+        ),
+    )
+}
+
+fn all_finite(o: &TrackOutput) -> bool {
+    let opt = |v: Option<f64>| v.is_none_or(f64::is_finite);
+    let fit = |v: Option<[f64; 3]>| v.is_none_or(|f| f.iter().all(|c| c.is_finite()));
+    o.confidence.is_finite()
+        && opt(o.innovation)
+        && opt(o.left.innovation)
+        && opt(o.right.innovation)
+        && fit(o.left_fit)
+        && fit(o.right_fit)
+        && opt(o.radius_m)
+        && opt(o.curvature_per_m)
+        && opt(o.offset_m)
+        && opt(o.lane_width_m)
+        && opt(o.offset_sigma_m)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// Whatever arrives, and from whatever state, the tracker answers with finite numbers.
+    #[test]
+    fn never_produces_nan_or_infinity(
+        warmup in 0usize..40,
+        steps in prop::collection::vec((any_f64(), any_line(), any_line()), 1..30),
+    ) {
+        let frames = generate(&Scenario { frames: 40, ..Scenario::default() }, &BirdsEyeScale::UDACITY);
+        let mut t = tracker();
+        for f in &frames[..warmup] {
+            t.step(f.pts_s, &f.obs);
+        }
+        let mut pts = warmup as f64 * 0.04;
+        for (dt, left, right) in steps {
+            pts += dt;
+            let o = t.step(pts, &LaneObservation { left, right });
+            prop_assert!(all_finite(&o), "{o:?}");
+            if let Some(b) = t.belief() {
+                prop_assert!(b.x.iter().chain(b.P.iter()).all(|v| v.is_finite()));
+                prop_assert!(b.P.cholesky().is_some());
+            }
+        }
+    }
+
+    /// Non-finite lines are classed invalid before they reach the filter.
+    #[test]
+    fn non_finite_lines_are_invalid(bad in 0usize..4, value in prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY)]) {
+        let frames = generate(&Scenario { frames: 20, single_line_loss: 0.0, ..Scenario::default() }, &BirdsEyeScale::UDACITY);
+        let mut t = tracker();
+        for f in &frames[..19] {
+            t.step(f.pts_s, &f.obs);
+        }
+        let mut obs = frames[19].obs;
+        let left = obs.left.as_mut().unwrap();
+        if bad < 3 { left.fit[bad] = value } else { left.residual_px = value }
+        let o = t.step(frames[19].pts_s, &obs);
+        prop_assert_eq!(o.left.verdict, LineVerdict::Invalid);
+        prop_assert_eq!(o.right.verdict, LineVerdict::Accepted);
+    }
+}

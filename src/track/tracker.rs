@@ -1,0 +1,632 @@
+//! The per-frame tracker: validation of the lane finder's fits, gating, the EKF step, lane-change
+//! relabelling and the `acquiring → tracking → coasting → lost` state machine.
+
+#![allow(non_snake_case)] // P as in the formulas.
+
+use serde::Serialize;
+
+use super::config::{ConfigError, TrackerConfig};
+use super::ekf::{self, Gaussian, Innovation};
+use super::model::{
+    self, curvature_at_car, fits_of, shifted_to_neighbour, LaneTransition, LineModel, PairModel,
+    Side, State, CENTRE, CURVATURE, CURVATURE_RATE, N, SLOPE, WIDTH,
+};
+use super::observation::{
+    BirdsEyeScale, LaneObservation, LineObservation, RawGeometry, ScaleError,
+};
+
+/// Why a [`Tracker`] cannot be built.
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
+pub enum TrackerError {
+    #[error("tracker configuration")]
+    Config(#[from] ConfigError),
+    #[error("bird's-eye scale")]
+    Scale(#[from] ScaleError),
+}
+
+/// Where the track is in its life.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackStatus {
+    /// No confirmed lane yet: waiting for a plausible pair, or confirming one.
+    Acquiring,
+    /// Measurements are being accepted.
+    Tracking,
+    /// No accepted measurement lately: the estimate is a prediction whose covariance grows.
+    Coasting,
+    /// The track was given up; the caller should search the whole image.
+    Lost,
+}
+
+/// What became of one line's fit this frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LineVerdict {
+    /// The lane finder gave no fit.
+    Absent,
+    /// The fit was unusable before any comparison: non-finite numbers, too few pixels, or a line
+    /// far outside the view.
+    Invalid,
+    /// Inside the gate and folded into the estimate (or used to start a track).
+    Accepted,
+    /// Outside the gate: reported, not averaged in.
+    Rejected,
+    /// Valid, but there was no track to compare it with and it could not start one alone.
+    Unused,
+}
+
+/// One line's fate, with its Mahalanobis distance from the prediction when one was computed.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LineReport {
+    pub verdict: LineVerdict,
+    pub innovation: Option<f64>,
+}
+
+/// The direction of a detected lane change: the car moved into the lane on this side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LaneChange {
+    Left,
+    Right,
+}
+
+/// The tracker's answer for one frame.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TrackOutput {
+    pub pts_s: f64,
+    pub status: TrackStatus,
+    /// 0 (no idea) to 1 (sure): recent acceptance times a factor from the lateral uncertainty.
+    pub confidence: f64,
+    /// At least one line was accepted this frame.
+    pub measurement_accepted: bool,
+    /// Mahalanobis distance `√(yᵀS⁻¹y)` of all valid lines together from the prediction.
+    pub innovation: Option<f64>,
+    pub left: LineReport,
+    pub right: LineReport,
+    /// Set on the frame where the track was relabelled onto a neighbouring lane.
+    pub lane_change: Option<LaneChange>,
+    /// Filtered left boundary `[a, b, c]`, bird's-eye px.
+    pub left_fit: Option<[f64; 3]>,
+    pub right_fit: Option<[f64; 3]>,
+    /// Signed radius of the lane centre at the car, metres, positive = bending right; its
+    /// magnitude is capped at [`MAX_RADIUS_M`] so that a straight road stays a finite number.
+    pub radius_m: Option<f64>,
+    /// Signed curvature at the car, 1/m, positive = bending right.
+    pub curvature_per_m: Option<f64>,
+    /// Car offset from the lane centre, metres, positive = car right of centre.
+    pub offset_m: Option<f64>,
+    pub lane_width_m: Option<f64>,
+    /// Standard deviation of the lane-centre position at the car, metres.
+    pub offset_sigma_m: Option<f64>,
+}
+
+/// Radii beyond this are reported as this: the road is straight for any drawing purpose.
+pub const MAX_RADIUS_M: f64 = 100_000.0;
+
+/// Lateral standard deviation at which the covariance factor of `confidence` is one half.
+const CONFIDENCE_SIGMA_M: f64 = 0.25;
+
+/// Beyond this lateral standard deviation a narrow search around the prediction would be no
+/// narrower than the whole image, so [`Tracker::wants_full_search`] says yes.
+const NARROW_SEARCH_MAX_SIGMA_M: f64 = 0.6;
+
+/// The interval assumed when timestamps repeat or go backwards (25 fps), so that the acceptance
+/// average still moves.
+const NOMINAL_FRAME_S: f64 = 0.04;
+
+/// A fit whose column at any measurement row is more than this many view widths outside the view
+/// is not a lane line of this road, whatever its gate says.
+const MAX_OUTSIDE_WIDTHS: f64 = 2.0;
+
+/// The lane tracker. Feed it every frame in order with [`Tracker::step`].
+#[derive(Clone, Debug)]
+pub struct Tracker {
+    config: TrackerConfig,
+    scale: BirdsEyeScale,
+    transition: LaneTransition,
+    belief: Option<Gaussian<N>>,
+    status: TrackStatus,
+    /// Latest timestamp seen; out-of-order or non-finite timestamps do not move it.
+    now: Option<f64>,
+    last_accepted: f64,
+    consecutive_accepted: u32,
+    /// Exponential average of "a line was accepted", in `[0, 1]`.
+    acceptance: f64,
+}
+
+impl Tracker {
+    /// # Errors
+    /// [`TrackerError`] if the configuration or the scale fails validation.
+    pub fn new(config: TrackerConfig, scale: BirdsEyeScale) -> Result<Tracker, TrackerError> {
+        config.validate()?;
+        scale.validate()?;
+        Ok(Tracker {
+            config,
+            scale,
+            transition: LaneTransition {
+                speed_mps: config.speed_mps,
+                noise: config.process,
+            },
+            belief: None,
+            status: TrackStatus::Acquiring,
+            now: None,
+            last_accepted: f64::NEG_INFINITY,
+            consecutive_accepted: 0,
+            acceptance: 0.0,
+        })
+    }
+
+    pub fn status(&self) -> TrackStatus {
+        self.status
+    }
+
+    /// The current belief (state and covariance), if there is a track.
+    pub fn belief(&self) -> Option<&Gaussian<N>> {
+        self.belief.as_ref()
+    }
+
+    /// True when the caller should search the whole bird's-eye image rather than a band around
+    /// [`Tracker::search_seed`]: there is no track, or it has become too uncertain.
+    pub fn wants_full_search(&self) -> bool {
+        match &self.belief {
+            None => true,
+            Some(b) => b.P[(CENTRE, CENTRE)].sqrt() > NARROW_SEARCH_MAX_SIGMA_M,
+        }
+    }
+
+    /// The predicted `(left, right)` fits at `pts_s`, to seed a narrow search of that frame, or
+    /// `None` when a full search is wanted. Does not change the tracker.
+    pub fn search_seed(&self, pts_s: f64) -> Option<([f64; 3], [f64; 3])> {
+        if self.wants_full_search() {
+            return None;
+        }
+        let belief = self.belief.as_ref()?;
+        let dt = self.interval_to(pts_s).min(self.config.coast_timeout_s);
+        let predicted = ekf::predict(belief, &self.transition, dt);
+        Some(fits_of(&predicted.x, &self.scale))
+    }
+
+    /// Forget the track (e.g. after a seek).
+    pub fn reset(&mut self) {
+        self.belief = None;
+        self.status = TrackStatus::Acquiring;
+        self.now = None;
+        self.consecutive_accepted = 0;
+        self.acceptance = 0.0;
+    }
+
+    /// Seconds from the latest timestamp to `pts_s`; zero when that is not a forward step.
+    fn interval_to(&self, pts_s: f64) -> f64 {
+        match self.now {
+            Some(now) if pts_s.is_finite() && pts_s > now => pts_s - now,
+            _ => 0.0,
+        }
+    }
+
+    /// Advance to `pts_s` and fold in this frame's observation.
+    ///
+    /// Timestamps are used for their intervals: a repeated, backwards or non-finite timestamp is
+    /// treated as no time passing, and a gap longer than `coast_timeout_s` loses the track
+    /// without predicting across it.
+    pub fn step(&mut self, pts_s: f64, obs: &LaneObservation) -> TrackOutput {
+        let dt = self.interval_to(pts_s);
+        if pts_s.is_finite() && self.now.is_none_or(|now| pts_s > now) {
+            self.now = Some(pts_s);
+        }
+        let now = self.now.unwrap_or(0.0);
+
+        if self.belief.is_some() && now - self.last_accepted > self.config.coast_timeout_s {
+            self.lose();
+        }
+        if let Some(b) = &self.belief {
+            self.belief = Some(ekf::predict(b, &self.transition, dt));
+        }
+
+        let left = obs.left.filter(|l| self.usable(l));
+        let right = obs.right.filter(|r| self.usable(r));
+        let mut report = FrameReport::new(obs, &left, &right);
+
+        let accepted = match self.belief {
+            Some(prior) => self.correct(prior, &left, &right, &mut report),
+            None => false,
+        };
+        let accepted = accepted || (self.belief.is_none() && self.try_start(&left, &right, &mut report));
+
+        self.advance_state_machine(accepted, now, &left, &right, &mut report);
+
+        let alpha = 1.0 - (-effective_dt(dt) / self.config.acceptance_time_constant_s).exp();
+        self.acceptance += alpha * (f64::from(u8::from(accepted)) - self.acceptance);
+
+        self.output(pts_s, accepted, report)
+    }
+
+    /// Gate each line against the prediction, try a lane change if nothing fits, and update.
+    /// Returns whether any line was accepted.
+    fn correct(
+        &mut self,
+        prior: Gaussian<N>,
+        left: &Option<LineObservation>,
+        right: &Option<LineObservation>,
+        report: &mut FrameReport,
+    ) -> bool {
+        let mut gated = self.gate(&prior, left, right);
+        let mut prior = prior;
+        if left.is_some() || right.is_some() {
+            if gated.accepted() == 0 {
+                if let Some((side, shifted, shifted_gates)) = self.lane_change(&prior, left, right)
+                {
+                    prior = shifted;
+                    gated = shifted_gates;
+                    report.lane_change = Some(match side {
+                        Side::Left => LaneChange::Left,
+                        Side::Right => LaneChange::Right,
+                    });
+                }
+            }
+            report.innovation = self.joint_innovation(&prior, left, right);
+        }
+        report.left.innovation = gated.left.map(|g| g.d2.sqrt());
+        report.right.innovation = gated.right.map(|g| g.d2.sqrt());
+
+        let use_left = left.filter(|_| gated.left_ok);
+        let use_right = right.filter(|_| gated.right_ok);
+        let posterior = match (use_left, use_right) {
+            (Some(l), Some(r)) => {
+                let pair = PairModel {
+                    left: self.line_model(Side::Left, &l),
+                    right: self.line_model(Side::Right, &r),
+                };
+                ekf::innovation(&prior, &pair, &pair.z(&l.fit, &r.fit))
+                    .and_then(|inn| ekf::update(&prior, &inn))
+            }
+            (Some(line), None) | (None, Some(line)) => {
+                let side = if use_left.is_some() {
+                    Side::Left
+                } else {
+                    Side::Right
+                };
+                let m = self.line_model(side, &line);
+                ekf::innovation(&prior, &m, &m.z(&line.fit))
+                    .and_then(|inn| ekf::update(&prior, &inn))
+            }
+            (None, None) => {
+                mark_lines(report, left, right, LineVerdict::Rejected, LineVerdict::Rejected);
+                self.belief = Some(prior);
+                return false;
+            }
+        };
+        match posterior.ok().filter(|p| is_plausible(&p.x)) {
+            Some(p) => {
+                self.belief = Some(p);
+                let v = |ok| {
+                    if ok {
+                        LineVerdict::Accepted
+                    } else {
+                        LineVerdict::Rejected
+                    }
+                };
+                mark_lines(report, left, right, v(gated.left_ok), v(gated.right_ok));
+                true
+            }
+            None => {
+                // The update itself failed (numbers out of range): keep the prediction, and do
+                // not keep a relabelling that nothing confirmed.
+                report.lane_change = None;
+                mark_lines(report, left, right, LineVerdict::Rejected, LineVerdict::Rejected);
+                false
+            }
+        }
+    }
+
+    /// Each present line's innovation against `prior`, and whether it passes the gate.
+    fn gate(
+        &self,
+        prior: &Gaussian<N>,
+        left: &Option<LineObservation>,
+        right: &Option<LineObservation>,
+    ) -> Gated {
+        let one = |side, line: &Option<LineObservation>| {
+            line.and_then(|l| {
+                let m = self.line_model(side, &l);
+                ekf::innovation(prior, &m, &m.z(&l.fit)).ok()
+            })
+        };
+        let left = one(Side::Left, left);
+        let right = one(Side::Right, right);
+        let ok = |g: &Option<Innovation<N, 3>>| g.is_some_and(|g| g.d2 <= self.config.gate_chi2);
+        Gated {
+            left_ok: ok(&left),
+            right_ok: ok(&right),
+            left,
+            right,
+        }
+    }
+
+    /// If the lines that miss the current lane fit a neighbouring one, the car has changed lanes:
+    /// return that side with the relabelled prior and its gates. The hypothesis must explain every
+    /// valid line, so a lone outlier that happens to lie a lane width away needs a second line
+    /// to agree before it can move the track — unless it is the only line there is.
+    fn lane_change(
+        &self,
+        prior: &Gaussian<N>,
+        left: &Option<LineObservation>,
+        right: &Option<LineObservation>,
+    ) -> Option<(Side, Gaussian<N>, Gated)> {
+        let valid = usize::from(left.is_some()) + usize::from(right.is_some());
+        [Side::Left, Side::Right]
+            .into_iter()
+            .filter_map(|side| {
+                let (x, G) = shifted_to_neighbour(&prior.x, side);
+                let shifted = Gaussian {
+                    x,
+                    P: ekf::symmetrised(&(G * prior.P * G.transpose())),
+                };
+                let gated = self.gate(&shifted, left, right);
+                (gated.accepted() == valid).then_some((side, shifted, gated))
+            })
+            .min_by(|a, b| a.2.total_d2().total_cmp(&b.2.total_d2()))
+    }
+
+    /// Mahalanobis distance of all valid lines together (for the report only).
+    fn joint_innovation(
+        &self,
+        prior: &Gaussian<N>,
+        left: &Option<LineObservation>,
+        right: &Option<LineObservation>,
+    ) -> Option<f64> {
+        let d2 = match (left, right) {
+            (Some(l), Some(r)) => {
+                let pair = PairModel {
+                    left: self.line_model(Side::Left, l),
+                    right: self.line_model(Side::Right, r),
+                };
+                ekf::innovation(prior, &pair, &pair.z(&l.fit, &r.fit)).ok()?.d2
+            }
+            (Some(l), None) => {
+                let m = self.line_model(Side::Left, l);
+                ekf::innovation(prior, &m, &m.z(&l.fit)).ok()?.d2
+            }
+            (None, Some(r)) => {
+                let m = self.line_model(Side::Right, r);
+                ekf::innovation(prior, &m, &m.z(&r.fit)).ok()?.d2
+            }
+            (None, None) => return None,
+        };
+        Some(d2.sqrt())
+    }
+
+    /// Start a track from a plausible pair: the state straight from the fits, with a wide `P`.
+    fn try_start(
+        &mut self,
+        left: &Option<LineObservation>,
+        right: &Option<LineObservation>,
+        report: &mut FrameReport,
+    ) -> bool {
+        let (Some(l), Some(r)) = (left, right) else {
+            mark_lines(report, left, right, LineVerdict::Unused, LineVerdict::Unused);
+            return false;
+        };
+        let g = RawGeometry::from_pair(&l.fit, &r.fit, &self.scale);
+        let width_ok = (self.config.min_lane_width_m..=self.config.max_lane_width_m)
+            .contains(&g.width_m);
+        let x = State::from([g.centre_m, g.slope, g.second_derivative, 0.0, g.width_m]);
+        if !width_ok || !is_plausible(&x) {
+            mark_lines(report, left, right, LineVerdict::Unused, LineVerdict::Unused);
+            return false;
+        }
+        let i = &self.config.initial;
+        let sigma = State::from([
+            i.centre_m,
+            i.slope,
+            i.curvature_per_m,
+            i.curvature_rate_per_m2,
+            i.width_m,
+        ]);
+        self.belief = Some(Gaussian {
+            x,
+            P: model::Covariance::from_diagonal(&sigma.component_mul(&sigma)),
+        });
+        self.status = TrackStatus::Acquiring;
+        self.consecutive_accepted = 0;
+        mark_lines(report, left, right, LineVerdict::Accepted, LineVerdict::Accepted);
+        true
+    }
+
+    fn advance_state_machine(
+        &mut self,
+        accepted: bool,
+        now: f64,
+        left: &Option<LineObservation>,
+        right: &Option<LineObservation>,
+        report: &mut FrameReport,
+    ) {
+        if accepted {
+            self.last_accepted = now;
+            self.consecutive_accepted = self.consecutive_accepted.saturating_add(1);
+            self.status = match self.status {
+                TrackStatus::Acquiring | TrackStatus::Lost
+                    if self.consecutive_accepted < self.config.confirm_frames =>
+                {
+                    TrackStatus::Acquiring
+                }
+                _ => TrackStatus::Tracking,
+            };
+            return;
+        }
+        self.consecutive_accepted = 0;
+        match self.status {
+            TrackStatus::Tracking => self.status = TrackStatus::Coasting,
+            TrackStatus::Coasting if now - self.last_accepted > self.config.coast_timeout_s => {
+                self.lose();
+            }
+            TrackStatus::Acquiring if self.belief.is_some() => {
+                // An unconfirmed track that the next frame contradicts was probably started from
+                // a bad pair: drop it and start again from this frame if it can.
+                self.belief = None;
+                if self.try_start(left, right, report) {
+                    self.last_accepted = now;
+                    self.consecutive_accepted = 1;
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn lose(&mut self) {
+        self.belief = None;
+        self.status = TrackStatus::Lost;
+        self.consecutive_accepted = 0;
+    }
+
+    fn usable(&self, line: &LineObservation) -> bool {
+        let m = &self.config.measurement;
+        if line.pixels < m.min_pixels
+            || !line.residual_px.is_finite()
+            || line.residual_px < 0.0
+            || !line.fit.iter().all(|c| c.is_finite())
+        {
+            return false;
+        }
+        let w = self.scale.width_px as f64;
+        let (lo, hi) = (-MAX_OUTSIDE_WIDTHS * w, (1.0 + MAX_OUTSIDE_WIDTHS) * w);
+        model::measurement_rows(&self.scale)
+            .iter()
+            .all(|&y| (lo..=hi).contains(&line.x_at(y)))
+    }
+
+    fn line_model(&self, side: Side, line: &LineObservation) -> LineModel {
+        LineModel::new(side, &self.scale, &self.config.measurement, line)
+    }
+
+    fn output(&self, pts_s: f64, accepted: bool, report: FrameReport) -> TrackOutput {
+        let estimate = self.belief.as_ref();
+        let fits = estimate.map(|b| fits_of(&b.x, &self.scale));
+        let sigma = estimate.map(|b| b.P[(CENTRE, CENTRE)].max(0.0).sqrt());
+        let confidence = match sigma {
+            Some(s) => {
+                let r = s / CONFIDENCE_SIGMA_M;
+                (self.acceptance / (1.0 + r * r)).clamp(0.0, 1.0)
+            }
+            None => 0.0,
+        };
+        let curvature = estimate.map(|b| curvature_at_car(&b.x));
+        TrackOutput {
+            pts_s,
+            status: self.status,
+            confidence,
+            measurement_accepted: accepted,
+            innovation: report.innovation,
+            left: report.left,
+            right: report.right,
+            lane_change: report.lane_change,
+            left_fit: fits.map(|f| f.0),
+            right_fit: fits.map(|f| f.1),
+            radius_m: curvature.map(radius_of),
+            curvature_per_m: curvature,
+            offset_m: estimate.map(|b| -b.x[CENTRE]),
+            lane_width_m: estimate.map(|b| b.x[WIDTH]),
+            offset_sigma_m: sigma,
+        }
+    }
+}
+
+/// Signed radius for a signed curvature, capped at [`MAX_RADIUS_M`].
+fn radius_of(curvature: f64) -> f64 {
+    if curvature.abs() * MAX_RADIUS_M <= 1.0 {
+        MAX_RADIUS_M.copysign(curvature)
+    } else {
+        1.0 / curvature
+    }
+}
+
+fn effective_dt(dt: f64) -> f64 {
+    if dt > 0.0 {
+        dt
+    } else {
+        NOMINAL_FRAME_S
+    }
+}
+
+/// States no road produces; an update that lands on one is refused, which also keeps huge but
+/// finite inputs from pushing the state towards overflow.
+fn is_plausible(x: &State) -> bool {
+    x.iter().all(|v| v.is_finite())
+        && x[CENTRE].abs() < 20.0
+        && x[SLOPE].abs() < 2.0
+        && x[CURVATURE].abs() < 0.2
+        && x[CURVATURE_RATE].abs() < 0.1
+        && (0.5..20.0).contains(&x[WIDTH])
+}
+
+/// Per-line gating results against one prior.
+#[derive(Clone, Copy, Debug)]
+struct Gated {
+    left: Option<Innovation<N, 3>>,
+    right: Option<Innovation<N, 3>>,
+    left_ok: bool,
+    right_ok: bool,
+}
+
+impl Gated {
+    fn accepted(&self) -> usize {
+        usize::from(self.left_ok) + usize::from(self.right_ok)
+    }
+
+    fn total_d2(&self) -> f64 {
+        self.left.map_or(0.0, |g| g.d2) + self.right.map_or(0.0, |g| g.d2)
+    }
+}
+
+/// The parts of [`TrackOutput`] built while the frame is processed.
+struct FrameReport {
+    left: LineReport,
+    right: LineReport,
+    innovation: Option<f64>,
+    lane_change: Option<LaneChange>,
+}
+
+impl FrameReport {
+    fn new(
+        obs: &LaneObservation,
+        left: &Option<LineObservation>,
+        right: &Option<LineObservation>,
+    ) -> FrameReport {
+        let first = |raw: &Option<LineObservation>, valid: &Option<LineObservation>| LineReport {
+            verdict: match (raw, valid) {
+                (None, _) => LineVerdict::Absent,
+                (Some(_), None) => LineVerdict::Invalid,
+                (Some(_), Some(_)) => LineVerdict::Unused,
+            },
+            innovation: None,
+        };
+        FrameReport {
+            left: first(&obs.left, left),
+            right: first(&obs.right, right),
+            innovation: None,
+            lane_change: None,
+        }
+    }
+}
+
+/// Set the verdict of each valid line (absent and invalid ones keep theirs).
+fn mark_lines(
+    report: &mut FrameReport,
+    left: &Option<LineObservation>,
+    right: &Option<LineObservation>,
+    left_verdict: LineVerdict,
+    right_verdict: LineVerdict,
+) {
+    if left.is_some() {
+        report.left.verdict = left_verdict;
+    }
+    if right.is_some() {
+        report.right.verdict = right_verdict;
+    }
+}
+
+// The tracker runs on its own pipeline thread and its output crosses channels.
+const _: () = {
+    const fn assert_send<T: Send>() {}
+    assert_send::<Tracker>();
+    assert_send::<TrackOutput>();
+};
