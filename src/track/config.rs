@@ -14,11 +14,16 @@ use thiserror::Error;
 #[serde(deny_unknown_fields, default)]
 pub struct ProcessNoise {
     /// Direct lateral jitter of the lane centre (camera shake, pitch, bumps), m²/s.
-    /// Default `0.01`: 0.1 m after one second.
+    /// Default `1e-3`: 3 cm after one second.
     pub centre_psd: f64,
     /// Change of the lane's heading relative to the car (steering), 1/s.
     /// Default `4e-4`: a slope change of 0.02 (about 1.1°) in one second.
     pub slope_psd: f64,
+    /// How quickly the driver steers a heading error away, s: the slope decays towards zero with
+    /// this time constant (an Ornstein–Uhlenbeck process), which keeps a coasting prediction from
+    /// extrapolating a momentary swerve for seconds. Default `1.0`; large values approach a
+    /// pure random walk.
+    pub slope_time_constant_s: f64,
     /// Direct change of curvature, 1/(m²·s). Default `1e-9`: 3e-5 /m in a second.
     pub curvature_psd: f64,
     /// Change of the curvature rate (how clothoid segments join), 1/(m⁴·s).
@@ -31,8 +36,9 @@ pub struct ProcessNoise {
 impl Default for ProcessNoise {
     fn default() -> Self {
         ProcessNoise {
-            centre_psd: 0.01,
+            centre_psd: 1e-3,
             slope_psd: 4e-4,
+            slope_time_constant_s: 1.0,
             curvature_psd: 1e-9,
             curvature_rate_psd: 1e-10,
             width_psd: 1e-3,
@@ -147,7 +153,9 @@ pub enum ConfigError {
         min: f64,
         max: f64,
     },
-    #[error("invalid lane width range {min}..{max} m (expected min_lane_width_m < max_lane_width_m)")]
+    #[error(
+        "invalid lane width range {min}..{max} m (expected min_lane_width_m < max_lane_width_m)"
+    )]
     WidthRange { min: f64, max: f64 },
     #[error("invalid confirm_frames {0} (expected 1..=1000)")]
     ConfirmFrames(u32),
@@ -166,12 +174,23 @@ impl TrackerConfig {
         let i = &self.initial;
         // Ranges are generous: they exclude what breaks the maths (zero or negative variances,
         // overflow when squared), not what is merely unusual.
-        let checks: [(&'static str, f64, f64, f64); 19] = [
+        let checks: [(&'static str, f64, f64, f64); 20] = [
             ("speed_mps", self.speed_mps, 0.0, 100.0),
             ("process.centre_psd", p.centre_psd, 1e-12, 1e3),
             ("process.slope_psd", p.slope_psd, 1e-14, 1.0),
+            (
+                "process.slope_time_constant_s",
+                p.slope_time_constant_s,
+                0.1,
+                1e3,
+            ),
             ("process.curvature_psd", p.curvature_psd, 1e-20, 1e-2),
-            ("process.curvature_rate_psd", p.curvature_rate_psd, 1e-24, 1e-4),
+            (
+                "process.curvature_rate_psd",
+                p.curvature_rate_psd,
+                1e-24,
+                1e-4,
+            ),
             ("process.width_psd", p.width_psd, 1e-12, 1e2),
             ("measurement.sigma_near_px", m.sigma_near_px, 0.01, 1e3),
             ("measurement.sigma_far_px", m.sigma_far_px, 0.01, 1e3),
@@ -179,13 +198,23 @@ impl TrackerConfig {
             ("initial.centre_m", i.centre_m, 1e-4, 10.0),
             ("initial.slope", i.slope, 1e-6, 1.0),
             ("initial.curvature_per_m", i.curvature_per_m, 1e-8, 1.0),
-            ("initial.curvature_rate_per_m2", i.curvature_rate_per_m2, 1e-12, 1.0),
+            (
+                "initial.curvature_rate_per_m2",
+                i.curvature_rate_per_m2,
+                1e-12,
+                1.0,
+            ),
             ("initial.width_m", i.width_m, 1e-4, 10.0),
             ("gate_chi2", self.gate_chi2, 0.1, 1e6),
             ("coast_timeout_s", self.coast_timeout_s, 0.0, 60.0),
             ("min_lane_width_m", self.min_lane_width_m, 0.5, 20.0),
             ("max_lane_width_m", self.max_lane_width_m, 0.5, 20.0),
-            ("acceptance_time_constant_s", self.acceptance_time_constant_s, 1e-3, 60.0),
+            (
+                "acceptance_time_constant_s",
+                self.acceptance_time_constant_s,
+                1e-3,
+                60.0,
+            ),
         ];
         for (field, value, min, max) in checks {
             if !(min..=max).contains(&value) {
@@ -233,7 +262,11 @@ mod tests {
         );
         c = TrackerConfig::default();
         c.gate_chi2 = f64::NAN;
-        assert!(c.validate().unwrap_err().to_string().contains("gate_chi2 NaN"));
+        assert!(c
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("gate_chi2 NaN"));
         c = TrackerConfig::default();
         c.max_lane_width_m = 2.0;
         assert!(matches!(c.validate(), Err(ConfigError::WidthRange { .. })));
@@ -241,8 +274,8 @@ mod tests {
 
     #[test]
     fn partial_toml_keeps_defaults_and_unknown_fields_fail() {
-        let c: TrackerConfig = toml::from_str("coast_timeout_s = 1.5\n[process]\nwidth_psd = 0.01\n")
-            .unwrap();
+        let c: TrackerConfig =
+            toml::from_str("coast_timeout_s = 1.5\n[process]\nwidth_psd = 0.01\n").unwrap();
         assert_eq!(c.coast_timeout_s, 1.5);
         assert_eq!(c.process.width_psd, 0.01);
         assert_eq!(c.process.slope_psd, ProcessNoise::default().slope_psd);

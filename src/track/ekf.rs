@@ -118,13 +118,7 @@ pub fn innovation<const N: usize, const M: usize>(
     if !d2.is_finite() || !all_finite(S_inv.as_slice()) {
         return Err(EkfError::NonFiniteMeasurement);
     }
-    Ok(Innovation {
-        y,
-        H,
-        R,
-        S_inv,
-        d2,
-    })
+    Ok(Innovation { y, H, R, S_inv, d2 })
 }
 
 /// Fold an innovation into the prior it was computed from.
@@ -164,16 +158,10 @@ mod tests {
 
     impl TransitionModel<2> for ConstantVelocity {
         fn F(&self, dt: f64) -> Matrix2<f64> {
-            Matrix2::new(
-                1.0, dt,
-                0.0, 1.0,
-            )
+            Matrix2::new(1.0, dt, 0.0, 1.0)
         }
         fn Q(&self, dt: f64) -> Matrix2<f64> {
-            Matrix2::new(
-                dt.powi(3) / 3.0, dt.powi(2) / 2.0,
-                dt.powi(2) / 2.0, dt,
-            )
+            Matrix2::new(dt.powi(3) / 3.0, dt.powi(2) / 2.0, dt.powi(2) / 2.0, dt)
         }
     }
 

@@ -107,20 +107,21 @@ pub fn shifted_to_neighbour(x: &State, side: Side) -> (State, Covariance) {
 /// The road changes smoothly: a lane whose geometry relative to the car is steady except for the
 /// car's own drift and the road's curvature changing along its length.
 ///
-/// With `d = v·dt` metres travelled,
+/// With `d = v·dt` metres travelled, `τ` the slope time constant and `e = exp(−dt/τ)`,
 ///
 /// ```text
-///       ⎡ 1  d  0  0  0 ⎤   centre    += slope · d          (heading error makes the car drift)
-///       ⎢ 0  1  0  0  0 ⎥   slope       random walk         (the driver corrects it)
-///   F = ⎢ 0  0  1  d  0 ⎥   curvature += curvature_rate · d (a clothoid road)
-///       ⎢ 0  0  0  1  0 ⎥   curvature_rate random walk
-///       ⎣ 0  0  0  0  1 ⎦   width       random walk
+///       ⎡ 1  vτ(1−e)  0  0  0 ⎤   centre    += ∫ slope · v dt   (heading error makes the car drift)
+///       ⎢ 0  e        0  0  0 ⎥   slope     decays towards 0   (the driver steers it away)
+///   F = ⎢ 0  0        1  d  0 ⎥   curvature += curvature_rate · d (a clothoid road)
+///       ⎢ 0  0        0  1  0 ⎥   curvature_rate random walk
+///       ⎣ 0  0        0  0  1 ⎦   width       random walk
 /// ```
 ///
 /// The curvature does *not* feed the centre and slope: the car yaws to follow the road, so the
-/// bend stays ahead of it. `Q` is the discretisation of white noise of spectral density `q` on the
-/// derivative of each random-walk variable; for a pair (integrated, driving) it is
-/// `q · [[d²dt/3, d·dt/2], [d·dt/2, dt]]`, otherwise `q · dt`.
+/// bend stays ahead of it. `Q` is the exact discretisation of white noise of spectral density `q`
+/// on the derivative of slope, curvature rate and width (plus a small direct term on centre and
+/// curvature). For the curvature pair it is `q · [[d²dt/3, d·dt/2], [d·dt/2, dt]]`; for the
+/// centre/slope pair, the Ornstein–Uhlenbeck version of the same, in [`slope_pair_noise`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LaneTransition {
     pub speed_mps: f64,
@@ -130,13 +131,18 @@ pub struct LaneTransition {
 impl TransitionModel<N> for LaneTransition {
     #[rustfmt::skip]
     fn F(&self, dt: f64) -> Covariance {
-        let d = self.speed_mps * dt;
+        let v = self.speed_mps;
+        let d = v * dt;
+        let tau = self.noise.slope_time_constant_s;
+        let one_minus_e = -(-dt / tau).exp_m1();
+        let e = 1.0 - one_minus_e;
+        let drift = v * tau * one_minus_e;
         Matrix5::new(
-            1.0, d,   0.0, 0.0, 0.0,
-            0.0, 1.0, 0.0, 0.0, 0.0,
-            0.0, 0.0, 1.0, d,   0.0,
-            0.0, 0.0, 0.0, 1.0, 0.0,
-            0.0, 0.0, 0.0, 0.0, 1.0,
+            1.0, drift, 0.0, 0.0, 0.0,
+            0.0, e,     0.0, 0.0, 0.0,
+            0.0, 0.0,   1.0, d,   0.0,
+            0.0, 0.0,   0.0, 1.0, 0.0,
+            0.0, 0.0,   0.0, 0.0, 1.0,
         )
     }
 
@@ -144,18 +150,45 @@ impl TransitionModel<N> for LaneTransition {
     fn Q(&self, dt: f64) -> Covariance {
         let d = self.speed_mps * dt;
         let q = &self.noise;
-        let (qc, qt, qk, qr, qw) =
-            (q.centre_psd, q.slope_psd, q.curvature_psd, q.curvature_rate_psd, q.width_psd);
+        let (qc, qk, qr, qw) = (q.centre_psd, q.curvature_psd, q.curvature_rate_psd, q.width_psd);
+        let [cc, ct, tt] = slope_pair_noise(q.slope_psd, self.speed_mps, q.slope_time_constant_s, dt);
         let a = d * d * dt / 3.0;
         let b = d * dt / 2.0;
         Matrix5::new(
-            qc * dt + qt * a, qt * b,  0.0,              0.0,     0.0,
-            qt * b,           qt * dt, 0.0,              0.0,     0.0,
-            0.0,              0.0,     qk * dt + qr * a, qr * b,  0.0,
-            0.0,              0.0,     qr * b,           qr * dt, 0.0,
-            0.0,              0.0,     0.0,              0.0,     qw * dt,
+            qc * dt + cc, ct,  0.0,              0.0,     0.0,
+            ct,           tt,  0.0,              0.0,     0.0,
+            0.0,          0.0, qk * dt + qr * a, qr * b,  0.0,
+            0.0,          0.0, qr * b,           qr * dt, 0.0,
+            0.0,          0.0, 0.0,              0.0,     qw * dt,
         )
     }
+}
+
+/// `[Q_cc, Q_ct, Q_tt]` of the centre/slope pair for white noise of density `q` on the slope,
+/// which decays with time constant `tau` and drives the centre at speed `v`:
+///
+/// ```text
+/// Q_tt = q τ/2 (1 − e²)
+/// Q_ct = q v τ²/2 (1 − e)²
+/// Q_cc = q v² τ³ g(dt/τ),   g(u) = u − 2(1 − e^{−u}) + (1 − e^{−2u})/2
+/// ```
+///
+/// `g` cancels catastrophically for small `u` (it is `u³/3 − u⁴/4 + …`), so there its series is
+/// used; without that, `Q` loses positive definiteness for long time constants.
+pub fn slope_pair_noise(q: f64, v: f64, tau: f64, dt: f64) -> [f64; 3] {
+    let u = dt / tau;
+    let one_minus_e = -(-u).exp_m1();
+    let one_minus_e2 = -(-2.0 * u).exp_m1();
+    let g = if u < 1e-2 {
+        u * u * u * (1.0 / 3.0 + u * (-1.0 / 4.0 + u * (7.0 / 60.0)))
+    } else {
+        u - 2.0 * one_minus_e + 0.5 * one_minus_e2
+    };
+    [
+        q * v * v * tau * tau * tau * g,
+        q * v * tau * tau / 2.0 * one_minus_e * one_minus_e,
+        q * tau / 2.0 * one_minus_e2,
+    ]
 }
 
 /// One boundary's parabola, sampled at the three [`measurement_rows`], in bird's-eye pixels:
@@ -389,6 +422,24 @@ mod tests {
         up[WIDTH] += eps;
         let d = (shifted_to_neighbour(&up, Side::Right).0[CENTRE] - shifted[CENTRE]) / eps;
         assert!((d - G[(CENTRE, WIDTH)]).abs() < 1e-6);
+    }
+
+    #[test]
+    fn slope_noise_series_and_closed_form_agree_where_they_meet() {
+        // At the switch-over the series must match the closed form it replaces.
+        let (tau, u) = (2.0f64, 0.99e-2f64);
+        let e1 = -(-u).exp_m1();
+        let e2 = -(-2.0 * u).exp_m1();
+        let closed = tau * tau * tau * (u - 2.0 * e1 + 0.5 * e2);
+        let series = slope_pair_noise(1.0, 1.0, tau, u * tau)[0];
+        assert!((closed - series).abs() < 1e-6 * series, "{closed} {series}");
+        // Long time constant: the pair tends to the integrated random walk q·[d²dt/3, d·dt/2, dt].
+        let dt = 0.04;
+        let [cc, ct, tt] = slope_pair_noise(1.0, 25.0, 1e3, dt);
+        let d = 25.0 * dt;
+        assert!((cc - d * d * dt / 3.0).abs() < 1e-3 * cc);
+        assert!((ct - d * dt / 2.0).abs() < 1e-3 * ct);
+        assert!((tt - dt).abs() < 1e-3 * tt);
     }
 
     #[test]

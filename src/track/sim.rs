@@ -134,11 +134,16 @@ fn road_curvature(mean: f64, s: f64) -> (f64, f64) {
 /// The car's lateral position relative to the centre of the lane it started in, metres right.
 fn lateral(scenario: &Scenario, width: f64, t: f64) -> f64 {
     use std::f64::consts::TAU;
-    let drift = scenario.drift_m * (0.75 * (TAU * t / 7.0).sin() + 0.25 * (TAU * t / 2.3 + 0.5).sin());
-    let change = scenario.lane_change.map_or(0.0, |(start, duration, lanes)| {
-        let u = ((t - start) / duration).clamp(0.0, 1.0);
-        lanes * width * u * u * (3.0 - 2.0 * u)
-    });
+    // Two weaves, 9 s and 4.1 s: at ±0.3 m the lateral acceleration peaks near 0.3 m/s², a
+    // restless but ordinary highway driver.
+    let drift =
+        scenario.drift_m * (0.7 * (TAU * t / 9.0).sin() + 0.3 * (TAU * t / 4.1 + 0.5).sin());
+    let change = scenario
+        .lane_change
+        .map_or(0.0, |(start, duration, lanes)| {
+            let u = ((t - start) / duration).clamp(0.0, 1.0);
+            lanes * width * u * u * (3.0 - 2.0 * u)
+        });
     drift + change
 }
 
@@ -192,7 +197,10 @@ fn true_fit(x: &State, scale: &BirdsEyeScale, sign: f64) -> [f64; 3] {
         ata += row * row.transpose();
         atb += row * col;
     }
-    let p = ata.lu().solve(&atb).unwrap_or_else(nalgebra::Vector3::zeros);
+    let p = ata
+        .lu()
+        .solve(&atb)
+        .unwrap_or_else(nalgebra::Vector3::zeros);
     // Back from u = (y − y_mid)/y_scale to y by sampling the fit at three rows.
     let ys = [0.0, y_mid, scale.bottom_row()];
     let xs = ys.map(|y| {
@@ -202,7 +210,12 @@ fn true_fit(x: &State, scale: &BirdsEyeScale, sign: f64) -> [f64; 3] {
     fit_through(ys, xs)
 }
 
-fn noisy_line(rng: &mut Rng, scale: &BirdsEyeScale, fit: &[f64; 3], sc: &Scenario) -> LineObservation {
+fn noisy_line(
+    rng: &mut Rng,
+    scale: &BirdsEyeScale,
+    fit: &[f64; 3],
+    sc: &Scenario,
+) -> LineObservation {
     let ys = [scale.bottom_row(), 0.5 * scale.bottom_row(), 0.0];
     let xs = [0, 1, 2].map(|i| {
         let y = ys[i];
@@ -219,7 +232,11 @@ fn noisy_line(rng: &mut Rng, scale: &BirdsEyeScale, fit: &[f64; 3], sc: &Scenari
 fn garbage_line(rng: &mut Rng, scale: &BirdsEyeScale) -> LineObservation {
     let w = scale.width_px as f64;
     let h = scale.bottom_row();
-    let xs = [rng.uniform() * w, rng.uniform() * w, (rng.uniform() * 2.0 - 0.5) * w];
+    let xs = [
+        rng.uniform() * w,
+        rng.uniform() * w,
+        (rng.uniform() * 2.0 - 0.5) * w,
+    ];
     LineObservation {
         fit: fit_through([h, 0.5 * h, 0.0], xs),
         pixels: 500 + (rng.uniform() * 4000.0) as usize,
@@ -269,7 +286,10 @@ mod tests {
         for t in [0.0, 3.3, 11.0] {
             let truth = truth_at(&sc, &scale, t);
             let g = RawGeometry::from_pair(&truth.fits.0, &truth.fits.1, &scale);
-            assert!((g.offset_m() - truth.offset_m).abs() < 0.01, "{g:?} {truth:?}");
+            assert!(
+                (g.offset_m() - truth.offset_m).abs() < 0.01,
+                "{g:?} {truth:?}"
+            );
             assert!((g.width_m - truth.state[WIDTH]).abs() < 0.01);
             // A parabola over 30 m cannot follow a clothoid exactly; 1e-4 /m is a 10 % radius
             // error at 1 km, well below the noise the tracker must remove.

@@ -48,7 +48,9 @@ fn errors(frames: &[SimFrame], out: &[TrackOutput], warmup: usize) -> Errors {
     Errors {
         raw_offset: rms(pairs.iter().map(|(t, r, _, _)| r.offset_m() - t.offset_m)),
         filtered_offset: rms(pairs.iter().map(|(t, _, o, _)| o - t.offset_m)),
-        raw_curvature: rms(pairs.iter().map(|(t, r, _, _)| r.curvature_per_m() - t.curvature_per_m)),
+        raw_curvature: rms(pairs
+            .iter()
+            .map(|(t, r, _, _)| r.curvature_per_m() - t.curvature_per_m)),
         filtered_curvature: rms(pairs.iter().map(|(t, _, _, k)| k - t.curvature_per_m)),
     }
 }
@@ -69,8 +71,14 @@ fn filtered_offset_and_curvature_beat_raw_measurements_by_two() {
     );
     assert!(e.filtered_offset * 2.0 <= e.raw_offset);
     assert!(e.filtered_curvature * 2.0 <= e.raw_curvature);
-    let tracking = out.iter().filter(|o| o.status == TrackStatus::Tracking).count();
-    assert!(tracking > frames.len() - 30, "tracking on {tracking} frames");
+    let tracking = out
+        .iter()
+        .filter(|o| o.status == TrackStatus::Tracking)
+        .count();
+    assert!(
+        tracking > frames.len() - 30,
+        "tracking on {tracking} frames"
+    );
 }
 
 #[test]
@@ -168,27 +176,37 @@ fn one_bad_line_does_not_take_the_good_one_with_it() {
 
 #[test]
 fn coasting_through_a_one_second_dropout_stays_within_twenty_centimetres() {
-    let gap = 400..425; // 25 frames = 1 s at 25 fps
-    let frames = generate(
-        &Scenario {
-            dropouts: vec![gap.clone()],
-            ..Scenario::default()
-        },
-        &BirdsEyeScale::UDACITY,
-    );
-    let (_, out) = run(&frames);
-    let mut worst = 0.0f64;
-    for (f, o) in frames.iter().zip(&out).skip(gap.start).take(gap.len()) {
-        assert_eq!(o.status, TrackStatus::Coasting, "frame {}", f.index);
-        assert!(o.innovation.is_none());
-        worst = worst.max((o.offset_m.unwrap() - f.truth.offset_m).abs());
+    // The same 1 s gap (25 frames at 25 fps) placed at many points of the drive, so that it
+    // falls on straight and curved road, on the car drifting out and turning back.
+    let mut worst_all = 0.0f64;
+    for start in (100..700).step_by(37) {
+        let gap = start..start + 25;
+        let frames = generate(
+            &Scenario {
+                dropouts: vec![gap.clone()],
+                ..Scenario::default()
+            },
+            &BirdsEyeScale::UDACITY,
+        );
+        let (_, out) = run(&frames);
+        let mut worst = 0.0f64;
+        for (f, o) in frames.iter().zip(&out).skip(gap.start).take(gap.len()) {
+            assert_eq!(o.status, TrackStatus::Coasting, "frame {}", f.index);
+            assert!(o.innovation.is_none());
+            worst = worst.max((o.offset_m.unwrap() - f.truth.offset_m).abs());
+        }
+        assert!(worst <= 0.2, "gap {gap:?}: worst offset error {worst}");
+        worst_all = worst_all.max(worst);
+        // Confidence falls while coasting and recovers after.
+        assert!(out[gap.end - 1].confidence < 0.5 * out[gap.start - 1].confidence);
+        assert_eq!(out[gap.end].status, TrackStatus::Tracking);
+        assert!(
+            out[gap.end + 25].confidence > 0.8,
+            "{}",
+            out[gap.end + 25].confidence
+        );
     }
-    eprintln!("1 s dropout: worst coasting offset error {worst:.3} m");
-    assert!(worst <= 0.2);
-    // Confidence falls while coasting and recovers after.
-    assert!(out[gap.end - 1].confidence < 0.5 * out[gap.start - 1].confidence);
-    assert_eq!(out[gap.end].status, TrackStatus::Tracking);
-    assert!(out[gap.end + 25].confidence > 0.8);
+    eprintln!("1 s dropouts at 17 places: worst coasting offset error {worst_all:.3} m");
 }
 
 #[test]
@@ -236,9 +254,15 @@ fn long_dropout_goes_lost_then_reacquires() {
         }
         statuses.push(o.status);
     }
-    let lost_at = statuses.iter().position(|s| *s == TrackStatus::Lost).unwrap();
+    let lost_at = statuses
+        .iter()
+        .position(|s| *s == TrackStatus::Lost)
+        .unwrap();
     // Lost once 2 s have passed without an accepted line (50 frames into the gap).
-    assert!((gap.start + 49..=gap.start + 52).contains(&lost_at), "lost at {lost_at}");
+    assert!(
+        (gap.start + 49..=gap.start + 52).contains(&lost_at),
+        "lost at {lost_at}"
+    );
     assert!(statuses[gap.start..lost_at]
         .iter()
         .all(|s| *s == TrackStatus::Coasting));
@@ -359,8 +383,14 @@ fn output_serialises_with_lowercase_status() {
 fn assert_spd(P: &nalgebra::SMatrix<f64, N, N>, step: usize) {
     let scale = P.amax();
     assert!(P.iter().all(|v| v.is_finite()), "step {step}: {P}");
-    assert!((P - P.transpose()).amax() <= 1e-12 * scale, "step {step}: not symmetric {P}");
-    assert!(P.cholesky().is_some(), "step {step}: not positive definite {P}");
+    assert!(
+        (P - P.transpose()).amax() <= 1e-12 * scale,
+        "step {step}: not symmetric {P}"
+    );
+    assert!(
+        P.cholesky().is_some(),
+        "step {step}: not positive definite {P}"
+    );
     let min_eig = P.symmetric_eigenvalues().min();
     assert!(min_eig > 0.0, "step {step}: eigenvalue {min_eig}");
 }
@@ -499,5 +529,44 @@ proptest! {
         let o = t.step(frames[19].pts_s, &obs);
         prop_assert_eq!(o.left.verdict, LineVerdict::Invalid);
         prop_assert_eq!(o.right.verdict, LineVerdict::Accepted);
+    }
+}
+
+#[test]
+#[ignore = "tuning aid: prints worst coasting errors for a range of slope time constants"]
+fn scan_coasting_error() {
+    for tau in [0.5, 1.0, 2.0, 4.0, 1000.0] {
+        let mut worst_all = 0.0f64;
+        let mut sum = 0.0;
+        let mut n = 0;
+        let mut offset_ratio = f64::INFINITY;
+        for seed in 1..4 {
+            for start in (100..700).step_by(37) {
+                let frames = generate(
+                    &Scenario {
+                        seed,
+                        dropouts: vec![start..start + 25],
+                        ..Scenario::default()
+                    },
+                    &BirdsEyeScale::UDACITY,
+                );
+                let mut config = TrackerConfig::default();
+                config.process.slope_time_constant_s = tau;
+                let mut t = Tracker::new(config, BirdsEyeScale::UDACITY).unwrap();
+                let out: Vec<_> = frames.iter().map(|f| t.step(f.pts_s, &f.obs)).collect();
+                let worst = (start..start + 25)
+                    .map(|i| (out[i].offset_m.unwrap() - frames[i].truth.offset_m).abs())
+                    .fold(0.0, f64::max);
+                worst_all = worst_all.max(worst);
+                sum += worst;
+                n += 1;
+                let e = errors(&frames, &out, 25);
+                offset_ratio = offset_ratio.min(e.raw_offset / e.filtered_offset);
+            }
+        }
+        eprintln!(
+            "tau {tau}: worst {worst_all:.3} mean worst {:.3} min offset ratio {offset_ratio:.2}",
+            sum / n as f64
+        );
     }
 }

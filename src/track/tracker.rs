@@ -230,7 +230,8 @@ impl Tracker {
             Some(prior) => self.correct(prior, &left, &right, &mut report),
             None => false,
         };
-        let accepted = accepted || (self.belief.is_none() && self.try_start(&left, &right, &mut report));
+        let accepted =
+            accepted || (self.belief.is_none() && self.try_start(&left, &right, &mut report));
 
         self.advance_state_machine(accepted, now, &left, &right, &mut report);
 
@@ -290,7 +291,13 @@ impl Tracker {
                     .and_then(|inn| ekf::update(&prior, &inn))
             }
             (None, None) => {
-                mark_lines(report, left, right, LineVerdict::Rejected, LineVerdict::Rejected);
+                mark_lines(
+                    report,
+                    left,
+                    right,
+                    LineVerdict::Rejected,
+                    LineVerdict::Rejected,
+                );
                 self.belief = Some(prior);
                 return false;
             }
@@ -312,7 +319,13 @@ impl Tracker {
                 // The update itself failed (numbers out of range): keep the prediction, and do
                 // not keep a relabelling that nothing confirmed.
                 report.lane_change = None;
-                mark_lines(report, left, right, LineVerdict::Rejected, LineVerdict::Rejected);
+                mark_lines(
+                    report,
+                    left,
+                    right,
+                    LineVerdict::Rejected,
+                    LineVerdict::Rejected,
+                );
                 false
             }
         }
@@ -380,7 +393,9 @@ impl Tracker {
                     left: self.line_model(Side::Left, l),
                     right: self.line_model(Side::Right, r),
                 };
-                ekf::innovation(prior, &pair, &pair.z(&l.fit, &r.fit)).ok()?.d2
+                ekf::innovation(prior, &pair, &pair.z(&l.fit, &r.fit))
+                    .ok()?
+                    .d2
             }
             (Some(l), None) => {
                 let m = self.line_model(Side::Left, l);
@@ -403,15 +418,27 @@ impl Tracker {
         report: &mut FrameReport,
     ) -> bool {
         let (Some(l), Some(r)) = (left, right) else {
-            mark_lines(report, left, right, LineVerdict::Unused, LineVerdict::Unused);
+            mark_lines(
+                report,
+                left,
+                right,
+                LineVerdict::Unused,
+                LineVerdict::Unused,
+            );
             return false;
         };
         let g = RawGeometry::from_pair(&l.fit, &r.fit, &self.scale);
-        let width_ok = (self.config.min_lane_width_m..=self.config.max_lane_width_m)
-            .contains(&g.width_m);
+        let width_ok =
+            (self.config.min_lane_width_m..=self.config.max_lane_width_m).contains(&g.width_m);
         let x = State::from([g.centre_m, g.slope, g.second_derivative, 0.0, g.width_m]);
         if !width_ok || !is_plausible(&x) {
-            mark_lines(report, left, right, LineVerdict::Unused, LineVerdict::Unused);
+            mark_lines(
+                report,
+                left,
+                right,
+                LineVerdict::Unused,
+                LineVerdict::Unused,
+            );
             return false;
         }
         let i = &self.config.initial;
@@ -428,7 +455,13 @@ impl Tracker {
         });
         self.status = TrackStatus::Acquiring;
         self.consecutive_accepted = 0;
-        mark_lines(report, left, right, LineVerdict::Accepted, LineVerdict::Accepted);
+        mark_lines(
+            report,
+            left,
+            right,
+            LineVerdict::Accepted,
+            LineVerdict::Accepted,
+        );
         true
     }
 
