@@ -542,10 +542,11 @@ fn scan_coasting_error() {
         let mut offset_ratio = f64::INFINITY;
         for seed in 1..4 {
             for start in (100..700).step_by(37) {
+                let gap = start..start + 25;
                 let frames = generate(
                     &Scenario {
                         seed,
-                        dropouts: vec![start..start + 25],
+                        dropouts: vec![gap],
                         ..Scenario::default()
                     },
                     &BirdsEyeScale::UDACITY,
