@@ -24,10 +24,12 @@
 //!
 //! # The filter
 //!
-//! * `F`, `Q` — [`model::LaneTransition`]: the car drifts laterally by `slope · v·dt`, the
-//!   curvature changes by `curvature_rate · v·dt`; slope, curvature rate and width are random
-//!   walks. `v` is [`TrackerConfig::speed_mps`] and `dt` the real interval between timestamps.
-//!   `Q` is white noise on the derivatives, spectral densities in [`ProcessNoise`].
+//! * `F`, `Q` — [`model::LaneTransition`]: the car drifts laterally by the slope times the
+//!   distance travelled `v·dt`; the slope decays towards zero (the driver corrects a heading
+//!   error, an Ornstein–Uhlenbeck process with [`ProcessNoise::slope_time_constant_s`]); the
+//!   curvature changes by `curvature_rate · v·dt`; curvature rate and width are random walks.
+//!   `v` is [`TrackerConfig::speed_mps`] and `dt` the real interval between timestamps. `Q` is
+//!   the exact discretisation of white noise on the derivatives, densities in [`ProcessNoise`].
 //! * `H`, `R` — [`model::LineModel`]: a measurement is one line's parabola sampled at three
 //!   bird's-eye rows (car, middle, far end), in pixels. The boundary lies `w/2 · √(1 + x_c'(s)²)`
 //!   across from the centre along a row, so `h` is non-linear and `H = ∂h/∂x` is evaluated at the

@@ -276,38 +276,44 @@ fn long_dropout_goes_lost_then_reacquires() {
 
 #[test]
 fn lane_change_is_relabelled_not_lost() {
-    let frames = generate(
-        &Scenario {
-            lane_change: Some((8.0, 4.0, 1.0)),
-            single_line_loss: 0.0,
-            ..Scenario::default()
-        },
-        &BirdsEyeScale::UDACITY,
-    );
-    let (_, out) = run(&frames);
-    let changes: Vec<_> = out
-        .iter()
-        .enumerate()
-        .filter_map(|(i, o)| o.lane_change.map(|c| (i, c)))
-        .collect();
-    let crossing = frames
-        .windows(2)
-        .position(|w| w[1].truth.lane != w[0].truth.lane)
-        .unwrap()
-        + 1;
-    eprintln!("lane change at frame {crossing}, tracker reported {changes:?}");
-    assert_eq!(changes.len(), 1);
-    assert_eq!(changes[0].1, LaneChange::Right);
-    assert!(changes[0].0.abs_diff(crossing) <= 1);
-    for (f, o) in frames.iter().zip(&out).skip(50) {
-        assert!(o.status == TrackStatus::Tracking || o.status == TrackStatus::Coasting);
-        assert!(
-            (o.offset_m.unwrap() - f.truth.offset_m).abs() < 0.2,
-            "frame {}: {:?} vs {}",
-            f.index,
-            o.offset_m,
-            f.truth.offset_m
+    for (lanes, expected) in [(1.0, LaneChange::Right), (-1.0, LaneChange::Left)] {
+        let frames = generate(
+            &Scenario {
+                lane_change: Some((8.0, 4.0, lanes)),
+                single_line_loss: 0.0,
+                ..Scenario::default()
+            },
+            &BirdsEyeScale::UDACITY,
         );
+        let (_, out) = run(&frames);
+        let changes: Vec<_> = out
+            .iter()
+            .enumerate()
+            .filter_map(|(i, o)| o.lane_change.map(|c| (i, c)))
+            .collect();
+        let crossing = frames
+            .windows(2)
+            .position(|w| w[1].truth.lane != w[0].truth.lane)
+            .unwrap()
+            + 1;
+        eprintln!("lane change at frame {crossing}, tracker reported {changes:?}");
+        assert_eq!(changes.len(), 1);
+        assert_eq!(changes[0].1, expected);
+        assert!(changes[0].0.abs_diff(crossing) <= 1);
+        let mut worst = 0.0f64;
+        for (f, o) in frames.iter().zip(&out).skip(50) {
+            assert!(o.status == TrackStatus::Tracking || o.status == TrackStatus::Coasting);
+            let err = (o.offset_m.unwrap() - f.truth.offset_m).abs();
+            assert!(
+                err < 0.2,
+                "frame {}: {:?} vs {}",
+                f.index,
+                o.offset_m,
+                f.truth.offset_m
+            );
+            worst = worst.max(err);
+        }
+        eprintln!("lane change {expected:?}: worst offset error {worst:.3} m");
     }
 }
 

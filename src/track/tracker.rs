@@ -79,7 +79,9 @@ pub struct TrackOutput {
     pub confidence: f64,
     /// At least one line was accepted this frame.
     pub measurement_accepted: bool,
-    /// Mahalanobis distance `√(yᵀS⁻¹y)` of all valid lines together from the prediction.
+    /// Mahalanobis distance `√(yᵀS⁻¹y)` of all valid lines together from the prediction
+    /// (relabelled, on a lane-change frame); `None` when there was no prediction or no valid line.
+    /// Its square is chi-square with 3 (one line) or 6 (two) degrees of freedom.
     pub innovation: Option<f64>,
     pub left: LineReport,
     pub right: LineReport,
