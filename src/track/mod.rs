@@ -56,6 +56,28 @@
 //! line, when estimates become `None` and [`Tracker::wants_full_search`] is true until a plausible
 //! pair starts a new track. While a track exists, [`Tracker::search_seed`] predicts the fits for
 //! the next frame's narrow search.
+//!
+//! # Per frame
+//!
+//! ```
+//! use lanetrack::track::{BirdsEyeScale, LaneObservation, LineObservation, Tracker, TrackerConfig};
+//!
+//! let scale = BirdsEyeScale::UDACITY; // 640x720, 3.7 m ≈ 600 px, 30 m ahead
+//! let mut tracker = Tracker::new(TrackerConfig::default(), scale)?;
+//! for (i, pts_s) in [0.0, 0.04, 0.08].into_iter().enumerate() {
+//!     // Before lane finding: a band to search around, or `None` for a full search.
+//!     let _seed: Option<([f64; 3], [f64; 3])> = tracker.search_seed(pts_s);
+//!     let line = |c| LineObservation { fit: [0.0, 0.0, c], pixels: 4000, residual_px: 2.0 };
+//!     let obs = LaneObservation { left: Some(line(20.0)), right: Some(line(620.0)) };
+//!     let out = tracker.step(pts_s, &obs);
+//!     assert!(out.measurement_accepted);
+//!     assert!(out.offset_m.unwrap().abs() < 1e-9);
+//!     if i == 2 {
+//!         assert_eq!(out.status, lanetrack::track::TrackStatus::Tracking);
+//!     }
+//! }
+//! # Ok::<(), lanetrack::track::TrackerError>(())
+//! ```
 
 pub mod config;
 pub mod ekf;

@@ -577,3 +577,35 @@ fn scan_coasting_error() {
         );
     }
 }
+
+#[test]
+fn an_unconfirmed_track_that_is_contradicted_restarts_from_the_new_pair() {
+    let frames = generate(
+        &Scenario {
+            single_line_loss: 0.0,
+            ..Scenario::default()
+        },
+        &BirdsEyeScale::UDACITY,
+    );
+    let mut t = tracker();
+    // A first pair 1.5 m off to the left: plausible on its own, contradicted by what follows.
+    let mut first = frames[0].obs;
+    for line in [&mut first.left, &mut first.right] {
+        line.as_mut().unwrap().fit[2] -= 1.5 / BirdsEyeScale::UDACITY.xm_per_px;
+    }
+    let o = t.step(0.0, &first);
+    assert_eq!(o.status, TrackStatus::Acquiring);
+    let o = t.step(frames[1].pts_s, &frames[1].obs);
+    assert_eq!(o.status, TrackStatus::Acquiring);
+    // Outside the gate of the first track, yet used: to start the second.
+    let gate = TrackerConfig::default().gate_chi2.sqrt();
+    assert!(o.left.innovation.unwrap() > gate && o.right.innovation.unwrap() > gate);
+    assert!(o.measurement_accepted);
+    assert_eq!(o.left.verdict, LineVerdict::Accepted);
+    assert!((o.offset_m.unwrap() - frames[1].truth.offset_m).abs() < 0.05);
+    let out: Vec<_> = frames[2..6]
+        .iter()
+        .map(|f| t.step(f.pts_s, &f.obs))
+        .collect();
+    assert_eq!(out[1].status, TrackStatus::Tracking);
+}

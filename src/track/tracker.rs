@@ -235,7 +235,7 @@ impl Tracker {
         let accepted =
             accepted || (self.belief.is_none() && self.try_start(&left, &right, &mut report));
 
-        self.advance_state_machine(accepted, now, &left, &right, &mut report);
+        let accepted = self.advance_state_machine(accepted, now, &left, &right, &mut report);
 
         let alpha = 1.0 - (-effective_dt(dt) / self.config.acceptance_time_constant_s).exp();
         self.acceptance += alpha * (f64::from(u8::from(accepted)) - self.acceptance);
@@ -467,6 +467,8 @@ impl Tracker {
         true
     }
 
+    /// Move between states after this frame's measurement; returns whether the frame's lines
+    /// ended up used (an unconfirmed track may be restarted from a frame that rejected it).
     fn advance_state_machine(
         &mut self,
         accepted: bool,
@@ -474,7 +476,7 @@ impl Tracker {
         left: &Option<LineObservation>,
         right: &Option<LineObservation>,
         report: &mut FrameReport,
-    ) {
+    ) -> bool {
         if accepted {
             self.last_accepted = now;
             self.consecutive_accepted = self.consecutive_accepted.saturating_add(1);
@@ -486,7 +488,7 @@ impl Tracker {
                 }
                 _ => TrackStatus::Tracking,
             };
-            return;
+            return true;
         }
         self.consecutive_accepted = 0;
         match self.status {
@@ -501,10 +503,12 @@ impl Tracker {
                 if self.try_start(left, right, report) {
                     self.last_accepted = now;
                     self.consecutive_accepted = 1;
+                    return true;
                 }
             }
             _ => {}
         }
+        false
     }
 
     fn lose(&mut self) {
