@@ -407,6 +407,25 @@ mod tests {
     }
 
     #[test]
+    fn measurement_noise_grows_with_distance_residual_and_few_pixels() {
+        let scale = BirdsEyeScale::UDACITY;
+        let noise = TrackerConfig::default().measurement;
+        let line = |pixels, residual_px| LineObservation {
+            fit: [0.0; 3],
+            pixels,
+            residual_px,
+        };
+        let good = LineModel::new(Side::Left, &scale, &noise, &line(5000, 1.0)).variances;
+        assert!(good[0] < good[1] && good[1] < good[2], "{good:?}");
+        let rough = LineModel::new(Side::Left, &scale, &noise, &line(5000, 8.0)).variances;
+        let sparse = LineModel::new(Side::Left, &scale, &noise, &line(200, 1.0)).variances;
+        for i in 0..3 {
+            assert!(rough[i] > good[i]);
+            assert!((sparse[i] / good[i] - 10.0).abs() < 1e-9);
+        }
+    }
+
+    #[test]
     fn lane_change_shift_moves_centre_onto_neighbour() {
         let x = curved_state();
         let (shifted, G) = shifted_to_neighbour(&x, Side::Right);

@@ -609,3 +609,35 @@ fn an_unconfirmed_track_that_is_contradicted_restarts_from_the_new_pair() {
         .collect();
     assert_eq!(out[1].status, TrackStatus::Tracking);
 }
+
+#[test]
+fn variable_frame_rate_still_filters() {
+    // Drop frames at random so intervals vary from 40 ms to a few hundred: dt comes from pts.
+    let frames = generate(&Scenario::default(), &BirdsEyeScale::UDACITY);
+    let mut rng = Rng::new(7);
+    let kept: Vec<SimFrame> = frames.into_iter().filter(|_| rng.uniform() > 0.4).collect();
+    let (_, out) = run(&kept);
+    let e = errors(&kept, &out, 25);
+    eprintln!(
+        "VFR: offset RMS raw {:.4} filtered {:.4}; curvature raw {:.2e} filtered {:.2e}",
+        e.raw_offset, e.filtered_offset, e.raw_curvature, e.filtered_curvature
+    );
+    assert!(e.filtered_offset * 1.5 <= e.raw_offset);
+    assert!(e.filtered_curvature * 2.0 <= e.raw_curvature);
+}
+
+#[test]
+fn a_wrong_speed_assumption_costs_little() {
+    // The tracker assumes 25 m/s; the car does 33 m/s (120 km/h).
+    let frames = generate(
+        &Scenario {
+            speed_mps: 33.0,
+            ..Scenario::default()
+        },
+        &BirdsEyeScale::UDACITY,
+    );
+    let (_, out) = run(&frames);
+    let e = errors(&frames, &out, 25);
+    assert!(e.filtered_offset * 2.0 <= e.raw_offset);
+    assert!(e.filtered_curvature * 2.0 <= e.raw_curvature);
+}
