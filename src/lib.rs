@@ -12,4 +12,5 @@ pub mod overlay;
 pub mod pipeline;
 pub mod remap;
 pub mod report;
+pub mod track;
 pub mod video;
