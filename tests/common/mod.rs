@@ -18,10 +18,14 @@ pub fn shared_data(name: &str, test: &str) -> Option<PathBuf> {
     if p.exists() {
         Some(p)
     } else {
-        eprintln!(
-            "SKIPPED {test}: {} not found (full-length footage is not in the repo)",
+        let msg = format!(
+            "SKIPPED {test}: {} not found (full-length footage is not in the repo)\n",
             p.display()
         );
+        // Straight to file descriptor 2: the test harness captures (and hides, for passing
+        // tests) what goes through eprintln!, and a skip must be seen.
+        // SAFETY: writing a valid buffer of the given length to fd 2.
+        unsafe { libc::write(2, msg.as_ptr().cast(), msg.len()) };
         None
     }
 }
