@@ -8,3 +8,5 @@ pub mod camera;
 pub mod color;
 pub mod frame;
 pub mod remap;
+pub mod eval;
+pub mod synth;

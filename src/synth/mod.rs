@@ -1,0 +1,250 @@
+//! Synthetic dashcam video with known geometry, for measuring the lane pipeline.
+//!
+//! A flat road whose centre line is a chain of clothoids ([`road`]), 3.7 m lanes with a solid
+//! yellow left line and a dashed white right line, seen by a pinhole camera with Brown–Conrady
+//! distortion at a known height and pitch ([`view`]), while the vehicle drifts in its lane
+//! ([`scenario`]). Each frame comes with a [`TruthRecord`]: radius, offset, and the ego lines'
+//! pixel positions at the rows of [`h_samples`].
+//!
+//! The generator only produces frames and truth; the binary hands the frames to the encoder.
+//! Everything is a pure function of the [`SynthConfig`], so a seed gives byte-identical video.
+
+pub mod noise;
+pub mod road;
+pub mod scenario;
+mod shade;
+pub mod truth;
+pub mod view;
+
+use thiserror::Error;
+
+use crate::camera::CameraModel;
+use crate::color::{ColorInfo, Matrix};
+use crate::frame::Yuv420;
+
+pub use scenario::Scenario;
+pub use truth::{h_samples, TruthRecord, NO_POINT};
+pub use view::Mount;
+
+use scenario::{VehicleState, World};
+use view::{PixelRay, Projector, ViewTable};
+
+/// Bad generator settings.
+#[derive(Debug, Error, PartialEq)]
+pub enum SynthError {
+    #[error("unknown scenario {0:?} (expected one of: straight, gentle, sharp, shadows, worn, dropout, lane-change)")]
+    UnknownScenario(String),
+    #[error("invalid frame count {0} (expected 1..={MAX_FRAMES})")]
+    Frames(u32),
+    #[error("invalid frame rate {0} fps (expected 1..=240)")]
+    Fps(f64),
+    #[error("invalid camera height {0} m (expected 0.3..=5)")]
+    Height(f64),
+    #[error("invalid camera pitch {0} rad (expected -0.5..=0.5)")]
+    Pitch(f64),
+    #[error("invalid image size {0}x{1} (expected 16..=8192 each)")]
+    ImageSize(u32, u32),
+    #[error("invalid camera intrinsics: fx {0}, fy {1} (expected finite and > 0)")]
+    Focal(f64, f64),
+}
+
+/// Longest video the generator accepts (one hour at 60 fps): the road is tabulated ahead of time.
+pub const MAX_FRAMES: u32 = 216_000;
+
+/// The Udacity project's dashcam calibration (1280x720), used until the camera file is read
+/// from `assets/`.
+pub fn udacity_camera() -> CameraModel {
+    CameraModel {
+        fx: 1156.5,
+        fy: 1151.3,
+        cx: 671.3,
+        cy: 389.2,
+        k1: -0.247,
+        k2: -0.025,
+        p1: -0.0007,
+        p2: 0.0001,
+        k3: 0.011,
+        image_width: 1280,
+        image_height: 720,
+    }
+}
+
+/// Everything that determines a synthetic video.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SynthConfig {
+    pub scenario: Scenario,
+    pub frames: u32,
+    pub fps: f64,
+    pub seed: u64,
+    pub camera: CameraModel,
+    pub mount: Mount,
+    /// Colour space the frames are written in (and the encoder is tagged with).
+    pub color: ColorInfo,
+    /// Draw the bonnet across the bottom of the image (truth points behind it are not visible).
+    pub hood: bool,
+    /// Worker threads for shading; the output does not depend on it.
+    pub threads: usize,
+}
+
+impl SynthConfig {
+    /// Ten seconds at 30 fps of `scenario` through the Udacity camera.
+    pub fn new(scenario: Scenario) -> Self {
+        SynthConfig {
+            scenario,
+            frames: 300,
+            fps: 30.0,
+            seed: 1,
+            camera: udacity_camera(),
+            mount: Mount::default(),
+            color: ColorInfo {
+                matrix: Matrix::Bt709,
+                full_range: false,
+            },
+            hood: true,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        }
+    }
+
+    /// Check every value against its allowed range.
+    ///
+    /// # Errors
+    /// The first out-of-range value, named with its range.
+    pub fn validate(&self) -> Result<(), SynthError> {
+        if !(1..=MAX_FRAMES).contains(&self.frames) {
+            return Err(SynthError::Frames(self.frames));
+        }
+        if !(1.0..=240.0).contains(&self.fps) {
+            return Err(SynthError::Fps(self.fps));
+        }
+        let h = self.mount.height_m;
+        if !(0.3..=5.0).contains(&h) {
+            return Err(SynthError::Height(h));
+        }
+        let p = self.mount.pitch_rad;
+        if !(-0.5..=0.5).contains(&p) {
+            return Err(SynthError::Pitch(p));
+        }
+        let c = &self.camera;
+        let (w, ht) = (c.image_width, c.image_height);
+        if !(16..=8192).contains(&w) || !(16..=8192).contains(&ht) {
+            return Err(SynthError::ImageSize(w, ht));
+        }
+        if !(c.fx.is_finite() && c.fy.is_finite() && c.fx > 0.0 && c.fy > 0.0) {
+            return Err(SynthError::Focal(c.fx, c.fy));
+        }
+        Ok(())
+    }
+}
+
+/// A validated generator: the world and the per-pixel rays are built once, then any frame can
+/// be rendered or its truth computed, in any order.
+pub struct Generator {
+    cfg: SynthConfig,
+    world: World,
+    table: ViewTable,
+    proj: Projector,
+}
+
+impl Generator {
+    /// # Errors
+    /// [`SynthError`] if the configuration is out of range.
+    pub fn new(cfg: SynthConfig) -> Result<Self, SynthError> {
+        cfg.validate()?;
+        let duration = cfg.frames as f64 / cfg.fps;
+        let world = World::new(cfg.scenario, cfg.seed, duration);
+        let table = ViewTable::new(&cfg.camera, &cfg.mount, cfg.hood);
+        let proj = Projector::new(&cfg.camera, &cfg.mount);
+        Ok(Generator {
+            cfg,
+            world,
+            table,
+            proj,
+        })
+    }
+
+    pub fn config(&self) -> &SynthConfig {
+        &self.cfg
+    }
+
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    fn vehicle(&self, frame: u32) -> VehicleState {
+        self.world.vehicle(self.pts_s(frame))
+    }
+
+    pub fn pts_s(&self, frame: u32) -> f64 {
+        frame as f64 / self.cfg.fps
+    }
+
+    /// The truth of frame `frame` (cheap: no pixels are shaded).
+    pub fn truth(&self, frame: u32) -> TruthRecord {
+        let c = &self.cfg.camera;
+        truth::truth_record(
+            &self.world,
+            &self.vehicle(frame),
+            &self.proj,
+            frame as u64,
+            self.pts_s(frame),
+            (c.image_width, c.image_height),
+            self.cfg.hood,
+        )
+    }
+
+    /// Render frame `frame` into `out`, reusing its buffers.
+    pub fn render(&self, frame: u32, out: &mut Yuv420) {
+        shade::render(
+            &self.world,
+            &self.vehicle(frame),
+            &self.table,
+            self.cfg.color,
+            self.cfg.threads,
+            out,
+        );
+    }
+
+    /// Render every frame in order into one reused buffer and hand each, with its truth, to
+    /// `sink`. Stops at the first error the sink returns.
+    ///
+    /// # Errors
+    /// Whatever `sink` returns.
+    pub fn run<E>(
+        &self,
+        mut sink: impl FnMut(&Yuv420, &TruthRecord) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let c = &self.cfg.camera;
+        let mut frame = Yuv420::new(
+            c.image_width as usize,
+            c.image_height as usize,
+            self.cfg.color,
+        );
+        for i in 0..self.cfg.frames {
+            self.render(i, &mut frame);
+            sink(&frame, &self.truth(i))?;
+        }
+        Ok(())
+    }
+
+    /// Road coordinates `(s, d)` seen at output pixel `(u, v)` in frame `frame`, or `None` for
+    /// sky and bonnet. For tests and debugging: it follows the renderer's own ray table.
+    pub fn road_at_pixel(&self, frame: u32, u: usize, v: usize) -> Option<(f64, f64)> {
+        let veh = self.vehicle(frame);
+        match self.table.rays.get(v * self.table.width + u)? {
+            PixelRay::Ground { x, z, .. } => {
+                let (e, n) = veh.pose.world(*x as f64, *z as f64);
+                Some(self.world.centre.road_coords(e, n, veh.s + *z as f64))
+            }
+            _ => None,
+        }
+    }
+
+    /// Distorted pixel of road point `(s, d)` in frame `frame`, by the forward camera model
+    /// (the path the truth takes, independent of the renderer's ray table).
+    pub fn pixel_of_road(&self, frame: u32, s: f64, d: f64) -> Option<(f64, f64)> {
+        let veh = self.vehicle(frame);
+        let (e, n) = self.world.centre.world(s, d);
+        let (x, z) = veh.pose.local(e, n);
+        self.proj.ground_to_pixel(x, z)
+    }
+}

@@ -1,0 +1,153 @@
+//! Deterministic randomness: a SplitMix64 generator for scenario parameters and hashed value
+//! noise for textures.
+//!
+//! Written here rather than taken from `rand`: the video must be byte-identical for a seed across
+//! platforms and dependency upgrades, and texture lookups need a stateless hash of a lattice
+//! point, which a sequential generator does not give.
+
+/// SplitMix64 (Steele, Lea and Flood): tiny, fast, and every seed (including 0) is good.
+#[derive(Clone, Debug)]
+pub struct SplitMix64 {
+    state: u64,
+}
+
+impl SplitMix64 {
+    pub fn new(seed: u64) -> Self {
+        SplitMix64 { state: seed }
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        mix64(self.state)
+    }
+
+    /// Uniform in `[0, 1)` with 53 random bits.
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Uniform in `[lo, hi)`.
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next_f64()
+    }
+}
+
+/// SplitMix64's finaliser: a bijective avalanche mix of 64 bits.
+fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Hash of a 2-D lattice point under a key, as a value in `[-1, 1]`.
+fn lattice(key: u64, ix: i64, iy: i64) -> f32 {
+    let h = mix64(key ^ mix64((ix as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (iy as u64)));
+    // Top 24 bits: exact in f32.
+    (h >> 40) as f32 * (2.0 / (1u32 << 24) as f32) - 1.0
+}
+
+/// Smoothly interpolated lattice noise in `[-1, 1]`, one feature per `cell` metres.
+///
+/// Coordinates stay `f64` until the lattice split: stations reach kilometres, and `f32` would
+/// quantise a 5 cm cell there.
+#[derive(Clone, Copy, Debug)]
+pub struct ValueNoise {
+    key: u64,
+    inv_cell: f64,
+}
+
+impl ValueNoise {
+    pub fn new(key: u64, cell: f64) -> Self {
+        ValueNoise {
+            key: mix64(key),
+            inv_cell: 1.0 / cell,
+        }
+    }
+
+    pub fn cell(&self) -> f64 {
+        1.0 / self.inv_cell
+    }
+
+    pub fn at(&self, x: f64, y: f64) -> f32 {
+        let (gx, gy) = (x * self.inv_cell, y * self.inv_cell);
+        let (fx, fy) = (gx.floor(), gy.floor());
+        let (ix, iy) = (fx as i64, fy as i64);
+        let (tx, ty) = (smooth((gx - fx) as f32), smooth((gy - fy) as f32));
+        let a = lattice(self.key, ix, iy);
+        let b = lattice(self.key, ix + 1, iy);
+        let c = lattice(self.key, ix, iy + 1);
+        let d = lattice(self.key, ix + 1, iy + 1);
+        let top = a + (b - a) * tx;
+        let bottom = c + (d - c) * tx;
+        top + (bottom - top) * ty
+    }
+
+    /// Noise box-filtered over a footprint of `footprint` metres: features much smaller than a
+    /// pixel fade to their mean (0) instead of aliasing into shimmering speckle.
+    pub fn filtered(&self, x: f64, y: f64, footprint: f32) -> f32 {
+        let ratio = footprint * self.inv_cell as f32;
+        // Full contrast up to half a cell per pixel, gone at two cells per pixel.
+        let keep = ((2.0 - ratio) / 1.5).clamp(0.0, 1.0);
+        if keep == 0.0 {
+            0.0
+        } else {
+            keep * self.at(x, y)
+        }
+    }
+}
+
+fn smooth(t: f32) -> f32 {
+    t * t * (3.0 - 2.0 * t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splitmix_is_reproducible_and_seed_dependent() {
+        let a: Vec<u64> = (0..4)
+            .scan(SplitMix64::new(7), |r, _| Some(r.next_u64()))
+            .collect();
+        let b: Vec<u64> = (0..4)
+            .scan(SplitMix64::new(7), |r, _| Some(r.next_u64()))
+            .collect();
+        let c: Vec<u64> = (0..4)
+            .scan(SplitMix64::new(8), |r, _| Some(r.next_u64()))
+            .collect();
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+    }
+
+    #[test]
+    fn uniform_values_stay_in_range_and_spread() {
+        let mut r = SplitMix64::new(0);
+        let xs: Vec<f64> = (0..1000).map(|_| r.range(2.0, 3.0)).collect();
+        assert!(xs.iter().all(|&x| (2.0..3.0).contains(&x)));
+        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+        assert!((mean - 2.5).abs() < 0.05, "mean {mean}");
+    }
+
+    #[test]
+    fn value_noise_is_bounded_continuous_and_keyed() {
+        let n = ValueNoise::new(1, 0.5);
+        let m = ValueNoise::new(2, 0.5);
+        let mut differs = false;
+        for i in 0..500 {
+            let x = i as f64 * 0.013 + 1000.0;
+            let v = n.at(x, -3.0);
+            assert!((-1.0..=1.0).contains(&v));
+            // Continuity: a millimetre step moves the value by far less than its range.
+            assert!((n.at(x + 0.001, -3.0) - v).abs() < 0.05);
+            differs |= (m.at(x, -3.0) - v).abs() > 0.01;
+        }
+        assert!(differs);
+    }
+
+    #[test]
+    fn filtered_noise_fades_when_cells_are_subpixel() {
+        let n = ValueNoise::new(3, 0.05);
+        assert_eq!(n.filtered(1.3, 2.7, 1.0), 0.0);
+        assert_eq!(n.filtered(1.3, 2.7, 0.01), n.at(1.3, 2.7));
+    }
+}
