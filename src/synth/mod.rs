@@ -248,3 +248,6 @@ impl Generator {
         self.proj.ground_to_pixel(x, z)
     }
 }
+
+#[cfg(test)]
+mod tests;

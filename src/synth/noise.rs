@@ -41,7 +41,12 @@ fn mix64(mut z: u64) -> u64 {
 
 /// Hash of a 2-D lattice point under a key, as a value in `[-1, 1]`.
 fn lattice(key: u64, ix: i64, iy: i64) -> f32 {
-    let h = mix64(key ^ mix64((ix as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (iy as u64)));
+    // One avalanche over a linear combination with odd multipliers: distinct lattice points of
+    // any practical range map to distinct inputs, and one mix is half the cost of nesting.
+    let h = mix64(
+        key ^ (ix as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ (iy as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F),
+    );
     // Top 24 bits: exact in f32.
     (h >> 40) as f32 * (2.0 / (1u32 << 24) as f32) - 1.0
 }

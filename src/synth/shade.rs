@@ -161,20 +161,31 @@ impl Scene<'_> {
 
         let tex = &self.tex;
         let layout = &self.world.layout;
-        let a = &tex.asphalt;
-        let grain = 1.0
-            + 0.07 * a[0].filtered(s, d, foot)
-            + 0.06 * a[1].filtered(s, d, foot)
-            + 0.10 * a[2].filtered(s, d, foot);
-        let asphalt = scale(ASPHALT, grain);
-        let g = &tex.grass;
-        let lush = g[0].filtered(s, d, foot);
-        let grass = scale(
-            mix(GRASS, [0.42, 0.42, 0.22], 0.5 + 0.5 * lush),
-            1.0 + 0.2 * g[1].filtered(s, d, foot),
-        );
         let paved = box_cover(d, fd, layout.paved.0, layout.paved.1) as f32;
-        let mut c = mix(grass, asphalt, paved);
+        // Only the surfaces under the pixel are textured: most pixels see one of the two.
+        let asphalt = || {
+            let a = &tex.asphalt;
+            let grain = 1.0
+                + 0.07 * a[0].filtered(s, d, foot)
+                + 0.06 * a[1].filtered(s, d, foot)
+                + 0.10 * a[2].filtered(s, d, foot);
+            scale(ASPHALT, grain)
+        };
+        let grass = || {
+            let g = &tex.grass;
+            let lush = g[0].filtered(s, d, foot);
+            scale(
+                mix(GRASS, [0.42, 0.42, 0.22], 0.5 + 0.5 * lush),
+                1.0 + 0.2 * g[1].filtered(s, d, foot),
+            )
+        };
+        let mut c = if paved >= 1.0 {
+            asphalt()
+        } else if paved <= 0.0 {
+            grass()
+        } else {
+            mix(grass(), asphalt(), paved)
+        };
 
         for m in &layout.markings {
             let alpha = self.paint_cover(m, s, d, fs, fd, foot);
@@ -230,19 +241,21 @@ impl Scene<'_> {
     fn sky(&self, elevation: f32, azimuth: f32) -> Rgb {
         // The treeline follows the world, so it slides past as the vehicle turns.
         let world_az = self.veh.pose.theta - azimuth as f64;
-        let top = 0.012 + 0.012 * self.tex.treeline.at(world_az, 0.0);
+        let tl = &self.tex.treeline;
+        let top = 0.014 + 0.008 * tl.at(world_az * 0.2, 0.0) + 0.003 * tl.at(world_az, 1.0);
         if elevation < top {
-            let shade = 1.0 + 0.25 * self.tex.treeline.at(world_az * 7.0, elevation as f64 * 60.0);
+            let shade = 1.0 + 0.25 * tl.at(world_az * 7.0, elevation as f64 * 60.0);
             mix(scale(TREES, shade), HAZE, 0.35)
         } else {
-            let t = ((elevation - top) / 0.3).clamp(0.0, 1.0);
+            // By elevation only: a gradient keyed to the treeline would streak the sky.
+            let t = (elevation / 0.3).clamp(0.0, 1.0);
             mix(HAZE, SKY_TOP, t.sqrt())
         }
     }
 
     fn hood(&self, v: usize, height: usize) -> Rgb {
         // A faint reflection of the sky that fades down the bonnet.
-        let t = (height - v) as f32 / (0.075 * height as f32);
+        let t = (height - v) as f32 / (0.06 * height as f32);
         mix(HOOD, [0.2, 0.22, 0.26], 0.3 * t.clamp(0.0, 1.0))
     }
 

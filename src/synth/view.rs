@@ -113,11 +113,11 @@ pub fn undistort_normalized(cam: &CameraModel, u: f64, v: f64) -> Option<(f64, f
     ((cu - u).hypot(cv - v) < 1e-3).then_some((x, y))
 }
 
-/// Top edge of the bonnet at column `u`: a shallow arch, highest in the middle, reaching 7.5% of
+/// Top edge of the bonnet at column `u`: a shallow arch, highest in the middle, reaching 6% of
 /// the height there and half that at the image edges (like the Udacity car's bonnet).
 pub fn hood_top(u: f64, width: usize, height: usize) -> f64 {
     let x = (u - 0.5 * width as f64) / (0.5 * width as f64);
-    let rise = 0.075 * height as f64 * (1.0 - 0.5 * x * x);
+    let rise = 0.06 * height as f64 * (1.0 - 0.5 * x * x);
     height as f64 - rise
 }
 
