@@ -335,3 +335,7 @@ mod tests {
         assert_eq!(median(&[1.0, 2.0, f64::INFINITY, f64::INFINITY]), Some(2.0));
     }
 }
+
+#[cfg(test)]
+#[path = "tests.rs"]
+mod scoring_tests;
