@@ -12,7 +12,10 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let scenario: Scenario = args.get(1).map_or("straight", |s| s).parse()?;
     let frame: u32 = args.get(2).map_or(Ok(0), |s| s.parse())?;
-    let out = args.get(3).cloned().unwrap_or_else(|| format!("{scenario}-{frame}.png"));
+    let out = args
+        .get(3)
+        .cloned()
+        .unwrap_or_else(|| format!("{scenario}-{frame}.png"));
     let t0 = Instant::now();
     let gen = Generator::new(SynthConfig::new(scenario))?;
     println!("setup {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);

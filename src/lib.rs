@@ -6,7 +6,7 @@
 
 pub mod camera;
 pub mod color;
+pub mod eval;
 pub mod frame;
 pub mod remap;
-pub mod eval;
 pub mod synth;

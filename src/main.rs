@@ -18,6 +18,8 @@ struct Cli {
 enum Command {
     /// Process a video: find and track the lane, write an annotated MP4.
     Run(cli::run::RunArgs),
+    /// Score a per-frame report against ground truth.
+    Eval(cli::eval::EvalArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +33,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(args) => cli::run::run(args),
+        Command::Eval(args) => cli::eval::run(args),
     };
     match result {
         Ok(code) => code,

@@ -1,6 +1,10 @@
 //! Subcommands of the binary: each turns raw flags into library calls.
 
+pub mod eval;
 pub mod run;
+// Not wired into `Command` yet: the lead connects `run_with_sink` to the encoder.
+#[allow(dead_code)]
+pub mod synth;
 
 /// One line with the whole cause chain: "open input x.mp4: Invalid data found ...".
 pub fn error_chain(e: &anyhow::Error) -> String {

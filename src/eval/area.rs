@@ -26,7 +26,8 @@ pub fn lane_area(set: &LaneSet) -> Spans {
             .filter(|&x| x >= 0.0)
     };
     for j in 0..rows.len().saturating_sub(1) {
-        let (Some(l0), Some(r0), Some(l1), Some(r1)) = (at(0, j), at(1, j), at(0, j + 1), at(1, j + 1))
+        let (Some(l0), Some(r0), Some(l1), Some(r1)) =
+            (at(0, j), at(1, j), at(0, j + 1), at(1, j + 1))
         else {
             continue;
         };
@@ -103,8 +104,20 @@ impl AreaCounts {
     /// perfect and finding nothing where there is something scores 0.
     pub fn scores(&self) -> PixelScores {
         let (p, t, b) = (self.pred as f64, self.truth as f64, self.both as f64);
-        let ratio = |num: f64, den: f64| if den > 0.0 { num / den } else { (num == 0.0) as u8 as f64 };
-        let precision = if p > 0.0 { b / p } else if t > 0.0 { 0.0 } else { 1.0 };
+        let ratio = |num: f64, den: f64| {
+            if den > 0.0 {
+                num / den
+            } else {
+                (num == 0.0) as u8 as f64
+            }
+        };
+        let precision = if p > 0.0 {
+            b / p
+        } else if t > 0.0 {
+            0.0
+        } else {
+            1.0
+        };
         let recall = ratio(b, t);
         let f1 = if precision + recall > 0.0 {
             2.0 * precision * recall / (precision + recall)
@@ -137,7 +150,14 @@ mod tests {
         let a = lane_area(&set(vec![0.0, 0.0], vec![9.0, 9.0]));
         let c = compare(&a, &a, None);
         // 11 rows (0..=10) of 10 columns (0..=9).
-        assert_eq!(c, AreaCounts { pred: 110, truth: 110, both: 110 });
+        assert_eq!(
+            c,
+            AreaCounts {
+                pred: 110,
+                truth: 110,
+                both: 110
+            }
+        );
         let s = c.scores();
         assert_eq!((s.precision, s.recall, s.iou, s.dice), (1.0, 1.0, 1.0, 1.0));
     }
@@ -162,7 +182,15 @@ mod tests {
         assert!(a.is_empty());
         let empty = AreaCounts::default().scores();
         assert_eq!(empty.iou, 1.0);
-        let missed = AreaCounts { pred: 0, truth: 10, both: 0 }.scores();
-        assert_eq!((missed.precision, missed.recall, missed.iou), (0.0, 0.0, 0.0));
+        let missed = AreaCounts {
+            pred: 0,
+            truth: 10,
+            both: 0,
+        }
+        .scores();
+        assert_eq!(
+            (missed.precision, missed.recall, missed.iou),
+            (0.0, 0.0, 0.0)
+        );
     }
 }

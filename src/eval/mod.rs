@@ -113,7 +113,9 @@ fn median(xs: &[f64]) -> Option<f64> {
 }
 
 fn curvature(radius: Option<f64>) -> f64 {
-    radius.filter(|r| r.is_finite() && *r != 0.0).map_or(0.0, |r| 1.0 / r)
+    radius
+        .filter(|r| r.is_finite() && *r != 0.0)
+        .map_or(0.0, |r| 1.0 / r)
 }
 
 /// Score `report` against `truth`.

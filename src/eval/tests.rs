@@ -42,10 +42,16 @@ fn truth_against_itself_is_perfect() {
     assert_eq!(s.curvature_rms_per_m, Some(0.0));
     assert_eq!(s.radius_rel_err_median, Some(0.0));
     assert!(s.radius_frames > 100);
-    assert_eq!((s.tusimple.accuracy, s.tusimple.fp, s.tusimple.fn_rate), (1.0, 0.0, 0.0));
+    assert_eq!(
+        (s.tusimple.accuracy, s.tusimple.fp, s.tusimple.fn_rate),
+        (1.0, 0.0, 0.0)
+    );
     assert!(s.tusimple.counts.truth_points > 1000);
     let p = s.pixel;
-    assert_eq!((p.precision, p.recall, p.f1, p.iou, p.dice), (1.0, 1.0, 1.0, 1.0, 1.0));
+    assert_eq!(
+        (p.precision, p.recall, p.f1, p.iou, p.dice),
+        (1.0, 1.0, 1.0, 1.0, 1.0)
+    );
     assert!(s.pixel_counts.truth > 10_000);
     assert!(s.missing_in_report.is_empty() && s.extra_in_report.is_empty());
 }
@@ -104,7 +110,11 @@ fn lane_points_shifted_30_px_score_zero() {
     // The claimed area contains the true one and is 60 px wider per row.
     let p = s.pixel;
     assert_eq!(p.recall, 1.0);
-    assert!(p.precision > 0.3 && p.precision < 0.9, "precision {}", p.precision);
+    assert!(
+        p.precision > 0.3 && p.precision < 0.9,
+        "precision {}",
+        p.precision
+    );
     assert_eq!(p.iou, p.precision);
     // Offset is untouched by lane points.
     assert_eq!(s.offset_rms_m, Some(0.0));
@@ -120,7 +130,10 @@ fn lane_points_shifted_10_px_still_match() {
         }
     }
     let s = score(&r, &t);
-    assert_eq!((s.tusimple.accuracy, s.tusimple.fp, s.tusimple.fn_rate), (1.0, 0.0, 0.0));
+    assert_eq!(
+        (s.tusimple.accuracy, s.tusimple.fp, s.tusimple.fn_rate),
+        (1.0, 0.0, 0.0)
+    );
     // The left edge moved out by 10 px: everything true is found, some extra area claimed.
     assert_eq!(s.pixel.recall, 1.0);
     assert!(s.pixel.precision < 1.0);
@@ -182,7 +195,11 @@ fn truth_jsonl_round_trips_through_the_reader() {
     let lines = |v: Vec<String>| v.join("\n") + "\n";
     std::fs::write(
         &tp,
-        lines(t.iter().map(|x| serde_json::to_string(x).unwrap()).collect()),
+        lines(
+            t.iter()
+                .map(|x| serde_json::to_string(x).unwrap())
+                .collect(),
+        ),
     )
     .unwrap();
     std::fs::write(

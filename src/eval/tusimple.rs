@@ -156,7 +156,10 @@ mod tests {
 
     #[test]
     fn identical_lines_are_all_correct() {
-        let t = set(vec![vec![10.0, 20.0, 30.0, 40.0], vec![-2.0, 80.0, 90.0, 100.0]]);
+        let t = set(vec![
+            vec![10.0, 20.0, 30.0, 40.0],
+            vec![-2.0, 80.0, 90.0, 100.0],
+        ]);
         let c = score_lanes(&t, &t, &TusimpleParams::default());
         assert_eq!(c.correct_points, 7);
         assert_eq!(c.truth_points, 7);
@@ -169,7 +172,10 @@ mod tests {
         // Two points at exactly 20 px are wrong, two are right: 50% < 85%, so unmatched.
         let p = set(vec![vec![30.0, 40.0, 30.0, 40.0]]);
         let c = score_lanes(&p, &t, &TusimpleParams::default());
-        assert_eq!((c.correct_points, c.truth_points, c.matched_lines), (2, 4, 0));
+        assert_eq!(
+            (c.correct_points, c.truth_points, c.matched_lines),
+            (2, 4, 0)
+        );
         assert_eq!(c.rates(), (0.5, 1.0, 1.0));
     }
 

@@ -292,7 +292,10 @@ mod tests {
         for (s, d) in [(5.0, -1.85), (80.0, 1.85), (150.0, 12.0), (70.0, -30.0)] {
             let (e, n) = line.world(s, d);
             let (s2, d2) = line.road_coords(e, n, s - 3.0);
-            assert!((s2 - s).abs() < 1e-3 && (d2 - d).abs() < 1e-3, "{s},{d} -> {s2},{d2}");
+            assert!(
+                (s2 - s).abs() < 1e-3 && (d2 - d).abs() < 1e-3,
+                "{s},{d} -> {s2},{d2}"
+            );
         }
     }
 

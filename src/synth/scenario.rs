@@ -133,12 +133,20 @@ const LOOK_AHEAD_M: f64 = 600.0;
 impl World {
     /// Build the scenario's world for a video of `duration_s` seconds.
     pub fn new(scenario: Scenario, seed: u64, duration_s: f64) -> World {
-        let mut rng = SplitMix64::new(seed ^ 0x5EED_0F_1A4E);
+        let mut rng = SplitMix64::new(seed ^ 0x5EED_0F1A_4E00);
         let texture_seed = rng.next_u64();
         let mut layout = Layout::two_lanes(rng.range(0.0, 12.0));
         let drift = vec![
-            (rng.range(0.15, 0.3), rng.range(6.0, 9.0), rng.range(0.0, 6.3)),
-            (rng.range(0.04, 0.1), rng.range(2.5, 3.5), rng.range(0.0, 6.3)),
+            (
+                rng.range(0.15, 0.3),
+                rng.range(6.0, 9.0),
+                rng.range(0.0, 6.3),
+            ),
+            (
+                rng.range(0.04, 0.1),
+                rng.range(2.5, 3.5),
+                rng.range(0.0, 6.3),
+            ),
         ];
         let mut motion = Motion {
             speed_mps: 25.0,
@@ -246,7 +254,10 @@ mod tests {
             assert_eq!(sc.name().parse::<Scenario>().unwrap(), sc);
         }
         let err = "twisty".parse::<Scenario>().unwrap_err().to_string();
-        assert!(err.contains("twisty") && err.contains("lane-change"), "{err}");
+        assert!(
+            err.contains("twisty") && err.contains("lane-change"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -48,7 +48,10 @@ impl Textures {
                 ValueNoise::new(seed + 1, 0.35),
                 ValueNoise::new(seed + 2, 0.06),
             ],
-            grass: [ValueNoise::new(seed + 3, 3.0), ValueNoise::new(seed + 4, 0.3)],
+            grass: [
+                ValueNoise::new(seed + 3, 3.0),
+                ValueNoise::new(seed + 4, 0.3),
+            ],
             paint: ValueNoise::new(seed + 5, 0.2),
             // Elongated along the line (cells in s, d are scaled below) for broken stretches.
             flakes: ValueNoise::new(seed + 6, 0.5),
@@ -371,7 +374,11 @@ mod tests {
             };
             let conv = ToYuv::new(info);
             for c in [[230u8, 190, 40], [20, 200, 90], [128, 128, 128]] {
-                let f = [c[0] as f32 / 255.0, c[1] as f32 / 255.0, c[2] as f32 / 255.0];
+                let f = [
+                    c[0] as f32 / 255.0,
+                    c[1] as f32 / 255.0,
+                    c[2] as f32 / 255.0,
+                ];
                 let want = info.yuv_from_rgb(Rgb8(c[0], c[1], c[2]));
                 let (u, v) = conv.uv(f);
                 assert!((conv.y(f) as i32 - want.y as i32).abs() <= 1);

@@ -101,7 +101,10 @@ fn check_truth_on_paint(scenario: Scenario, frames: &[u32]) -> (usize, usize) {
                 let c = sample(&img, px, py);
                 match m.paint {
                     Paint::SolidYellow => {
-                        assert!(is_yellow(c), "{scenario} f{f} ({px},{py}) not yellow: {c:?}");
+                        assert!(
+                            is_yellow(c),
+                            "{scenario} f{f} ({px},{py}) not yellow: {c:?}"
+                        );
                         yellow += 1;
                     }
                     _ => {
@@ -119,7 +122,10 @@ fn check_truth_on_paint(scenario: Scenario, frames: &[u32]) -> (usize, usize) {
                         continue;
                     }
                     let c = sample(&img, sx as usize, py);
-                    assert!(is_asphalt(c), "{scenario} f{f} ({sx},{py}) beside the line: {c:?}");
+                    assert!(
+                        is_asphalt(c),
+                        "{scenario} f{f} ({sx},{py}) beside the line: {c:?}"
+                    );
                 }
             }
         }
@@ -130,12 +136,21 @@ fn check_truth_on_paint(scenario: Scenario, frames: &[u32]) -> (usize, usize) {
 #[test]
 fn truth_points_are_painted_straight_and_curved() {
     let (y, w) = check_truth_on_paint(Scenario::Straight, &[0, 7, 13, 21]);
-    assert!(y >= 12 && w >= 3, "too few checked points: {y} yellow, {w} white");
+    assert!(
+        y >= 12 && w >= 3,
+        "too few checked points: {y} yellow, {w} white"
+    );
     // Frame 250 of `sharp` is deep in the 150 m bend, frame 100 in the clothoid.
     let (y, w) = check_truth_on_paint(Scenario::Sharp, &[100, 250, 260, 270]);
-    assert!(y >= 12 && w >= 3, "too few checked points: {y} yellow, {w} white");
+    assert!(
+        y >= 12 && w >= 3,
+        "too few checked points: {y} yellow, {w} white"
+    );
     let (y, w) = check_truth_on_paint(Scenario::Gentle, &[3, 40]);
-    assert!(y >= 6 && w >= 1, "too few checked points: {y} yellow, {w} white");
+    assert!(
+        y >= 6 && w >= 1,
+        "too few checked points: {y} yellow, {w} white"
+    );
 }
 
 #[test]
@@ -166,7 +181,10 @@ fn same_seed_same_bytes_other_seed_other_texture() {
     assert_eq!(a, render(1, 3));
     let b = render(2, 2);
     let differing = a.y.iter().zip(&b.y).filter(|(p, q)| p != q).count();
-    assert!(differing > a.y.len() / 10, "only {differing} luma samples differ");
+    assert!(
+        differing > a.y.len() / 10,
+        "only {differing} luma samples differ"
+    );
 }
 
 #[test]
@@ -180,7 +198,10 @@ fn sharp_bend_has_radius_150_m_to_the_right() {
     // Inside the clothoid the curvature grows linearly with distance.
     let k = |f| g.truth(f).curvature_per_m;
     let (k1, k2, k3) = (k(90), k(110), k(130));
-    assert!(k1 > 0.0 && ((k2 - k1) - (k3 - k2)).abs() < 1e-5, "{k1} {k2} {k3}");
+    assert!(
+        k1 > 0.0 && ((k2 - k1) - (k3 - k2)).abs() < 1e-5,
+        "{k1} {k2} {k3}"
+    );
 }
 
 #[test]

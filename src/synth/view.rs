@@ -298,6 +298,9 @@ mod tests {
         let cam = udacity_camera();
         let table = ViewTable::new(&cam, &Mount::default(), true);
         assert_eq!(table.rays[719 * 1280 + 640], PixelRay::Hood);
-        assert!(matches!(table.rays[660 * 1280 + 640], PixelRay::Ground { .. }));
+        assert!(matches!(
+            table.rays[660 * 1280 + 640],
+            PixelRay::Ground { .. }
+        ));
     }
 }

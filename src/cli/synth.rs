@@ -1,0 +1,151 @@
+//! `lanetrack synth`: flags for the synthetic-video generator, and the loop that feeds its
+//! frames to a sink (the encoder, once it exists) while writing the truth file.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use lanetrack::frame::Yuv420;
+use lanetrack::synth::{Generator, Mount, Scenario, SynthConfig, TruthRecord};
+
+#[derive(Args, Debug)]
+pub struct SynthArgs {
+    /// Output video.
+    pub output: PathBuf,
+    /// straight, gentle, sharp, shadows, worn, dropout or lane-change.
+    #[arg(long, default_value = "straight", value_parser = clap::value_parser!(ScenarioArg))]
+    pub scenario: ScenarioArg,
+    #[arg(long, default_value_t = 300)]
+    pub frames: u32,
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Seed of everything random (texture, drift, shadows, dash phase).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Truth file (JSON lines). Default: the output path with `.truth.jsonl`.
+    #[arg(long)]
+    pub truth: Option<PathBuf>,
+    /// Camera height above the road (m).
+    #[arg(long, default_value_t = Mount::default().height_m)]
+    pub camera_height: f64,
+    /// Camera pitch (rad, positive = down).
+    #[arg(long, default_value_t = Mount::default().pitch_rad, allow_hyphen_values = true)]
+    pub camera_pitch: f64,
+    /// Leave out the bonnet at the bottom of the picture.
+    #[arg(long)]
+    pub no_hood: bool,
+}
+
+/// A scenario name as clap parses it (wrapping the library's `FromStr`).
+#[derive(Clone, Copy, Debug)]
+pub struct ScenarioArg(pub Scenario);
+
+impl std::str::FromStr for ScenarioArg {
+    type Err = lanetrack::synth::SynthError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        s.parse().map(ScenarioArg)
+    }
+}
+
+impl SynthArgs {
+    /// The validated generator configuration (Udacity camera until camera files are read).
+    ///
+    /// # Errors
+    /// A value out of range, named with its range.
+    pub fn config(&self) -> anyhow::Result<SynthConfig> {
+        let mut cfg = SynthConfig::new(self.scenario.0);
+        cfg.frames = self.frames;
+        cfg.fps = self.fps;
+        cfg.seed = self.seed;
+        cfg.mount = Mount {
+            height_m: self.camera_height,
+            pitch_rad: self.camera_pitch,
+        };
+        cfg.hood = !self.no_hood;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    pub fn truth_path(&self) -> PathBuf {
+        self.truth
+            .clone()
+            .unwrap_or_else(|| self.output.with_extension("truth.jsonl"))
+    }
+}
+
+/// Generate the video: every frame goes to `sink` in order (the caller encodes it) and its
+/// truth line to the truth file.
+///
+/// # Errors
+/// Bad flags, the sink's first error, or a failure to write the truth file.
+pub fn run_with_sink(
+    args: &SynthArgs,
+    mut sink: impl FnMut(&Yuv420, &TruthRecord) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let generator = Generator::new(args.config()?)?;
+    let path = args.truth_path();
+    let file = std::fs::File::create(&path)
+        .with_context(|| format!("create truth file {}", path.display()))?;
+    let mut out = std::io::BufWriter::new(file);
+    generator.run(|frame, truth| {
+        sink(frame, truth)?;
+        serde_json::to_writer(&mut out, truth)?;
+        out.write_all(b"\n")
+            .with_context(|| format!("write truth file {}", path.display()))
+    })?;
+    // Flush explicitly: a BufWriter dropped with an error would lose the tail silently.
+    out.flush()
+        .with_context(|| format!("write truth file {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: SynthArgs,
+    }
+
+    #[test]
+    fn truth_file_has_one_line_per_frame() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("v.mp4");
+        let cli = Cli::parse_from([
+            "synth",
+            out.to_str().unwrap(),
+            "--scenario",
+            "sharp",
+            "--frames",
+            "3",
+            "--camera-pitch",
+            "-0.03",
+        ]);
+        let mut frames = 0;
+        run_with_sink(&cli.args, |f, _| {
+            assert_eq!((f.width, f.height), (1280, 720));
+            frames += 1;
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(frames, 3);
+        let text = std::fs::read_to_string(dir.path().join("v.truth.jsonl")).unwrap();
+        let recs: Vec<TruthRecord> = text
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(recs.iter().map(|r| r.frame).collect::<Vec<_>>(), [0, 1, 2]);
+    }
+
+    #[test]
+    fn bad_values_are_refused_with_their_range() {
+        let cli = Cli::try_parse_from(["synth", "x.mp4", "--scenario", "loop"]);
+        assert!(cli.is_err());
+        let cli = Cli::parse_from(["synth", "x.mp4", "--fps", "1000"]);
+        let e = cli.args.config().unwrap_err().to_string();
+        assert!(e.contains("1000") && e.contains("1..=240"), "{e}");
+    }
+}
