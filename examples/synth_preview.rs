@@ -1,6 +1,6 @@
 //! Render frames of a synthetic scenario to PNG for eyeballing, and time the renderer.
 //!
-//! `cargo run --release --example synth_preview -- SCENARIO FRAME [OUT.png]`
+//! `cargo run --release --example synth_preview -- SCENARIO FRAME [OUT.png [THREADS]]`
 
 use std::time::Instant;
 
@@ -17,17 +17,21 @@ fn main() -> anyhow::Result<()> {
         .cloned()
         .unwrap_or_else(|| format!("{scenario}-{frame}.png"));
     let t0 = Instant::now();
-    let gen = Generator::new(SynthConfig::new(scenario))?;
+    let mut cfg = SynthConfig::new(scenario);
+    if let Some(t) = args.get(4) {
+        cfg.threads = t.parse()?;
+    }
+    let gen = Generator::new(cfg)?;
     println!("setup {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
     let mut img = Yuv420::new(1, 1, gen.config().color);
     let t1 = Instant::now();
-    let reps = 10;
+    let reps: u32 = std::env::var("REPS").map_or(Ok(10), |s| s.parse())?;
     for i in 0..reps {
         gen.render(frame + i, &mut img);
     }
     println!(
         "render {:.1} ms/frame",
-        t1.elapsed().as_secs_f64() * 1e3 / reps as f64
+        t1.elapsed().as_secs_f64() * 1e3 / reps.max(1) as f64
     );
     gen.render(frame, &mut img);
     let truth = gen.truth(frame);

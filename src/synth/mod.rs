@@ -231,9 +231,9 @@ impl Generator {
     pub fn road_at_pixel(&self, frame: u32, u: usize, v: usize) -> Option<(f64, f64)> {
         let veh = self.vehicle(frame);
         match self.table.rays.get(v * self.table.width + u)? {
-            PixelRay::Ground { x, z, .. } => {
-                let (e, n) = veh.pose.world(*x as f64, *z as f64);
-                Some(self.world.centre.road_coords(e, n, veh.s + *z as f64))
+            PixelRay::Ground(g) => {
+                let (e, n) = veh.pose.world(g.x as f64, g.z as f64);
+                Some(self.world.centre.road_coords(e, n, veh.s + g.z as f64))
             }
             _ => None,
         }

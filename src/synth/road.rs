@@ -147,19 +147,26 @@ impl CentreLine {
     /// line starting from station `s_guess`. Converges in one or two steps when the guess is a
     /// neighbouring pixel's answer; the factor per step is about `kappa * d`.
     pub fn road_coords(&self, e: f64, n: f64, s_guess: f64) -> (f64, f64) {
+        let (s, d, _) = self.road_coords_pose(e, n, s_guess);
+        (s, d)
+    }
+
+    /// [`Self::road_coords`] plus the centre-line pose at the foot point (the renderer needs
+    /// its axes, and looking it up again would cost as much as a projection step).
+    pub fn road_coords_pose(&self, e: f64, n: f64, s_guess: f64) -> (f64, f64, Pose2) {
         let (lo, hi) = self.range();
         let mut s = s_guess.clamp(lo, hi);
+        let mut p = self.pose(s);
         for _ in 0..8 {
-            let p = self.pose(s);
             let step = (e - p.e) * p.te + (n - p.n) * p.tn;
             s = (s + step).clamp(lo, hi);
+            p = self.pose(s);
             if step.abs() < 1e-4 {
                 break;
             }
         }
-        let p = self.pose(s);
         let (re, rn) = p.right();
-        (s, (e - p.e) * re + (n - p.n) * rn)
+        (s, (e - p.e) * re + (n - p.n) * rn, p)
     }
 }
 

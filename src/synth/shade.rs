@@ -12,7 +12,7 @@ use crate::frame::Yuv420;
 use super::noise::ValueNoise;
 use super::road::{Marking, Paint, LINE_WIDTH};
 use super::scenario::{VehicleState, World};
-use super::view::{PixelRay, ViewTable};
+use super::view::{GroundRay, PixelRay, ViewTable};
 
 /// Linear-ish RGB in `[0, 1]` (treated as gamma-encoded: the video is display-referred anyway).
 type Rgb = [f32; 3];
@@ -27,8 +27,6 @@ const TREES: Rgb = [0.16, 0.24, 0.13];
 const HOOD: Rgb = [0.07, 0.07, 0.08];
 /// Shadows are lit by the blue sky only.
 const SHADOW_TINT: Rgb = [0.92, 0.97, 1.08];
-/// Distance at which aerial perspective has taken 63% of the contrast.
-const HAZE_M: f32 = 700.0;
 
 /// Textures, keyed by the world's texture seed.
 struct Textures {
@@ -127,6 +125,15 @@ fn box_cover(x: f64, r: f64, a: f64, b: f64) -> f64 {
     ((x + r).min(b) - (x - r).max(a)).max(0.0) / (2.0 * r)
 }
 
+/// Highest treeline elevation (rad): the sum of the amplitudes in [`Scene::sky`].
+const TREETOP_MAX: f32 = 0.014 + 0.008 + 0.003;
+
+/// Sky colour by elevation only: a gradient keyed to the treeline would streak the sky.
+fn sky_gradient(elevation: f32) -> Rgb {
+    let t = (elevation / 0.3).clamp(0.0, 1.0);
+    mix(HAZE, SKY_TOP, t.sqrt())
+}
+
 /// The per-frame part of the scene: world, vehicle and textures.
 struct Scene<'a> {
     world: &'a World,
@@ -140,12 +147,11 @@ struct Scene<'a> {
 impl Scene<'_> {
     /// Colour of one ground pixel; `s_guess` is updated with this pixel's station so the next
     /// pixel's projection onto the centre line starts close.
-    fn ground(&self, x: f32, z: f32, du: [f32; 2], dv: [f32; 2], s_guess: &mut f64) -> Rgb {
-        let (x, z) = (x as f64, z as f64);
-        let (e, n) = self.veh.pose.world(x, z);
-        let (s, d) = self.world.centre.road_coords(e, n, *s_guess);
+    fn ground(&self, g: &GroundRay, s_guess: &mut f64) -> Rgb {
+        let GroundRay { x, z, du, dv, haze } = *g;
+        let (e, n) = self.veh.pose.world(x as f64, z as f64);
+        let (s, d, p) = self.world.centre.road_coords_pose(e, n, *s_guess);
         *s_guess = s;
-        let p = self.world.centre.pose(s);
         let (t, nr) = ((p.te, p.tn), p.right());
         // Pixel steps in world axes, then in road axes.
         let to_world = |g: [f32; 2]| {
@@ -217,8 +223,7 @@ impl Scene<'_> {
             c = [c[0] * k * tint[0], c[1] * k * tint[1], c[2] * k * tint[2]];
         }
 
-        let dist = x.hypot(z) as f32;
-        mix(c, HAZE, 1.0 - (-dist / HAZE_M).exp())
+        mix(c, HAZE, haze)
     }
 
     /// Opacity of a marking's paint over the pixel: coverage across the line × coverage along
@@ -244,15 +249,17 @@ impl Scene<'_> {
     fn sky(&self, elevation: f32, azimuth: f32) -> Rgb {
         // The treeline follows the world, so it slides past as the vehicle turns.
         let world_az = self.veh.pose.theta - azimuth as f64;
+        // Above the highest treetop the sky needs no noise: most of the sky's pixels.
+        if elevation > TREETOP_MAX {
+            return sky_gradient(elevation);
+        }
         let tl = &self.tex.treeline;
         let top = 0.014 + 0.008 * tl.at(world_az * 0.2, 0.0) + 0.003 * tl.at(world_az, 1.0);
         if elevation < top {
             let shade = 1.0 + 0.25 * tl.at(world_az * 7.0, elevation as f64 * 60.0);
             mix(scale(TREES, shade), HAZE, 0.35)
         } else {
-            // By elevation only: a gradient keyed to the treeline would streak the sky.
-            let t = (elevation / 0.3).clamp(0.0, 1.0);
-            mix(HAZE, SKY_TOP, t.sqrt())
+            sky_gradient(elevation)
         }
     }
 
@@ -264,7 +271,7 @@ impl Scene<'_> {
 
     fn pixel(&self, ray: &PixelRay, v: usize, height: usize, s_guess: &mut f64) -> Rgb {
         match *ray {
-            PixelRay::Ground { x, z, du, dv } => self.ground(x, z, du, dv, s_guess),
+            PixelRay::Ground(ref g) => self.ground(g, s_guess),
             PixelRay::Sky { elevation, azimuth } => self.sky(elevation, azimuth),
             PixelRay::Hood => self.hood(v, height),
         }
@@ -323,7 +330,7 @@ pub fn render(
                         for (col, ray) in rays.iter().enumerate() {
                             if s_guess.is_nan() {
                                 s_guess = match *ray {
-                                    PixelRay::Ground { z, .. } => scene.veh.s + z as f64,
+                                    PixelRay::Ground(g) => scene.veh.s + g.z as f64,
                                     _ => f64::NAN,
                                 };
                             }

@@ -69,21 +69,33 @@ const MAX_GROUND_M: f64 = 3000.0;
 /// What one output pixel sees.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PixelRay {
-    /// The road plane at `(x right, z ahead)` of the vehicle; `du` and `dv` are the ground
-    /// displacements for a one-pixel step right and down (the pixel's footprint, for
-    /// antialiasing and texture filtering).
-    Ground {
-        x: f32,
-        z: f32,
-        du: [f32; 2],
-        dv: [f32; 2],
-    },
+    /// The road plane.
+    Ground(GroundRay),
     /// Above the horizon: elevation (rad, up positive) and azimuth (rad, right positive) of the
     /// ray in the level frame.
     Sky { elevation: f32, azimuth: f32 },
     /// Behind the vehicle's own bonnet.
     Hood,
 }
+
+/// Where a pixel's ray meets the road plane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GroundRay {
+    /// Right of the vehicle (m).
+    pub x: f32,
+    /// Ahead of the vehicle (m).
+    pub z: f32,
+    /// Ground displacement `(x, z)` for a one-pixel step right: with `dv`, the pixel's
+    /// footprint, for antialiasing and texture filtering.
+    pub du: [f32; 2],
+    /// Ground displacement for a one-pixel step down.
+    pub dv: [f32; 2],
+    /// Aerial perspective: how much of the colour is haze at this distance (0..1).
+    pub haze: f32,
+}
+
+/// Distance at which aerial perspective has taken 63% of the contrast.
+const HAZE_M: f64 = 700.0;
 
 /// Per-pixel rays of a whole frame, row-major.
 #[derive(Clone, Debug)]
@@ -105,8 +117,13 @@ pub fn undistort_normalized(cam: &CameraModel, u: f64, v: f64) -> Option<(f64, f
         let radial = 1.0 + r2 * (cam.k1 + r2 * (cam.k2 + r2 * cam.k3));
         let dx = 2.0 * cam.p1 * x * y + cam.p2 * (r2 + 2.0 * x * x);
         let dy = cam.p1 * (r2 + 2.0 * y * y) + 2.0 * cam.p2 * x * y;
-        x = (xd - dx) / radial;
-        y = (yd - dy) / radial;
+        let (nx, ny) = ((xd - dx) / radial, (yd - dy) / radial);
+        let moved = (nx - x).abs() + (ny - y).abs();
+        (x, y) = (nx, ny);
+        // 1e-12 of a normalised unit is ~1e-9 px: converged.
+        if moved < 1e-12 {
+            break;
+        }
     }
     let (cu, cv) = cam.distort_pixel(cam.fx * x + cam.cx, cam.fy * y + cam.cy);
     // A thousandth of a pixel: the iteration has converged, not merely stopped.
@@ -175,12 +192,13 @@ impl ViewTable {
                     let right = if u + 1 < w { at(u + 1, v) } else { None };
                     let up = if v > 0 { at(u, v - 1) } else { None };
                     let down = if v + 1 < h { at(u, v + 1) } else { None };
-                    rays[v * w + u] = PixelRay::Ground {
+                    rays[v * w + u] = PixelRay::Ground(GroundRay {
                         x: c.0 as f32,
                         z: c.1 as f32,
                         du: diff(c, left, right),
                         dv: diff(c, up, down),
-                    };
+                        haze: (1.0 - (-c.0.hypot(c.1) / HAZE_M).exp()) as f32,
+                    });
                 }
             }
         }
@@ -272,8 +290,8 @@ mod tests {
         let proj = Projector::new(&cam, &mount);
         let mut checked = 0;
         for (u, v) in [(640, 700), (50, 600), (1200, 470), (300, 440)] {
-            if let PixelRay::Ground { x, z, .. } = table.rays[v * table.width + u] {
-                let (pu, pv) = proj.ground_to_pixel(x as f64, z as f64).expect("visible");
+            if let PixelRay::Ground(g) = table.rays[v * table.width + u] {
+                let (pu, pv) = proj.ground_to_pixel(g.x as f64, g.z as f64).expect("visible");
                 // f32 storage of the ground point limits this, not the maths.
                 assert!((pu - u as f64).abs() < 0.05 && (pv - v as f64).abs() < 0.05);
                 checked += 1;
