@@ -298,3 +298,65 @@ fn run_feeds_every_frame_in_order_and_stops_on_sink_error() {
     });
     assert_eq!((r, n), (Err("encoder gone"), 2));
 }
+
+/// Fraction of road-area pixels (rows from the first sample row down, ground only) whose luma
+/// is below `y_max`.
+fn dark_road_fraction(g: &Generator, f: u32, y_max: u8) -> f64 {
+    let mut img = Yuv420::new(1, 1, g.config().color);
+    g.render(f, &mut img);
+    let (mut dark, mut all) = (0usize, 0usize);
+    for y in h_samples(img.height as u32)[0] as usize..img.height {
+        for x in 0..img.width {
+            if let Some((_, d)) = g.road_at_pixel(f, x, y) {
+                if d.abs() < 1.5 {
+                    all += 1;
+                    dark += (img.y[y * img.width + x] < y_max) as usize;
+                }
+            }
+        }
+    }
+    dark as f64 / all as f64
+}
+
+#[test]
+fn shadows_darken_bands_of_the_road() {
+    // Plain asphalt sits around Y = 108 (±25 with texture); shadow takes it below 70.
+    let plain = generator(Scenario::Straight, 60, 1, 4.0);
+    let shaded = generator(Scenario::Shadows, 60, 1, 4.0);
+    let frames = [0, 20, 40];
+    let p: f64 = frames
+        .iter()
+        .map(|&f| dark_road_fraction(&plain, f, 70))
+        .sum();
+    let s: f64 = frames
+        .iter()
+        .map(|&f| dark_road_fraction(&shaded, f, 70))
+        .sum();
+    assert!(p < 0.01 * 3.0, "plain road dark fraction {p}");
+    assert!(s > 0.1 * 3.0, "shadowed road dark fraction {s}");
+}
+
+#[test]
+fn worn_paint_is_fainter_than_fresh_paint() {
+    let mean_line_luma = |scenario| {
+        let g = generator(scenario, 30, 5, 2.0);
+        let mut img = Yuv420::new(1, 1, g.config().color);
+        let (mut sum, mut n) = (0.0, 0);
+        for f in [0, 10, 20] {
+            g.render(f, &mut img);
+            let t = g.truth(f);
+            // The solid yellow line: no dashes to dodge.
+            for (&x, &row) in t.lanes[0].iter().zip(&t.h_samples) {
+                if x >= 0.0 && row as usize > img.height * 3 / 4 {
+                    sum += img.y[row as usize * img.width + x.round() as usize] as f64;
+                    n += 1;
+                }
+            }
+        }
+        assert!(n > 10);
+        sum / n as f64
+    };
+    let fresh = mean_line_luma(Scenario::Straight);
+    let worn = mean_line_luma(Scenario::Worn);
+    assert!(worn < fresh - 20.0, "worn {worn} vs fresh {fresh}");
+}

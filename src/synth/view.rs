@@ -291,7 +291,9 @@ mod tests {
         let mut checked = 0;
         for (u, v) in [(640, 700), (50, 600), (1200, 470), (300, 440)] {
             if let PixelRay::Ground(g) = table.rays[v * table.width + u] {
-                let (pu, pv) = proj.ground_to_pixel(g.x as f64, g.z as f64).expect("visible");
+                let (pu, pv) = proj
+                    .ground_to_pixel(g.x as f64, g.z as f64)
+                    .expect("visible");
                 // f32 storage of the ground point limits this, not the maths.
                 assert!((pu - u as f64).abs() < 0.05 && (pv - v as f64).abs() < 0.05);
                 checked += 1;
