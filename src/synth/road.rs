@@ -123,7 +123,7 @@ impl CentreLine {
 
     /// Pose at station `s` (clamped to the table).
     pub fn pose(&self, s: f64) -> Pose2 {
-        let g = ((s - self.s0) / TABLE_DS).max(0.0);
+        let g = ((s - self.s0) * (1.0 / TABLE_DS)).max(0.0);
         let i = (g as usize).min(self.samples.len() - 2);
         let t = (g - i as f64).min(1.0);
         let (a, b) = (&self.samples[i], &self.samples[i + 1]);
@@ -147,13 +147,15 @@ impl CentreLine {
     /// line starting from station `s_guess`. Converges in one or two steps when the guess is a
     /// neighbouring pixel's answer; the factor per step is about `kappa * d`.
     pub fn road_coords(&self, e: f64, n: f64, s_guess: f64) -> (f64, f64) {
-        let (s, d, _) = self.road_coords_pose(e, n, s_guess);
+        let (s, d, _) = self.road_coords_pose(e, n, s_guess, 1e-4);
         (s, d)
     }
 
     /// [`Self::road_coords`] plus the centre-line pose at the foot point (the renderer needs
-    /// its axes, and looking it up again would cost as much as a projection step).
-    pub fn road_coords_pose(&self, e: f64, n: f64, s_guess: f64) -> (f64, f64, Pose2) {
+    /// its axes, and looking it up again would cost as much as a projection step). Stops once
+    /// a step is below `tol` metres: the error left after a step is about `kappa * d` times the
+    /// step, so the renderer's 5 cm leaves millimetres along the road and far less across it.
+    pub fn road_coords_pose(&self, e: f64, n: f64, s_guess: f64, tol: f64) -> (f64, f64, Pose2) {
         let (lo, hi) = self.range();
         let mut s = s_guess.clamp(lo, hi);
         let mut p = self.pose(s);
@@ -161,7 +163,7 @@ impl CentreLine {
             let step = (e - p.e) * p.te + (n - p.n) * p.tn;
             s = (s + step).clamp(lo, hi);
             p = self.pose(s);
-            if step.abs() < 1e-4 {
+            if step.abs() < tol {
                 break;
             }
         }

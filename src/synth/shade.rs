@@ -125,6 +125,10 @@ fn box_cover(x: f64, r: f64, a: f64, b: f64) -> f64 {
     ((x + r).min(b) - (x - r).max(a)).max(0.0) / (2.0 * r)
 }
 
+/// Convergence tolerance of the per-pixel projection onto the centre line (see
+/// `CentreLine::road_coords_pose`): one step from the neighbouring pixel's answer usually does.
+const PROJECTION_TOL_M: f64 = 0.05;
+
 /// Highest treeline elevation (rad): the sum of the amplitudes in [`Scene::sky`].
 const TREETOP_MAX: f32 = 0.014 + 0.008 + 0.003;
 
@@ -150,7 +154,10 @@ impl Scene<'_> {
     fn ground(&self, g: &GroundRay, s_guess: &mut f64) -> Rgb {
         let GroundRay { x, z, du, dv, haze } = *g;
         let (e, n) = self.veh.pose.world(x as f64, z as f64);
-        let (s, d, p) = self.world.centre.road_coords_pose(e, n, *s_guess);
+        let (s, d, p) = self
+            .world
+            .centre
+            .road_coords_pose(e, n, *s_guess, PROJECTION_TOL_M);
         *s_guess = s;
         let (t, nr) = ((p.te, p.tn), p.right());
         // Pixel steps in world axes, then in road axes.

@@ -360,3 +360,12 @@ fn worn_paint_is_fainter_than_fresh_paint() {
     let worn = mean_line_luma(Scenario::Worn);
     assert!(worn < fresh - 20.0, "worn {worn} vs fresh {fresh}");
 }
+
+#[test]
+fn generator_and_records_can_cross_threads() {
+    // The encoder stage will render on one thread and write truth on another.
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<Generator>();
+    send_sync::<TruthRecord>();
+    send_sync::<Yuv420>();
+}

@@ -87,7 +87,9 @@ pub fn trace_line(
                 let inside = u >= 0.0 && u <= (w - 1) as f64;
                 let hidden = hood && r >= hood_top(u, w, h);
                 if inside && !hidden && marking.present(s) {
-                    out[i] = u;
+                    // Hundredths of a pixel: far below any detector's error, and it keeps the
+                    // truth file small and readable.
+                    out[i] = (u * 100.0).round() / 100.0;
                 }
             }
         }
