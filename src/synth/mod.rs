@@ -42,6 +42,8 @@ pub enum SynthError {
     Height(f64),
     #[error("invalid camera pitch {0} rad (expected -0.5..=0.5)")]
     Pitch(f64),
+    #[error("invalid sensor noise {0} code values (expected 0..=20)")]
+    SensorNoise(f32),
     #[error("invalid image size {0}x{1} (expected 16..=8192 each)")]
     ImageSize(u32, u32),
     #[error("invalid camera intrinsics: fx {0}, fy {1} (expected finite and > 0)")]
@@ -82,6 +84,8 @@ pub struct SynthConfig {
     pub color: ColorInfo,
     /// Draw the bonnet across the bottom of the image (truth points behind it are not visible).
     pub hood: bool,
+    /// Standard deviation of the luma sensor grain (code values); 0 for none.
+    pub sensor_noise: f32,
     /// Worker threads for shading; the output does not depend on it.
     pub threads: usize,
 }
@@ -101,6 +105,8 @@ impl SynthConfig {
                 full_range: false,
             },
             hood: true,
+            // About what a dashcam shows in daylight after compression smooths it.
+            sensor_noise: 1.5,
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
         }
     }
@@ -123,6 +129,10 @@ impl SynthConfig {
         let p = self.mount.pitch_rad;
         if !(-0.5..=0.5).contains(&p) {
             return Err(SynthError::Pitch(p));
+        }
+        let n = self.sensor_noise;
+        if !(0.0..=20.0).contains(&n) {
+            return Err(SynthError::SensorNoise(n));
         }
         let c = &self.camera;
         let (w, ht) = (c.image_width, c.image_height);
@@ -199,6 +209,7 @@ impl Generator {
             &self.vehicle(frame),
             &self.table,
             self.cfg.color,
+            noise::Grain::new(self.cfg.seed, frame, self.cfg.sensor_noise),
             self.cfg.threads,
             out,
         );

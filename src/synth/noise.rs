@@ -39,6 +39,35 @@ fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// Per-pixel sensor grain: a triangular distribution (sum of two uniforms, close enough to
+/// Gaussian for the eye) with standard deviation `sigma`, keyed by frame and pixel so every frame
+/// gets fresh grain and the same seed gets the same grain.
+#[derive(Clone, Copy, Debug)]
+pub struct Grain {
+    key: u64,
+    /// Half-width of the triangle: `sigma * sqrt(6)`.
+    half_width: f32,
+}
+
+impl Grain {
+    pub fn new(seed: u64, frame: u32, sigma: f32) -> Self {
+        Grain {
+            key: mix64(seed ^ mix64(0x6A41_4E00 ^ frame as u64)),
+            half_width: sigma * 6f32.sqrt(),
+        }
+    }
+
+    pub fn at(&self, pixel: usize) -> f32 {
+        if self.half_width == 0.0 {
+            return 0.0;
+        }
+        let h = mix64(self.key ^ (pixel as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let a = (h & 0xFFFF) as f32 / 65535.0;
+        let b = ((h >> 16) & 0xFFFF) as f32 / 65535.0;
+        (a + b - 1.0) * self.half_width
+    }
+}
+
 /// Hash of a 2-D lattice point under a key, as a value in `[-1, 1]`.
 fn lattice(key: u64, ix: i64, iy: i64) -> f32 {
     // One avalanche over a linear combination with odd multipliers: distinct lattice points of
@@ -147,6 +176,17 @@ mod tests {
             differs |= (m.at(x, -3.0) - v).abs() > 0.01;
         }
         assert!(differs);
+    }
+
+    #[test]
+    fn grain_has_the_asked_spread_and_changes_per_frame() {
+        let g = Grain::new(1, 0, 2.0);
+        let xs: Vec<f32> = (0..20_000).map(|i| g.at(i)).collect();
+        let var = xs.iter().map(|x| x * x).sum::<f32>() / xs.len() as f32;
+        assert!((var.sqrt() - 2.0).abs() < 0.1, "sigma {}", var.sqrt());
+        let h = Grain::new(1, 1, 2.0);
+        assert!((0..100).filter(|&i| g.at(i) != h.at(i)).count() > 90);
+        assert_eq!(Grain::new(1, 0, 0.0).at(5), 0.0);
     }
 
     #[test]

@@ -9,7 +9,7 @@
 use crate::color::ColorInfo;
 use crate::frame::Yuv420;
 
-use super::noise::ValueNoise;
+use super::noise::{Grain, ValueNoise};
 use super::road::{Marking, Paint, LINE_WIDTH};
 use super::scenario::{VehicleState, World};
 use super::view::{GroundRay, PixelRay, ViewTable};
@@ -93,7 +93,12 @@ impl ToYuv {
     }
 
     fn y(&self, c: Rgb) -> u8 {
-        to_u8(self.off + self.ys * self.luma(c))
+        self.y_with_grain(c, 0.0)
+    }
+
+    /// Luma with sensor grain (in code values) added before rounding.
+    fn y_with_grain(&self, c: Rgb, grain: f32) -> u8 {
+        to_u8(self.off + self.ys * self.luma(c) + grain)
     }
 
     fn uv(&self, c: Rgb) -> (u8, u8) {
@@ -285,12 +290,14 @@ impl Scene<'_> {
     }
 }
 
-/// Render the frame of vehicle state `veh` into `out` (reshaped to the table's size).
+/// Render the frame of vehicle state `veh` into `out` (reshaped to the table's size), with
+/// `grain` added to luma (chroma grain is invisible after 4:2:0 averaging and the encoder).
 pub fn render(
     world: &World,
     veh: &VehicleState,
     table: &ViewTable,
     color: ColorInfo,
+    grain: Grain,
     threads: usize,
     out: &mut Yuv420,
 ) {
@@ -343,7 +350,8 @@ pub fn render(
                             }
                             let c = scene.pixel(ray, row, h, &mut s_guess);
                             rgb[r * w + col] = c;
-                            yrows[r * w + col] = conv.y(c);
+                            let n = grain.at(row * w + col);
+                            yrows[r * w + col] = conv.y_with_grain(c, n);
                         }
                     }
                     for (cx, (uo, vo)) in urow.iter_mut().zip(vrow.iter_mut()).enumerate() {

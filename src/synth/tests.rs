@@ -164,22 +164,28 @@ fn truth_points_are_painted_after_a_lane_change() {
 
 #[test]
 fn same_seed_same_bytes_other_seed_other_texture() {
-    let render = |seed, threads| {
+    let render = |seed, threads, grain| {
         let mut cfg = SynthConfig::new(Scenario::Shadows);
         cfg.frames = 10;
         cfg.seed = seed;
         cfg.threads = threads;
+        cfg.sensor_noise = grain;
         cfg.camera = small_camera(4.0);
         let g = Generator::new(cfg).unwrap();
         let mut img = Yuv420::new(1, 1, g.config().color);
         g.render(5, &mut img);
         img
     };
-    let a = render(1, 2);
-    assert_eq!(a, render(1, 2));
+    let a = render(1, 2, 0.0);
+    assert_eq!(a, render(1, 2, 0.0));
     // The split of rows over threads must not show in the output.
-    assert_eq!(a, render(1, 3));
-    let b = render(2, 2);
+    assert_eq!(a, render(1, 3, 0.0));
+    // Sensor grain is seeded too.
+    let grainy = render(1, 2, 2.0);
+    assert_eq!(grainy, render(1, 1, 2.0));
+    assert_ne!(grainy, a);
+    // No grain: the seed must change the texture itself, not only the sensor noise.
+    let b = render(2, 2, 0.0);
     let differing = a.y.iter().zip(&b.y).filter(|(p, q)| p != q).count();
     assert!(
         differing > a.y.len() / 10,
