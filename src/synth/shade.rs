@@ -92,10 +92,6 @@ impl ToYuv {
         self.kr * c[0] + self.kg * c[1] + self.kb * c[2]
     }
 
-    fn y(&self, c: Rgb) -> u8 {
-        self.y_with_grain(c, 0.0)
-    }
-
     /// Luma with sensor grain (in code values) added before rounding.
     fn y_with_grain(&self, c: Rgb, grain: f32) -> u8 {
         to_u8(self.off + self.ys * self.luma(c) + grain)
@@ -403,7 +399,7 @@ mod tests {
                 ];
                 let want = info.yuv_from_rgb(Rgb8(c[0], c[1], c[2]));
                 let (u, v) = conv.uv(f);
-                assert!((conv.y(f) as i32 - want.y as i32).abs() <= 1);
+                assert!((conv.y_with_grain(f, 0.0) as i32 - want.y as i32).abs() <= 1);
                 assert!((u as i32 - want.u as i32).abs() <= 1);
                 assert!((v as i32 - want.v as i32).abs() <= 1);
             }
