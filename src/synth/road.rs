@@ -51,7 +51,7 @@ const TABLE_DS: f64 = 0.5;
 /// Integration sub-steps per table step (midpoint rule on the heading).
 const SUBSTEPS: usize = 8;
 
-/// The centre line tabulated at [`TABLE_DS`] over a station range.
+/// The centre line tabulated every 0.5 m over a station range.
 #[derive(Clone, Debug)]
 pub struct CentreLine {
     s0: f64,
