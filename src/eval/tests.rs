@@ -219,3 +219,23 @@ fn truth_jsonl_round_trips_through_the_reader() {
     let e = evaluate_files(&rp, &empty).unwrap_err().to_string();
     assert!(e.contains("empty.jsonl") && e.contains("no frames"), "{e}");
 }
+
+#[test]
+fn full_resolution_lanes_shifted_30_px_the_same_way_score_zero() {
+    // At 1280x720 the lane is at least 56 px wide at the first sample row, so a 30 px shift of
+    // both lines cannot land within 20 px of the other line.
+    let mut cfg = SynthConfig::new(Scenario::Gentle);
+    cfg.frames = 10;
+    let g = Generator::new(cfg).unwrap();
+    let t: Vec<TruthRecord> = (0..10).map(|f| g.truth(f)).collect();
+    let mut r = perfect(&t);
+    for x in &mut r {
+        for p in x.lanes.iter_mut().flatten().filter(|p| **p >= 0.0) {
+            *p += 30.0;
+        }
+    }
+    let s = score(&r, &t);
+    assert_eq!(s.tusimple.accuracy, 0.0);
+    assert_eq!((s.tusimple.fp, s.tusimple.fn_rate), (1.0, 1.0));
+    assert!(s.pixel.iou > 0.5 && s.pixel.iou < 1.0);
+}
