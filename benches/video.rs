@@ -61,8 +61,8 @@ fn bench_encode(c: &mut Criterion) {
     };
     g.bench_function("x264_veryfast_720p_50_frames", |b| {
         b.iter(|| {
-            let mut w =
-                VideoWriter::create(&out, &out, &info, reader.input(), &settings).expect("writer");
+            let mut w = VideoWriter::create(&out, &out, &info, Some(reader.input()), &settings)
+                .expect("writer");
             for (i, f) in input.iter().enumerate() {
                 w.write_frame(f, i as i64).expect("encode");
             }

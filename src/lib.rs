@@ -6,11 +6,13 @@
 
 pub mod camera;
 pub mod color;
+pub mod eval;
 pub mod frame;
 pub mod output;
 pub mod overlay;
 pub mod pipeline;
 pub mod remap;
 pub mod report;
+pub mod synth;
 pub mod track;
 pub mod video;

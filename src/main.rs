@@ -18,6 +18,10 @@ struct Cli {
 enum Command {
     /// Process a video: find and track the lane, write an annotated MP4.
     Run(cli::run::RunArgs),
+    /// Score a per-frame report against ground truth.
+    Eval(cli::eval::EvalArgs),
+    /// Render a synthetic dashcam video of a road with known geometry, and its truth file.
+    Synth(cli::synth::SynthArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +35,8 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(args) => cli::run::run(args),
+        Command::Eval(args) => cli::eval::run(args),
+        Command::Synth(args) => cli::synth::run(args),
     };
     match result {
         Ok(code) => code,

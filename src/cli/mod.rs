@@ -1,6 +1,8 @@
 //! Subcommands of the binary: each turns raw flags into library calls.
 
+pub mod eval;
 pub mod run;
+pub mod synth;
 
 /// One line with the whole cause chain: "open input x.mp4: Invalid data found ...".
 pub fn error_chain(e: &anyhow::Error) -> String {

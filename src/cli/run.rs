@@ -179,7 +179,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             p.temp_path(),
             p.target(),
             &info,
-            reader.input(),
+            Some(reader.input()),
             &plan.encode,
         )?),
         None => None,

@@ -42,6 +42,31 @@ pub struct VideoInfo {
     pub codec_name: String,
 }
 
+impl VideoInfo {
+    /// A constant-rate stream of generated frames (no input file): frame `i` has pts `i`.
+    pub fn generated(width: usize, height: usize, fps: f64, color: ColorInfo) -> Self {
+        // Whole rates stay whole; others (29.97) keep three decimals, plenty for a time base.
+        let frame_rate = if (fps - fps.round()).abs() < 1e-9 {
+            Rational::new(fps.round() as i32, 1)
+        } else {
+            Rational::new((fps * 1000.0).round() as i32, 1000).reduce()
+        };
+        VideoInfo {
+            width,
+            height,
+            frame_rate,
+            avg_frame_rate: frame_rate,
+            time_base: frame_rate.invert(),
+            frames_hint: None,
+            duration_s: None,
+            color,
+            display_matrix: None,
+            audio_streams: Vec::new(),
+            codec_name: String::new(),
+        }
+    }
+}
+
 /// When a decoded frame is to be shown.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrameTime {

@@ -88,7 +88,7 @@ impl VideoWriter {
         path: &Path,
         shown_as: &Path,
         info: &VideoInfo,
-        input: &ffmpeg::format::context::Input,
+        input: Option<&ffmpeg::format::context::Input>,
         settings: &EncodeSettings,
     ) -> Result<Self, VideoError> {
         super::log::init();
@@ -148,7 +148,7 @@ impl VideoWriter {
         }
 
         let mut audio = Vec::new();
-        if settings.copy_audio {
+        if let (true, Some(input)) = (settings.copy_audio, input) {
             for &in_index in &info.audio_streams {
                 let Some(ist) = input.stream(in_index) else {
                     continue;
