@@ -7,4 +7,5 @@
 pub mod camera;
 pub mod color;
 pub mod frame;
+pub mod lane;
 pub mod remap;

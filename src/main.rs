@@ -18,6 +18,8 @@ struct Cli {
 enum Command {
     /// Process a video: find and track the lane, write an annotated MP4.
     Run(cli::run::RunArgs),
+    /// Find the lane in one still picture (and optionally write every stage).
+    Frame(cli::frame::FrameArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +33,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(args) => cli::run::run(args),
+        Command::Frame(args) => cli::frame::run(args),
     };
     match result {
         Ok(code) => code,

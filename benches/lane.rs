@@ -1,0 +1,60 @@
+//! All lane stages on a real 1280x720 frame: warp + masks, search + fit + checks + geometry,
+//! drawing, and the whole chain. Run with `cargo bench --bench lane`.
+
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+
+use lanetrack::camera::CameraModel;
+use lanetrack::color::{ColorInfo, Matrix};
+use lanetrack::lane::still::yuv420_from_rgb;
+use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
+
+const UDACITY: CameraModel = CameraModel {
+    fx: 1156.0,
+    fy: 1151.0,
+    cx: 671.0,
+    cy: 389.0,
+    k1: -0.247,
+    k2: -0.025,
+    p1: -0.0007,
+    p2: 0.0001,
+    k3: 0.011,
+    image_width: 1280,
+    image_height: 720,
+};
+
+fn bench(c: &mut Criterion) {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/test_images/test1.jpg");
+    let img = image::open(&p).expect("test image").to_rgb8();
+    let color = ColorInfo {
+        matrix: Matrix::Bt601,
+        full_range: true,
+    };
+    let frame = yuv420_from_rgb(&img, color);
+    let finder = LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&UDACITY)).expect("finder");
+    let mut buffers = BirdsEyeBuffers::default();
+    finder.prepare(&frame, &mut buffers);
+    let meas = finder.measure(&buffers, None);
+    assert!(meas.detected, "bench frame must be detected: {:?}", meas.reason);
+    let mut out = frame.clone();
+
+    let mut g = c.benchmark_group("lane_1280x720");
+    g.bench_function("warp", |b| b.iter(|| finder.warp.remap.apply(&frame, &mut buffers.view)));
+    g.bench_function("prepare (warp+masks)", |b| b.iter(|| finder.prepare(&frame, &mut buffers)));
+    g.bench_function("measure (windows)", |b| b.iter(|| finder.measure(&buffers, None)));
+    g.bench_function("measure (prior)", |b| b.iter(|| finder.measure(&buffers, meas.fits())));
+    g.bench_function("draw", |b| b.iter(|| finder.draw(&mut out, &meas)));
+    g.bench_function("all (prepare+windows+draw)", |b| {
+        b.iter(|| {
+            finder.prepare(&frame, &mut buffers);
+            let m = finder.measure(&buffers, None);
+            finder.draw(&mut out, &m);
+            m
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

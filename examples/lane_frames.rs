@@ -1,0 +1,100 @@
+//! Development tool: run the lane finder over a directory of extracted video frames (e.g.
+//! `ffmpeg -i project_video.mp4 -vf fps=5 dir/f%04d.png`), chaining each detected fit into the
+//! next frame as the prior, and print per-frame measurements and a summary.
+//!
+//! `cargo run --release --example lane_frames -- DIR [--udacity] [--fps 5] [--out DIR]`
+
+use std::path::PathBuf;
+
+use lanetrack::camera::CameraModel;
+use lanetrack::color::{ColorInfo, Matrix};
+use lanetrack::lane::draw::draw_debug_pip;
+use lanetrack::lane::search::SearchTrace;
+use lanetrack::lane::still::{rgb_from_yuv420, yuv420_from_rgb};
+use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
+
+const UDACITY: CameraModel = CameraModel {
+    fx: 1156.0,
+    fy: 1151.0,
+    cx: 671.0,
+    cy: 389.0,
+    k1: -0.247,
+    k2: -0.025,
+    p1: -0.0007,
+    p2: 0.0001,
+    k3: 0.011,
+    image_width: 1280,
+    image_height: 720,
+};
+
+fn main() -> anyhow::Result<()> {
+    let mut args = std::env::args().skip(1);
+    let dir = PathBuf::from(args.next().ok_or_else(|| anyhow::anyhow!("usage: DIR [--udacity] [--fps N] [--out DIR]"))?);
+    let (mut udacity, mut fps, mut out) = (false, 5.0, None);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--udacity" => udacity = true,
+            "--fps" => fps = args.next().unwrap_or_default().parse()?,
+            "--out" => out = args.next().map(PathBuf::from),
+            other => anyhow::bail!("unknown argument {other}"),
+        }
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "png" || e == "jpg"))
+        .collect();
+    files.sort();
+    let color = ColorInfo {
+        matrix: Matrix::Bt601,
+        full_range: true,
+    };
+    let mut finder: Option<LaneFinder> = None;
+    let mut buffers = BirdsEyeBuffers::default();
+    let mut prior = None;
+    let (mut n, mut detected) = (0, 0);
+    let mut trace = SearchTrace::default();
+    for (i, f) in files.iter().enumerate() {
+        let mut frame = yuv420_from_rgb(&image::open(f)?.to_rgb8(), color);
+        let lf = match &finder {
+            Some(lf) => lf,
+            None => finder.insert(LaneFinder::new(
+                &LaneConfig::default(),
+                frame.width,
+                frame.height,
+                udacity.then_some(&UDACITY),
+            )?),
+        };
+        lf.prepare(&frame, &mut buffers);
+        let m = lf.measure_traced(&buffers, prior, Some(&mut trace));
+        n += 1;
+        if m.detected {
+            detected += 1;
+            prior = m.fits();
+        } else {
+            prior = None;
+        }
+        println!(
+            "{i:4} t={:6.2}s det={} prior={} R={:8.0} off={:+.3} w={:.2} px={}/{} {}",
+            i as f64 / fps,
+            m.detected as u8,
+            m.from_prior as u8,
+            m.radius_m,
+            m.offset_m,
+            m.lane_width_m,
+            m.left_pixels,
+            m.right_pixels,
+            m.reason.map(|r| r.to_string()).unwrap_or_default()
+        );
+        if let Some(o) = &out {
+            std::fs::create_dir_all(o)?;
+            lf.draw(&mut frame, &m);
+            let style = lf.overlay_style(color);
+            let fits = m.left_fit[0].is_finite().then_some((&m.left_fit, &m.right_fit));
+            let thumb_h = frame.height / 3;
+            draw_debug_pip(&mut frame, &buffers.view, &buffers.masks, &trace, fits, &style, thumb_h);
+            rgb_from_yuv420(&frame).save(o.join(f.file_name().unwrap_or_default()))?;
+        }
+    }
+    println!("detected {detected}/{n} ({:.1}%)", 100.0 * detected as f64 / n.max(1) as f64);
+    Ok(())
+}

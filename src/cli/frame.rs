@@ -1,0 +1,106 @@
+//! `lanetrack frame`: run the lane stages on one still picture, optionally writing every stage.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Args;
+
+use lanetrack::color::{ColorInfo, Matrix};
+use lanetrack::frame::Yuv420;
+use lanetrack::lane::draw::draw_debug_pip;
+use lanetrack::lane::search::SearchTrace;
+use lanetrack::lane::still::{gray_image, rgb_from_yuv420, yuv420_from_rgb};
+use lanetrack::lane::warp::undistort_remap;
+use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
+
+#[derive(Args, Debug)]
+pub struct FrameArgs {
+    /// Input picture (JPEG or PNG).
+    pub image: PathBuf,
+    /// Output picture with the lane drawn (PNG or JPEG by extension).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Lane config (TOML); defaults apply to missing keys.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Write each stage as a PNG into this directory.
+    #[arg(long)]
+    pub stages: Option<PathBuf>,
+}
+
+/// Stills are decoded to RGB; BT.601 full range makes the RGB → YUV → RGB trip near-lossless.
+const STILL_COLOR: ColorInfo = ColorInfo {
+    matrix: Matrix::Bt601,
+    full_range: true,
+};
+
+pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
+    let config = match &args.config {
+        Some(p) => {
+            let s = std::fs::read_to_string(p)
+                .with_context(|| format!("read lane config {}", p.display()))?;
+            LaneConfig::from_toml_str(&s).with_context(|| format!("lane config {}", p.display()))?
+        }
+        None => LaneConfig::default(),
+    };
+    let img = image::open(&args.image)
+        .with_context(|| format!("read picture {}", args.image.display()))?
+        .to_rgb8();
+    let mut frame = yuv420_from_rgb(&img, STILL_COLOR);
+    // TODO(lead): pass the `--camera` model here once camera files are wired.
+    let camera = None;
+    let finder = LaneFinder::new(&config, frame.width, frame.height, camera)
+        .context("set up lane finder")?;
+    let mut buffers = BirdsEyeBuffers::default();
+    finder.prepare(&frame, &mut buffers);
+    let mut trace = SearchTrace::default();
+    let meas = finder.measure_traced(&buffers, None, Some(&mut trace));
+
+    if let Some(dir) = &args.stages {
+        std::fs::create_dir_all(dir).with_context(|| format!("create {}", dir.display()))?;
+        let undistort = undistort_remap(camera, frame.width, frame.height)?;
+        let mut und = frame.clone();
+        undistort.apply(&frame, &mut und);
+        save_rgb(&rgb_from_yuv420(&und), &dir.join("1-undistorted.png"))?;
+        save_rgb(&rgb_from_yuv420(&buffers.view), &dir.join("2-birdseye.png"))?;
+        let m = &buffers.masks;
+        for (name, plane) in [
+            ("3-white.png", &m.white),
+            ("4-yellow.png", &m.yellow),
+            ("5-gradient.png", &m.gradient),
+            ("6-combined.png", &m.combined),
+        ] {
+            let p = dir.join(name);
+            gray_image(plane, m.width, m.height)
+                .save(&p)
+                .with_context(|| format!("write {}", p.display()))?;
+        }
+        // The debug PiP at 1:1 (thumbnail height = view height) on a canvas just wide enough.
+        let style = finder.overlay_style(STILL_COLOR);
+        let view = &buffers.view;
+        let mut wide = Yuv420::new(2 * view.width + 24, view.height + 16, STILL_COLOR);
+        let fits = meas.left_fit[0]
+            .is_finite()
+            .then_some((&meas.left_fit, &meas.right_fit));
+        draw_debug_pip(&mut wide, view, m, &trace, fits, &style, view.height);
+        save_rgb(&rgb_from_yuv420(&wide), &dir.join("7-windows-fits.png"))?;
+    }
+
+    finder.draw(&mut frame, &meas);
+    save_rgb(&rgb_from_yuv420(&frame), &args.output)?;
+    if meas.detected {
+        println!(
+            "detected: radius {:.0} m, offset {:+.2} m, width {:.2} m, pixels {}/{}",
+            meas.radius_m, meas.offset_m, meas.lane_width_m, meas.left_pixels, meas.right_pixels
+        );
+    } else {
+        let reason = meas.reason.map(|r| r.to_string()).unwrap_or_default();
+        println!("not detected: {reason}");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn save_rgb(img: &image::RgbImage, path: &Path) -> anyhow::Result<()> {
+    img.save(path).with_context(|| format!("write {}", path.display()))
+}

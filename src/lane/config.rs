@@ -1,0 +1,355 @@
+//! Lane-finding configuration: every threshold with a documented default, read from TOML and
+//! checked by [`LaneConfig::validate`] before the first frame is processed.
+//!
+//! Thresholds are expressed in units that do not change with the bird's-eye resolution (metres,
+//! fractions of the view, ratios of brightness), so changing `[warp]` sizes needs no retuning.
+
+use serde::{Deserialize, Serialize};
+
+use super::LaneError;
+
+/// All lane-finding parameters. `LaneConfig::default()` is tuned on the Udacity footage but
+/// deliberately relies on relative measures (local contrast, saturation) rather than absolute
+/// brightness so that it transfers to other cameras and light.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct LaneConfig {
+    pub warp: WarpConfig,
+    pub masks: MaskConfig,
+    pub search: SearchConfig,
+    pub checks: CheckConfig,
+    pub draw: DrawConfig,
+}
+
+/// The bird's-eye view: which road trapezoid of the (undistorted) frame becomes the rectangle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WarpConfig {
+    /// Source trapezoid in the undistorted frame as fractions of frame width/height, in the order
+    /// top-left, top-right, bottom-right, bottom-left. Default: chosen so the straight lane of
+    /// Udacity's `straight_lines1.jpg` becomes two parallel vertical lines.
+    pub src: [[f64; 2]; 4],
+    /// Fraction of the bird's-eye width at which the left/right source corners land (the right
+    /// ones land at `1 - dst_margin`). Default 0.25: the lane fills the middle half, leaving room
+    /// for curves and lane changes.
+    pub dst_margin: f64,
+    /// Bird's-eye width in pixels. Default 400.
+    pub width: usize,
+    /// Bird's-eye height in pixels. Default 600.
+    pub height: usize,
+    /// Real lateral distance between the two trapezoid sides, in metres (the lane width of the
+    /// calibration picture; 3.7 m is a US highway lane). Default 3.7.
+    pub lane_width_m: f64,
+    /// Real distance along the road covered by the bird's-eye height, in metres. Default 30.
+    pub view_length_m: f64,
+}
+
+impl Default for WarpConfig {
+    fn default() -> Self {
+        WarpConfig {
+            src: [[0.4555, 0.64], [0.5445, 0.64], [0.8625, 0.955], [0.1695, 0.955]],
+            dst_margin: 0.25,
+            width: 400,
+            height: 600,
+            lane_width_m: 3.7,
+            view_length_m: 30.0,
+        }
+    }
+}
+
+impl WarpConfig {
+    /// Metres per bird's-eye pixel across the road.
+    pub fn xm_per_px(&self) -> f64 {
+        self.lane_width_m / ((1.0 - 2.0 * self.dst_margin) * self.width as f64)
+    }
+
+    /// Metres per bird's-eye pixel along the road.
+    pub fn ym_per_px(&self) -> f64 {
+        self.view_length_m / self.height as f64
+    }
+}
+
+/// Binary masks on the bird's-eye view.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MaskConfig {
+    /// Widest painted line expected, in metres; the side windows of the local-contrast test start
+    /// this far from the pixel. Default 0.35.
+    pub line_width_max_m: f64,
+    /// Width of each side window of the local-contrast test, in metres. Default 0.4.
+    pub side_window_m: f64,
+    /// A line pixel's lightness must exceed the brighter side mean by this fraction of it
+    /// (Weber contrast, so it holds in shade and at dusk alike). Default 0.12.
+    pub white_contrast: f64,
+    /// ... and by at least this many 8-bit levels, so sensor noise on black road is ignored.
+    /// Default 10.
+    pub white_min_step: f64,
+    /// White lines are unsaturated: HLS saturation at most this (0..1). Default 0.45.
+    pub white_max_saturation: f64,
+    /// Yellow hue range in degrees (HSV/HLS hue, 0 = red, 60 = yellow). Default 28..=65.
+    pub yellow_hue_min: f64,
+    pub yellow_hue_max: f64,
+    /// Minimum HLS saturation (0..1) of yellow paint. Default 0.3.
+    pub yellow_min_saturation: f64,
+    /// Yellow paint must be more yellow (blue-difference below the sides) than its surroundings by
+    /// this many chroma levels, so beige concrete and dry grass are not taken for paint. Default 6.
+    pub yellow_min_step: f64,
+    /// Sobel-x response relative to local lightness that counts as an edge of a painted line.
+    /// Default 0.5 (the 3x3 Sobel sums 4 pixel differences, so 0.5 is a ~12% step).
+    pub gradient_contrast: f64,
+    /// Minimum Sobel-x response in levels. Default 40.
+    pub gradient_min: f64,
+}
+
+impl Default for MaskConfig {
+    fn default() -> Self {
+        MaskConfig {
+            line_width_max_m: 0.35,
+            side_window_m: 0.4,
+            white_contrast: 0.12,
+            white_min_step: 10.0,
+            white_max_saturation: 0.45,
+            yellow_hue_min: 28.0,
+            yellow_hue_max: 65.0,
+            yellow_min_saturation: 0.3,
+            yellow_min_step: 6.0,
+            gradient_contrast: 0.5,
+            gradient_min: 40.0,
+        }
+    }
+}
+
+/// Base finding, sliding windows and the search around a prior fit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SearchConfig {
+    /// Number of sliding windows stacked over the bird's-eye height. Default 9.
+    pub windows: usize,
+    /// Half-width of a sliding window, metres. Default 0.6.
+    pub window_margin_m: f64,
+    /// A window re-centres on its pixels only if at least this fraction of it is set. Default 0.01.
+    pub window_min_fill: f64,
+    /// Half-width of the band around a prior fit, metres. Default 0.5.
+    pub prior_margin_m: f64,
+    /// The two bases must be this far apart (metres) ... Default 2.6.
+    pub base_min_width_m: f64,
+    /// ... and at most this far. Default 4.8.
+    pub base_max_width_m: f64,
+    /// The lane centre between the bases may be at most this far from the vehicle, metres.
+    /// Default 1.6.
+    pub base_max_offset_m: f64,
+}
+
+impl Default for SearchConfig {
+    fn default() -> Self {
+        SearchConfig {
+            windows: 9,
+            window_margin_m: 0.6,
+            window_min_fill: 0.01,
+            prior_margin_m: 0.5,
+            base_min_width_m: 2.6,
+            base_max_width_m: 4.8,
+            base_max_offset_m: 1.6,
+        }
+    }
+}
+
+/// Sanity checks deciding whether a measurement is `detected`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CheckConfig {
+    /// Each line needs at least this fraction of the bird's-eye area in mask pixels. Default 0.0015.
+    pub min_line_pixel_fraction: f64,
+    /// Each line's pixels must span at least this fraction of the view height. Default 0.3.
+    pub min_line_span: f64,
+    /// Plausible lane width range, metres. Default 2.6..=4.8.
+    pub min_lane_width_m: f64,
+    pub max_lane_width_m: f64,
+    /// Largest difference between the widest and narrowest lane width along the view (parallel
+    /// lines), metres. Default 0.8.
+    pub max_width_spread_m: f64,
+    /// Smallest plausible radius of curvature, metres. Default 150.
+    pub min_radius_m: f64,
+    /// Largest RMS distance of a line's pixels from its fit, metres. Default 0.25.
+    pub max_residual_m: f64,
+}
+
+impl Default for CheckConfig {
+    fn default() -> Self {
+        CheckConfig {
+            min_line_pixel_fraction: 0.0015,
+            min_line_span: 0.3,
+            min_lane_width_m: 2.6,
+            max_lane_width_m: 4.8,
+            max_width_spread_m: 0.8,
+            min_radius_m: 150.0,
+            max_residual_m: 0.25,
+        }
+    }
+}
+
+/// Overlay colours and opacity.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DrawConfig {
+    /// Lane area colour, RGB. Default green.
+    pub lane_rgb: [u8; 3],
+    /// Opacity of the lane area, 0..=1. Default 0.3.
+    pub lane_alpha: f64,
+    /// Left and right line colours, RGB. Default red and blue.
+    pub left_rgb: [u8; 3],
+    pub right_rgb: [u8; 3],
+    /// Opacity of the lines. Default 0.8.
+    pub line_alpha: f64,
+    /// Drawn line width, metres on the road. Default 0.3.
+    pub line_width_m: f64,
+}
+
+impl Default for DrawConfig {
+    fn default() -> Self {
+        DrawConfig {
+            lane_rgb: [0, 220, 0],
+            lane_alpha: 0.3,
+            left_rgb: [230, 30, 30],
+            right_rgb: [30, 60, 240],
+            line_alpha: 0.8,
+            line_width_m: 0.3,
+        }
+    }
+}
+
+fn check(name: &'static str, value: f64, min: f64, max: f64) -> Result<(), LaneError> {
+    if value.is_finite() && value >= min && value <= max {
+        Ok(())
+    } else {
+        Err(LaneError::InvalidConfig {
+            name,
+            value: value.to_string(),
+            expected: format!("{min} ..= {max}"),
+        })
+    }
+}
+
+impl LaneConfig {
+    /// Parse a TOML document; unknown keys are errors (a typo must not silently keep a default).
+    ///
+    /// # Errors
+    /// [`LaneError::ConfigParse`] on malformed TOML or unknown keys, and whatever
+    /// [`LaneConfig::validate`] reports.
+    pub fn from_toml_str(s: &str) -> Result<Self, LaneError> {
+        let cfg: LaneConfig =
+            toml::from_str(s).map_err(|e| LaneError::ConfigParse(e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Check every value against its allowed range.
+    ///
+    /// # Errors
+    /// [`LaneError::InvalidConfig`] naming the first bad value and its allowed range.
+    pub fn validate(&self) -> Result<(), LaneError> {
+        let w = &self.warp;
+        for (i, p) in w.src.iter().enumerate() {
+            const NAMES: [&str; 4] = [
+                "warp.src[0] (top-left)",
+                "warp.src[1] (top-right)",
+                "warp.src[2] (bottom-right)",
+                "warp.src[3] (bottom-left)",
+            ];
+            check(NAMES[i], p[0], 0.0, 1.0)?;
+            check(NAMES[i], p[1], 0.0, 1.0)?;
+        }
+        let [tl, tr, br, bl] = w.src;
+        if !(tl[0] < tr[0] && bl[0] < br[0] && tl[1] < bl[1] && tr[1] < br[1]) {
+            return Err(LaneError::InvalidConfig {
+                name: "warp.src",
+                value: format!("{:?}", w.src),
+                expected: "top-left, top-right, bottom-right, bottom-left with left < right and top above bottom".into(),
+            });
+        }
+        check("warp.dst_margin", w.dst_margin, 0.0, 0.45)?;
+        check("warp.width", w.width as f64, 32.0, 4096.0)?;
+        check("warp.height", w.height as f64, 32.0, 4096.0)?;
+        check("warp.lane_width_m", w.lane_width_m, 1.0, 10.0)?;
+        check("warp.view_length_m", w.view_length_m, 2.0, 500.0)?;
+
+        let m = &self.masks;
+        check("masks.line_width_max_m", m.line_width_max_m, 0.02, 2.0)?;
+        check("masks.side_window_m", m.side_window_m, 0.02, 3.0)?;
+        check("masks.white_contrast", m.white_contrast, 0.0, 5.0)?;
+        check("masks.white_min_step", m.white_min_step, 0.0, 255.0)?;
+        check("masks.white_max_saturation", m.white_max_saturation, 0.0, 1.0)?;
+        check("masks.yellow_hue_min", m.yellow_hue_min, 0.0, 360.0)?;
+        check("masks.yellow_hue_max", m.yellow_hue_max, m.yellow_hue_min, 360.0)?;
+        check("masks.yellow_min_saturation", m.yellow_min_saturation, 0.0, 1.0)?;
+        check("masks.yellow_min_step", m.yellow_min_step, 0.0, 255.0)?;
+        check("masks.gradient_contrast", m.gradient_contrast, 0.0, 8.0)?;
+        check("masks.gradient_min", m.gradient_min, 0.0, 2040.0)?;
+
+        let s = &self.search;
+        check("search.windows", s.windows as f64, 1.0, 64.0)?;
+        check("search.window_margin_m", s.window_margin_m, 0.05, 5.0)?;
+        check("search.window_min_fill", s.window_min_fill, 0.0, 1.0)?;
+        check("search.prior_margin_m", s.prior_margin_m, 0.05, 5.0)?;
+        check("search.base_min_width_m", s.base_min_width_m, 0.5, 20.0)?;
+        check("search.base_max_width_m", s.base_max_width_m, s.base_min_width_m, 20.0)?;
+        check("search.base_max_offset_m", s.base_max_offset_m, 0.0, 20.0)?;
+
+        let c = &self.checks;
+        check("checks.min_line_pixel_fraction", c.min_line_pixel_fraction, 0.0, 0.5)?;
+        check("checks.min_line_span", c.min_line_span, 0.0, 1.0)?;
+        check("checks.min_lane_width_m", c.min_lane_width_m, 0.5, 20.0)?;
+        check("checks.max_lane_width_m", c.max_lane_width_m, c.min_lane_width_m, 20.0)?;
+        check("checks.max_width_spread_m", c.max_width_spread_m, 0.0, 20.0)?;
+        check("checks.min_radius_m", c.min_radius_m, 0.0, 1e6)?;
+        check("checks.max_residual_m", c.max_residual_m, 0.0, 10.0)?;
+
+        let d = &self.draw;
+        check("draw.lane_alpha", d.lane_alpha, 0.0, 1.0)?;
+        check("draw.line_alpha", d.line_alpha, 0.0, 1.0)?;
+        check("draw.line_width_m", d.line_width_m, 0.0, 5.0)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        LaneConfig::default().validate().unwrap();
+    }
+
+    #[test]
+    fn empty_toml_gives_defaults() {
+        assert_eq!(LaneConfig::from_toml_str("").unwrap(), LaneConfig::default());
+    }
+
+    #[test]
+    fn partial_toml_overrides_one_value() {
+        let c = LaneConfig::from_toml_str("[search]\nwindows = 12\n").unwrap();
+        assert_eq!(c.search.windows, 12);
+        assert_eq!(c.masks, MaskConfig::default());
+    }
+
+    #[test]
+    fn unknown_key_is_an_error() {
+        let e = LaneConfig::from_toml_str("[search]\nwindow = 12\n").unwrap_err();
+        assert!(e.to_string().contains("window"), "{e}");
+    }
+
+    #[test]
+    fn bad_value_names_the_key_and_range() {
+        let e = LaneConfig::from_toml_str("[draw]\nlane_alpha = 1.5\n").unwrap_err();
+        let s = e.to_string();
+        assert!(s.contains("draw.lane_alpha") && s.contains("1.5") && s.contains("0 ..= 1"), "{s}");
+    }
+
+    #[test]
+    fn crossed_trapezoid_is_rejected() {
+        let mut c = LaneConfig::default();
+        c.warp.src.swap(0, 1);
+        assert!(c.validate().is_err());
+    }
+}

@@ -1,0 +1,290 @@
+//! Lane overlay drawn directly into YUV 4:2:0 frames, and a debug picture-in-picture.
+//!
+//! The lane area and the lines are curved polygons defined in the bird's-eye view. Only their
+//! vertices are mapped back to the frame (inverse homography, then lens distortion), and the
+//! polygons are scan-filled with alpha blending on the full-resolution Y plane and, with halved
+//! coordinates, on the U/V planes: no full-frame inverse warp and no RGB round trip.
+
+use crate::color::{ColorInfo, Rgb, Yuv};
+use crate::frame::Yuv420;
+
+use super::fit::{fit_x, Fit};
+use super::masks::Masks;
+use super::search::SearchTrace;
+use super::warp::BirdsEyeWarp;
+
+/// Vertices per polygon side: bird's-eye rows sampled along each fitted line. 24 keeps the
+/// chord error of a tight highway curve below a pixel in the frame.
+pub const SAMPLES: usize = 24;
+/// Largest polygon we fill (two sides).
+const MAX_VERTICES: usize = 2 * SAMPLES;
+/// Intersections one scanline can have with a polygon of `MAX_VERTICES` edges.
+const MAX_CROSSINGS: usize = MAX_VERTICES;
+
+/// Overlay colours in one frame's colour space, with opacities in 1/256ths.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OverlayStyle {
+    pub lane: Yuv,
+    pub lane_alpha: u32,
+    pub left: Yuv,
+    pub right: Yuv,
+    pub line_alpha: u32,
+    /// Half of the drawn line width, bird's-eye pixels.
+    pub line_half_width: f64,
+}
+
+impl OverlayStyle {
+    /// Colours from RGB for frames in colour space `color`.
+    pub fn new(cfg: &super::config::DrawConfig, color: ColorInfo, xm_per_px: f64) -> Self {
+        let c = |v: [u8; 3]| color.yuv_from_rgb(Rgb(v[0], v[1], v[2]));
+        let q = |a: f64| (a * 256.0).round() as u32;
+        OverlayStyle {
+            lane: c(cfg.lane_rgb),
+            lane_alpha: q(cfg.lane_alpha),
+            left: c(cfg.left_rgb),
+            right: c(cfg.right_rgb),
+            line_alpha: q(cfg.line_alpha),
+            line_half_width: cfg.line_width_m / xm_per_px / 2.0,
+        }
+    }
+}
+
+/// A polygon's vertices in frame pixels, on the stack.
+struct Polygon {
+    pts: [(f64, f64); MAX_VERTICES],
+    n: usize,
+}
+
+impl Polygon {
+    fn new() -> Self {
+        Polygon {
+            pts: [(0.0, 0.0); MAX_VERTICES],
+            n: 0,
+        }
+    }
+
+    fn push(&mut self, p: Option<(f64, f64)>) {
+        if let Some(p) = p {
+            if self.n < MAX_VERTICES && p.0.is_finite() && p.1.is_finite() {
+                self.pts[self.n] = p;
+                self.n += 1;
+            }
+        }
+    }
+
+    /// The band between `x = left(y)` and `x = right(y)` of the bird's-eye view, mapped to the
+    /// frame: down the left side, back up the right side.
+    fn band(
+        warp: &BirdsEyeWarp,
+        left: impl Fn(f64) -> f64,
+        right: impl Fn(f64) -> f64,
+    ) -> Polygon {
+        let mut p = Polygon::new();
+        let h = (warp.height - 1) as f64;
+        for i in 0..SAMPLES {
+            let y = h * i as f64 / (SAMPLES - 1) as f64;
+            p.push(warp.frame_from_birdseye(left(y), y));
+        }
+        for i in (0..SAMPLES).rev() {
+            let y = h * i as f64 / (SAMPLES - 1) as f64;
+            p.push(warp.frame_from_birdseye(right(y), y));
+        }
+        p
+    }
+}
+
+/// Blend `value` into `plane` (`w x h`) inside the polygon `pts` (even-odd rule; a pixel is in
+/// when its centre is), with opacity `alpha` in 1/256ths.
+pub fn fill_polygon(plane: &mut [u8], w: usize, h: usize, pts: &[(f64, f64)], value: u8, alpha: u32) {
+    if pts.len() < 3 || w == 0 || h == 0 {
+        return;
+    }
+    let alpha = alpha.min(256) as i32;
+    let (mut ymin, mut ymax) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in pts {
+        ymin = ymin.min(p.1);
+        ymax = ymax.max(p.1);
+    }
+    let r0 = ymin.ceil().max(0.0) as usize;
+    let r1 = (ymax.floor().min(h as f64 - 1.0)).max(-1.0);
+    if r1 < 0.0 {
+        return;
+    }
+    let r1 = r1 as usize;
+    let mut xs = [0f64; MAX_CROSSINGS];
+    for r in r0..=r1 {
+        let yc = r as f64;
+        let mut n = 0;
+        for i in 0..pts.len() {
+            let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
+            if (a.1 <= yc) != (b.1 <= yc) && n < MAX_CROSSINGS {
+                xs[n] = a.0 + (yc - a.1) * (b.0 - a.0) / (b.1 - a.1);
+                n += 1;
+            }
+        }
+        let xs = &mut xs[..n];
+        xs.sort_unstable_by(|a, b| a.total_cmp(b));
+        let row = &mut plane[r * w..(r + 1) * w];
+        for pair in xs.chunks_exact(2) {
+            let c0 = pair[0].ceil().max(0.0);
+            let c1 = pair[1].floor().min(w as f64 - 1.0);
+            if c1 < c0 {
+                continue;
+            }
+            for px in &mut row[c0 as usize..=c1 as usize] {
+                let p = *px as i32;
+                *px = (p + (((value as i32 - p) * alpha) >> 8)) as u8;
+            }
+        }
+    }
+}
+
+/// Fill a frame-space polygon on all three planes of `frame`.
+fn fill_yuv(frame: &mut Yuv420, poly: &Polygon, c: Yuv, alpha: u32) {
+    let (w, h) = (frame.width, frame.height);
+    let (cw, ch) = (frame.chroma_width(), frame.chroma_height());
+    fill_polygon(&mut frame.y, w, h, &poly.pts[..poly.n], c.y, alpha);
+    // Chroma sample (x, y) sits at luma (2x + 0.5, 2y + 0.5).
+    let mut half = Polygon::new();
+    for &(x, y) in &poly.pts[..poly.n] {
+        half.push(Some(((x - 0.5) / 2.0, (y - 0.5) / 2.0)));
+    }
+    fill_polygon(&mut frame.u, cw, ch, &half.pts[..half.n], c.u, alpha);
+    fill_polygon(&mut frame.v, cw, ch, &half.pts[..half.n], c.v, alpha);
+}
+
+/// Draw the translucent lane area between the fits and the two lines onto `frame`.
+pub fn draw_lane(frame: &mut Yuv420, warp: &BirdsEyeWarp, left: &Fit, right: &Fit, style: &OverlayStyle) {
+    let lane = Polygon::band(warp, |y| fit_x(left, y), |y| fit_x(right, y));
+    fill_yuv(frame, &lane, style.lane, style.lane_alpha);
+    let hw = style.line_half_width;
+    for (f, c) in [(left, style.left), (right, style.right)] {
+        let line = Polygon::band(warp, |y| fit_x(f, y) - hw, |y| fit_x(f, y) + hw);
+        fill_yuv(frame, &line, c, style.line_alpha);
+    }
+}
+
+/// Set one pixel of a frame (luma and its chroma sample) to `c`, ignoring out-of-frame points.
+fn put(frame: &mut Yuv420, x: i64, y: i64, c: Yuv) {
+    if x < 0 || y < 0 || x as usize >= frame.width || y as usize >= frame.height {
+        return;
+    }
+    let (x, y) = (x as usize, y as usize);
+    let w = frame.width;
+    let cw = frame.chroma_width();
+    frame.y[y * w + x] = c.y;
+    frame.u[(y / 2) * cw + x / 2] = c.u;
+    frame.v[(y / 2) * cw + x / 2] = c.v;
+}
+
+/// Debug picture-in-picture: the combined mask and the bird's-eye view with search windows and
+/// fits, as thumbnails `thumb_h` rows tall in the top-right corner of `frame`.
+#[allow(clippy::too_many_arguments)]
+pub fn draw_debug_pip(
+    frame: &mut Yuv420,
+    view: &Yuv420,
+    masks: &Masks,
+    trace: &SearchTrace,
+    fits: Option<(&Fit, &Fit)>,
+    style: &OverlayStyle,
+    thumb_h: usize,
+) {
+    let (vw, vh) = (view.width, view.height);
+    if vw == 0 || vh == 0 || thumb_h == 0 {
+        return;
+    }
+    let th = thumb_h.min(frame.height);
+    let tw = (vw * th / vh).max(1);
+    const PAD: usize = 8;
+    if 2 * tw + 3 * PAD > frame.width {
+        return;
+    }
+    let black = if frame.color.full_range { 0 } else { 16 };
+    let white = if frame.color.full_range { 255 } else { 235 };
+    let ox_mask = frame.width - 2 * tw - 2 * PAD;
+    let ox_view = frame.width - tw - PAD;
+    let (cw, vcw) = (frame.chroma_width(), view.chroma_width());
+    for ty in 0..th {
+        let sy = ty * vh / th;
+        for tx in 0..tw {
+            let sx = tx * vw / tw;
+            let (fx, fy) = (ox_mask + tx, PAD + ty);
+            let m = masks.combined.get(sy * vw + sx).copied().unwrap_or(0);
+            frame.y[fy * frame.width + fx] = if m != 0 { white } else { black };
+            frame.u[(fy / 2) * cw + fx / 2] = 128;
+            frame.v[(fy / 2) * cw + fx / 2] = 128;
+            let fx = ox_view + tx;
+            frame.y[fy * frame.width + fx] = view.y[sy * vw + sx];
+            frame.u[(fy / 2) * cw + fx / 2] = view.u[(sy / 2) * vcw + sx / 2];
+            frame.v[(fy / 2) * cw + fx / 2] = view.v[(sy / 2) * vcw + sx / 2];
+        }
+    }
+    let to_thumb = |x: f64, y: f64| -> (i64, i64) {
+        (
+            (ox_view as f64 + x * tw as f64 / vw as f64).round() as i64,
+            (PAD as f64 + y * th as f64 / vh as f64).round() as i64,
+        )
+    };
+    let green = Yuv {
+        y: style.lane.y,
+        u: style.lane.u,
+        v: style.lane.v,
+    };
+    for win in &trace.windows {
+        let (x0, y0) = to_thumb(win.x0 as f64, win.y0 as f64);
+        let (x1, y1) = to_thumb(win.x1 as f64, win.y1 as f64);
+        for x in x0..=x1 {
+            put(frame, x, y0, green);
+            put(frame, x, y1, green);
+        }
+        for y in y0..=y1 {
+            put(frame, x0, y, green);
+            put(frame, x1, y, green);
+        }
+    }
+    if let Some((l, r)) = fits {
+        for (f, c) in [(l, style.left), (r, style.right)] {
+            for y in 0..vh {
+                let (x, ty) = to_thumb(fit_x(f, y as f64), y as f64);
+                put(frame, x, ty, c);
+                put(frame, x + 1, ty, c);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fills_a_square_by_pixel_centres() {
+        let mut p = vec![0u8; 36];
+        fill_polygon(&mut p, 6, 6, &[(0.5, 0.5), (3.5, 0.5), (3.5, 3.5), (0.5, 3.5)], 200, 256);
+        let rows: Vec<String> = p
+            .chunks(6)
+            .map(|r| r.iter().map(|&v| if v == 200 { '#' } else { '.' }).collect())
+            .collect();
+        assert_eq!(rows, ["......", ".###..", ".###..", ".###..", "......", "......"]);
+    }
+
+    #[test]
+    fn half_alpha_blends_halfway() {
+        let mut p = vec![100u8; 16];
+        fill_polygon(&mut p, 4, 4, &[(-1.0, -1.0), (5.0, -1.0), (5.0, 5.0), (-1.0, 5.0)], 200, 128);
+        assert!(p.iter().all(|&v| v == 150));
+    }
+
+    #[test]
+    fn triangle_and_offscreen_polygon_do_not_panic() {
+        let mut p = vec![0u8; 25];
+        fill_polygon(&mut p, 5, 5, &[(2.0, 0.0), (4.0, 4.0), (0.0, 4.0)], 9, 256);
+        assert_eq!(p[2], 9);
+        assert_eq!(p[3 * 5 + 2], 9);
+        assert_eq!(p[0], 0);
+        let mut q = vec![0u8; 25];
+        fill_polygon(&mut q, 5, 5, &[(-50.0, -50.0), (-40.0, 90.0), (-30.0, -9.0)], 9, 256);
+        fill_polygon(&mut q, 5, 5, &[(1e9, 1.0), (2e9, 3.0), (1e9, 4.0)], 9, 256);
+        assert!(q.iter().all(|&v| v == 0));
+    }
+}

@@ -1,0 +1,92 @@
+//! Lane geometry in metres from bird's-eye fits: curvature at the car, centre offset, width.
+//!
+//! The bird's-eye view is a scaled top view of the road plane, so metres are pixels times the
+//! per-axis scale from [`super::config::WarpConfig`]. The car is at the bottom row.
+
+use super::fit::{fit_slope, fit_x, Fit};
+
+/// Scale and reference points of one bird's-eye view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ViewScale {
+    /// Metres per pixel across / along the road.
+    pub xm: f64,
+    pub ym: f64,
+    /// Row at which the car's measurements are taken (the bottom row).
+    pub y_car: f64,
+    /// Bird's-eye column of the camera's optical centre line (the vehicle centre).
+    pub vehicle_x: f64,
+}
+
+/// Signed curvature (1/m, positive = the road bends right) of a fit at row `y`.
+pub fn curvature_per_m(f: &Fit, y: f64, s: &ViewScale) -> f64 {
+    // x_m = A·y_m² + B·y_m + C with A = a·xm/ym², B = b·xm/ym. Rows grow towards the car, but
+    // the second derivative does not change sign when the axis is flipped, so a > 0 (x grows
+    // going away from the car on both sides of the vertex) means a right-hand bend.
+    let a_m = f[0] * s.xm / (s.ym * s.ym);
+    let slope_m = fit_slope(f, y) * s.xm / s.ym;
+    2.0 * a_m / (1.0 + slope_m * slope_m).powf(1.5)
+}
+
+/// Radius (m) of a signed curvature; infinite for a straight line.
+pub fn radius_from_curvature(k: f64) -> f64 {
+    if k == 0.0 {
+        f64::INFINITY
+    } else {
+        1.0 / k.abs()
+    }
+}
+
+/// The mean of two fits: the lane's centre line.
+pub fn centre_fit(l: &Fit, r: &Fit) -> Fit {
+    [(l[0] + r[0]) / 2.0, (l[1] + r[1]) / 2.0, (l[2] + r[2]) / 2.0]
+}
+
+/// Signed offset (m) of the vehicle from the lane centre at the car, positive = vehicle right.
+pub fn offset_m(l: &Fit, r: &Fit, s: &ViewScale) -> f64 {
+    let centre = (fit_x(l, s.y_car) + fit_x(r, s.y_car)) / 2.0;
+    (s.vehicle_x - centre) * s.xm
+}
+
+/// Lane width (m) at row `y`.
+pub fn width_m(l: &Fit, r: &Fit, y: f64, s: &ViewScale) -> f64 {
+    (fit_x(r, y) - fit_x(l, y)) * s.xm
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const S: ViewScale = ViewScale {
+        xm: 0.02,
+        ym: 0.05,
+        y_car: 599.0,
+        vehicle_x: 200.0,
+    };
+
+    #[test]
+    fn straight_lines_have_infinite_radius_and_centred_offset() {
+        let (l, r) = ([0.0, 0.0, 100.0], [0.0, 0.0, 300.0]);
+        let k = curvature_per_m(&centre_fit(&l, &r), S.y_car, &S);
+        assert_eq!(radius_from_curvature(k), f64::INFINITY);
+        assert_eq!(offset_m(&l, &r, &S), 0.0);
+        assert!((width_m(&l, &r, 0.0, &S) - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn circle_radius_is_recovered() {
+        // x_m = y_m² / (2R) near the vertex: a = xm... choose R = 500 m with vertex at the car.
+        let r_m = 500.0;
+        let a_m = 1.0 / (2.0 * r_m);
+        let a = a_m * S.ym * S.ym / S.xm;
+        let f = [a, -2.0 * a * S.y_car, 200.0 + a * S.y_car * S.y_car];
+        let k = curvature_per_m(&f, S.y_car, &S);
+        assert!((radius_from_curvature(k) - r_m).abs() < 1e-6);
+        assert!(k > 0.0, "a > 0 bends right");
+    }
+
+    #[test]
+    fn vehicle_right_of_centre_is_positive() {
+        let (l, r) = ([0.0, 0.0, 90.0], [0.0, 0.0, 290.0]);
+        assert!((offset_m(&l, &r, &S) - 0.2).abs() < 1e-12);
+    }
+}

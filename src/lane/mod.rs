@@ -1,0 +1,511 @@
+//! Lane finding: bird's-eye warp, paint masks, line search and fit, sanity checks, geometry in
+//! metres, and the overlay.
+//!
+//! [`LaneFinder`] is the entry point, split for a multi-threaded pipeline:
+//! - [`LaneFinder::prepare`] is stateless (warp + masks into caller-owned [`BirdsEyeBuffers`]) and
+//!   can run on any number of worker threads;
+//! - [`LaneFinder::measure`] is the sequential part: it is given the previous frame's fits as a
+//!   prior, searches, fits and checks, and returns a [`LaneMeasurement`].
+//!
+//! ```text
+//! frame ─▶ remap (bird's-eye, undistortion folded in) ─▶ masks ─▶ search ─▶ fit ─▶ checks ─▶ metres
+//! ```
+
+pub mod config;
+pub mod draw;
+pub mod fit;
+pub mod geometry;
+pub mod masks;
+pub mod search;
+pub mod still;
+pub mod warp;
+
+use std::fmt;
+
+use crate::camera::CameraModel;
+use crate::color::ColorInfo;
+use crate::frame::Yuv420;
+
+pub use config::LaneConfig;
+pub use fit::{fit_x, Fit};
+use fit::{FitAccumulator, LineFit};
+use geometry::ViewScale;
+use masks::{MaskParams, MaskScratch, Masks};
+use search::{SearchParams, SearchTrace};
+pub use warp::BirdsEyeWarp;
+
+/// Errors of the lane-finding stages (all at set-up time: per-frame failures are measurements
+/// with `detected = false`, not errors).
+#[derive(Debug, thiserror::Error)]
+pub enum LaneError {
+    #[error("invalid {name} {value} (expected {expected})")]
+    InvalidConfig {
+        name: &'static str,
+        value: String,
+        expected: String,
+    },
+    #[error("parse lane config: {0}")]
+    ConfigParse(String),
+    #[error("the warp source points do not define a plane-to-plane map (collinear or repeated)")]
+    DegenerateWarp,
+    #[error("camera calibrated at {}x{} cannot be used for {}x{} video (different aspect ratio)", camera.0, camera.1, frame.0, frame.1)]
+    CameraSize {
+        camera: (u32, u32),
+        frame: (usize, usize),
+    },
+    #[error("invalid frame size {width}x{height} (expected at least 16x16)")]
+    FrameSize { width: usize, height: usize },
+}
+
+/// Which line a check refers to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    Left,
+    Right,
+}
+
+impl fmt::Display for Side {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Side::Left => "left",
+            Side::Right => "right",
+        })
+    }
+}
+
+/// Why a frame's measurement is not `detected`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rejection {
+    /// No pair of line bases a plausible lane width apart (e.g. a blank or uniform frame).
+    NoBases,
+    /// A line had too few pixels to fit.
+    NoFit(Side),
+    TooFewPixels { side: Side, pixels: usize, min: usize },
+    TooShort { side: Side, span: f64, min: f64 },
+    Residual { side: Side, rms_m: f64, max: f64 },
+    LaneWidth { width_m: f64, min: f64, max: f64 },
+    NotParallel { spread_m: f64, max: f64 },
+    Curvature { radius_m: f64, min: f64 },
+}
+
+impl fmt::Display for Rejection {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Rejection::NoBases => write!(f, "no pair of line bases a lane width apart"),
+            Rejection::NoFit(s) => write!(f, "{s} line: too few pixels to fit"),
+            Rejection::TooFewPixels { side, pixels, min } => {
+                write!(f, "{side} line: {pixels} pixels (need >= {min})")
+            }
+            Rejection::TooShort { side, span, min } => {
+                write!(f, "{side} line spans {span:.2} of the view (need >= {min})")
+            }
+            Rejection::Residual { side, rms_m, max } => {
+                write!(f, "{side} line: RMS residual {rms_m:.2} m (max {max})")
+            }
+            Rejection::LaneWidth { width_m, min, max } => {
+                write!(f, "lane width {width_m:.2} m (expected {min} ..= {max})")
+            }
+            Rejection::NotParallel { spread_m, max } => {
+                write!(f, "lines not parallel: width varies by {spread_m:.2} m (max {max})")
+            }
+            Rejection::Curvature { radius_m, min } => {
+                write!(f, "radius {radius_m:.0} m (expected >= {min})")
+            }
+        }
+    }
+}
+
+/// One frame's lane measurement. Geometry fields are `NaN` when no fit exists; when
+/// `detected` is false they describe the rejected fit and must not be used as lane state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LaneMeasurement {
+    pub detected: bool,
+    /// Why not detected; `None` when detected.
+    pub reason: Option<Rejection>,
+    /// `[a, b, c]` of `x = a·y² + b·y + c` in bird's-eye pixels, row 0 at the top.
+    pub left_fit: Fit,
+    pub right_fit: Fit,
+    /// Radius of curvature of the lane centre at the car, metres (infinite when straight).
+    pub radius_m: f64,
+    /// Signed curvature at the car, 1/m, positive = bending right (finite, for filters).
+    pub curvature_per_m: f64,
+    /// Vehicle offset from the lane centre, metres, positive = vehicle right of centre.
+    pub offset_m: f64,
+    /// Lane width at the car, metres.
+    pub lane_width_m: f64,
+    pub left_pixels: usize,
+    pub right_pixels: usize,
+    /// RMS distance of each line's pixels from its fit, bird's-eye pixels.
+    pub left_residual_px: f64,
+    pub right_residual_px: f64,
+    /// Whether the result came from the narrow search around the prior.
+    pub from_prior: bool,
+}
+
+impl LaneMeasurement {
+    fn rejected(reason: Rejection) -> Self {
+        LaneMeasurement {
+            detected: false,
+            reason: Some(reason),
+            left_fit: [f64::NAN; 3],
+            right_fit: [f64::NAN; 3],
+            radius_m: f64::NAN,
+            curvature_per_m: f64::NAN,
+            offset_m: f64::NAN,
+            lane_width_m: f64::NAN,
+            left_pixels: 0,
+            right_pixels: 0,
+            left_residual_px: f64::NAN,
+            right_residual_px: f64::NAN,
+            from_prior: false,
+        }
+    }
+
+    /// Both fits, when the measurement is `detected`.
+    pub fn fits(&self) -> Option<(Fit, Fit)> {
+        self.detected.then_some((self.left_fit, self.right_fit))
+    }
+}
+
+/// Per-worker memory for [`LaneFinder::prepare`]: the bird's-eye view and its masks. Allocated on
+/// first use and reused for every later frame.
+#[derive(Clone, Debug)]
+pub struct BirdsEyeBuffers {
+    pub view: Yuv420,
+    pub masks: Masks,
+    scratch: MaskScratch,
+}
+
+impl Default for BirdsEyeBuffers {
+    fn default() -> Self {
+        BirdsEyeBuffers {
+            view: Yuv420::new(0, 0, ColorInfo::default()),
+            masks: Masks::default(),
+            scratch: MaskScratch::default(),
+        }
+    }
+}
+
+/// Integer check thresholds for one view.
+#[derive(Clone, Debug, PartialEq)]
+struct CheckParams {
+    min_pixels: usize,
+    cfg: config::CheckConfig,
+}
+
+/// The lane finder for one video: geometry and thresholds fixed at construction.
+#[derive(Clone, Debug)]
+pub struct LaneFinder {
+    pub config: LaneConfig,
+    pub warp: BirdsEyeWarp,
+    pub scale: ViewScale,
+    mask_params: MaskParams,
+    search: SearchParams,
+    checks: CheckParams,
+}
+
+/// `Send` is required: measurements cross from the sequential stage to the overlay/encoder.
+const _: fn() = || {
+    fn assert_send<T: Send>() {}
+    assert_send::<LaneMeasurement>();
+    assert_send::<BirdsEyeBuffers>();
+    assert_send::<LaneFinder>();
+};
+
+impl LaneFinder {
+    /// Validate `config` and build the per-video tables for `frame_w x frame_h` frames.
+    ///
+    /// # Errors
+    /// Whatever [`LaneConfig::validate`] and [`BirdsEyeWarp::new`] report, and
+    /// [`LaneError::FrameSize`] for frames smaller than 16x16.
+    pub fn new(
+        config: &LaneConfig,
+        frame_w: usize,
+        frame_h: usize,
+        camera: Option<&CameraModel>,
+    ) -> Result<Self, LaneError> {
+        config.validate()?;
+        if frame_w < 16 || frame_h < 16 {
+            return Err(LaneError::FrameSize {
+                width: frame_w,
+                height: frame_h,
+            });
+        }
+        let warp = BirdsEyeWarp::new(&config.warp, frame_w, frame_h, camera)?;
+        let xm = config.warp.xm_per_px();
+        let ym = config.warp.ym_per_px();
+        // The vehicle is where the camera's centre column meets the bottom of the frame.
+        let vehicle_x = warp
+            .birdseye_from_undistorted(frame_w as f64 / 2.0 - 0.5, frame_h as f64 - 1.0)
+            .map(|p| p.0)
+            .unwrap_or(config.warp.width as f64 / 2.0);
+        let scale = ViewScale {
+            xm,
+            ym,
+            y_car: (config.warp.height - 1) as f64,
+            vehicle_x,
+        };
+        let px = |m: f64| (m / xm).round().max(1.0) as usize;
+        let s = &config.search;
+        let search = SearchParams {
+            windows: s.windows,
+            margin: px(s.window_margin_m),
+            min_fill: s.window_min_fill,
+            prior_margin: s.prior_margin_m / xm,
+            base_min: px(s.base_min_width_m),
+            base_max: px(s.base_max_width_m),
+            base_max_offset: s.base_max_offset_m / xm,
+            vehicle_x,
+            smooth: px(0.2),
+        };
+        let area = config.warp.width * config.warp.height;
+        Ok(LaneFinder {
+            config: config.clone(),
+            mask_params: MaskParams::new(&config.masks, xm),
+            search,
+            checks: CheckParams {
+                min_pixels: (config.checks.min_line_pixel_fraction * area as f64).ceil() as usize,
+                cfg: config.checks.clone(),
+            },
+            warp,
+            scale,
+        })
+    }
+
+    /// Stateless per-frame part: warp `frame` to the bird's-eye view and compute the masks into
+    /// `buffers`. Allocation-free after the first frame.
+    pub fn prepare(&self, frame: &Yuv420, buffers: &mut BirdsEyeBuffers) {
+        self.warp.remap.apply(frame, &mut buffers.view);
+        masks::compute_masks(
+            &buffers.view,
+            &self.mask_params,
+            &mut buffers.masks,
+            &mut buffers.scratch,
+        );
+    }
+
+    /// Sequential part: find, fit and check the lines. With a `prior` (the previous or predicted
+    /// fits) the narrow band around it is searched first; if that fails the checks, a full
+    /// sliding-window search from the histogram is tried.
+    pub fn measure(&self, buffers: &BirdsEyeBuffers, prior: Option<(Fit, Fit)>) -> LaneMeasurement {
+        self.measure_traced(buffers, prior, None)
+    }
+
+    /// [`LaneFinder::measure`], also recording the search windows into `trace` (debug pictures).
+    pub fn measure_traced(
+        &self,
+        buffers: &BirdsEyeBuffers,
+        prior: Option<(Fit, Fit)>,
+        mut trace: Option<&mut SearchTrace>,
+    ) -> LaneMeasurement {
+        let m = &buffers.masks;
+        if let Some(t) = trace.as_deref_mut() {
+            t.windows.clear();
+            t.bases = None;
+        }
+        if m.width == 0 || m.height == 0 {
+            return LaneMeasurement::rejected(Rejection::NoBases);
+        }
+        let mut from_prior = None;
+        if let Some((l, r)) = prior {
+            let accs = search::search_around(&m.combined, m.width, m.height, (&l, &r), &self.search);
+            let mut meas = self.evaluate(accs);
+            meas.from_prior = true;
+            if meas.detected {
+                return meas;
+            }
+            from_prior = Some(meas);
+        }
+        let full = match search::find_bases(&m.combined, m.width, m.height, &self.search) {
+            Some(bases) => {
+                let accs = search::sliding_windows(
+                    &m.combined,
+                    m.width,
+                    m.height,
+                    bases,
+                    &self.search,
+                    trace,
+                );
+                self.evaluate(accs)
+            }
+            None => LaneMeasurement::rejected(Rejection::NoBases),
+        };
+        // Report the full search unless it found nothing at all and the prior band found more.
+        match from_prior {
+            Some(p) if full.reason == Some(Rejection::NoBases) => p,
+            _ => full,
+        }
+    }
+
+    /// Fit both lines and run the sanity checks.
+    fn evaluate(&self, (la, ra): (FitAccumulator, FitAccumulator)) -> LaneMeasurement {
+        let c = &self.checks.cfg;
+        let fits = (la.solve(), ra.solve());
+        let (Some(mut lf), Some(mut rf)) = fits else {
+            let side = if fits.0.is_none() { Side::Left } else { Side::Right };
+            return LaneMeasurement::rejected(Rejection::NoFit(side));
+        };
+        // A short or sparse line (a single dash) cannot fix its own curvature: borrow the shape
+        // of the better-supported line (lane lines are parallel) and fit only its position.
+        let support = |f: &LineFit| f.span * (f.pixels as f64).sqrt();
+        if lf.span < c.min_line_span.max(0.5) && support(&rf) > support(&lf) {
+            lf = la.solve_with_shape(&rf.fit).unwrap_or(lf);
+        } else if rf.span < c.min_line_span.max(0.5) && support(&lf) > support(&rf) {
+            rf = ra.solve_with_shape(&lf.fit).unwrap_or(rf);
+        }
+        let (l, r) = (lf.fit, rf.fit);
+        let s = &self.scale;
+        let centre = geometry::centre_fit(&l, &r);
+        let k = geometry::curvature_per_m(&centre, s.y_car, s);
+        let mut meas = LaneMeasurement {
+            detected: true,
+            reason: None,
+            left_fit: l,
+            right_fit: r,
+            radius_m: geometry::radius_from_curvature(k),
+            curvature_per_m: k,
+            offset_m: geometry::offset_m(&l, &r, s),
+            lane_width_m: geometry::width_m(&l, &r, s.y_car, s),
+            left_pixels: lf.pixels,
+            right_pixels: rf.pixels,
+            left_residual_px: lf.rms_px,
+            right_residual_px: rf.rms_px,
+            from_prior: false,
+        };
+        meas.reason = self.check(&lf, &rf, &meas);
+        meas.detected = meas.reason.is_none();
+        meas
+    }
+
+    fn check(&self, lf: &LineFit, rf: &LineFit, meas: &LaneMeasurement) -> Option<Rejection> {
+        let c = &self.checks.cfg;
+        for (side, f) in [(Side::Left, lf), (Side::Right, rf)] {
+            if f.pixels < self.checks.min_pixels {
+                return Some(Rejection::TooFewPixels {
+                    side,
+                    pixels: f.pixels,
+                    min: self.checks.min_pixels,
+                });
+            }
+        }
+        // One line must cover a good part of the view; the other may be a dash or two whose
+        // shape was borrowed above.
+        let best_span = lf.span.max(rf.span);
+        if best_span < c.min_line_span {
+            let side = if lf.span < rf.span { Side::Left } else { Side::Right };
+            return Some(Rejection::TooShort {
+                side,
+                span: best_span,
+                min: c.min_line_span,
+            });
+        }
+        for (side, f) in [(Side::Left, lf), (Side::Right, rf)] {
+            let rms_m = f.rms_px * self.scale.xm;
+            if rms_m > c.max_residual_m {
+                return Some(Rejection::Residual {
+                    side,
+                    rms_m,
+                    max: c.max_residual_m,
+                });
+            }
+        }
+        let h = self.scale.y_car;
+        let (mut wmin, mut wmax) = (f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..=4 {
+            let y = h * i as f64 / 4.0;
+            let wm = geometry::width_m(&meas.left_fit, &meas.right_fit, y, &self.scale);
+            wmin = wmin.min(wm);
+            wmax = wmax.max(wm);
+        }
+        for wm in [wmin, wmax, meas.lane_width_m] {
+            if !(c.min_lane_width_m..=c.max_lane_width_m).contains(&wm) {
+                return Some(Rejection::LaneWidth {
+                    width_m: wm,
+                    min: c.min_lane_width_m,
+                    max: c.max_lane_width_m,
+                });
+            }
+        }
+        if wmax - wmin > c.max_width_spread_m {
+            return Some(Rejection::NotParallel {
+                spread_m: wmax - wmin,
+                max: c.max_width_spread_m,
+            });
+        }
+        // Each line must be plausibly curved on its own, not only their mean.
+        for f in [&meas.left_fit, &meas.right_fit] {
+            let k = geometry::curvature_per_m(f, h, &self.scale);
+            let r = geometry::radius_from_curvature(k);
+            if r < c.min_radius_m {
+                return Some(Rejection::Curvature {
+                    radius_m: r,
+                    min: c.min_radius_m,
+                });
+            }
+        }
+        None
+    }
+
+    /// The overlay style for frames of colour space `color`.
+    pub fn overlay_style(&self, color: ColorInfo) -> draw::OverlayStyle {
+        draw::OverlayStyle::new(&self.config.draw, color, self.scale.xm)
+    }
+
+    /// Draw a detected measurement's lane onto `frame` (nothing when not detected).
+    pub fn draw(&self, frame: &mut Yuv420, meas: &LaneMeasurement) {
+        if let Some((l, r)) = meas.fits() {
+            let style = self.overlay_style(frame.color);
+            draw::draw_lane(frame, &self.warp, &l, &r, &style);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::color::Matrix;
+
+    const FULL: ColorInfo = ColorInfo {
+        matrix: Matrix::Bt601,
+        full_range: true,
+    };
+
+    fn finder() -> LaneFinder {
+        LaneFinder::new(&LaneConfig::default(), 320, 180, None).unwrap()
+    }
+
+    fn uniform(y: u8) -> Yuv420 {
+        let mut f = Yuv420::new(320, 180, FULL);
+        f.y.fill(y);
+        f
+    }
+
+    #[test]
+    fn blank_frames_are_not_detected() {
+        let lf = finder();
+        let mut b = BirdsEyeBuffers::default();
+        for y in [0, 128, 255] {
+            lf.prepare(&uniform(y), &mut b);
+            let m = lf.measure(&b, None);
+            assert!(!m.detected);
+            assert!(m.reason.is_some());
+            let m = lf.measure(&b, Some(([0.0, 0.0, 100.0], [0.0, 0.0, 300.0])));
+            assert!(!m.detected);
+        }
+    }
+
+    #[test]
+    fn tiny_frames_are_an_error() {
+        assert!(LaneFinder::new(&LaneConfig::default(), 8, 8, None).is_err());
+    }
+
+    #[test]
+    fn rejection_messages_carry_values() {
+        let r = Rejection::LaneWidth {
+            width_m: 1.234,
+            min: 2.6,
+            max: 4.8,
+        };
+        assert_eq!(r.to_string(), "lane width 1.23 m (expected 2.6 ..= 4.8)");
+    }
+}

@@ -1,0 +1,277 @@
+//! Finding each line's pixels in the combined mask: a histogram of the lower half for the two
+//! bases, then sliding windows up the view; or, when a prior fit is known, a band around it.
+//!
+//! Pixels go straight into [`FitAccumulator`]s row by row, so a search allocates nothing; the
+//! windows are recorded only when the caller asks for a [`SearchTrace`] (debug pictures).
+
+use super::fit::{fit_x, Fit, FitAccumulator};
+
+/// The widest bird's-eye view the stack-allocated histogram supports.
+pub const MAX_WIDTH: usize = 4096;
+
+/// Search parameters in bird's-eye pixels, derived once per video from the config.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SearchParams {
+    pub windows: usize,
+    pub margin: usize,
+    pub min_fill: f64,
+    pub prior_margin: f64,
+    pub base_min: usize,
+    pub base_max: usize,
+    pub base_max_offset: f64,
+    /// Bird's-eye column of the camera (vehicle centre).
+    pub vehicle_x: f64,
+    /// Box smoothing of the histogram, pixels (about a line width).
+    pub smooth: usize,
+}
+
+/// One sliding window, for debug pictures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Window {
+    pub x0: usize,
+    pub x1: usize,
+    pub y0: usize,
+    pub y1: usize,
+    pub left: bool,
+}
+
+/// What a search looked at.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SearchTrace {
+    pub windows: Vec<Window>,
+    pub bases: Option<(usize, usize)>,
+}
+
+/// Add the set pixels of `mask` row `y` within columns `x0..x1` to `acc`; returns their count.
+#[inline]
+fn add_run(mask: &[u8], w: usize, y: usize, x0: usize, x1: usize, acc: &mut FitAccumulator) -> u32 {
+    let row = &mask[y * w + x0..y * w + x1];
+    let (mut n, mut sx, mut sxx) = (0u32, 0u64, 0u64);
+    for (i, &m) in row.iter().enumerate() {
+        if m != 0 {
+            let x = (x0 + i) as u64;
+            n += 1;
+            sx += x;
+            sxx += x * x;
+        }
+    }
+    acc.add_row(y, n, sx as f64, sxx as f64);
+    n
+}
+
+/// Column histogram of the lower half and the best pair of bases: the two columns, a plausible
+/// lane width apart and centred near the vehicle, with the most pixels (√ of each count, so a
+/// pair of two visible lines beats one strong line and noise).
+pub fn find_bases(mask: &[u8], w: usize, h: usize, p: &SearchParams) -> Option<(usize, usize)> {
+    if w == 0 || w > MAX_WIDTH || h < 2 {
+        return None;
+    }
+    let mut hist = [0u32; MAX_WIDTH];
+    for row in mask[(h / 2) * w..h * w].chunks_exact(w) {
+        for (hc, &m) in hist.iter_mut().zip(row) {
+            *hc += (m != 0) as u32;
+        }
+    }
+    // Box-smooth over a line width so a line split between columns counts once.
+    let mut smooth = [0f32; MAX_WIDTH];
+    let r = p.smooth / 2;
+    let mut acc = 0u32;
+    for x in 0..w + r {
+        if x < w {
+            acc += hist[x];
+        }
+        if x >= 2 * r + 1 {
+            acc -= hist[x - 2 * r - 1];
+        }
+        if x >= r {
+            smooth[x - r] = (acc as f32).sqrt();
+        }
+    }
+    let mut best: Option<(f32, usize, usize)> = None;
+    for xl in 0..w {
+        if smooth[xl] == 0.0 {
+            continue;
+        }
+        for xr in (xl + p.base_min)..=(xl + p.base_max).min(w - 1) {
+            let centre = (xl + xr) as f64 / 2.0;
+            if (centre - p.vehicle_x).abs() > p.base_max_offset || smooth[xr] == 0.0 {
+                continue;
+            }
+            let score = smooth[xl] + smooth[xr];
+            if best.is_none_or(|b| score > b.0) {
+                best = Some((score, xl, xr));
+            }
+        }
+    }
+    best.map(|(_, l, r)| (l, r))
+}
+
+/// Sliding windows from the bases up to the top of the view. Each window re-centres on the mean
+/// of its pixels when it holds enough of them; otherwise it keeps the last step (so windows
+/// follow a curve across the gaps of a dashed line).
+pub fn sliding_windows(
+    mask: &[u8],
+    w: usize,
+    h: usize,
+    bases: (usize, usize),
+    p: &SearchParams,
+    mut trace: Option<&mut SearchTrace>,
+) -> (FitAccumulator, FitAccumulator) {
+    let mut accs = (FitAccumulator::new(h), FitAccumulator::new(h));
+    let n = p.windows.max(1);
+    let wh = h.div_ceil(n);
+    if let Some(t) = trace.as_deref_mut() {
+        t.bases = Some(bases);
+    }
+    for (side, base) in [(true, bases.0), (false, bases.1)] {
+        let acc = if side { &mut accs.0 } else { &mut accs.1 };
+        let mut cur = base as f64;
+        let mut step = 0.0;
+        let mut prev_mean: Option<f64> = None;
+        for i in 0..n {
+            let y1 = h.saturating_sub(i * wh);
+            let y0 = y1.saturating_sub(wh);
+            if y1 == y0 {
+                break;
+            }
+            let x0 = (cur - p.margin as f64).round().clamp(0.0, w as f64) as usize;
+            let x1 = (cur + p.margin as f64 + 1.0).round().clamp(0.0, w as f64) as usize;
+            if let Some(t) = trace.as_deref_mut() {
+                t.windows.push(Window {
+                    x0,
+                    x1,
+                    y0,
+                    y1,
+                    left: side,
+                });
+            }
+            // Per-window sums first: the window's own mean decides where the next one goes.
+            let mut win = FitAccumulator::new(h);
+            let mut count = 0u32;
+            if x1 > x0 {
+                for y in y0..y1 {
+                    count += add_run(mask, w, y, x0, x1, &mut win);
+                }
+            }
+            acc.merge(&win);
+            let area = ((x1 - x0) * (y1 - y0)) as f64;
+            if count > 0 && count as f64 >= p.min_fill * area {
+                let mean = win.sum_x() / count as f64;
+                // Predict the next window from the last step (a curve keeps bending), limited to
+                // half a margin so one noisy window cannot throw the search off the line.
+                if let Some(prev) = prev_mean {
+                    let lim = p.margin as f64 / 2.0;
+                    step = (mean - prev).clamp(-lim, lim);
+                }
+                prev_mean = Some(mean);
+                cur = mean + step;
+            } else {
+                cur += step;
+                prev_mean = prev_mean.map(|m| m + step);
+            }
+        }
+    }
+    accs
+}
+
+/// Pixels within `prior_margin` of each prior fit.
+pub fn search_around(
+    mask: &[u8],
+    w: usize,
+    h: usize,
+    prior: (&Fit, &Fit),
+    p: &SearchParams,
+) -> (FitAccumulator, FitAccumulator) {
+    let mut accs = (FitAccumulator::new(h), FitAccumulator::new(h));
+    for y in 0..h {
+        for (fit, acc) in [(prior.0, &mut accs.0), (prior.1, &mut accs.1)] {
+            let xc = fit_x(fit, y as f64);
+            let x0 = (xc - p.prior_margin).round().clamp(0.0, w as f64) as usize;
+            let x1 = (xc + p.prior_margin + 1.0).round().clamp(0.0, w as f64) as usize;
+            if x1 > x0 {
+                add_run(mask, w, y, x0, x1, acc);
+            }
+        }
+    }
+    accs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> SearchParams {
+        SearchParams {
+            windows: 5,
+            margin: 4,
+            min_fill: 0.01,
+            prior_margin: 3.0,
+            base_min: 10,
+            base_max: 30,
+            base_max_offset: 8.0,
+            vehicle_x: 20.0,
+            smooth: 1,
+        }
+    }
+
+    /// A 40x50 mask with vertical lines at the given columns (rows from `from` down).
+    fn mask_with_lines(cols: &[usize], from: usize) -> Vec<u8> {
+        let (w, h) = (40, 50);
+        let mut m = vec![0u8; w * h];
+        for y in from..h {
+            for &c in cols {
+                m[y * w + c] = 255;
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn bases_are_the_lane_pair_not_the_strongest_column() {
+        // A barrier at x=2 would make a lane centred too far from the vehicle.
+        let p = SearchParams {
+            base_max_offset: 2.0,
+            ..params()
+        };
+        let mut m = mask_with_lines(&[2, 10, 31], 0);
+        for y in 25..50 {
+            m[y * 40 + 3] = 255;
+        }
+        assert_eq!(find_bases(&m, 40, 50, &p), Some((10, 31)));
+    }
+
+    #[test]
+    fn no_pixels_no_bases() {
+        assert_eq!(find_bases(&[0; 2000], 40, 50, &params()), None);
+    }
+
+    #[test]
+    fn windows_collect_both_lines() {
+        let m = mask_with_lines(&[10, 31], 0);
+        let mut trace = SearchTrace::default();
+        let (l, r) = sliding_windows(&m, 40, 50, (10, 31), &params(), Some(&mut trace));
+        assert_eq!((l.pixels(), r.pixels()), (50, 50));
+        assert_eq!(trace.windows.len(), 10);
+        let lf = l.solve().unwrap();
+        assert!((fit_x(&lf.fit, 25.0) - 10.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn windows_follow_a_slanted_line() {
+        let (w, h) = (40, 50);
+        let mut m = vec![0u8; w * h];
+        for y in 0..h {
+            m[y * w + 5 + (h - 1 - y) / 3] = 255; // drifts right going up
+        }
+        let (l, _) = sliding_windows(&m, w, h, (5, 30), &params(), None);
+        // Without the step prediction the windows fall off the line half way up (39 pixels).
+        assert!(l.pixels() >= 45, "{}", l.pixels());
+    }
+
+    #[test]
+    fn band_around_prior_ignores_far_pixels() {
+        let m = mask_with_lines(&[10, 20, 31], 0);
+        let (l, r) = search_around(&m, 40, 50, (&[0.0, 0.0, 11.0], &[0.0, 0.0, 30.0]), &params());
+        assert_eq!((l.pixels(), r.pixels()), (50, 50));
+    }
+}

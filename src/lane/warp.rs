@@ -1,0 +1,315 @@
+//! The bird's-eye warp: a plane homography solved by DLT, composed with the camera's lens
+//! distortion into one remap table per video.
+//!
+//! Coordinates are pixel centres throughout (pixel `(0, 0)` is at `(0.0, 0.0)`), matching
+//! [`crate::remap`]. Three spaces are involved: the *frame* (as decoded, distorted), the
+//! *undistorted* frame (ideal pinhole; where the source trapezoid is defined) and the
+//! *bird's-eye* view.
+
+use nalgebra::{Matrix3, SMatrix, Vector3};
+
+use crate::camera::CameraModel;
+use crate::remap::Yuv420Remap;
+
+use super::config::WarpConfig;
+use super::LaneError;
+
+/// A 3x3 projective map between two planes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Homography {
+    pub m: Matrix3<f64>,
+}
+
+impl Homography {
+    /// The homography taking each `src[i]` to `dst[i]`, by the direct linear transform on
+    /// Hartley-normalised points (centroid at the origin, mean distance √2) so the 8x9 system is
+    /// well conditioned whatever the pixel scale.
+    ///
+    /// # Errors
+    /// [`LaneError::DegenerateWarp`] if three points are collinear (no unique solution).
+    pub fn from_points(src: [(f64, f64); 4], dst: [(f64, f64); 4]) -> Result<Self, LaneError> {
+        let (ts, ns) = normalising_transform(&src);
+        let (td, nd) = normalising_transform(&dst);
+        // Rows [x y 1 0 0 0 -u·x -u·y -u] and [0 0 0 x y 1 -v·x -v·y -v] per correspondence; the
+        // ninth, zero, row makes the matrix square so the SVD returns the full right null space.
+        let mut a = SMatrix::<f64, 9, 9>::zeros();
+        for i in 0..4 {
+            let (x, y) = ns[i];
+            let (u, v) = nd[i];
+            let r = 2 * i;
+            let row0 = [x, y, 1.0, 0.0, 0.0, 0.0, -u * x, -u * y, -u];
+            let row1 = [0.0, 0.0, 0.0, x, y, 1.0, -v * x, -v * y, -v];
+            for c in 0..9 {
+                a[(r, c)] = row0[c];
+                a[(r + 1, c)] = row1[c];
+            }
+        }
+        let svd = a.svd(false, true);
+        let v_t = svd.v_t.ok_or(LaneError::DegenerateWarp)?;
+        let sv = svd.singular_values;
+        // The smallest singular value's right vector is the solution; a second (near-)zero one
+        // means the points do not determine the map.
+        let (mut imin, mut second) = (0, f64::INFINITY);
+        for i in 1..9 {
+            if sv[i] < sv[imin] {
+                imin = i;
+            }
+        }
+        for i in 0..9 {
+            if i != imin {
+                second = second.min(sv[i]);
+            }
+        }
+        if second < 1e-9 * sv.max() {
+            return Err(LaneError::DegenerateWarp);
+        }
+        let h = v_t.row(imin);
+        let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
+        let td_inv = td.try_inverse().ok_or(LaneError::DegenerateWarp)?;
+        let m = td_inv * hn * ts;
+        if !m.iter().all(|v| v.is_finite()) || m[(2, 2)].abs() < 1e-12 {
+            return Err(LaneError::DegenerateWarp);
+        }
+        Ok(Homography { m: m / m[(2, 2)] })
+    }
+
+    /// The inverse map.
+    ///
+    /// # Errors
+    /// [`LaneError::DegenerateWarp`] if the matrix is singular.
+    pub fn inverse(&self) -> Result<Self, LaneError> {
+        let inv = self.m.try_inverse().ok_or(LaneError::DegenerateWarp)?;
+        Ok(Homography { m: inv })
+    }
+
+    /// Map a point; `None` when it maps to (or behind) the line at infinity.
+    pub fn apply(&self, x: f64, y: f64) -> Option<(f64, f64)> {
+        let p = self.m * Vector3::new(x, y, 1.0);
+        if p.z.abs() < 1e-12 {
+            return None;
+        }
+        Some((p.x / p.z, p.y / p.z))
+    }
+}
+
+/// Similarity moving the centroid to the origin and scaling mean distance to √2, and the
+/// transformed points.
+fn normalising_transform(p: &[(f64, f64); 4]) -> (Matrix3<f64>, [(f64, f64); 4]) {
+    let cx = p.iter().map(|q| q.0).sum::<f64>() / 4.0;
+    let cy = p.iter().map(|q| q.1).sum::<f64>() / 4.0;
+    let d = p
+        .iter()
+        .map(|q| ((q.0 - cx).powi(2) + (q.1 - cy).powi(2)).sqrt())
+        .sum::<f64>()
+        / 4.0;
+    let s = if d > 0.0 { std::f64::consts::SQRT_2 / d } else { 1.0 };
+    let t = Matrix3::new(s, 0.0, -s * cx, 0.0, s, -s * cy, 0.0, 0.0, 1.0);
+    let mut out = [(0.0, 0.0); 4];
+    for (o, q) in out.iter_mut().zip(p) {
+        *o = (s * (q.0 - cx), s * (q.1 - cy));
+    }
+    (t, out)
+}
+
+/// Everything geometric about one video's bird's-eye view: the homography both ways, the lens
+/// model, and the composed remap table.
+#[derive(Clone, Debug)]
+pub struct BirdsEyeWarp {
+    /// Undistorted frame pixel → bird's-eye pixel.
+    pub birdseye_from_undistorted: Homography,
+    /// Bird's-eye pixel → undistorted frame pixel.
+    pub undistorted_from_birdseye: Homography,
+    /// The lens model rescaled to the frame size, if any.
+    pub camera: Option<CameraModel>,
+    pub width: usize,
+    pub height: usize,
+    pub frame_width: usize,
+    pub frame_height: usize,
+    /// Bird's-eye pixel → source frame sample, tabulated for both plane resolutions.
+    pub remap: Yuv420Remap,
+}
+
+impl BirdsEyeWarp {
+    /// Solve the homography for `cfg` on a `frame_w x frame_h` video and tabulate the composed
+    /// map. Costs a few milliseconds; do it once per video.
+    ///
+    /// # Errors
+    /// [`LaneError::DegenerateWarp`] for a degenerate trapezoid, [`LaneError::CameraSize`] when
+    /// the camera was calibrated at a different aspect ratio than the video.
+    pub fn new(
+        cfg: &WarpConfig,
+        frame_w: usize,
+        frame_h: usize,
+        camera: Option<&CameraModel>,
+    ) -> Result<Self, LaneError> {
+        let camera = camera
+            .map(|c| camera_for_frame(c, frame_w, frame_h))
+            .transpose()?;
+        let (fw, fh) = (frame_w as f64, frame_h as f64);
+        let src = cfg.src.map(|p| (p[0] * fw, p[1] * fh));
+        let (w, h) = (cfg.width as f64, cfg.height as f64);
+        let (xl, xr) = (cfg.dst_margin * w, (1.0 - cfg.dst_margin) * w);
+        // Corner pixel centres: row 0 is the top (far) edge, row h-1 the bottom (near) edge.
+        let dst = [(xl, 0.0), (xr, 0.0), (xr, h - 1.0), (xl, h - 1.0)];
+        let birdseye_from_undistorted = Homography::from_points(src, dst)?;
+        let undistorted_from_birdseye = birdseye_from_undistorted.inverse()?;
+        let remap = Yuv420Remap::from_fn(cfg.width, cfg.height, frame_w, frame_h, |x, y| {
+            frame_from_birdseye(&undistorted_from_birdseye, camera.as_ref(), x, y)
+                .unwrap_or((f64::NAN, f64::NAN))
+        });
+        Ok(BirdsEyeWarp {
+            birdseye_from_undistorted,
+            undistorted_from_birdseye,
+            camera,
+            width: cfg.width,
+            height: cfg.height,
+            frame_width: frame_w,
+            frame_height: frame_h,
+            remap,
+        })
+    }
+
+    /// The forward map used for drawing: bird's-eye pixel → pixel of the decoded frame.
+    pub fn frame_from_birdseye(&self, x: f64, y: f64) -> Option<(f64, f64)> {
+        frame_from_birdseye(&self.undistorted_from_birdseye, self.camera.as_ref(), x, y)
+    }
+
+    /// Bird's-eye column and row of an undistorted frame pixel.
+    pub fn birdseye_from_undistorted(&self, u: f64, v: f64) -> Option<(f64, f64)> {
+        self.birdseye_from_undistorted.apply(u, v)
+    }
+}
+
+fn frame_from_birdseye(
+    undistorted_from_birdseye: &Homography,
+    camera: Option<&CameraModel>,
+    x: f64,
+    y: f64,
+) -> Option<(f64, f64)> {
+    let (u, v) = undistorted_from_birdseye.apply(x, y)?;
+    Some(match camera {
+        Some(c) => c.distort_pixel(u, v),
+        None => (u, v),
+    })
+}
+
+/// Largest relative aspect-ratio difference between calibration and video that we still treat
+/// as the same sensor area scaled (encoders round sizes to even numbers).
+const MAX_ASPECT_MISMATCH: f64 = 0.01;
+
+/// The camera model for a video of `w x h`: calibrations made at another resolution of the same
+/// sensor scale linearly (the distortion coefficients are in normalised coordinates).
+///
+/// # Errors
+/// [`LaneError::CameraSize`] when the aspect ratios differ.
+pub fn camera_for_frame(c: &CameraModel, w: usize, h: usize) -> Result<CameraModel, LaneError> {
+    let (cw, ch) = (c.image_width as f64, c.image_height as f64);
+    if cw <= 0.0 || ch <= 0.0 {
+        return Err(LaneError::CameraSize {
+            camera: (c.image_width, c.image_height),
+            frame: (w, h),
+        });
+    }
+    let (sx, sy) = (w as f64 / cw, h as f64 / ch);
+    if ((sx - sy) / sx).abs() > MAX_ASPECT_MISMATCH {
+        return Err(LaneError::CameraSize {
+            camera: (c.image_width, c.image_height),
+            frame: (w, h),
+        });
+    }
+    let mut out = *c;
+    out.fx *= sx;
+    out.cx = (c.cx + 0.5) * sx - 0.5;
+    out.fy *= sy;
+    out.cy = (c.cy + 0.5) * sy - 0.5;
+    out.image_width = w as u32;
+    out.image_height = h as u32;
+    Ok(out)
+}
+
+/// A remap from the decoded frame to the undistorted frame (same size); for `--stages` pictures
+/// and tests. The pipeline never needs it: the bird's-eye table already includes it.
+pub fn undistort_remap(camera: Option<&CameraModel>, w: usize, h: usize) -> Result<Yuv420Remap, LaneError> {
+    let cam = camera.map(|c| camera_for_frame(c, w, h)).transpose()?;
+    Ok(Yuv420Remap::from_fn(w, h, w, h, |u, v| match &cam {
+        Some(c) => c.distort_pixel(u, v),
+        None => (u, v),
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn close(a: (f64, f64), b: (f64, f64), tol: f64) -> bool {
+        (a.0 - b.0).abs() < tol && (a.1 - b.1).abs() < tol
+    }
+
+    #[test]
+    fn maps_the_four_corners() {
+        let src = [(585.0, 460.0), (695.0, 460.0), (1127.0, 720.0), (203.0, 720.0)];
+        let dst = [(100.0, 0.0), (300.0, 0.0), (300.0, 599.0), (100.0, 599.0)];
+        let h = Homography::from_points(src, dst).unwrap();
+        for i in 0..4 {
+            assert!(close(h.apply(src[i].0, src[i].1).unwrap(), dst[i], 1e-6));
+        }
+    }
+
+    #[test]
+    fn identity_points_give_identity() {
+        let p = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)];
+        let h = Homography::from_points(p, p).unwrap();
+        assert!((h.m - Matrix3::identity()).abs().max() < 1e-9);
+    }
+
+    #[test]
+    fn collinear_points_are_degenerate() {
+        let src = [(0.0, 0.0), (1.0, 1.0), (2.0, 2.0), (3.0, 3.0)];
+        let dst = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)];
+        assert!(Homography::from_points(src, dst).is_err());
+    }
+
+    #[test]
+    fn camera_scales_to_half_resolution() {
+        let c = CameraModel {
+            fx: 1000.0,
+            fy: 1000.0,
+            cx: 639.5,
+            cy: 359.5,
+            k1: 0.0,
+            k2: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+            k3: 0.0,
+            image_width: 1280,
+            image_height: 720,
+        };
+        let h = camera_for_frame(&c, 640, 360).unwrap();
+        assert_eq!((h.fx, h.cx, h.cy), (500.0, 319.5, 179.5));
+        assert!(camera_for_frame(&c, 640, 640).is_err());
+    }
+
+    proptest! {
+        #[test]
+        fn forward_then_inverse_is_identity(
+            dx in prop::array::uniform4(-40.0f64..40.0),
+            dy in prop::array::uniform4(-40.0f64..40.0),
+            px in 0.0f64..1280.0, py in 400.0f64..720.0,
+        ) {
+            let src = [
+                (585.0 + dx[0], 460.0 + dy[0]),
+                (695.0 + dx[1], 460.0 + dy[1]),
+                (1127.0 + dx[2], 720.0 + dy[2]),
+                (203.0 + dx[3], 720.0 + dy[3]),
+            ];
+            let dst = [(100.0, 0.0), (300.0, 0.0), (300.0, 599.0), (100.0, 599.0)];
+            let h = Homography::from_points(src, dst).unwrap();
+            let inv = h.inverse().unwrap();
+            if let Some((bx, by)) = h.apply(px, py) {
+                let back = inv.apply(bx, by).unwrap();
+                prop_assert!(close(back, (px, py), 1e-6 * (1.0 + bx.abs() + by.abs())));
+            }
+        }
+    }
+}

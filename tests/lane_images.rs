@@ -1,0 +1,219 @@
+//! The lane stages on Udacity's eight test stills, with Udacity's camera model: the drawn lane
+//! must lie on the painted lines, located here independently of the library's masks.
+
+use std::path::Path;
+
+use lanetrack::camera::CameraModel;
+use lanetrack::color::{ColorInfo, Matrix};
+use lanetrack::frame::Yuv420;
+use lanetrack::lane::still::{rgb_from_yuv420, yuv420_from_rgb};
+use lanetrack::lane::warp::undistort_remap;
+use lanetrack::lane::{fit_x, BirdsEyeBuffers, Fit, LaneConfig, LaneFinder, LaneMeasurement};
+
+const UDACITY: CameraModel = CameraModel {
+    fx: 1156.0,
+    fy: 1151.0,
+    cx: 671.0,
+    cy: 389.0,
+    k1: -0.247,
+    k2: -0.025,
+    p1: -0.0007,
+    p2: 0.0001,
+    k3: 0.011,
+    image_width: 1280,
+    image_height: 720,
+};
+
+const FULL: ColorInfo = ColorInfo {
+    matrix: Matrix::Bt601,
+    full_range: true,
+};
+
+const IMAGES: [&str; 8] = [
+    "straight_lines1",
+    "straight_lines2",
+    "test1",
+    "test2",
+    "test3",
+    "test4",
+    "test5",
+    "test6",
+];
+
+/// How far (px, undistorted frame) the drawn line may be from the painted one.
+const TOLERANCE_PX: f64 = 25.0;
+
+fn load(name: &str) -> Yuv420 {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("assets/test_images/{name}.jpg"));
+    let img = image::open(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    yuv420_from_rgb(&img.to_rgb8(), FULL)
+}
+
+fn measure(finder: &LaneFinder, frame: &Yuv420) -> LaneMeasurement {
+    let mut b = BirdsEyeBuffers::default();
+    finder.prepare(frame, &mut b);
+    finder.measure(&b, None)
+}
+
+/// Column of the fitted line where it crosses undistorted row `v`.
+fn line_u_at_row(finder: &LaneFinder, fit: &Fit, v: f64) -> Option<f64> {
+    let h = finder.warp.height;
+    let pts: Vec<(f64, f64)> = (0..h)
+        .filter_map(|y| {
+            let y = y as f64;
+            finder.warp.undistorted_from_birdseye.apply(fit_x(fit, y), y)
+        })
+        .collect();
+    pts.windows(2).find_map(|p| {
+        let ((u0, v0), (u1, v1)) = (p[0], p[1]);
+        ((v0 - v) * (v1 - v) <= 0.0 && v1 != v0).then(|| u0 + (v - v0) * (u1 - u0) / (v1 - v0))
+    })
+}
+
+/// Centres of runs of paint-coloured columns in a band of rows around `v`: white (all channels
+/// bright, little colour) or yellow (red and green well above blue). Deliberately simple and
+/// independent of the library's adaptive masks.
+fn paint_columns(img: &image::RgbImage, v: u32) -> Vec<f64> {
+    let w = img.width();
+    let mut count = vec![0u32; w as usize];
+    for y in v.saturating_sub(4)..=(v + 4).min(img.height() - 1) {
+        for x in 0..w {
+            let p = img.get_pixel(x, y);
+            let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
+            let white = r.min(g).min(b) >= 195 && r.max(g).max(b) - r.min(g).min(b) < 45;
+            let yellow = r >= 150 && g >= 120 && r - b >= 70 && g - b >= 50;
+            if white || yellow {
+                count[x as usize] += 1;
+            }
+        }
+    }
+    let mut centres = Vec::new();
+    let mut x = 0;
+    while x < w as usize {
+        if count[x] >= 3 {
+            let start = x;
+            while x < w as usize && count[x] >= 3 {
+                x += 1;
+            }
+            if x - start >= 3 {
+                centres.push((start + x - 1) as f64 / 2.0);
+            }
+        }
+        x += 1;
+    }
+    centres
+}
+
+#[test]
+fn drawn_lane_lies_on_the_painted_lines() {
+    let finder = LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&UDACITY)).unwrap();
+    let undistort = undistort_remap(Some(&UDACITY), 1280, 720).unwrap();
+    let mut failures = Vec::new();
+    for name in IMAGES {
+        let frame = load(name);
+        let m = measure(&finder, &frame);
+        println!(
+            "{name}: detected {} radius {:.0} m offset {:+.3} m width {:.2} m px {}/{} {:?}",
+            m.detected, m.radius_m, m.offset_m, m.lane_width_m, m.left_pixels, m.right_pixels, m.reason
+        );
+        if !m.detected {
+            failures.push(format!("{name}: not detected: {:?}", m.reason));
+            continue;
+        }
+        let mut und = frame.clone();
+        undistort.apply(&frame, &mut und);
+        let rgb = rgb_from_yuv420(&und);
+        let mut checked = [0; 2];
+        for v in (500..=680).step_by(20) {
+            let paint = paint_columns(&rgb, v);
+            for (i, fit) in [m.left_fit, m.right_fit].iter().enumerate() {
+                let Some(u) = line_u_at_row(&finder, fit, v as f64) else {
+                    continue;
+                };
+                // The painted line is the paint run nearest the car's centre on this side.
+                let found = if i == 0 {
+                    paint.iter().copied().filter(|&c| c < 640.0).fold(None, |a: Option<f64>, c| Some(a.map_or(c, |a| a.max(c))))
+                } else {
+                    paint.iter().copied().filter(|&c| c >= 640.0).fold(None, |a: Option<f64>, c| Some(a.map_or(c, |a| a.min(c))))
+                };
+                let Some(p) = found else { continue };
+                checked[i] += 1;
+                if (p - u).abs() > TOLERANCE_PX {
+                    failures.push(format!(
+                        "{name} row {v} {} line: drawn at {u:.0}, paint at {p:.0}",
+                        ["left", "right"][i]
+                    ));
+                }
+            }
+        }
+        if checked[0] < 3 || checked[1] < 2 {
+            failures.push(format!("{name}: painted lines found on too few rows {checked:?}"));
+        }
+        if name.starts_with("straight") {
+            if m.radius_m <= 2000.0 {
+                failures.push(format!("{name}: radius {:.0} m (want > 2 km)", m.radius_m));
+            }
+            if m.offset_m.abs() >= 0.3 {
+                failures.push(format!("{name}: offset {:.3} m (want |.| < 0.3)", m.offset_m));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn straight_lines1_warps_to_parallel_lines() {
+    let finder = LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&UDACITY)).unwrap();
+    let m = measure(&finder, &load("straight_lines1"));
+    assert!(m.detected, "{:?}", m.reason);
+    let h = (finder.warp.height - 1) as f64;
+    let top = (fit_x(&m.right_fit, 0.0) - fit_x(&m.left_fit, 0.0)) * finder.scale.xm;
+    let bottom = (fit_x(&m.right_fit, h) - fit_x(&m.left_fit, h)) * finder.scale.xm;
+    assert!((top - bottom).abs() < 0.15, "width top {top:.2} m, bottom {bottom:.2} m");
+    for f in [m.left_fit, m.right_fit] {
+        let drift = (fit_x(&f, 0.0) - fit_x(&f, h)).abs() * finder.scale.xm;
+        assert!(drift < 0.15, "line leans by {drift:.2} m over the view");
+    }
+}
+
+#[test]
+fn bad_frames_are_not_detected() {
+    let finder = LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&UDACITY)).unwrap();
+    let mut frames = Vec::new();
+    for y in [0u8, 255] {
+        let mut f = Yuv420::new(1280, 720, FULL);
+        f.y.fill(y);
+        frames.push(("uniform", f));
+    }
+    // Road texture without paint: mid grey with deterministic noise.
+    let mut noise = Yuv420::new(1280, 720, FULL);
+    let mut s = 12345u32;
+    for p in noise.y.iter_mut() {
+        s = s.wrapping_mul(1_103_515_245).wrapping_add(12345);
+        *p = 90 + ((s >> 16) % 24) as u8;
+    }
+    frames.push(("noise", noise));
+    // One line only: the right half of a real picture painted over with asphalt.
+    let mut one = load("straight_lines1");
+    let cw = one.chroma_width();
+    for y in 0..720 {
+        one.y[y * 1280 + 640..(y + 1) * 1280].fill(95);
+    }
+    for y in 0..360 {
+        one.u[y * cw + 320..(y + 1) * cw].fill(128);
+        one.v[y * cw + 320..(y + 1) * cw].fill(128);
+    }
+    frames.push(("one line", one));
+    for (name, f) in &frames {
+        let m = measure(&finder, f);
+        assert!(!m.detected, "{name}: {m:?}");
+        let mut b = BirdsEyeBuffers::default();
+        finder.prepare(f, &mut b);
+        let prior = Some(([0.0, 0.0, 100.0], [0.0, 0.0, 300.0]));
+        assert!(!finder.measure(&b, prior).detected, "{name} with prior");
+        // Drawing a rejected measurement is a no-op, not a panic.
+        let mut out = f.clone();
+        finder.draw(&mut out, &m);
+        assert_eq!(&out, f);
+    }
+}
