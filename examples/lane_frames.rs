@@ -92,7 +92,12 @@ fn main() -> anyhow::Result<()> {
             let fits = m.left_fit[0].is_finite().then_some((&m.left_fit, &m.right_fit));
             let thumb_h = frame.height / 3;
             draw_debug_pip(&mut frame, &buffers.view, &buffers.masks, &trace, fits, &style, thumb_h);
-            rgb_from_yuv420(&frame).save(o.join(f.file_name().unwrap_or_default()))?;
+            let stem = f.file_stem().unwrap_or_default().to_string_lossy();
+            rgb_from_yuv420(&frame).save(o.join(format!("{stem}.png")))?;
+            rgb_from_yuv420(&buffers.view).save(o.join(format!("{stem}-birdseye.png")))?;
+            let m = &buffers.masks;
+            lanetrack::lane::still::gray_image(&m.combined, m.width, m.height)
+                .save(o.join(format!("{stem}-combined.png")))?;
         }
     }
     println!("detected {detected}/{n} ({:.1}%)", 100.0 * detected as f64 / n.max(1) as f64);

@@ -42,6 +42,9 @@ const IMAGES: [&str; 8] = [
 
 /// How far (px, undistorted frame) the drawn line may be from the painted one.
 const TOLERANCE_PX: f64 = 25.0;
+/// Paint further than this from the drawn line belongs to another line (or the row is in a gap
+/// of a dashed line): a line drawn this far off would be caught on the other rows.
+const DASH_GAP_PX: f64 = 90.0;
 
 fn load(name: &str) -> Yuv420 {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("assets/test_images/{name}.jpg"));
@@ -124,18 +127,19 @@ fn drawn_lane_lies_on_the_painted_lines() {
         undistort.apply(&frame, &mut und);
         let rgb = rgb_from_yuv420(&und);
         let mut checked = [0; 2];
-        for v in (500..=680).step_by(20) {
+        for v in (470..=685).step_by(5) {
             let paint = paint_columns(&rgb, v);
             for (i, fit) in [m.left_fit, m.right_fit].iter().enumerate() {
                 let Some(u) = line_u_at_row(&finder, fit, v as f64) else {
                     continue;
                 };
-                // The painted line is the paint run nearest the car's centre on this side.
-                let found = if i == 0 {
-                    paint.iter().copied().filter(|&c| c < 640.0).fold(None, |a: Option<f64>, c| Some(a.map_or(c, |a| a.max(c))))
-                } else {
-                    paint.iter().copied().filter(|&c| c >= 640.0).fold(None, |a: Option<f64>, c| Some(a.map_or(c, |a| a.min(c))))
-                };
+                // The paint run nearest the drawn line; none within DASH_GAP_PX means this row
+                // falls in a gap between dashes and says nothing.
+                let found = paint
+                    .iter()
+                    .copied()
+                    .min_by(|a, b| (a - u).abs().total_cmp(&(b - u).abs()))
+                    .filter(|p| (p - u).abs() < DASH_GAP_PX);
                 let Some(p) = found else { continue };
                 checked[i] += 1;
                 if (p - u).abs() > TOLERANCE_PX {
@@ -146,7 +150,7 @@ fn drawn_lane_lies_on_the_painted_lines() {
                 }
             }
         }
-        if checked[0] < 3 || checked[1] < 2 {
+        if checked[0] < 10 || checked[1] < 5 {
             failures.push(format!("{name}: painted lines found on too few rows {checked:?}"));
         }
         if name.starts_with("straight") {

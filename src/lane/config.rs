@@ -47,7 +47,7 @@ pub struct WarpConfig {
 impl Default for WarpConfig {
     fn default() -> Self {
         WarpConfig {
-            src: [[0.4555, 0.64], [0.5445, 0.64], [0.8625, 0.955], [0.1695, 0.955]],
+            src: [[0.4564, 0.64], [0.5481, 0.64], [0.8190, 0.95], [0.2019, 0.95]],
             dst_margin: 0.25,
             width: 400,
             height: 600,
@@ -81,6 +81,11 @@ pub struct MaskConfig {
     /// A line pixel's lightness must exceed the brighter side mean by this fraction of it
     /// (Weber contrast, so it holds in shade and at dusk alike). Default 0.12.
     pub white_contrast: f64,
+    /// Half-width of the wider "road level" window, metres: paint must also be brighter than the
+    /// mean of the road around it by the same contrast, so the clean concrete between two dark
+    /// stains (brighter than both neighbours, but not than the road) is not taken for paint.
+    /// Default 1.5.
+    pub road_window_m: f64,
     /// ... and by at least this many 8-bit levels, so sensor noise on black road is ignored.
     /// Default 10.
     pub white_min_step: f64,
@@ -106,6 +111,7 @@ impl Default for MaskConfig {
         MaskConfig {
             line_width_max_m: 0.35,
             side_window_m: 0.4,
+            road_window_m: 1.5,
             white_contrast: 0.12,
             white_min_step: 10.0,
             white_max_saturation: 0.45,
@@ -276,6 +282,7 @@ impl LaneConfig {
         let m = &self.masks;
         check("masks.line_width_max_m", m.line_width_max_m, 0.02, 2.0)?;
         check("masks.side_window_m", m.side_window_m, 0.02, 3.0)?;
+        check("masks.road_window_m", m.road_window_m, 0.1, 20.0)?;
         check("masks.white_contrast", m.white_contrast, 0.0, 5.0)?;
         check("masks.white_min_step", m.white_min_step, 0.0, 255.0)?;
         check("masks.white_max_saturation", m.white_max_saturation, 0.0, 1.0)?;

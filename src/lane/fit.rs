@@ -21,6 +21,11 @@ pub fn fit_slope(f: &Fit, y: f64) -> f64 {
     2.0 * f[0] * y + f[1]
 }
 
+/// Weight of a pixel is `1 + NEAR_GAIN · y / height`: the bottom row counts three times the top
+/// one. Near rows are sharp and sampled densely; far rows are blurred by the upsampling of the
+/// warp and by any error in the flat-road assumption, so they should not steer the fit at the car.
+pub const NEAR_GAIN: f64 = 2.0;
+
 /// Below this fraction of the view height a line's pixels cannot tell curvature from noise, so
 /// the quadratic term is dropped (a short dash fits a straight segment, not a wild parabola).
 const MIN_SPAN_FOR_QUADRATIC: f64 = 0.4;
@@ -70,16 +75,18 @@ impl FitAccumulator {
     }
 
     /// Add `count` pixels of row `y` whose x values sum to `sum_x` and whose squares sum to
-    /// `sum_xx`.
+    /// `sum_xx`. Rows nearer the car weigh more (see [`NEAR_GAIN`]).
     #[inline]
     pub fn add_row(&mut self, y: usize, count: u32, sum_x: f64, sum_xx: f64) {
         if count == 0 {
             return;
         }
         let t = y as f64 * self.inv_h;
-        let c = count as f64;
+        let wgt = 1.0 + NEAR_GAIN * t;
+        let c = count as f64 * wgt;
+        let (sum_x, sum_xx) = (sum_x * wgt, sum_xx * wgt);
         let t2 = t * t;
-        self.n += c;
+        self.n += count as f64;
         self.st[0] += c;
         self.st[1] += c * t;
         self.st[2] += c * t2;
@@ -98,9 +105,9 @@ impl FitAccumulator {
         self.add_row(y, 1, x, x * x);
     }
 
-    /// Σ x of the pixels.
-    pub fn sum_x(&self) -> f64 {
-        self.sxt[0]
+    /// Mean x of the pixels (weighted), `None` when empty.
+    pub fn mean_x(&self) -> Option<f64> {
+        (self.st[0] > 0.0).then(|| self.sxt[0] / self.st[0])
     }
 
     /// Add all pixels of `other` (which must be for the same height).
@@ -197,7 +204,7 @@ impl FitAccumulator {
             + (qb * qb + 2.0 * qa * qc) * s[2]
             + 2.0 * qb * qc * s[1]
             + qc * qc * s[0];
-        ((self.sxx - 2.0 * cross + ff).max(0.0) / self.n).sqrt()
+        ((self.sxx - 2.0 * cross + ff).max(0.0) / s[0]).sqrt()
     }
 }
 
@@ -224,7 +231,7 @@ mod tests {
     #[test]
     fn residual_is_the_rms_distance() {
         let mut acc = FitAccumulator::new(100);
-        // Vertical line at x = 10 with pixels alternating ±2 px.
+        // Vertical line at x = 10 with pixels alternating ±2 px (pairs, so weights cancel).
         for y in 0..100 {
             acc.add(if y % 2 == 0 { 8.0 } else { 12.0 }, y);
         }

@@ -27,6 +27,8 @@ pub struct MaskParams {
     pub gap: usize,
     /// Width of each side window in luma pixels.
     pub window: usize,
+    /// Half-width of the road-level window in luma pixels.
+    pub road: usize,
     /// Weber contrast in 1/256ths.
     pub white_contrast_q8: u32,
     pub white_min_step: u32,
@@ -47,6 +49,7 @@ impl MaskParams {
         MaskParams {
             gap: px(cfg.line_width_max_m),
             window: px(cfg.side_window_m),
+            road: px(cfg.road_window_m),
             white_contrast_q8: (cfg.white_contrast * 256.0).round() as u32,
             white_min_step: cfg.white_min_step.round() as u32,
             white_max_sat: (cfg.white_max_saturation * 255.0).round() as u32,
@@ -161,7 +164,7 @@ pub struct MaskScratch {
     low_sat: Vec<bool>,
     /// Per chroma sample: yellow paint.
     yellow_c: Vec<bool>,
-    /// 1/n in 1/65536ths for n = 0..=window.
+    /// 1/n in 1/65536ths for every window length used.
     recip: Vec<u32>,
 }
 
@@ -190,8 +193,9 @@ pub fn compute_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut Mas
     if rebuild {
         s.luts = Some(ColorLuts::new(view.color, p.yellow_hue));
     }
-    if s.recip.len() != p.window + 1 {
-        s.recip = (0..=p.window)
+    let longest = p.window.max(2 * p.road + 1).max(p.gap + 1);
+    if s.recip.len() != longest + 1 {
+        s.recip = (0..=longest)
             .map(|n| if n == 0 { 0 } else { 65536 / n as u32 })
             .collect();
     }
@@ -236,6 +240,14 @@ fn surround(prefix: &[u32], recip: &[u32], x: usize, w: usize, p: &MaskParams) -
     let a = window_mean(prefix, recip, l0, l1)?;
     let b = window_mean(prefix, recip, r0, r1)?;
     Some(a.max(b))
+}
+
+/// Mean of the road-level window `[x-road, x+road]`, clipped to the row.
+#[inline]
+fn road_level(prefix: &[u32], recip: &[u32], x: usize, w: usize, p: &MaskParams) -> u32 {
+    let a = x.saturating_sub(p.road);
+    let b = (x + p.road + 1).min(w);
+    window_mean(prefix, recip, a, b).unwrap_or(0)
 }
 
 /// Saturation and yellow tests at chroma resolution into `s.low_sat` / `s.yellow_c`.
@@ -325,7 +337,10 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
                 continue;
             };
             let thr = p.white_min_step.max((m * p.white_contrast_q8) >> 8);
-            if row[x] as u32 >= m + thr && low_sat[x / 2] {
+            let level = road_level(&s.prefix, &s.recip, x, w, p);
+            let road_thr = p.white_min_step.max((level * p.white_contrast_q8) >> 8);
+            let v = row[x] as u32;
+            if v >= m + thr && v >= level + road_thr && low_sat[x / 2] {
                 white[x] = ON;
             }
         }
@@ -342,14 +357,21 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
             let gx = (up[x + 1] as i32 - up[x - 1] as i32)
                 + 2 * (row[x + 1] as i32 - row[x - 1] as i32)
                 + (down[x + 1] as i32 - down[x - 1] as i32);
-            let level = surround(&s.prefix, &s.recip, x, w, p).unwrap_or(row[x] as u32);
+            let level = road_level(&s.prefix, &s.recip, x, w, p);
             let thr = p.gradient_min.max(((level * p.gradient_contrast_q8) >> 8) as i32);
             if gx >= thr {
                 last_rise = Some(x);
             } else if gx <= -thr {
                 if let Some(r) = last_rise {
+                    // The bar between the edges must rise above the road level too (clean
+                    // concrete between two stains has the same pair of edges).
                     if x - r <= p.gap {
-                        grad[r..=x].fill(ON);
+                        let bar = window_mean(&s.prefix, &s.recip, r, x + 1).unwrap_or(0);
+                        let level = road_level(&s.prefix, &s.recip, (r + x) / 2, w, p);
+                        let step = p.white_min_step.max((level * p.white_contrast_q8) >> 8);
+                        if bar >= level + step {
+                            grad[r..=x].fill(ON);
+                        }
                     }
                     last_rise = None;
                 }
@@ -372,6 +394,7 @@ mod tests {
         MaskParams {
             gap: 3,
             window: 3,
+            road: 7,
             ..MaskParams::new(&MaskConfig::default(), 0.1)
         }
     }
@@ -434,6 +457,22 @@ mod tests {
         let cols: Vec<Rgb> = (0..16).map(|x| if x < 8 { ROAD } else { WHITE }).collect();
         let m = run(&frame_from_columns(&cols));
         assert_eq!(row(&m.combined, 16), "................");
+    }
+
+    #[test]
+    fn concrete_between_two_stains_is_not_a_line() {
+        // Stains as wide as gap + side window fool the two-sided test; the road level (here over
+        // 61 px, of which the stains cover a fifth) does not.
+        let mut cols = vec![Rgb(190, 190, 190); 64];
+        for x in (24..30).chain(32..38) {
+            cols[x] = Rgb(110, 110, 110);
+        }
+        let f = frame_from_columns(&cols);
+        let mut m = Masks::default();
+        let p = MaskParams { road: 30, ..params() };
+        compute_masks(&f, &p, &mut m, &mut MaskScratch::default());
+        assert_eq!(m.white[64 + 30..64 + 32], [0, 0]);
+        assert_eq!(m.gradient[64 + 30..64 + 32], [0, 0]);
     }
 
     #[test]

@@ -155,8 +155,8 @@ pub fn sliding_windows(
             }
             acc.merge(&win);
             let area = ((x1 - x0) * (y1 - y0)) as f64;
-            if count > 0 && count as f64 >= p.min_fill * area {
-                let mean = win.sum_x() / count as f64;
+            let mean = win.mean_x();
+            if let Some(mean) = mean.filter(|_| count as f64 >= p.min_fill * area) {
                 // Predict the next window from the last step (a curve keeps bending), limited to
                 // half a margin so one noisy window cannot throw the search off the line.
                 if let Some(prev) = prev_mean {
