@@ -137,6 +137,13 @@ pub struct SearchConfig {
     pub window_min_fill: f64,
     /// Half-width of the band around a prior fit, metres. Default 0.5.
     pub prior_margin_m: f64,
+    /// After the first fit, pixels are collected again within this distance of it (metres) and
+    /// refitted, so blobs caught by a window at the edge of its margin do not bend the line.
+    /// Default 0.3.
+    pub refine_margin_m: f64,
+    /// The lines are fitted as parallel curves unless that fits either line worse than its own
+    /// fit by more than this RMS distance (metres): then they really diverge. Default 0.05.
+    pub parallel_slack_m: f64,
     /// The two bases must be this far apart (metres) ... Default 2.6.
     pub base_min_width_m: f64,
     /// ... and at most this far. Default 4.8.
@@ -153,6 +160,8 @@ impl Default for SearchConfig {
             window_margin_m: 0.6,
             window_min_fill: 0.01,
             prior_margin_m: 0.5,
+            refine_margin_m: 0.3,
+            parallel_slack_m: 0.05,
             base_min_width_m: 2.6,
             base_max_width_m: 4.8,
             base_max_offset_m: 1.6,
@@ -298,6 +307,8 @@ impl LaneConfig {
         check("search.window_margin_m", s.window_margin_m, 0.05, 5.0)?;
         check("search.window_min_fill", s.window_min_fill, 0.0, 1.0)?;
         check("search.prior_margin_m", s.prior_margin_m, 0.05, 5.0)?;
+        check("search.refine_margin_m", s.refine_margin_m, 0.02, 5.0)?;
+        check("search.parallel_slack_m", s.parallel_slack_m, 0.0, 5.0)?;
         check("search.base_min_width_m", s.base_min_width_m, 0.5, 20.0)?;
         check("search.base_max_width_m", s.base_max_width_m, s.base_min_width_m, 20.0)?;
         check("search.base_max_offset_m", s.base_max_offset_m, 0.0, 20.0)?;

@@ -208,6 +208,51 @@ impl FitAccumulator {
     }
 }
 
+/// Both lines fitted at once as parallel curves: shared `a` and `b`, one `c` each. The better
+/// supported line then fixes the shape of a dashed or short one.
+pub fn solve_parallel(l: &FitAccumulator, r: &FitAccumulator) -> Option<(LineFit, LineFit)> {
+    if l.n < 2.0 || r.n < 2.0 || l.inv_h != r.inv_h {
+        return None;
+    }
+    let (p, q) = (&l.st, &r.st);
+    let quadratic = l.span().max(r.span()) >= MIN_SPAN_FOR_QUADRATIC;
+    #[rustfmt::skip]
+    let mut m = nalgebra::Matrix4::new(
+        p[4] + q[4], p[3] + q[3], p[2], q[2],
+        p[3] + q[3], p[2] + q[2], p[1], q[1],
+        p[2],        p[1],        p[0], 0.0,
+        q[2],        q[1],        0.0,  q[0],
+    );
+    let mut rhs = nalgebra::Vector4::new(
+        l.sxt[2] + r.sxt[2],
+        l.sxt[1] + r.sxt[1],
+        l.sxt[0],
+        r.sxt[0],
+    );
+    if !quadratic {
+        // Pin a = 0: replace its equation by "a = 0" and drop it from the others.
+        for i in 0..4 {
+            m[(0, i)] = 0.0;
+            m[(i, 0)] = 0.0;
+        }
+        m[(0, 0)] = 1.0;
+        rhs[0] = 0.0;
+    }
+    let sol = m.lu().solve(&rhs)?;
+    if !sol.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let (qa, qb) = (sol[0], sol[1]);
+    let h = l.inv_h;
+    let line = |acc: &FitAccumulator, qc: f64| LineFit {
+        fit: [qa * h * h, qb * h, qc],
+        pixels: acc.pixels(),
+        rms_px: acc.rms_of(qa, qb, qc),
+        span: acc.span(),
+    };
+    Some((line(l, sol[2]), line(r, sol[3])))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -268,6 +313,23 @@ mod tests {
         }
         let f = acc.solve_with_shape(&shape).unwrap();
         assert!((f.fit[2] - 300.0).abs() < 1e-6, "{f:?}");
+    }
+
+    #[test]
+    fn parallel_fit_shapes_a_dashed_line_from_the_solid_one() {
+        let solid = [0.0004, -0.2, 100.0];
+        let (mut l, mut r) = (FitAccumulator::new(600), FitAccumulator::new(600));
+        for y in 0..600 {
+            l.add(fit_x(&solid, y as f64), y);
+        }
+        // Two short dashes on the right, 200 px over, with a 1 px error each way.
+        for y in (100..140).chain(500..540) {
+            r.add(fit_x(&solid, y as f64) + 200.0 + if y < 300 { 1.0 } else { -1.0 }, y);
+        }
+        let (lf, rf) = solve_parallel(&l, &r).unwrap();
+        assert_eq!(lf.fit[..2], rf.fit[..2]);
+        assert!((fit_x(&rf.fit, 599.0) - fit_x(&solid, 599.0) - 200.0).abs() < 1.0, "{rf:?}");
+        assert!((fit_x(&lf.fit, 300.0) - fit_x(&solid, 300.0)).abs() < 0.5, "{lf:?}");
     }
 
     proptest! {

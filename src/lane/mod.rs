@@ -252,6 +252,7 @@ impl LaneFinder {
             margin: px(s.window_margin_m),
             min_fill: s.window_min_fill,
             prior_margin: s.prior_margin_m / xm,
+            refine_margin: s.refine_margin_m / xm,
             base_min: px(s.base_min_width_m),
             base_max: px(s.base_max_width_m),
             base_max_offset: s.base_max_offset_m / xm,
@@ -308,8 +309,14 @@ impl LaneFinder {
         }
         let mut from_prior = None;
         if let Some((l, r)) = prior {
-            let accs = search::search_around(&m.combined, m.width, m.height, (&l, &r), &self.search);
-            let mut meas = self.evaluate(accs);
+            let accs = search::search_around(
+                &m.combined,
+                m.width,
+                m.height,
+                (&l, &r),
+                self.search.prior_margin,
+            );
+            let mut meas = self.evaluate(m, accs);
             meas.from_prior = true;
             if meas.detected {
                 return meas;
@@ -326,7 +333,7 @@ impl LaneFinder {
                     &self.search,
                     trace,
                 );
-                self.evaluate(accs)
+                self.evaluate(m, accs)
             }
             None => LaneMeasurement::rejected(Rejection::NoBases),
         };
@@ -337,22 +344,54 @@ impl LaneFinder {
         }
     }
 
-    /// Fit both lines and run the sanity checks.
-    fn evaluate(&self, (la, ra): (FitAccumulator, FitAccumulator)) -> LaneMeasurement {
+    /// Fit both lines, refine the fit on the pixels near it, and run the sanity checks.
+    fn evaluate(&self, m: &Masks, accs: (FitAccumulator, FitAccumulator)) -> LaneMeasurement {
+        let (lf, rf) = match self.fit_pair(&accs) {
+            Ok(f) => f,
+            Err(r) => return LaneMeasurement::rejected(r),
+        };
+        let refined = search::search_around(
+            &m.combined,
+            m.width,
+            m.height,
+            (&lf.fit, &rf.fit),
+            self.search.refine_margin,
+        );
+        let (lf, rf) = match self.fit_pair(&refined) {
+            Ok(f) => f,
+            // Nothing near the first fit: report the first fit (and let the checks judge it).
+            Err(_) => (lf, rf),
+        };
+        self.finish(lf, rf)
+    }
+
+    /// Fit the two lines, as parallel curves unless they measurably diverge.
+    fn fit_pair(&self, (la, ra): &(FitAccumulator, FitAccumulator)) -> Result<(LineFit, LineFit), Rejection> {
         let c = &self.checks.cfg;
         let fits = (la.solve(), ra.solve());
         let (Some(mut lf), Some(mut rf)) = fits else {
             let side = if fits.0.is_none() { Side::Left } else { Side::Right };
-            return LaneMeasurement::rejected(Rejection::NoFit(side));
+            return Err(Rejection::NoFit(side));
         };
-        // A short or sparse line (a single dash) cannot fix its own curvature: borrow the shape
-        // of the better-supported line (lane lines are parallel) and fit only its position.
+        let slack = self.config.search.parallel_slack_m / self.scale.xm;
+        if let Some((jl, jr)) = fit::solve_parallel(la, ra) {
+            if jl.rms_px <= lf.rms_px + slack && jr.rms_px <= rf.rms_px + slack {
+                return Ok((jl, jr));
+            }
+        }
+        // Diverging lines (a lane split or merge): a short or sparse one (a single dash) still
+        // cannot fix its own curvature, so it borrows the shape of the better-supported line.
         let support = |f: &LineFit| f.span * (f.pixels as f64).sqrt();
         if lf.span < c.min_line_span.max(0.5) && support(&rf) > support(&lf) {
             lf = la.solve_with_shape(&rf.fit).unwrap_or(lf);
         } else if rf.span < c.min_line_span.max(0.5) && support(&lf) > support(&rf) {
             rf = ra.solve_with_shape(&lf.fit).unwrap_or(rf);
         }
+        Ok((lf, rf))
+    }
+
+    /// Geometry and checks of a fitted pair.
+    fn finish(&self, lf: LineFit, rf: LineFit) -> LaneMeasurement {
         let (l, r) = (lf.fit, rf.fit);
         let s = &self.scale;
         let centre = geometry::centre_fit(&l, &r);

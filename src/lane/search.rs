@@ -16,6 +16,7 @@ pub struct SearchParams {
     pub margin: usize,
     pub min_fill: f64,
     pub prior_margin: f64,
+    pub refine_margin: f64,
     pub base_min: usize,
     pub base_max: usize,
     pub base_max_offset: f64,
@@ -174,20 +175,20 @@ pub fn sliding_windows(
     accs
 }
 
-/// Pixels within `prior_margin` of each prior fit.
+/// Pixels within `margin` of each prior fit.
 pub fn search_around(
     mask: &[u8],
     w: usize,
     h: usize,
     prior: (&Fit, &Fit),
-    p: &SearchParams,
+    margin: f64,
 ) -> (FitAccumulator, FitAccumulator) {
     let mut accs = (FitAccumulator::new(h), FitAccumulator::new(h));
     for y in 0..h {
         for (fit, acc) in [(prior.0, &mut accs.0), (prior.1, &mut accs.1)] {
             let xc = fit_x(fit, y as f64);
-            let x0 = (xc - p.prior_margin).round().clamp(0.0, w as f64) as usize;
-            let x1 = (xc + p.prior_margin + 1.0).round().clamp(0.0, w as f64) as usize;
+            let x0 = (xc - margin).round().clamp(0.0, w as f64) as usize;
+            let x1 = (xc + margin + 1.0).round().clamp(0.0, w as f64) as usize;
             if x1 > x0 {
                 add_run(mask, w, y, x0, x1, acc);
             }
@@ -206,6 +207,7 @@ mod tests {
             margin: 4,
             min_fill: 0.01,
             prior_margin: 3.0,
+            refine_margin: 2.0,
             base_min: 10,
             base_max: 30,
             base_max_offset: 8.0,
@@ -271,7 +273,7 @@ mod tests {
     #[test]
     fn band_around_prior_ignores_far_pixels() {
         let m = mask_with_lines(&[10, 20, 31], 0);
-        let (l, r) = search_around(&m, 40, 50, (&[0.0, 0.0, 11.0], &[0.0, 0.0, 30.0]), &params());
+        let (l, r) = search_around(&m, 40, 50, (&[0.0, 0.0, 11.0], &[0.0, 0.0, 30.0]), 3.0);
         assert_eq!((l.pixels(), r.pixels()), (50, 50));
     }
 }
