@@ -21,10 +21,10 @@ pub fn fit_slope(f: &Fit, y: f64) -> f64 {
     2.0 * f[0] * y + f[1]
 }
 
-/// Weight of a pixel is `1 + NEAR_GAIN · y / height`: the bottom row counts three times the top
+/// Weight of a pixel is `1 + NEAR_GAIN · y / height`: the bottom row counts five times the top
 /// one. Near rows are sharp and sampled densely; far rows are blurred by the upsampling of the
 /// warp and by any error in the flat-road assumption, so they should not steer the fit at the car.
-pub const NEAR_GAIN: f64 = 2.0;
+pub const NEAR_GAIN: f64 = 4.0;
 
 /// Below this fraction of the view height a line's pixels cannot tell curvature from noise, so
 /// the quadratic term is dropped (a short dash fits a straight segment, not a wild parabola).

@@ -346,27 +346,33 @@ impl LaneFinder {
 
     /// Fit both lines, refine the fit on the pixels near it, and run the sanity checks.
     fn evaluate(&self, m: &Masks, accs: (FitAccumulator, FitAccumulator)) -> LaneMeasurement {
-        let (lf, rf) = match self.fit_pair(&accs) {
+        // Decide parallel or not on the broad first set of pixels: the refinement bands are
+        // centred on the chosen model and would favour it.
+        let (lf, rf, parallel) = match self.fit_pair(&accs, None) {
             Ok(f) => f,
             Err(r) => return LaneMeasurement::rejected(r),
         };
-        let refined = search::search_around(
-            &m.combined,
-            m.width,
-            m.height,
-            (&lf.fit, &rf.fit),
-            self.search.refine_margin,
-        );
-        let (lf, rf) = match self.fit_pair(&refined) {
-            Ok(f) => f,
-            // Nothing near the first fit: report the first fit (and let the checks judge it).
-            Err(_) => (lf, rf),
-        };
+        // Two passes, the second with half the margin: each pulls the fit towards the line that
+        // holds most pixels and drops blobs beside it.
+        let (mut lf, mut rf) = (lf, rf);
+        for margin in [self.search.refine_margin, self.search.refine_margin / 2.0] {
+            let refined =
+                search::search_around(&m.combined, m.width, m.height, (&lf.fit, &rf.fit), margin);
+            // Nothing near the fit: keep it (and let the checks judge it).
+            if let Ok((l, r, _)) = self.fit_pair(&refined, Some(parallel)) {
+                (lf, rf) = (l, r);
+            }
+        }
         self.finish(lf, rf)
     }
 
-    /// Fit the two lines, as parallel curves unless they measurably diverge.
-    fn fit_pair(&self, (la, ra): &(FitAccumulator, FitAccumulator)) -> Result<(LineFit, LineFit), Rejection> {
+    /// Fit the two lines, as parallel curves unless they measurably diverge (or as `parallel`
+    /// says, when given); also returns whether the parallel model was used.
+    fn fit_pair(
+        &self,
+        (la, ra): &(FitAccumulator, FitAccumulator),
+        parallel: Option<bool>,
+    ) -> Result<(LineFit, LineFit, bool), Rejection> {
         let c = &self.checks.cfg;
         let fits = (la.solve(), ra.solve());
         let (Some(mut lf), Some(mut rf)) = fits else {
@@ -374,9 +380,12 @@ impl LaneFinder {
             return Err(Rejection::NoFit(side));
         };
         let slack = self.config.search.parallel_slack_m / self.scale.xm;
-        if let Some((jl, jr)) = fit::solve_parallel(la, ra) {
-            if jl.rms_px <= lf.rms_px + slack && jr.rms_px <= rf.rms_px + slack {
-                return Ok((jl, jr));
+        if parallel != Some(false) {
+            if let Some((jl, jr)) = fit::solve_parallel(la, ra) {
+                let close = jl.rms_px <= lf.rms_px + slack && jr.rms_px <= rf.rms_px + slack;
+                if parallel == Some(true) || close {
+                    return Ok((jl, jr, true));
+                }
             }
         }
         // Diverging lines (a lane split or merge): a short or sparse one (a single dash) still
@@ -387,7 +396,7 @@ impl LaneFinder {
         } else if rf.span < c.min_line_span.max(0.5) && support(&lf) > support(&rf) {
             rf = ra.solve_with_shape(&lf.fit).unwrap_or(rf);
         }
-        Ok((lf, rf))
+        Ok((lf, rf, false))
     }
 
     /// Geometry and checks of a fitted pair.
