@@ -158,6 +158,9 @@ pub struct Masks {
 pub struct MaskScratch {
     luts: Option<ColorLuts>,
     prefix: Vec<u32>,
+    /// Per column of the current row: road level, and the lightness paint needs above it.
+    level: Vec<u32>,
+    need: Vec<u32>,
     yb_prefix: Vec<i32>,
     yb_row: Vec<i16>,
     /// Per chroma sample: HLS saturation low enough for white paint.
@@ -218,8 +221,8 @@ fn window_mean(prefix: &[u32], recip: &[u32], a: usize, b: usize) -> Option<u32>
     if b <= a {
         return None;
     }
-    let sum = prefix[b] - prefix[a];
-    Some(((sum as u64 * recip[b - a] as u64) >> 16) as u32)
+    // sum <= 255·n and recip[n] <= 65536/n, so the product fits in u32.
+    Some(((prefix[b] - prefix[a]) * recip[b - a]) >> 16)
 }
 
 /// Side windows `[x-gap-window, x-gap)` and `(x+gap, x+gap+window]`, clipped to `0..w`.
@@ -230,16 +233,6 @@ fn side_windows(x: usize, w: usize, gap: usize, window: usize) -> ((usize, usize
     let r0 = (x + gap + 1).min(w);
     let r1 = (x + gap + 1 + window).min(w);
     ((l0, l1), (r0, r1))
-}
-
-/// The brighter of the two side means; `None` near the borders where one side window is empty,
-/// because a one-sided comparison cannot tell a line from the bright side of a step edge.
-#[inline]
-fn surround(prefix: &[u32], recip: &[u32], x: usize, w: usize, p: &MaskParams) -> Option<u32> {
-    let ((l0, l1), (r0, r1)) = side_windows(x, w, p.gap, p.window);
-    let a = window_mean(prefix, recip, l0, l1)?;
-    let b = window_mean(prefix, recip, r0, r1)?;
-    Some(a.max(b))
 }
 
 /// Mean of the road-level window `[x-road, x+road]`, clipped to the row.
@@ -318,11 +311,26 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
     let (w, h) = (view.width, view.height);
     let cw = view.chroma_width();
     s.prefix.resize(w + 1, 0);
+    s.level.resize(w, 0);
+    s.need.resize(w, 0);
+    // Only columns whose two side windows are whole: a one-sided comparison cannot tell a line
+    // from the bright side of a step edge. Window lengths are then constant, so the means need
+    // no table lookup. (Lines that close to the view's edge are outside any plausible lane.)
+    let (x_lo, x_hi) = (p.gap + p.window, w.saturating_sub(p.gap + p.window));
+    let rw = s.recip[p.window];
     for y in 0..h {
         let row = &view.y[y * w..(y + 1) * w];
-        s.prefix[0] = 0;
+        let prefix = &mut s.prefix[..w + 1];
+        prefix[0] = 0;
         for x in 0..w {
-            s.prefix[x + 1] = s.prefix[x] + row[x] as u32;
+            prefix[x + 1] = prefix[x] + row[x] as u32;
+        }
+        let prefix = &s.prefix[..w + 1];
+        // Road level and the lightness a paint pixel needs above it, once per column.
+        for (x, (lv, nd)) in s.level.iter_mut().zip(s.need.iter_mut()).enumerate() {
+            let l = road_level(prefix, &s.recip, x, w, p);
+            *lv = l;
+            *nd = l + p.white_min_step.max((l * p.white_contrast_q8) >> 8);
         }
         let cy = y / 2;
         let low_sat = &s.low_sat[cy * cw..(cy + 1) * cw];
@@ -333,14 +341,16 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
             if yellow_c[x / 2] {
                 yellow[x] = ON;
             }
-            let Some(m) = surround(&s.prefix, &s.recip, x, w, p) else {
-                continue;
-            };
-            let thr = p.white_min_step.max((m * p.white_contrast_q8) >> 8);
-            let level = road_level(&s.prefix, &s.recip, x, w, p);
-            let road_thr = p.white_min_step.max((level * p.white_contrast_q8) >> 8);
+        }
+        for x in x_lo..x_hi {
             let v = row[x] as u32;
-            if v >= m + thr && v >= level + road_thr && low_sat[x / 2] {
+            if v < s.need[x] || !low_sat[x / 2] {
+                continue;
+            }
+            let ml = ((prefix[x - p.gap] - prefix[x - p.gap - p.window]) * rw) >> 16;
+            let mr = ((prefix[x + p.gap + 1 + p.window] - prefix[x + p.gap + 1]) * rw) >> 16;
+            let m = ml.max(mr);
+            if v >= m + p.white_min_step.max((m * p.white_contrast_q8) >> 8) {
                 white[x] = ON;
             }
         }
@@ -357,7 +367,10 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
             let gx = (up[x + 1] as i32 - up[x - 1] as i32)
                 + 2 * (row[x + 1] as i32 - row[x - 1] as i32)
                 + (down[x + 1] as i32 - down[x - 1] as i32);
-            let level = road_level(&s.prefix, &s.recip, x, w, p);
+            if gx.unsigned_abs() < p.gradient_min as u32 {
+                continue;
+            }
+            let level = s.level[x];
             let thr = p.gradient_min.max(((level * p.gradient_contrast_q8) >> 8) as i32);
             if gx >= thr {
                 last_rise = Some(x);
@@ -366,10 +379,8 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
                     // The bar between the edges must rise above the road level too (clean
                     // concrete between two stains has the same pair of edges).
                     if x - r <= p.gap {
-                        let bar = window_mean(&s.prefix, &s.recip, r, x + 1).unwrap_or(0);
-                        let level = road_level(&s.prefix, &s.recip, (r + x) / 2, w, p);
-                        let step = p.white_min_step.max((level * p.white_contrast_q8) >> 8);
-                        if bar >= level + step {
+                        let bar = window_mean(prefix, &s.recip, r, x + 1).unwrap_or(0);
+                        if bar >= s.need[(r + x) / 2] {
                             grad[r..=x].fill(ON);
                         }
                     }
