@@ -327,9 +327,18 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
         }
         let prefix = &s.prefix[..w + 1];
         // Road level and the lightness a paint pixel needs above it, once per column.
-        for (x, (lv, nd)) in s.level.iter_mut().zip(s.need.iter_mut()).enumerate() {
-            let l = road_level(prefix, &s.recip, x, w, p);
-            *lv = l;
+        // Interior columns have the full window (a constant length, so no table lookup and the
+        // loop vectorises); only the borders need the clipped form.
+        let (r_lo, r_hi) = (p.road.min(w), w.saturating_sub(p.road + 1).max(p.road.min(w)));
+        let rr = s.recip[2 * p.road + 1];
+        for x in (0..r_lo).chain(r_hi..w) {
+            s.level[x] = road_level(prefix, &s.recip, x, w, p);
+        }
+        for (x, lv) in s.level[r_lo..r_hi].iter_mut().enumerate() {
+            let x = x + r_lo;
+            *lv = ((prefix[x + p.road + 1] - prefix[x - p.road]) * rr) >> 16;
+        }
+        for (nd, &l) in s.need.iter_mut().zip(s.level.iter()) {
             *nd = l + p.white_min_step.max((l * p.white_contrast_q8) >> 8);
         }
         let cy = y / 2;
