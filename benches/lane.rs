@@ -32,18 +32,31 @@ fn bench(c: &mut Criterion) {
         full_range: true,
     };
     let frame = yuv420_from_rgb(&img, color);
-    let finder = LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&UDACITY)).expect("finder");
+    let finder =
+        LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&UDACITY)).expect("finder");
     let mut buffers = BirdsEyeBuffers::default();
     finder.prepare(&frame, &mut buffers);
     let meas = finder.measure(&buffers, None);
-    assert!(meas.detected, "bench frame must be detected: {:?}", meas.reason);
+    assert!(
+        meas.detected,
+        "bench frame must be detected: {:?}",
+        meas.reason
+    );
     let mut out = frame.clone();
 
     let mut g = c.benchmark_group("lane_1280x720");
-    g.bench_function("warp", |b| b.iter(|| finder.warp.remap.apply(&frame, &mut buffers.view)));
-    g.bench_function("prepare (warp+masks)", |b| b.iter(|| finder.prepare(&frame, &mut buffers)));
-    g.bench_function("measure (windows)", |b| b.iter(|| finder.measure(&buffers, None)));
-    g.bench_function("measure (prior)", |b| b.iter(|| finder.measure(&buffers, meas.fits())));
+    g.bench_function("warp", |b| {
+        b.iter(|| finder.warp.remap.apply(&frame, &mut buffers.view))
+    });
+    g.bench_function("prepare (warp+masks)", |b| {
+        b.iter(|| finder.prepare(&frame, &mut buffers))
+    });
+    g.bench_function("measure (windows)", |b| {
+        b.iter(|| finder.measure(&buffers, None))
+    });
+    g.bench_function("measure (prior)", |b| {
+        b.iter(|| finder.measure(&buffers, meas.fits()))
+    });
     g.bench_function("draw", |b| b.iter(|| finder.draw(&mut out, &meas)));
     g.bench_function("all (prepare+windows+draw)", |b| {
         b.iter(|| {

@@ -29,7 +29,10 @@ const UDACITY: CameraModel = CameraModel {
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
-    let dir = PathBuf::from(args.next().ok_or_else(|| anyhow::anyhow!("usage: DIR [--udacity] [--fps N] [--out DIR]"))?);
+    let dir = PathBuf::from(
+        args.next()
+            .ok_or_else(|| anyhow::anyhow!("usage: DIR [--udacity] [--fps N] [--out DIR]"))?,
+    );
     let (mut udacity, mut fps, mut out) = (false, 5.0, None);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -89,9 +92,19 @@ fn main() -> anyhow::Result<()> {
             std::fs::create_dir_all(o)?;
             lf.draw(&mut frame, &m);
             let style = lf.overlay_style(color);
-            let fits = m.left_fit[0].is_finite().then_some((&m.left_fit, &m.right_fit));
+            let fits = m.left_fit[0]
+                .is_finite()
+                .then_some((&m.left_fit, &m.right_fit));
             let thumb_h = frame.height / 3;
-            draw_debug_pip(&mut frame, &buffers.view, &buffers.masks, &trace, fits, &style, thumb_h);
+            draw_debug_pip(
+                &mut frame,
+                &buffers.view,
+                &buffers.masks,
+                &trace,
+                fits,
+                &style,
+                thumb_h,
+            );
             let stem = f.file_stem().unwrap_or_default().to_string_lossy();
             rgb_from_yuv420(&frame).save(o.join(format!("{stem}.png")))?;
             rgb_from_yuv420(&buffers.view).save(o.join(format!("{stem}-birdseye.png")))?;
@@ -100,6 +113,9 @@ fn main() -> anyhow::Result<()> {
                 .save(o.join(format!("{stem}-combined.png")))?;
         }
     }
-    println!("detected {detected}/{n} ({:.1}%)", 100.0 * detected as f64 / n.max(1) as f64);
+    println!(
+        "detected {detected}/{n} ({:.1}%)",
+        100.0 * detected as f64 / n.max(1) as f64
+    );
     Ok(())
 }

@@ -6,19 +6,38 @@ use lanetrack::lane::still::{rgb_from_yuv420, yuv420_from_rgb};
 use lanetrack::lane::warp::undistort_remap;
 
 const UDACITY: CameraModel = CameraModel {
-    fx: 1156.0, fy: 1151.0, cx: 671.0, cy: 389.0, k1: -0.247, k2: -0.025, p1: -0.0007, p2: 0.0001, k3: 0.011,
-    image_width: 1280, image_height: 720,
+    fx: 1156.0,
+    fy: 1151.0,
+    cx: 671.0,
+    cy: 389.0,
+    k1: -0.247,
+    k2: -0.025,
+    p1: -0.0007,
+    p2: 0.0001,
+    k3: 0.011,
+    image_width: 1280,
+    image_height: 720,
 };
 
 fn main() {
-    let c = ColorInfo { matrix: Matrix::Bt601, full_range: true };
+    let c = ColorInfo {
+        matrix: Matrix::Bt601,
+        full_range: true,
+    };
     let r = undistort_remap(Some(&UDACITY), 1280, 720).unwrap();
     for name in std::env::args().skip(1) {
         let f = yuv420_from_rgb(&image::open(&name).unwrap().to_rgb8(), c);
         let mut u = f.clone();
         r.apply(&f, &mut u);
         let img = rgb_from_yuv420(&u);
-        img.save(format!("/tmp/und_{}.png", std::path::Path::new(&name).file_stem().unwrap().to_string_lossy())).unwrap();
+        img.save(format!(
+            "/tmp/und_{}.png",
+            std::path::Path::new(&name)
+                .file_stem()
+                .unwrap()
+                .to_string_lossy()
+        ))
+        .unwrap();
         for v in (440..720).step_by(10) {
             let mut cols = vec![];
             let mut x = 0;
@@ -26,7 +45,17 @@ fn main() {
                 let p = img.get_pixel(x, v);
                 let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
                 let paint = (r.min(g).min(b) >= 190) || (r >= 150 && g >= 120 && r - b >= 60);
-                if paint { let s = x; while x < 1280 && { let p = img.get_pixel(x, v); let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32); (r.min(g).min(b) >= 190) || (r >= 150 && g >= 120 && r - b >= 60) } { x += 1; } cols.push(format!("{}-{}", s, x - 1)); }
+                if paint {
+                    let s = x;
+                    while x < 1280 && {
+                        let p = img.get_pixel(x, v);
+                        let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
+                        (r.min(g).min(b) >= 190) || (r >= 150 && g >= 120 && r - b >= 60)
+                    } {
+                        x += 1;
+                    }
+                    cols.push(format!("{}-{}", s, x - 1));
+                }
                 x += 1;
             }
             println!("{name} v={v}: {}", cols.join(" "));

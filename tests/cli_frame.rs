@@ -7,7 +7,10 @@ fn frame_writes_output_and_every_stage() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out.png");
     let stages = dir.path().join("stages");
-    let img = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/test_images/straight_lines1.jpg");
+    let img = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/test_images/straight_lines1.jpg"
+    );
     let assert = Command::cargo_bin("lanetrack")
         .unwrap()
         .args(["frame", img, "-o"])
@@ -48,5 +51,8 @@ fn frame_rejects_a_bad_config_with_the_key_and_range() {
         .assert()
         .code(1);
     let stderr = String::from_utf8_lossy(&assert.get_output().stderr).to_string();
-    assert!(stderr.contains("masks.white_contrast") && stderr.contains("-1"), "{stderr}");
+    assert!(
+        stderr.contains("masks.white_contrast") && stderr.contains("-1"),
+        "{stderr}"
+    );
 }

@@ -64,7 +64,10 @@ fn line_u_at_row(finder: &LaneFinder, fit: &Fit, v: f64) -> Option<f64> {
     let pts: Vec<(f64, f64)> = (0..h)
         .filter_map(|y| {
             let y = y as f64;
-            finder.warp.undistorted_from_birdseye.apply(fit_x(fit, y), y)
+            finder
+                .warp
+                .undistorted_from_birdseye
+                .apply(fit_x(fit, y), y)
         })
         .collect();
     pts.windows(2).find_map(|p| {
@@ -152,14 +155,19 @@ fn drawn_lane_lies_on_the_painted_lines() {
             }
         }
         if checked[0] < 10 || checked[1] < 4 {
-            failures.push(format!("{name}: painted lines found on too few rows {checked:?}"));
+            failures.push(format!(
+                "{name}: painted lines found on too few rows {checked:?}"
+            ));
         }
         if name.starts_with("straight") {
             if m.radius_m <= 2000.0 {
                 failures.push(format!("{name}: radius {:.0} m (want > 2 km)", m.radius_m));
             }
             if m.offset_m.abs() >= 0.3 {
-                failures.push(format!("{name}: offset {:.3} m (want |.| < 0.3)", m.offset_m));
+                failures.push(format!(
+                    "{name}: offset {:.3} m (want |.| < 0.3)",
+                    m.offset_m
+                ));
             }
         }
     }
@@ -174,7 +182,10 @@ fn straight_lines1_warps_to_parallel_lines() {
     let h = (finder.warp.height - 1) as f64;
     let top = (fit_x(&m.right_fit, 0.0) - fit_x(&m.left_fit, 0.0)) * finder.scale.xm;
     let bottom = (fit_x(&m.right_fit, h) - fit_x(&m.left_fit, h)) * finder.scale.xm;
-    assert!((top - bottom).abs() < 0.15, "width top {top:.2} m, bottom {bottom:.2} m");
+    assert!(
+        (top - bottom).abs() < 0.15,
+        "width top {top:.2} m, bottom {bottom:.2} m"
+    );
     for f in [m.left_fit, m.right_fit] {
         let drift = (fit_x(&f, 0.0) - fit_x(&f, h)).abs() * finder.scale.xm;
         assert!(drift < 0.15, "line leans by {drift:.2} m over the view");

@@ -102,5 +102,6 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn save_rgb(img: &image::RgbImage, path: &Path) -> anyhow::Result<()> {
-    img.save(path).with_context(|| format!("write {}", path.display()))
+    img.save(path)
+        .with_context(|| format!("write {}", path.display()))
 }

@@ -47,7 +47,12 @@ pub struct WarpConfig {
 impl Default for WarpConfig {
     fn default() -> Self {
         WarpConfig {
-            src: [[0.4564, 0.64], [0.5481, 0.64], [0.8190, 0.95], [0.2019, 0.95]],
+            src: [
+                [0.4564, 0.64],
+                [0.5481, 0.64],
+                [0.8190, 0.95],
+                [0.2019, 0.95],
+            ],
             dst_margin: 0.25,
             width: 400,
             height: 600,
@@ -294,10 +299,25 @@ impl LaneConfig {
         check("masks.road_window_m", m.road_window_m, 0.1, 20.0)?;
         check("masks.white_contrast", m.white_contrast, 0.0, 5.0)?;
         check("masks.white_min_step", m.white_min_step, 0.0, 255.0)?;
-        check("masks.white_max_saturation", m.white_max_saturation, 0.0, 1.0)?;
+        check(
+            "masks.white_max_saturation",
+            m.white_max_saturation,
+            0.0,
+            1.0,
+        )?;
         check("masks.yellow_hue_min", m.yellow_hue_min, 0.0, 360.0)?;
-        check("masks.yellow_hue_max", m.yellow_hue_max, m.yellow_hue_min, 360.0)?;
-        check("masks.yellow_min_saturation", m.yellow_min_saturation, 0.0, 1.0)?;
+        check(
+            "masks.yellow_hue_max",
+            m.yellow_hue_max,
+            m.yellow_hue_min,
+            360.0,
+        )?;
+        check(
+            "masks.yellow_min_saturation",
+            m.yellow_min_saturation,
+            0.0,
+            1.0,
+        )?;
         check("masks.yellow_min_step", m.yellow_min_step, 0.0, 255.0)?;
         check("masks.gradient_contrast", m.gradient_contrast, 0.0, 8.0)?;
         check("masks.gradient_min", m.gradient_min, 0.0, 2040.0)?;
@@ -310,14 +330,29 @@ impl LaneConfig {
         check("search.refine_margin_m", s.refine_margin_m, 0.02, 5.0)?;
         check("search.parallel_slack_m", s.parallel_slack_m, 0.0, 5.0)?;
         check("search.base_min_width_m", s.base_min_width_m, 0.5, 20.0)?;
-        check("search.base_max_width_m", s.base_max_width_m, s.base_min_width_m, 20.0)?;
+        check(
+            "search.base_max_width_m",
+            s.base_max_width_m,
+            s.base_min_width_m,
+            20.0,
+        )?;
         check("search.base_max_offset_m", s.base_max_offset_m, 0.0, 20.0)?;
 
         let c = &self.checks;
-        check("checks.min_line_pixel_fraction", c.min_line_pixel_fraction, 0.0, 0.5)?;
+        check(
+            "checks.min_line_pixel_fraction",
+            c.min_line_pixel_fraction,
+            0.0,
+            0.5,
+        )?;
         check("checks.min_line_span", c.min_line_span, 0.0, 1.0)?;
         check("checks.min_lane_width_m", c.min_lane_width_m, 0.5, 20.0)?;
-        check("checks.max_lane_width_m", c.max_lane_width_m, c.min_lane_width_m, 20.0)?;
+        check(
+            "checks.max_lane_width_m",
+            c.max_lane_width_m,
+            c.min_lane_width_m,
+            20.0,
+        )?;
         check("checks.max_width_spread_m", c.max_width_spread_m, 0.0, 20.0)?;
         check("checks.min_radius_m", c.min_radius_m, 0.0, 1e6)?;
         check("checks.max_residual_m", c.max_residual_m, 0.0, 10.0)?;
@@ -341,7 +376,10 @@ mod tests {
 
     #[test]
     fn empty_toml_gives_defaults() {
-        assert_eq!(LaneConfig::from_toml_str("").unwrap(), LaneConfig::default());
+        assert_eq!(
+            LaneConfig::from_toml_str("").unwrap(),
+            LaneConfig::default()
+        );
     }
 
     #[test]
@@ -361,7 +399,10 @@ mod tests {
     fn bad_value_names_the_key_and_range() {
         let e = LaneConfig::from_toml_str("[draw]\nlane_alpha = 1.5\n").unwrap_err();
         let s = e.to_string();
-        assert!(s.contains("draw.lane_alpha") && s.contains("1.5") && s.contains("0 ..= 1"), "{s}");
+        assert!(
+            s.contains("draw.lane_alpha") && s.contains("1.5") && s.contains("0 ..= 1"),
+            "{s}"
+        );
     }
 
     #[test]

@@ -74,11 +74,7 @@ impl Polygon {
 
     /// The band between `x = left(y)` and `x = right(y)` of the bird's-eye view, mapped to the
     /// frame: down the left side, back up the right side.
-    fn band(
-        warp: &BirdsEyeWarp,
-        left: impl Fn(f64) -> f64,
-        right: impl Fn(f64) -> f64,
-    ) -> Polygon {
+    fn band(warp: &BirdsEyeWarp, left: impl Fn(f64) -> f64, right: impl Fn(f64) -> f64) -> Polygon {
         let mut p = Polygon::new();
         let h = (warp.height - 1) as f64;
         for i in 0..SAMPLES {
@@ -95,7 +91,14 @@ impl Polygon {
 
 /// Blend `value` into `plane` (`w x h`) inside the polygon `pts` (even-odd rule; a pixel is in
 /// when its centre is), with opacity `alpha` in 1/256ths.
-pub fn fill_polygon(plane: &mut [u8], w: usize, h: usize, pts: &[(f64, f64)], value: u8, alpha: u32) {
+pub fn fill_polygon(
+    plane: &mut [u8],
+    w: usize,
+    h: usize,
+    pts: &[(f64, f64)],
+    value: u8,
+    alpha: u32,
+) {
     if pts.len() < 3 || w == 0 || h == 0 {
         return;
     }
@@ -154,7 +157,13 @@ fn fill_yuv(frame: &mut Yuv420, poly: &Polygon, c: Yuv, alpha: u32) {
 }
 
 /// Draw the translucent lane area between the fits and the two lines onto `frame`.
-pub fn draw_lane(frame: &mut Yuv420, warp: &BirdsEyeWarp, left: &Fit, right: &Fit, style: &OverlayStyle) {
+pub fn draw_lane(
+    frame: &mut Yuv420,
+    warp: &BirdsEyeWarp,
+    left: &Fit,
+    right: &Fit,
+    style: &OverlayStyle,
+) {
     let lane = Polygon::band(warp, |y| fit_x(left, y), |y| fit_x(right, y));
     fill_yuv(frame, &lane, style.lane, style.lane_alpha);
     let hw = style.line_half_width;
@@ -260,18 +269,39 @@ mod tests {
     #[test]
     fn fills_a_square_by_pixel_centres() {
         let mut p = vec![0u8; 36];
-        fill_polygon(&mut p, 6, 6, &[(0.5, 0.5), (3.5, 0.5), (3.5, 3.5), (0.5, 3.5)], 200, 256);
+        fill_polygon(
+            &mut p,
+            6,
+            6,
+            &[(0.5, 0.5), (3.5, 0.5), (3.5, 3.5), (0.5, 3.5)],
+            200,
+            256,
+        );
         let rows: Vec<String> = p
             .chunks(6)
-            .map(|r| r.iter().map(|&v| if v == 200 { '#' } else { '.' }).collect())
+            .map(|r| {
+                r.iter()
+                    .map(|&v| if v == 200 { '#' } else { '.' })
+                    .collect()
+            })
             .collect();
-        assert_eq!(rows, ["......", ".###..", ".###..", ".###..", "......", "......"]);
+        assert_eq!(
+            rows,
+            ["......", ".###..", ".###..", ".###..", "......", "......"]
+        );
     }
 
     #[test]
     fn half_alpha_blends_halfway() {
         let mut p = vec![100u8; 16];
-        fill_polygon(&mut p, 4, 4, &[(-1.0, -1.0), (5.0, -1.0), (5.0, 5.0), (-1.0, 5.0)], 200, 128);
+        fill_polygon(
+            &mut p,
+            4,
+            4,
+            &[(-1.0, -1.0), (5.0, -1.0), (5.0, 5.0), (-1.0, 5.0)],
+            200,
+            128,
+        );
         assert!(p.iter().all(|&v| v == 150));
     }
 
@@ -283,7 +313,14 @@ mod tests {
         assert_eq!(p[3 * 5 + 2], 9);
         assert_eq!(p[0], 0);
         let mut q = vec![0u8; 25];
-        fill_polygon(&mut q, 5, 5, &[(-50.0, -50.0), (-40.0, 90.0), (-30.0, -9.0)], 9, 256);
+        fill_polygon(
+            &mut q,
+            5,
+            5,
+            &[(-50.0, -50.0), (-40.0, 90.0), (-30.0, -9.0)],
+            9,
+            256,
+        );
         fill_polygon(&mut q, 5, 5, &[(1e9, 1.0), (2e9, 3.0), (1e9, 4.0)], 9, 256);
         assert!(q.iter().all(|&v| v == 0));
     }

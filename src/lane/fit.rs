@@ -223,12 +223,8 @@ pub fn solve_parallel(l: &FitAccumulator, r: &FitAccumulator) -> Option<(LineFit
         p[2],        p[1],        p[0], 0.0,
         q[2],        q[1],        0.0,  q[0],
     );
-    let mut rhs = nalgebra::Vector4::new(
-        l.sxt[2] + r.sxt[2],
-        l.sxt[1] + r.sxt[1],
-        l.sxt[0],
-        r.sxt[0],
-    );
+    let mut rhs =
+        nalgebra::Vector4::new(l.sxt[2] + r.sxt[2], l.sxt[1] + r.sxt[1], l.sxt[0], r.sxt[0]);
     if !quadratic {
         // Pin a = 0: replace its equation by "a = 0" and drop it from the others.
         for i in 0..4 {
@@ -267,7 +263,10 @@ mod tests {
         }
         let f = acc.solve().unwrap();
         for i in 0..3 {
-            assert!((f.fit[i] - truth[i]).abs() < 1e-6 * (1.0 + truth[i].abs()), "{f:?}");
+            assert!(
+                (f.fit[i] - truth[i]).abs() < 1e-6 * (1.0 + truth[i].abs()),
+                "{f:?}"
+            );
         }
         // The residual comes from expanded sums, so it carries their rounding (~1e-6 px here).
         assert!(f.rms_px < 1e-3, "{}", f.rms_px);
@@ -324,12 +323,21 @@ mod tests {
         }
         // Two short dashes on the right, 200 px over, with a 1 px error each way.
         for y in (100..140).chain(500..540) {
-            r.add(fit_x(&solid, y as f64) + 200.0 + if y < 300 { 1.0 } else { -1.0 }, y);
+            r.add(
+                fit_x(&solid, y as f64) + 200.0 + if y < 300 { 1.0 } else { -1.0 },
+                y,
+            );
         }
         let (lf, rf) = solve_parallel(&l, &r).unwrap();
         assert_eq!(lf.fit[..2], rf.fit[..2]);
-        assert!((fit_x(&rf.fit, 599.0) - fit_x(&solid, 599.0) - 200.0).abs() < 1.0, "{rf:?}");
-        assert!((fit_x(&lf.fit, 300.0) - fit_x(&solid, 300.0)).abs() < 0.5, "{lf:?}");
+        assert!(
+            (fit_x(&rf.fit, 599.0) - fit_x(&solid, 599.0) - 200.0).abs() < 1.0,
+            "{rf:?}"
+        );
+        assert!(
+            (fit_x(&lf.fit, 300.0) - fit_x(&solid, 300.0)).abs() < 0.5,
+            "{lf:?}"
+        );
     }
 
     proptest! {

@@ -38,7 +38,11 @@ pub fn radius_from_curvature(k: f64) -> f64 {
 
 /// The mean of two fits: the lane's centre line.
 pub fn centre_fit(l: &Fit, r: &Fit) -> Fit {
-    [(l[0] + r[0]) / 2.0, (l[1] + r[1]) / 2.0, (l[2] + r[2]) / 2.0]
+    [
+        (l[0] + r[0]) / 2.0,
+        (l[1] + r[1]) / 2.0,
+        (l[2] + r[2]) / 2.0,
+    ]
 }
 
 /// Signed offset (m) of the vehicle from the lane centre at the car, positive = vehicle right.

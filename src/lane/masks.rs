@@ -269,7 +269,8 @@ fn chroma_masks(view: &Yuv420, p: &MaskParams, s: &mut MaskScratch) {
         for cx in 0..cw {
             let x0 = (2 * cx).min(w - 1);
             let x1 = (2 * cx + 1).min(w - 1);
-            let ym = (row0[x0] as u32 + row0[x1] as u32 + row1[x0] as u32 + row1[x1] as u32 + 2) / 4;
+            let ym =
+                (row0[x0] as u32 + row0[x1] as u32 + row1[x0] as u32 + row1[x1] as u32 + 2) / 4;
             let e = luts.chroma[(urow[cx] as usize) << 8 | vrow[cx] as usize];
             let l = luts.luma[ym as usize] as i32;
             let max = (l + e.hi as i32).clamp(0, 255) as u32;
@@ -329,7 +330,10 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
         // Road level and the lightness a paint pixel needs above it, once per column.
         // Interior columns have the full window (a constant length, so no table lookup and the
         // loop vectorises); only the borders need the clipped form.
-        let (r_lo, r_hi) = (p.road.min(w), w.saturating_sub(p.road + 1).max(p.road.min(w)));
+        let (r_lo, r_hi) = (
+            p.road.min(w),
+            w.saturating_sub(p.road + 1).max(p.road.min(w)),
+        );
         let rr = s.recip[2 * p.road + 1];
         for x in (0..r_lo).chain(r_hi..w) {
             s.level[x] = road_level(prefix, &s.recip, x, w, p);
@@ -380,7 +384,9 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
                 continue;
             }
             let level = s.level[x];
-            let thr = p.gradient_min.max(((level * p.gradient_contrast_q8) >> 8) as i32);
+            let thr = p
+                .gradient_min
+                .max(((level * p.gradient_contrast_q8) >> 8) as i32);
             if gx >= thr {
                 last_rise = Some(x);
             } else if gx <= -thr {
@@ -442,7 +448,10 @@ mod tests {
     }
 
     fn row(m: &[u8], w: usize) -> String {
-        m[w..2 * w].iter().map(|&v| if v == ON { '#' } else { '.' }).collect()
+        m[w..2 * w]
+            .iter()
+            .map(|&v| if v == ON { '#' } else { '.' })
+            .collect()
     }
 
     const ROAD: Rgb = Rgb(60, 60, 60);
@@ -489,7 +498,10 @@ mod tests {
         }
         let f = frame_from_columns(&cols);
         let mut m = Masks::default();
-        let p = MaskParams { road: 30, ..params() };
+        let p = MaskParams {
+            road: 30,
+            ..params()
+        };
         compute_masks(&f, &p, &mut m, &mut MaskScratch::default());
         assert_eq!(m.white[64 + 30..64 + 32], [0, 0]);
         assert_eq!(m.gradient[64 + 30..64 + 32], [0, 0]);

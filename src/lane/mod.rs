@@ -80,12 +80,34 @@ pub enum Rejection {
     NoBases,
     /// A line had too few pixels to fit.
     NoFit(Side),
-    TooFewPixels { side: Side, pixels: usize, min: usize },
-    TooShort { side: Side, span: f64, min: f64 },
-    Residual { side: Side, rms_m: f64, max: f64 },
-    LaneWidth { width_m: f64, min: f64, max: f64 },
-    NotParallel { spread_m: f64, max: f64 },
-    Curvature { radius_m: f64, min: f64 },
+    TooFewPixels {
+        side: Side,
+        pixels: usize,
+        min: usize,
+    },
+    TooShort {
+        side: Side,
+        span: f64,
+        min: f64,
+    },
+    Residual {
+        side: Side,
+        rms_m: f64,
+        max: f64,
+    },
+    LaneWidth {
+        width_m: f64,
+        min: f64,
+        max: f64,
+    },
+    NotParallel {
+        spread_m: f64,
+        max: f64,
+    },
+    Curvature {
+        radius_m: f64,
+        min: f64,
+    },
 }
 
 impl fmt::Display for Rejection {
@@ -106,7 +128,10 @@ impl fmt::Display for Rejection {
                 write!(f, "lane width {width_m:.2} m (expected {min} ..= {max})")
             }
             Rejection::NotParallel { spread_m, max } => {
-                write!(f, "lines not parallel: width varies by {spread_m:.2} m (max {max})")
+                write!(
+                    f,
+                    "lines not parallel: width varies by {spread_m:.2} m (max {max})"
+                )
             }
             Rejection::Curvature { radius_m, min } => {
                 write!(f, "radius {radius_m:.0} m (expected >= {min})")
@@ -376,7 +401,11 @@ impl LaneFinder {
         let c = &self.checks.cfg;
         let fits = (la.solve(), ra.solve());
         let (Some(mut lf), Some(mut rf)) = fits else {
-            let side = if fits.0.is_none() { Side::Left } else { Side::Right };
+            let side = if fits.0.is_none() {
+                Side::Left
+            } else {
+                Side::Right
+            };
             return Err(Rejection::NoFit(side));
         };
         let slack = self.config.search.parallel_slack_m / self.scale.xm;
@@ -440,7 +469,11 @@ impl LaneFinder {
         // shape was borrowed above.
         let best_span = lf.span.max(rf.span);
         if best_span < c.min_line_span {
-            let side = if lf.span < rf.span { Side::Left } else { Side::Right };
+            let side = if lf.span < rf.span {
+                Side::Left
+            } else {
+                Side::Right
+            };
             return Some(Rejection::TooShort {
                 side,
                 span: best_span,

@@ -102,7 +102,11 @@ fn normalising_transform(p: &[(f64, f64); 4]) -> (Matrix3<f64>, [(f64, f64); 4])
         .map(|q| ((q.0 - cx).powi(2) + (q.1 - cy).powi(2)).sqrt())
         .sum::<f64>()
         / 4.0;
-    let s = if d > 0.0 { std::f64::consts::SQRT_2 / d } else { 1.0 };
+    let s = if d > 0.0 {
+        std::f64::consts::SQRT_2 / d
+    } else {
+        1.0
+    };
     let t = Matrix3::new(s, 0.0, -s * cx, 0.0, s, -s * cy, 0.0, 0.0, 1.0);
     let mut out = [(0.0, 0.0); 4];
     for (o, q) in out.iter_mut().zip(p) {
@@ -229,7 +233,11 @@ pub fn camera_for_frame(c: &CameraModel, w: usize, h: usize) -> Result<CameraMod
 
 /// A remap from the decoded frame to the undistorted frame (same size); for `--stages` pictures
 /// and tests. The pipeline never needs it: the bird's-eye table already includes it.
-pub fn undistort_remap(camera: Option<&CameraModel>, w: usize, h: usize) -> Result<Yuv420Remap, LaneError> {
+pub fn undistort_remap(
+    camera: Option<&CameraModel>,
+    w: usize,
+    h: usize,
+) -> Result<Yuv420Remap, LaneError> {
     let cam = camera.map(|c| camera_for_frame(c, w, h)).transpose()?;
     Ok(Yuv420Remap::from_fn(w, h, w, h, |u, v| match &cam {
         Some(c) => c.distort_pixel(u, v),
@@ -248,7 +256,12 @@ mod tests {
 
     #[test]
     fn maps_the_four_corners() {
-        let src = [(585.0, 460.0), (695.0, 460.0), (1127.0, 720.0), (203.0, 720.0)];
+        let src = [
+            (585.0, 460.0),
+            (695.0, 460.0),
+            (1127.0, 720.0),
+            (203.0, 720.0),
+        ];
         let dst = [(100.0, 0.0), (300.0, 0.0), (300.0, 599.0), (100.0, 599.0)];
         let h = Homography::from_points(src, dst).unwrap();
         for i in 0..4 {
