@@ -215,6 +215,7 @@ pub fn solve_parallel(l: &FitAccumulator, r: &FitAccumulator) -> Option<(LineFit
         return None;
     }
     let (p, q) = (&l.st, &r.st);
+    let (lx, rx) = (&l.sxt, &r.sxt);
     let quadratic = l.span().max(r.span()) >= MIN_SPAN_FOR_QUADRATIC;
     #[rustfmt::skip]
     let mut m = nalgebra::Matrix4::new(
@@ -223,8 +224,7 @@ pub fn solve_parallel(l: &FitAccumulator, r: &FitAccumulator) -> Option<(LineFit
         p[2],        p[1],        p[0], 0.0,
         q[2],        q[1],        0.0,  q[0],
     );
-    let mut rhs =
-        nalgebra::Vector4::new(l.sxt[2] + r.sxt[2], l.sxt[1] + r.sxt[1], l.sxt[0], r.sxt[0]);
+    let mut rhs = nalgebra::Vector4::new(lx[2] + rx[2], lx[1] + rx[1], lx[0], rx[0]);
     if !quadratic {
         // Pin a = 0: replace its equation by "a = 0" and drop it from the others.
         for i in 0..4 {

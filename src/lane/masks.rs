@@ -289,8 +289,8 @@ fn chroma_masks(view: &Yuv420, p: &MaskParams, s: &mut MaskScratch) {
         for cx in 0..cw {
             s.yb_prefix[cx + 1] = s.yb_prefix[cx] + s.yb_row[cx] as i32;
         }
-        for cx in 0..cw {
-            if !yellow[cx] {
+        for (cx, yel) in yellow.iter_mut().enumerate() {
+            if !*yel {
                 continue;
             }
             let ((l0, l1), (r0, r1)) = side_windows(cx, cw, gap, window);
@@ -298,7 +298,7 @@ fn chroma_masks(view: &Yuv420, p: &MaskParams, s: &mut MaskScratch) {
                 (b > a).then(|| (s.yb_prefix[b] - s.yb_prefix[a]) / (b - a) as i32)
             };
             let around = mean(l0, l1).zip(mean(r0, r1)).map(|(a, b)| a.max(b));
-            yellow[cx] = match around {
+            *yel = match around {
                 Some(m) => s.yb_row[cx] as i32 - m >= p.yellow_min_step,
                 None => false,
             };

@@ -81,7 +81,7 @@ pub fn find_bases(mask: &[u8], w: usize, h: usize, p: &SearchParams) -> Option<(
         if x < w {
             acc += hist[x];
         }
-        if x >= 2 * r + 1 {
+        if x > 2 * r {
             acc -= hist[x - 2 * r - 1];
         }
         if x >= r {
