@@ -249,6 +249,57 @@ pub fn solve_parallel(l: &FitAccumulator, r: &FitAccumulator) -> Option<(LineFit
     Some((line(l, sol[2]), line(r, sol[3])))
 }
 
+/// Both lines fitted with one shared curvature `a` but their own slope and offset: the lines
+/// may converge or diverge linearly (a pitch error of the flat-road warp does that) while the
+/// better-supported line still fixes the bend of a dashed one.
+pub fn solve_shared_curvature(
+    l: &FitAccumulator,
+    r: &FitAccumulator,
+) -> Option<(LineFit, LineFit)> {
+    if l.n < 3.0 || r.n < 3.0 || l.inv_h != r.inv_h {
+        return None;
+    }
+    let (p, q) = (&l.st, &r.st);
+    let (lx, rx) = (&l.sxt, &r.sxt);
+    let quadratic = l.span().max(r.span()) >= MIN_SPAN_FOR_QUADRATIC;
+    // Unknowns [a, bL, cL, bR, cR].
+    #[rustfmt::skip]
+    let mut m = nalgebra::SMatrix::<f64, 5, 5>::from_row_slice(&[
+        p[4] + q[4], p[3], p[2], q[3], q[2],
+        p[3],        p[2], p[1], 0.0,  0.0,
+        p[2],        p[1], p[0], 0.0,  0.0,
+        q[3],        0.0,  0.0,  q[2], q[1],
+        q[2],        0.0,  0.0,  q[1], q[0],
+    ]);
+    let mut rhs = nalgebra::SVector::<f64, 5>::from_column_slice(&[
+        lx[2] + rx[2],
+        lx[1],
+        lx[0],
+        rx[1],
+        rx[0],
+    ]);
+    if !quadratic {
+        for i in 0..5 {
+            m[(0, i)] = 0.0;
+            m[(i, 0)] = 0.0;
+        }
+        m[(0, 0)] = 1.0;
+        rhs[0] = 0.0;
+    }
+    let sol = m.lu().solve(&rhs)?;
+    if !sol.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let h = l.inv_h;
+    let line = |acc: &FitAccumulator, qb: f64, qc: f64| LineFit {
+        fit: [sol[0] * h * h, qb * h, qc],
+        pixels: acc.pixels(),
+        rms_px: acc.rms_of(sol[0], qb, qc),
+        span: acc.span(),
+    };
+    Some((line(l, sol[1], sol[2]), line(r, sol[3], sol[4])))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

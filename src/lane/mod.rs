@@ -211,6 +211,14 @@ impl Default for BirdsEyeBuffers {
     }
 }
 
+/// How the two lines' fits are tied together.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum FitModel {
+    Parallel,
+    SharedCurvature,
+    Independent,
+}
+
 /// Integer check thresholds for one view.
 #[derive(Clone, Debug, PartialEq)]
 struct CheckParams {
@@ -373,7 +381,7 @@ impl LaneFinder {
     fn evaluate(&self, m: &Masks, accs: (FitAccumulator, FitAccumulator)) -> LaneMeasurement {
         // Decide parallel or not on the broad first set of pixels: the refinement bands are
         // centred on the chosen model and would favour it.
-        let (lf, rf, parallel) = match self.fit_pair(&accs, None) {
+        let (lf, rf, model) = match self.fit_pair(&accs, None) {
             Ok(f) => f,
             Err(r) => return LaneMeasurement::rejected(r),
         };
@@ -384,20 +392,20 @@ impl LaneFinder {
             let refined =
                 search::search_around(&m.combined, m.width, m.height, (&lf.fit, &rf.fit), margin);
             // Nothing near the fit: keep it (and let the checks judge it).
-            if let Ok((l, r, _)) = self.fit_pair(&refined, Some(parallel)) {
+            if let Ok((l, r, _)) = self.fit_pair(&refined, Some(model)) {
                 (lf, rf) = (l, r);
             }
         }
         self.finish(lf, rf)
     }
 
-    /// Fit the two lines, as parallel curves unless they measurably diverge (or as `parallel`
-    /// says, when given); also returns whether the parallel model was used.
+    /// Fit the two lines with `model`, or with the model the pixels support when `None`; also
+    /// returns the model used.
     fn fit_pair(
         &self,
         (la, ra): &(FitAccumulator, FitAccumulator),
-        parallel: Option<bool>,
-    ) -> Result<(LineFit, LineFit, bool), Rejection> {
+        model: Option<FitModel>,
+    ) -> Result<(LineFit, LineFit, FitModel), Rejection> {
         let c = &self.checks.cfg;
         let fits = (la.solve(), ra.solve());
         let (Some(mut lf), Some(mut rf)) = fits else {
@@ -408,14 +416,29 @@ impl LaneFinder {
             };
             return Err(Rejection::NoFit(side));
         };
+        // The simplest model that fits not measurably worse than the next more flexible one:
+        // parallel (shared a, b), then shared curvature (shared a: lines may converge, as a
+        // pitch error of the flat-road warp makes them), then independent.
         let slack = self.config.search.parallel_slack_m / self.scale.xm;
-        if parallel != Some(false) {
-            if let Some((jl, jr)) = fit::solve_parallel(la, ra) {
-                let close = jl.rms_px <= lf.rms_px + slack && jr.rms_px <= rf.rms_px + slack;
-                if parallel == Some(true) || close {
-                    return Ok((jl, jr, true));
-                }
-            }
+        let within = |a: &(LineFit, LineFit), b: (&LineFit, &LineFit), slack: f64| {
+            a.0.rms_px <= b.0.rms_px + slack && a.1.rms_px <= b.1.rms_px + slack
+        };
+        let shared = fit::solve_shared_curvature(la, ra);
+        let par = fit::solve_parallel(la, ra);
+        let model = match model {
+            Some(m) => m,
+            None => match (&par, &shared) {
+                // Parallel whenever it is close to the free fits: on the Udacity stills it
+                // places dashed lines best. Shared curvature (own slopes) is the fallback.
+                (Some(p), _) if within(p, (&lf, &rf), slack) => FitModel::Parallel,
+                (_, Some(sc)) if within(sc, (&lf, &rf), slack) => FitModel::SharedCurvature,
+                _ => FitModel::Independent,
+            },
+        };
+        match (model, par, shared) {
+            (FitModel::Parallel, Some(p), _) => return Ok((p.0, p.1, model)),
+            (FitModel::SharedCurvature, _, Some(sc)) => return Ok((sc.0, sc.1, model)),
+            _ => {}
         }
         // Diverging lines (a lane split or merge): a short or sparse one (a single dash) still
         // cannot fix its own curvature, so it borrows the shape of the better-supported line.
@@ -425,7 +448,7 @@ impl LaneFinder {
         } else if rf.span < c.min_line_span.max(0.5) && support(&lf) > support(&rf) {
             rf = ra.solve_with_shape(&lf.fit).unwrap_or(rf);
         }
-        Ok((lf, rf, false))
+        Ok((lf, rf, FitModel::Independent))
     }
 
     /// Geometry and checks of a fitted pair.
