@@ -2,7 +2,7 @@
 //! `ffmpeg -i project_video.mp4 -vf fps=5 dir/f%04d.png`), chaining each detected fit into the
 //! next frame as the prior, and print per-frame measurements and a summary.
 //!
-//! `cargo run --release --example lane_frames -- DIR [--udacity] [--fps 5] [--out DIR]`
+//! `cargo run --release --example lane_frames -- DIR [--udacity] [--no-prior] [--fps 5] [--out DIR]`
 
 use std::path::PathBuf;
 
@@ -33,10 +33,11 @@ fn main() -> anyhow::Result<()> {
         args.next()
             .ok_or_else(|| anyhow::anyhow!("usage: DIR [--udacity] [--fps N] [--out DIR]"))?,
     );
-    let (mut udacity, mut fps, mut out) = (false, 5.0, None);
+    let (mut udacity, mut fps, mut out, mut no_prior) = (false, 5.0, None, false);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--udacity" => udacity = true,
+            "--no-prior" => no_prior = true,
             "--fps" => fps = args.next().unwrap_or_default().parse()?,
             "--out" => out = args.next().map(PathBuf::from),
             other => anyhow::bail!("unknown argument {other}"),
@@ -72,7 +73,7 @@ fn main() -> anyhow::Result<()> {
         n += 1;
         if m.detected {
             detected += 1;
-            prior = m.fits();
+            prior = if no_prior { None } else { m.fits() };
         } else {
             prior = None;
         }

@@ -124,10 +124,11 @@ fn drawn_lane_lies_on_the_painted_lines() {
     for name in IMAGES {
         let frame = load(name);
         let m = measure(&finder, &frame);
+        let bottom = (finder.warp.height - 1) as f64;
         println!(
             "{name}: detected {} radius {:.0} m offset {:+.3} m width {:.2} m px {}/{} {:?} x(top,bottom) L {:.1},{:.1} R {:.1},{:.1}",
             m.detected, m.radius_m, m.offset_m, m.lane_width_m, m.left_pixels, m.right_pixels, m.reason,
-            fit_x(&m.left_fit, 0.0), fit_x(&m.left_fit, 599.0), fit_x(&m.right_fit, 0.0), fit_x(&m.right_fit, 599.0)
+            fit_x(&m.left_fit, 0.0), fit_x(&m.left_fit, bottom), fit_x(&m.right_fit, 0.0), fit_x(&m.right_fit, bottom)
         );
         if !m.detected {
             failures.push(format!("{name}: not detected: {:?}", m.reason));

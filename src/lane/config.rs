@@ -35,7 +35,7 @@ pub struct WarpConfig {
     pub dst_margin: f64,
     /// Bird's-eye width in pixels. Default 400.
     pub width: usize,
-    /// Bird's-eye height in pixels. Default 600.
+    /// Bird's-eye height in pixels. Default 480.
     pub height: usize,
     /// Real lateral distance between the two trapezoid sides, in metres (the lane width of the
     /// calibration picture; 3.7 m is a US highway lane). Default 3.7.
@@ -55,7 +55,7 @@ impl Default for WarpConfig {
             ],
             dst_margin: 0.25,
             width: 400,
-            height: 600,
+            height: 480,
             lane_width_m: 3.7,
             view_length_m: 30.0,
         }
