@@ -313,11 +313,8 @@ mod tests {
             acc.add(fit_x(&truth, y as f64), y);
         }
         let f = acc.solve().unwrap();
-        for i in 0..3 {
-            assert!(
-                (f.fit[i] - truth[i]).abs() < 1e-6 * (1.0 + truth[i].abs()),
-                "{f:?}"
-            );
+        for (got, want) in f.fit.iter().zip(truth) {
+            assert!((got - want).abs() < 1e-6 * (1.0 + want.abs()), "{f:?}");
         }
         // The residual comes from expanded sums, so it carries their rounding (~1e-6 px here).
         assert!(f.rms_px < 1e-3, "{}", f.rms_px);
@@ -389,6 +386,24 @@ mod tests {
             (fit_x(&lf.fit, 300.0) - fit_x(&solid, 300.0)).abs() < 0.5,
             "{lf:?}"
         );
+    }
+
+    #[test]
+    fn shared_curvature_lets_lines_converge() {
+        let (lt, rt) = ([0.0004, -0.2, 100.0], [0.0004, -0.15, 290.0]);
+        let (mut l, mut r) = (FitAccumulator::new(480), FitAccumulator::new(480));
+        for y in 0..480 {
+            l.add(fit_x(&lt, y as f64), y);
+            if (y / 40) % 3 == 0 {
+                r.add(fit_x(&rt, y as f64), y);
+            }
+        }
+        let (lf, rf) = solve_shared_curvature(&l, &r).unwrap();
+        assert_eq!(lf.fit[0], rf.fit[0]);
+        for y in [0.0, 240.0, 479.0] {
+            assert!((fit_x(&lf.fit, y) - fit_x(&lt, y)).abs() < 1e-6);
+            assert!((fit_x(&rf.fit, y) - fit_x(&rt, y)).abs() < 1e-6);
+        }
     }
 
     proptest! {
