@@ -8,6 +8,7 @@ pub mod camera;
 pub mod color;
 pub mod eval;
 pub mod frame;
+pub mod lane;
 pub mod output;
 pub mod overlay;
 pub mod pipeline;

@@ -22,6 +22,8 @@ enum Command {
     Eval(cli::eval::EvalArgs),
     /// Render a synthetic dashcam video of a road with known geometry, and its truth file.
     Synth(cli::synth::SynthArgs),
+    /// Find the lane in one still picture (and optionally write every stage).
+    Frame(cli::frame::FrameArgs),
 }
 
 fn main() -> ExitCode {
@@ -37,6 +39,7 @@ fn main() -> ExitCode {
         Command::Run(args) => cli::run::run(args),
         Command::Eval(args) => cli::eval::run(args),
         Command::Synth(args) => cli::synth::run(args),
+        Command::Frame(args) => cli::frame::run(args),
     };
     match result {
         Ok(code) => code,
