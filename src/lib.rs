@@ -6,6 +6,7 @@
 
 pub mod camera;
 pub mod color;
+pub mod config;
 pub mod eval;
 pub mod frame;
 pub mod lane;

@@ -5,15 +5,105 @@ use std::io::Write;
 
 use serde::Serialize;
 
+use crate::lane::LaneMeasurement;
 use crate::pipeline::StageStat;
+use crate::track::{TrackOutput, TrackStatus};
 
-/// One frame's results, written as one JSON line, in frame order.
+/// One frame's results, written as one JSON line, in frame order. Field meanings and units are
+/// in `docs/report.md`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct FrameRecord {
     /// Index in decode order, from 0.
     pub frame: u64,
     /// Presentation time in seconds (input stream clock).
     pub pts_s: f64,
+    /// This frame's own measurement passed the sanity checks.
+    pub detected: bool,
+    /// Why it did not, when it did not.
+    pub rejection: Option<String>,
+    /// Filtered estimate (from the tracker): fits `[a, b, c]` of `x = a·y² + b·y + c` in
+    /// bird's-eye pixels, radius (signed, positive = bends right), offset (positive = vehicle
+    /// right of the lane centre) and lane width in metres.
+    pub left_fit: Option<[f64; 3]>,
+    pub right_fit: Option<[f64; 3]>,
+    pub radius_m: Option<f64>,
+    pub curvature_per_m: Option<f64>,
+    pub offset_m: Option<f64>,
+    pub lane_width_m: Option<f64>,
+    /// Lane pixels found for each line this frame.
+    pub left_pixels: usize,
+    pub right_pixels: usize,
+    /// This frame's own (unfiltered) measurement, when it passed the checks.
+    pub measured_radius_m: Option<f64>,
+    pub measured_offset_m: Option<f64>,
+    /// Track state: acquiring, tracking, coasting or lost (null without lane processing).
+    pub status: Option<TrackStatus>,
+    pub confidence: f64,
+    pub measurement_accepted: bool,
+    /// Mahalanobis distance of the measurement from the prediction.
+    pub innovation: Option<f64>,
+    /// The drawn lines' x at the rows `h_samples` of the decoded frame (TuSimple layout,
+    /// -2 where a line does not reach a row); empty when no lane is drawn.
+    pub h_samples: Vec<u32>,
+    pub lanes: Vec<Vec<f64>>,
+}
+
+impl FrameRecord {
+    /// A frame with nothing found yet.
+    pub fn new(frame: u64, pts_s: f64) -> Self {
+        FrameRecord {
+            frame,
+            pts_s,
+            detected: false,
+            rejection: None,
+            left_fit: None,
+            right_fit: None,
+            radius_m: None,
+            curvature_per_m: None,
+            offset_m: None,
+            lane_width_m: None,
+            left_pixels: 0,
+            right_pixels: 0,
+            measured_radius_m: None,
+            measured_offset_m: None,
+            status: None,
+            confidence: 0.0,
+            measurement_accepted: false,
+            innovation: None,
+            h_samples: Vec::new(),
+            lanes: Vec::new(),
+        }
+    }
+
+    /// Fill in this frame's own measurement.
+    pub fn set_measurement(&mut self, m: &LaneMeasurement) {
+        let finite = |v: f64| v.is_finite().then_some(v);
+        self.detected = m.detected;
+        self.rejection = m.reason.map(|r| r.to_string());
+        self.left_pixels = m.left_pixels;
+        self.right_pixels = m.right_pixels;
+        if m.detected {
+            // Signed like the tracker's: positive = bending right.
+            self.measured_radius_m = finite(m.radius_m).map(|r| r.copysign(m.curvature_per_m));
+            self.measured_offset_m = finite(m.offset_m);
+        }
+    }
+
+    /// Fill in the tracker's estimate.
+    pub fn set_track(&mut self, t: &TrackOutput) {
+        self.status = Some(t.status);
+        self.confidence = t.confidence;
+        self.measurement_accepted = t.measurement_accepted;
+        self.innovation = t.innovation;
+        if t.status != TrackStatus::Lost {
+            self.left_fit = t.left_fit;
+            self.right_fit = t.right_fit;
+            self.radius_m = t.radius_m;
+            self.curvature_per_m = t.curvature_per_m;
+            self.offset_m = t.offset_m;
+            self.lane_width_m = t.lane_width_m;
+        }
+    }
 }
 
 /// Writes [`FrameRecord`]s as JSON Lines.

@@ -157,18 +157,18 @@ fn odd_sized_input_is_padded_to_even() {
         (Some(1280), Some(720))
     );
     assert_eq!(v["nb_read_frames"], "25");
-    // The picture itself is unchanged: compare the top half (the overlay is at the bottom).
+    // The picture itself is unchanged: compare rows 150..400, clear of the overlay (text at the top, lane and stats at the bottom).
     let (a, b) = (
         gray_frame(&odd, 10, dir.path()),
         gray_frame(&out, 10, dir.path()),
     );
     let mut diff = 0.0;
-    for y in 0..360 {
+    for y in 150..400 {
         for x in 0..1279 {
             diff += (a.get_pixel(x, y)[0] as f64 - b.get_pixel(x, y)[0] as f64).abs();
         }
     }
-    let mean = diff / (360.0 * 1279.0);
+    let mean = diff / (250.0 * 1279.0);
     assert!(mean < 2.0, "mean luma difference {mean}");
 }
 
@@ -201,11 +201,11 @@ fn full_range_yuvj420p_stays_full_range() {
         gray_frame(&out, 5, dir.path()),
     );
     let mean = |img: &image::GrayImage| {
-        let s: f64 = (0..360)
+        let s: f64 = (150..400)
             .flat_map(|y| (0..1280).map(move |x| (x, y)))
             .map(|(x, y)| img.get_pixel(x, y)[0] as f64)
             .sum();
-        s / (360.0 * 1280.0)
+        s / (250.0 * 1280.0)
     };
     let (ma, mb) = (mean(&a), mean(&b));
     assert!((ma - mb).abs() < 2.0, "mean luma {ma} vs {mb}");

@@ -11,6 +11,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::usage;
+use lanetrack::config::Config;
 use lanetrack::output::PendingFile;
 use lanetrack::pipeline::{self, Fault, Processing, Progress, RunOptions};
 use lanetrack::report::{JsonLines, Summary};
@@ -52,6 +53,9 @@ pub struct RunArgs {
     /// Worker threads for per-frame work. Default: available cores.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Lane-finding and tracking settings (TOML; see docs/config.md). Default: built-in values.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
     /// No progress bar and no final report line.
     #[arg(short, long)]
     pub quiet: bool,
@@ -168,6 +172,10 @@ fn install_signal_handlers(stop: &Arc<AtomicBool>) -> anyhow::Result<()> {
 
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let plan = plan(&args)?;
+    let config = match &args.config {
+        Some(p) => Config::load(p)?,
+        None => Config::default(),
+    };
     let reader = VideoReader::open(&plan.input)?;
     let info = reader.info().clone();
 
@@ -195,7 +203,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
 
     let stop = Arc::new(AtomicBool::new(false));
     install_signal_handlers(&stop)?;
-    let processing = Processing::new(None, info.height);
+    let processing = Processing::new(&info, None, &config.lane, &config.tracker)
+        .with_context(|| format!("set up lane processing for {}", plan.input.display()))?;
     let opts = RunOptions {
         threads: plan.threads,
         stop: Some(&stop),

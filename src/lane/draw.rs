@@ -11,7 +11,7 @@ use crate::frame::Yuv420;
 use super::fit::{fit_x, Fit};
 use super::masks::Masks;
 use super::search::SearchTrace;
-use super::warp::BirdsEyeWarp;
+use super::warp::{BirdsEyeWarp, Target};
 
 /// Vertices per polygon side: bird's-eye rows sampled along each fitted line. 24 keeps the
 /// chord error of a tight highway curve below a pixel in the frame.
@@ -74,16 +74,21 @@ impl Polygon {
 
     /// The band between `x = left(y)` and `x = right(y)` of the bird's-eye view, mapped to the
     /// frame: down the left side, back up the right side.
-    fn band(warp: &BirdsEyeWarp, left: impl Fn(f64) -> f64, right: impl Fn(f64) -> f64) -> Polygon {
+    fn band(
+        warp: &BirdsEyeWarp,
+        onto: Target,
+        left: impl Fn(f64) -> f64,
+        right: impl Fn(f64) -> f64,
+    ) -> Polygon {
         let mut p = Polygon::new();
         let h = (warp.height - 1) as f64;
         for i in 0..SAMPLES {
             let y = h * i as f64 / (SAMPLES - 1) as f64;
-            p.push(warp.frame_from_birdseye(left(y), y));
+            p.push(warp.to_target(onto, left(y), y));
         }
         for i in (0..SAMPLES).rev() {
             let y = h * i as f64 / (SAMPLES - 1) as f64;
-            p.push(warp.frame_from_birdseye(right(y), y));
+            p.push(warp.to_target(onto, right(y), y));
         }
         p
     }
@@ -156,19 +161,21 @@ fn fill_yuv(frame: &mut Yuv420, poly: &Polygon, c: Yuv, alpha: u32) {
     fill_polygon(&mut frame.v, cw, ch, &half.pts[..half.n], c.v, alpha);
 }
 
-/// Draw the translucent lane area between the fits and the two lines onto `frame`.
+/// Draw the translucent lane area between the fits and the two lines onto `frame`, which is the
+/// decoded picture or its undistorted version as `onto` says.
 pub fn draw_lane(
     frame: &mut Yuv420,
     warp: &BirdsEyeWarp,
+    onto: Target,
     left: &Fit,
     right: &Fit,
     style: &OverlayStyle,
 ) {
-    let lane = Polygon::band(warp, |y| fit_x(left, y), |y| fit_x(right, y));
+    let lane = Polygon::band(warp, onto, |y| fit_x(left, y), |y| fit_x(right, y));
     fill_yuv(frame, &lane, style.lane, style.lane_alpha);
     let hw = style.line_half_width;
     for (f, c) in [(left, style.left), (right, style.right)] {
-        let line = Polygon::band(warp, |y| fit_x(f, y) - hw, |y| fit_x(f, y) + hw);
+        let line = Polygon::band(warp, onto, |y| fit_x(f, y) - hw, |y| fit_x(f, y) + hw);
         fill_yuv(frame, &line, c, style.line_alpha);
     }
 }

@@ -32,7 +32,7 @@ use fit::{FitAccumulator, LineFit};
 use geometry::ViewScale;
 use masks::{MaskParams, MaskScratch, Masks};
 use search::{SearchParams, SearchTrace};
-pub use warp::BirdsEyeWarp;
+pub use warp::{BirdsEyeWarp, Target};
 
 /// Errors of the lane-finding stages (all at set-up time: per-frame failures are measurements
 /// with `detected = false`, not errors).
@@ -559,7 +559,7 @@ impl LaneFinder {
     pub fn draw(&self, frame: &mut Yuv420, meas: &LaneMeasurement) {
         if let Some((l, r)) = meas.fits() {
             let style = self.overlay_style(frame.color);
-            draw::draw_lane(frame, &self.warp, &l, &r, &style);
+            draw::draw_lane(frame, &self.warp, Target::Decoded, &l, &r, &style);
         }
     }
 }

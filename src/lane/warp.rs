@@ -115,6 +115,15 @@ fn normalising_transform(p: &[(f64, f64); 4]) -> (Matrix3<f64>, [(f64, f64); 4])
     (t, out)
 }
 
+/// Which picture a drawing or a point refers to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Target {
+    /// The frame as decoded (lens distortion still in it).
+    Decoded,
+    /// The frame after undistortion.
+    Undistorted,
+}
+
 /// Everything geometric about one video's bird's-eye view: the homography both ways, the lens
 /// model, and the composed remap table.
 #[derive(Clone, Debug)]
@@ -176,6 +185,49 @@ impl BirdsEyeWarp {
     /// The forward map used for drawing: bird's-eye pixel → pixel of the decoded frame.
     pub fn frame_from_birdseye(&self, x: f64, y: f64) -> Option<(f64, f64)> {
         frame_from_birdseye(&self.undistorted_from_birdseye, self.camera.as_ref(), x, y)
+    }
+
+    /// Bird's-eye pixel → pixel of the picture `onto` (the decoded frame, or its undistorted
+    /// version when the pipeline corrects the lens before drawing).
+    pub fn to_target(&self, onto: Target, x: f64, y: f64) -> Option<(f64, f64)> {
+        match onto {
+            Target::Decoded => self.frame_from_birdseye(x, y),
+            Target::Undistorted => self.undistorted_from_birdseye.apply(x, y),
+        }
+    }
+
+    /// Frame x where the bird's-eye curve `x = fit(y)` crosses each frame row of `rows`
+    /// (TuSimple layout: `-2` where the curve does not reach that row). `onto` picks which
+    /// picture's rows and columns.
+    pub fn curve_at_rows(&self, onto: Target, fit: &[f64; 3], rows: &[u32]) -> Vec<f64> {
+        // A dense polyline of the curve in frame coordinates, then linear interpolation per row.
+        const STEPS: usize = 96;
+        let h = (self.height - 1) as f64;
+        let pts: Vec<(f64, f64)> = (0..=STEPS)
+            .filter_map(|i| {
+                let y = h * i as f64 / STEPS as f64;
+                let x = fit[0] * y * y + fit[1] * y + fit[2];
+                self.to_target(onto, x, y)
+            })
+            .collect();
+        rows.iter()
+            .map(|&r| {
+                let r = r as f64;
+                pts.windows(2)
+                    .find_map(|w| {
+                        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+                        let (lo, hi) = if y0 <= y1 { (y0, y1) } else { (y1, y0) };
+                        if r < lo || r > hi || (y1 - y0).abs() < 1e-9 {
+                            return None;
+                        }
+                        let t = (r - y0) / (y1 - y0);
+                        let x = x0 + t * (x1 - x0);
+                        (x >= 0.0 && x <= (self.frame_width - 1) as f64)
+                            .then_some((x * 100.0).round() / 100.0)
+                    })
+                    .unwrap_or(-2.0)
+            })
+            .collect()
     }
 
     /// Bird's-eye column and row of an undistorted frame pixel.

@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, SendTimeoutError, Sender};
 
 pub use fault::{Fault, FAULT_ENV};
-pub use process::{Processing, WorkItem};
+pub use process::{FrameLane, Processing, ProcessingError, WorkItem};
 pub use stats::{StageStat, Stats};
 
 use crate::report::{FrameRecord, JsonLines};
@@ -187,6 +187,7 @@ impl Shared<'_> {
 struct Tracked {
     item: Box<WorkItem>,
     record: FrameRecord,
+    lane: FrameLane,
 }
 
 /// Run the whole pipeline: decode `reader`, process every frame, encode into `writer` (or drop
@@ -425,12 +426,12 @@ fn track_stage(
             // The frame has left the fan-out: give its in-flight token back.
             let _ = token_rx.try_recv();
             fault::check(&shared.opts.fault, "track", item.index)?;
-            let record = busy.time(|| processing.sequential(&mut state, &mut item));
+            let (record, lane) = busy.time(|| processing.sequential(&mut state, &mut item));
             if let Some(r) = report.as_deref_mut() {
                 r.write(&record).map_err(PipelineError::Report)?;
             }
             next = item.index + 1;
-            if !shared.send(tracked_tx, Tracked { item, record }) {
+            if !shared.send(tracked_tx, Tracked { item, record, lane }) {
                 busy.report(&shared.stats, "track");
                 return Ok(());
             }
@@ -459,7 +460,7 @@ fn render_stage(
         }
         rendered += 1;
         let fps = rendered as f64 / shared.started.elapsed().as_secs_f64().max(1e-3);
-        busy.time(|| processing.render(&mut t.item, &t.record, fps));
+        busy.time(|| processing.render(&mut t.item, &t.record, &t.lane, fps));
         if !shared.send(render_tx, t) {
             break;
         }

@@ -1,23 +1,51 @@
 //! What happens to each frame: the stateless per-frame work, the in-order work, and drawing.
 //!
 //! The pipeline only moves [`WorkItem`]s between threads; this module decides what is done to
-//! them, so the lane stages plug in here without touching the threading.
+//! them:
+//! - `prepare` (any worker, any order): bird's-eye warp + masks from the decoded frame (the warp
+//!   table already includes the lens correction), then undistortion of the frame itself.
+//! - `sequential` (strictly in order): the lane search seeded by the tracker's prediction, the
+//!   measurement's checks, the Kalman update, and the frame's report record.
+//! - `render`: the filtered lane and its numbers drawn onto the frame.
 
-use crate::color::Rgb;
+use crate::camera::CameraModel;
+use crate::color::{Rgb, Yuv};
 use crate::frame::Yuv420;
+use crate::lane::{
+    draw, BirdsEyeBuffers, LaneConfig, LaneError, LaneFinder, LaneMeasurement, Target,
+};
 use crate::overlay::{self, TextRenderer};
 use crate::remap::Yuv420Remap;
 use crate::report::FrameRecord;
+use crate::synth::h_samples;
+use crate::track::{
+    BirdsEyeScale, LaneObservation, LineObservation, TrackOutput, TrackStatus, Tracker,
+    TrackerConfig, TrackerError,
+};
 use crate::video::{FrameTime, VideoInfo};
+
+/// Radii beyond this are shown as "straight": at highway scale the difference between 3 km and
+/// 30 km is noise in the fit, not information.
+const STRAIGHT_RADIUS_M: f64 = 3000.0;
+
+/// Why the processing could not be set up for a video.
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessingError {
+    #[error(transparent)]
+    Lane(#[from] LaneError),
+    #[error(transparent)]
+    Tracker(#[from] TrackerError),
+}
 
 /// One frame and its scratch buffers, recycled from the encoder back to the decoder.
 #[derive(Debug)]
 pub struct WorkItem {
     pub index: u64,
     pub time: FrameTime,
-    /// The picture: decoded into, undistorted in place (via `scratch`), drawn on, encoded.
+    /// The picture: decoded into, undistorted (via `scratch`), drawn on, encoded.
     pub frame: Yuv420,
     scratch: Yuv420,
+    birdseye: BirdsEyeBuffers,
 }
 
 impl WorkItem {
@@ -27,40 +55,110 @@ impl WorkItem {
             time: FrameTime { pts: 0, pts_s: 0.0 },
             frame: Yuv420::new(info.width, info.height, info.color),
             scratch: Yuv420::new(info.width, info.height, info.color),
+            birdseye: BirdsEyeBuffers::default(),
         }
     }
+}
+
+/// The lane machinery of one video.
+struct Lanes {
+    finder: LaneFinder,
+    tracker_config: TrackerConfig,
+    scale: BirdsEyeScale,
+    /// Rows (of the decoded frame) at which the report gives the lines' points.
+    h_samples: Vec<u32>,
 }
 
 /// The processing chosen for a run, built once before the first frame and shared read-only.
 pub struct Processing {
     undistort: Option<Yuv420Remap>,
+    lanes: Option<Lanes>,
     text: TextRenderer,
-    /// Draw the frame number and throughput (useful to see the pipeline work).
+    small_text: TextRenderer,
+    /// Draw the frame number and throughput in a corner.
     pub show_stats: bool,
 }
 
 /// State carried from frame to frame by the in-order stage.
-#[derive(Debug, Default)]
-pub struct SequentialState {}
+pub struct SequentialState {
+    tracker: Option<Tracker>,
+}
+
+/// What the in-order stage hands to the renderer besides the record.
+#[derive(Clone, Debug, Default)]
+pub struct FrameLane {
+    track: Option<TrackOutput>,
+}
 
 impl Processing {
-    /// `undistort`: the remap table from the camera model, if one was given.
-    pub fn new(undistort: Option<Yuv420Remap>, frame_height: usize) -> Self {
+    /// Set up for frames shaped like `info`. With `camera`, frames are undistorted and the lane
+    /// is found and drawn in the corrected picture. Frames smaller than the lane finder accepts
+    /// (16x16) pass through with no lane processing.
+    ///
+    /// # Errors
+    /// A configuration that cannot work for this video (bad warp, camera of another aspect ratio).
+    pub fn new(
+        info: &VideoInfo,
+        camera: Option<&CameraModel>,
+        lane_config: &LaneConfig,
+        tracker_config: &TrackerConfig,
+    ) -> Result<Self, ProcessingError> {
+        let lanes = match LaneFinder::new(lane_config, info.width, info.height, camera) {
+            Ok(finder) => {
+                let w = &lane_config.warp;
+                let scale = BirdsEyeScale {
+                    width_px: w.width,
+                    height_px: w.height,
+                    xm_per_px: w.xm_per_px(),
+                    ym_per_px: w.ym_per_px(),
+                };
+                // Fail now, not at the first frame, if the tracker refuses these numbers.
+                Tracker::new(*tracker_config, scale)?;
+                Some(Lanes {
+                    finder,
+                    tracker_config: *tracker_config,
+                    scale,
+                    h_samples: h_samples(info.height as u32),
+                })
+            }
+            Err(LaneError::FrameSize { .. }) => None,
+            Err(e) => return Err(e.into()),
+        };
+        let undistort = match (&lanes, camera) {
+            (Some(l), Some(_)) => l
+                .finder
+                .warp
+                .camera
+                .as_ref()
+                .map(|c| undistort_map(c, info)),
+            _ => None,
+        };
         // Text about 1/24 of the frame height: readable at 480p, not huge at 1080p.
-        let px = (frame_height as f32 / 24.0).clamp(12.0, 64.0);
-        Processing {
+        let px = (info.height as f32 / 24.0).clamp(12.0, 64.0);
+        Ok(Processing {
             undistort,
+            lanes,
             text: TextRenderer::new(px),
+            small_text: TextRenderer::new((px * 0.7).max(10.0)),
             show_stats: true,
-        }
+        })
     }
 
     pub(super) fn new_sequential_state(&self) -> SequentialState {
-        SequentialState::default()
+        let tracker = self
+            .lanes
+            .as_ref()
+            .and_then(|l| Tracker::new(l.tracker_config, l.scale).ok());
+        SequentialState { tracker }
     }
 
     /// Stateless per-frame work (runs on any worker, in any order).
     pub fn prepare(&self, item: &mut WorkItem) {
+        if let Some(l) = &self.lanes {
+            // From the decoded frame: the bird's-eye table includes the lens correction, so the
+            // warp interpolates once instead of twice.
+            l.finder.prepare(&item.frame, &mut item.birdseye);
+        }
         if let Some(map) = &self.undistort {
             map.apply(&item.frame, &mut item.scratch);
             std::mem::swap(&mut item.frame, &mut item.scratch);
@@ -68,26 +166,167 @@ impl Processing {
     }
 
     /// In-order work: sees frames strictly by index.
-    pub fn sequential(&self, _state: &mut SequentialState, item: &mut WorkItem) -> FrameRecord {
-        FrameRecord {
-            frame: item.index,
-            pts_s: item.time.pts_s,
+    pub fn sequential(
+        &self,
+        state: &mut SequentialState,
+        item: &mut WorkItem,
+    ) -> (FrameRecord, FrameLane) {
+        let mut record = FrameRecord::new(item.index, item.time.pts_s);
+        let (Some(l), Some(tracker)) = (&self.lanes, state.tracker.as_mut()) else {
+            return (record, FrameLane::default());
+        };
+        let seed = tracker.search_seed(item.time.pts_s);
+        let meas = l.finder.measure(&item.birdseye, seed);
+        let obs = observation(&meas, tracker.status());
+        let track = tracker.step(item.time.pts_s, &obs);
+        record.set_measurement(&meas);
+        record.set_track(&track);
+        if let (Some(lf), Some(rf)) = (track.left_fit, track.right_fit) {
+            // Points in the decoded picture, as labelled datasets (and `lanetrack synth`) give them.
+            record.h_samples = l.h_samples.clone();
+            record.lanes = vec![
+                l.finder
+                    .warp
+                    .curve_at_rows(Target::Decoded, &lf, &l.h_samples),
+                l.finder
+                    .warp
+                    .curve_at_rows(Target::Decoded, &rf, &l.h_samples),
+            ];
         }
+        (record, FrameLane { track: Some(track) })
     }
 
     /// Draw the overlay onto the frame.
-    pub fn render(&self, item: &mut WorkItem, record: &FrameRecord, fps: f64) {
-        if !self.show_stats {
-            return;
-        }
+    pub fn render(&self, item: &mut WorkItem, record: &FrameRecord, lane: &FrameLane, fps: f64) {
         let frame = &mut item.frame;
-        let line = self.text.line_height().ceil() as i64;
-        let label = format!("frame {}   {:.1} fps", record.frame, fps);
-        let w = self.text.width(&label).ceil() as i64;
-        let dark = frame.color.yuv_from_rgb(Rgb(0, 0, 0));
-        let white = frame.color.yuv_from_rgb(Rgb(255, 255, 255));
-        let (x, y) = (line / 2, frame.height as i64 - line * 3 / 2);
-        overlay::fill_rect(frame, x - 6, y - 4, w + 12, line + 8, dark, 140);
-        self.text.draw(frame, x, y, &label, white);
+        let onto = if self.undistort.is_some() {
+            Target::Undistorted
+        } else {
+            Target::Decoded
+        };
+        if let (Some(l), Some(t)) = (&self.lanes, &lane.track) {
+            if let (Some(lf), Some(rf), false) =
+                (t.left_fit, t.right_fit, t.status == TrackStatus::Lost)
+            {
+                let mut style = l.finder.overlay_style(frame.color);
+                style.lane = frame.color.yuv_from_rgb(status_rgb(t.status));
+                draw::draw_lane(frame, &l.finder.warp, onto, &lf, &rf, &style);
+            }
+            self.draw_numbers(frame, t);
+        }
+        if self.show_stats {
+            let label = format!("frame {}   {:.1} fps", record.frame, fps);
+            let line = self.small_text.line_height().ceil() as i64;
+            let (x, y) = (line / 2, frame.height as i64 - line * 3 / 2);
+            let w = self.small_text.width(&label).ceil() as i64;
+            text_box(frame, &self.small_text, x, y, w, &label);
+        }
     }
+
+    fn draw_numbers(&self, frame: &mut Yuv420, t: &TrackOutput) {
+        let lines: Vec<String> = if t.status == TrackStatus::Lost || t.radius_m.is_none() {
+            vec!["Lane lost: searching".to_string()]
+        } else {
+            let radius = match t.radius_m {
+                Some(r) if r.abs() < STRAIGHT_RADIUS_M => {
+                    let dir = if r > 0.0 { "right" } else { "left" };
+                    format!("Radius of curvature: {:.0} m ({dir})", r.abs())
+                }
+                _ => "Radius of curvature: straight".to_string(),
+            };
+            let offset = match t.offset_m {
+                Some(o) if o.abs() < 0.005 => "Vehicle at lane centre".to_string(),
+                Some(o) => format!(
+                    "Vehicle {:.2} m {} of centre",
+                    o.abs(),
+                    if o > 0.0 { "right" } else { "left" }
+                ),
+                None => String::new(),
+            };
+            let status = format!("{} · confidence {:.2}", status_word(t.status), t.confidence);
+            vec![radius, offset, status]
+        };
+        let line = self.text.line_height().ceil() as i64;
+        let w = lines
+            .iter()
+            .map(|s| self.text.width(s).ceil() as i64)
+            .max()
+            .unwrap_or(0);
+        let (x, mut y) = (line / 2, line / 2);
+        let dark = frame.color.yuv_from_rgb(Rgb(0, 0, 0));
+        overlay::fill_rect(
+            frame,
+            x - 8,
+            y - 6,
+            w + 16,
+            line * lines.len() as i64 + 12,
+            dark,
+            120,
+        );
+        let white = frame.color.yuv_from_rgb(Rgb(255, 255, 255));
+        for s in &lines {
+            self.text.draw(frame, x, y, s, white);
+            y += line;
+        }
+    }
+}
+
+/// The tracker's input from one measurement. Lines of a pair that failed the checks still go in
+/// while a track exists (the gate judges each line against the prediction, so a good line helps
+/// and a wrong one is rejected); without a track only a checked pair may start one.
+fn observation(meas: &LaneMeasurement, status: TrackStatus) -> LaneObservation {
+    let tracking = matches!(status, TrackStatus::Tracking | TrackStatus::Coasting);
+    if !(meas.detected || tracking) {
+        return LaneObservation {
+            left: None,
+            right: None,
+        };
+    }
+    let line = |fit: [f64; 3], pixels: usize, residual_px: f64| {
+        fit.iter()
+            .all(|v| v.is_finite())
+            .then_some(LineObservation {
+                fit,
+                pixels,
+                residual_px,
+            })
+    };
+    LaneObservation {
+        left: line(meas.left_fit, meas.left_pixels, meas.left_residual_px),
+        right: line(meas.right_fit, meas.right_pixels, meas.right_residual_px),
+    }
+}
+
+/// Lane colour by track state: green when measurements are accepted, amber when predicting.
+fn status_rgb(s: TrackStatus) -> Rgb {
+    match s {
+        TrackStatus::Tracking => Rgb(0, 200, 0),
+        TrackStatus::Acquiring => Rgb(120, 200, 60),
+        TrackStatus::Coasting => Rgb(230, 160, 0),
+        TrackStatus::Lost => Rgb(200, 0, 0),
+    }
+}
+
+fn status_word(s: TrackStatus) -> &'static str {
+    match s {
+        TrackStatus::Tracking => "tracking",
+        TrackStatus::Acquiring => "acquiring",
+        TrackStatus::Coasting => "coasting",
+        TrackStatus::Lost => "lost",
+    }
+}
+
+fn text_box(frame: &mut Yuv420, text: &TextRenderer, x: i64, y: i64, w: i64, label: &str) {
+    let line = text.line_height().ceil() as i64;
+    let dark = frame.color.yuv_from_rgb(Rgb(0, 0, 0));
+    let white: Yuv = frame.color.yuv_from_rgb(Rgb(255, 255, 255));
+    overlay::fill_rect(frame, x - 6, y - 4, w + 12, line + 8, dark, 140);
+    text.draw(frame, x, y, label, white);
+}
+
+/// Undistortion of whole frames: output pixel (ideal camera) → where it is in the decoded frame.
+fn undistort_map(camera: &CameraModel, info: &VideoInfo) -> Yuv420Remap {
+    Yuv420Remap::from_fn(info.width, info.height, info.width, info.height, |u, v| {
+        camera.distort_pixel(u, v)
+    })
 }

@@ -1,0 +1,125 @@
+//! The one configuration file (`--config`): lane finding (`[warp]`, `[masks]`, `[search]`,
+//! `[checks]`, `[draw]`) and tracking (`[tracker]`), every key optional with a documented
+//! default. Unknown keys are errors that name the key, so a typo never silently does nothing.
+
+use std::path::{Path, PathBuf};
+
+use crate::lane::{LaneConfig, LaneError};
+use crate::track::{ConfigError as TrackerConfigError, TrackerConfig};
+
+/// Everything `--config` can set.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Config {
+    pub lane: LaneConfig,
+    pub tracker: TrackerConfig,
+}
+
+/// A config file that cannot be used; names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigFileError {
+    #[error("{}: cannot read config: {source}", path.display())]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}: {message}", path.display())]
+    Parse { path: PathBuf, message: String },
+    #[error("{}: {source}", path.display())]
+    Lane { path: PathBuf, source: LaneError },
+    #[error("{}: tracker.{source}", path.display())]
+    Tracker {
+        path: PathBuf,
+        source: TrackerConfigError,
+    },
+}
+
+impl Config {
+    /// Read and validate a TOML config file.
+    ///
+    /// # Errors
+    /// The file cannot be read, is not TOML, has unknown keys or wrong types, or a value is out
+    /// of its range; the error names the file and the key.
+    pub fn load(path: &Path) -> Result<Config, ConfigFileError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigFileError::Read {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// Parse and validate config text; `path` is only used in error messages.
+    ///
+    /// # Errors
+    /// As for [`load`](Self::load).
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Config, ConfigFileError> {
+        let parse = |message: String| ConfigFileError::Parse {
+            path: path.to_path_buf(),
+            message,
+        };
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| parse(e.to_string()))?;
+        let tracker: TrackerConfig = match table.remove("tracker") {
+            Some(v) => v
+                .try_into()
+                .map_err(|e: toml::de::Error| parse(format!("[tracker]: {e}")))?,
+            None => TrackerConfig::default(),
+        };
+        let lane: LaneConfig = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| parse(e.to_string()))?;
+        lane.validate().map_err(|e| ConfigFileError::Lane {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        tracker.validate().map_err(|e| ConfigFileError::Tracker {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        Ok(Config { lane, tracker })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<Config, ConfigFileError> {
+        Config::from_toml_str(s, Path::new("my.toml"))
+    }
+
+    #[test]
+    fn empty_file_is_the_defaults() {
+        assert_eq!(parse("").unwrap(), Config::default());
+    }
+
+    #[test]
+    fn sections_set_their_values() {
+        let c = parse("[warp]\nlane_width_m = 3.5\n[tracker]\ncoast_timeout_s = 1.5\n").unwrap();
+        assert_eq!(c.lane.warp.lane_width_m, 3.5);
+        assert_eq!(c.tracker.coast_timeout_s, 1.5);
+    }
+
+    #[test]
+    fn unknown_keys_wrong_types_and_ranges_are_named() {
+        let e = parse("[warp]\nlane_widht_m = 3.5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("my.toml") && e.contains("lane_widht_m"), "{e}");
+        let e = parse("[tracker]\nbogus = 1\n").unwrap_err().to_string();
+        assert!(e.contains("bogus"), "{e}");
+        let e = parse("[tracker]\ncoast_timeout_s = \"long\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("coast_timeout_s") || e.contains("invalid type"),
+            "{e}"
+        );
+        let e = parse("[tracker]\ngate_chi2 = -1.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("my.toml") && e.contains("gate_chi2"), "{e}");
+        let e = parse("[warp]\nwidth = 0\n").unwrap_err().to_string();
+        assert!(e.contains("my.toml") && e.contains("width"), "{e}");
+        let e = parse("not toml = = 3").unwrap_err().to_string();
+        assert!(e.contains("my.toml"), "{e}");
+    }
+}
