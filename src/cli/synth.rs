@@ -7,7 +7,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 use lanetrack::frame::Yuv420;
+use lanetrack::lane::LaneConfig;
 use lanetrack::output::PendingFile;
+use lanetrack::synth::view::Projector;
 use lanetrack::synth::{Generator, Mount, Scenario, SynthConfig, TruthRecord};
 use lanetrack::video::{EncodeSettings, VideoInfo, VideoWriter};
 
@@ -72,6 +74,11 @@ impl SynthArgs {
         cfg.hood = !self.no_hood;
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// Where the matching lanetrack config (bird's-eye warp for this camera) goes.
+    pub fn config_path(&self) -> PathBuf {
+        self.output.with_extension("config.toml")
     }
 
     pub fn truth_path(&self) -> PathBuf {
@@ -139,12 +146,27 @@ pub fn run(args: SynthArgs) -> anyhow::Result<std::process::ExitCode> {
         Ok(())
     })?;
     let frames = writer.finish()?;
+    // The config a user would get from calibrating the warp on this camera: the exact ground
+    // rectangle, so accuracy figures measure the detector, not a guessed warp.
+    let mut lane = LaneConfig::default();
+    let projector = Projector::new(&cfg.camera, &cfg.mount);
+    lane.warp.src = projector
+        .warp_source(lane.warp.lane_width_m, lane.warp.view_length_m)
+        .context("the camera does not see the road ahead (check --camera-pitch)")?;
+    let (pending_cfg, mut w) = PendingFile::create_writer(&args.config_path())?;
+    let text = toml::to_string(&lane).context("serialise config")?;
+    w.write_all(format!("# Written by lanetrack synth for its camera mount.\n{text}").as_bytes())
+        .and_then(|()| w.flush())
+        .with_context(|| format!("write {}", args.config_path().display()))?;
+    drop(w);
+    pending_cfg.commit()?;
     let out = pending.commit()?;
     eprintln!(
-        "lanetrack: {frames} frames of {} -> {} (truth: {})",
+        "lanetrack: {frames} frames of {} -> {} (truth: {}, config: {})",
         cfg.scenario,
         out.display(),
-        args.truth_path().display()
+        args.truth_path().display(),
+        args.config_path().display()
     );
     Ok(std::process::ExitCode::SUCCESS)
 }

@@ -244,6 +244,39 @@ impl Projector {
         }
     }
 
+    /// Ideal (undistorted) pixel `(u, v)` of the ground point, or `None` behind the camera.
+    pub fn ground_to_ideal_pixel(&self, x: f64, z: f64) -> Option<(f64, f64)> {
+        let (sp, cp) = self.mount.pitch_rad.sin_cos();
+        let yl = self.mount.height_m;
+        let yc = yl * cp - z * sp;
+        let zc = yl * sp + z * cp;
+        if zc < 0.1 {
+            return None;
+        }
+        Some((self.cam.fx * x / zc + self.cam.cx, self.cam.fy * yc / zc + self.cam.cy))
+    }
+
+    /// The bird's-eye warp this camera needs, as `calibrate-warp` would find it on a straight
+    /// road: the ground rectangle `lane_width_m` wide (centred on the camera) from the distance
+    /// seen at 95 % of the image height to `view_length_m` beyond, as fractions of the undistorted
+    /// frame, in the order top-left, top-right, bottom-right, bottom-left.
+    pub fn warp_source(&self, lane_width_m: f64, view_length_m: f64) -> Option<[[f64; 2]; 4]> {
+        let (w, h) = (self.cam.image_width as f64, self.cam.image_height as f64);
+        // The near edge: bisect for the ground distance whose ideal row is 0.95 h.
+        let target = 0.95 * h;
+        let (mut lo, mut hi) = (0.5, 200.0);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            match self.ground_to_ideal_pixel(0.0, mid) {
+                Some((_, v)) if v > target => lo = mid,
+                _ => hi = mid,
+            }
+        }
+        let (near, far, half) = (lo, lo + view_length_m, lane_width_m / 2.0);
+        let f = |x: f64, z: f64| self.ground_to_ideal_pixel(x, z).map(|(u, v)| [u / w, v / h]);
+        Some([f(-half, far)?, f(half, far)?, f(half, near)?, f(-half, near)?])
+    }
+
     /// Distorted pixel `(u, v)` of the ground point, or `None` behind the camera or outside the
     /// range where the distortion model is valid.
     pub fn ground_to_pixel(&self, x: f64, z: f64) -> Option<(f64, f64)> {
