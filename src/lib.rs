@@ -4,6 +4,7 @@
 //! maps errors to exit codes. Frames are planar YUV 4:2:0 ([`frame::Yuv420`]) from decoding to
 //! encoding, so the lane maths and the overlay build and test without FFmpeg.
 
+pub mod calib;
 pub mod camera;
 pub mod color;
 pub mod frame;

@@ -18,6 +18,8 @@ struct Cli {
 enum Command {
     /// Process a video: find and track the lane, write an annotated MP4.
     Run(cli::run::RunArgs),
+    /// Calibrate the camera from chessboard photos; write a camera TOML.
+    Calibrate(cli::calibrate::CalibrateArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +33,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(args) => cli::run::run(args),
+        Command::Calibrate(args) => cli::calibrate::run(args),
     };
     match result {
         Ok(code) => code,

@@ -3,6 +3,22 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::error::{CameraError, Warning};
+
+/// Largest magnitude accepted for a distortion coefficient. Real lenses, even fisheyes fitted
+/// with this model, stay well inside; a value beyond it is a unit or key mix-up.
+pub const MAX_ABS_DISTORTION: f64 = 1.0e3;
+
+/// Relative aspect-ratio difference still treated as "the same shape" when scaling a
+/// calibration to another resolution: 1281x721 vs 1280x720 differs by ~0.06 %.
+const ASPECT_TOLERANCE: f64 = 0.005;
+
+/// Iterations of the fixed-point inverse in [`CameraModel::undistort_normalized`]; it converges
+/// geometrically for the distortions seen in dashcams, and stops earlier once the step is tiny.
+const UNDISTORT_MAX_ITERS: usize = 30;
+/// Stop the inverse once a step moves the point by less than this (normalised units, ~1e-9 px).
+const UNDISTORT_EPS: f64 = 1.0e-12;
+
 /// Intrinsics of one camera at one image size.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CameraModel {
@@ -20,6 +36,30 @@ pub struct CameraModel {
 }
 
 impl CameraModel {
+    /// A camera without distortion.
+    pub fn pinhole(
+        fx: f64,
+        fy: f64,
+        cx: f64,
+        cy: f64,
+        image_width: u32,
+        image_height: u32,
+    ) -> Self {
+        CameraModel {
+            fx,
+            fy,
+            cx,
+            cy,
+            k1: 0.0,
+            k2: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+            k3: 0.0,
+            image_width,
+            image_height,
+        }
+    }
+
     /// Apply the distortion to normalised, undistorted image coordinates `(x, y) = (X/Z, Y/Z)`.
     pub fn distort_normalized(&self, x: f64, y: f64) -> (f64, f64) {
         let r2 = x * x + y * y;
@@ -36,5 +76,235 @@ impl CameraModel {
         let y = (v - self.cy) / self.fy;
         let (xd, yd) = self.distort_normalized(x, y);
         (self.fx * xd + self.cx, self.fy * yd + self.cy)
+    }
+
+    /// Inverse of [`distort_normalized`](Self::distort_normalized): the ideal normalised point
+    /// that the lens moved to `(xd, yd)`.
+    ///
+    /// There is no closed form, so this iterates `x ← (xd − tangential(x)) / radial(x)` (the
+    /// scheme OpenCV uses), which contracts wherever the model is monotonic in r. Far outside
+    /// the calibrated field (where a fitted polynomial folds back) it may not converge; the
+    /// result is then `NaN`s rather than a plausible-looking wrong point.
+    pub fn undistort_normalized(&self, xd: f64, yd: f64) -> (f64, f64) {
+        let (mut x, mut y) = (xd, yd);
+        for _ in 0..UNDISTORT_MAX_ITERS {
+            let r2 = x * x + y * y;
+            let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
+            let dx = 2.0 * self.p1 * x * y + self.p2 * (r2 + 2.0 * x * x);
+            let dy = self.p1 * (r2 + 2.0 * y * y) + 2.0 * self.p2 * x * y;
+            let (nx, ny) = ((xd - dx) / radial, (yd - dy) / radial);
+            let step = (nx - x).abs() + (ny - y).abs();
+            (x, y) = (nx, ny);
+            if step < UNDISTORT_EPS {
+                return (x, y);
+            }
+        }
+        // Not converged: accept it only if it reproduces the input closely enough (slow
+        // convergence near the edge of a strong barrel lens), otherwise say "no answer".
+        let (rx, ry) = self.distort_normalized(x, y);
+        if ((rx - xd).powi(2) + (ry - yd).powi(2)).sqrt() < 1.0e-9 {
+            (x, y)
+        } else {
+            (f64::NAN, f64::NAN)
+        }
+    }
+
+    /// Where the distorted pixel `(u, v)` (as detected in a frame) lies in the ideal image.
+    pub fn undistort_pixel(&self, u: f64, v: f64) -> (f64, f64) {
+        let xd = (u - self.cx) / self.fx;
+        let yd = (v - self.cy) / self.fy;
+        let (x, y) = self.undistort_normalized(xd, yd);
+        (self.fx * x + self.cx, self.fy * y + self.cy)
+    }
+
+    /// Project a point in camera coordinates (Z forward) to distorted pixel coordinates.
+    pub fn project(&self, p: [f64; 3]) -> (f64, f64) {
+        let (x, y) = (p[0] / p[2], p[1] / p[2]);
+        let (xd, yd) = self.distort_normalized(x, y);
+        (self.fx * xd + self.cx, self.fy * yd + self.cy)
+    }
+
+    /// Check that the numbers describe a plausible camera. `source` names where they came
+    /// from (a file name, or "calibration") so the error can say so.
+    ///
+    /// # Errors
+    /// [`CameraError::InvalidParameter`] naming the first offending key, its value and the
+    /// allowed range.
+    pub fn validate(&self, source: &str) -> Result<(), CameraError> {
+        let (w, h) = (self.image_width as f64, self.image_height as f64);
+        let bad = |key: &'static str, value: f64, expected: String| {
+            Err(CameraError::InvalidParameter {
+                source_name: source.to_string(),
+                key,
+                value,
+                expected,
+            })
+        };
+        if self.image_width < 2 || self.image_height < 2 {
+            let v = self.image_width.min(self.image_height) as f64;
+            let key = if self.image_width < 2 {
+                "image_width"
+            } else {
+                "image_height"
+            };
+            return bad(key, v, ">= 2".into());
+        }
+        // A focal length below 1/100 of the image (a >175° pinhole field of view) or above 100x
+        // the image size (a telescope) is not a dashcam calibration but a mix-up of units.
+        let diag = w.hypot(h);
+        for (key, v) in [("fx", self.fx), ("fy", self.fy)] {
+            if !v.is_finite() || v < diag * 0.01 || v > diag * 100.0 {
+                return bad(
+                    key,
+                    v,
+                    format!(
+                        "{:.1}..{:.1} for a {}x{} image",
+                        diag * 0.01,
+                        diag * 100.0,
+                        w,
+                        h
+                    ),
+                );
+            }
+        }
+        for (key, v, n) in [("cx", self.cx, w), ("cy", self.cy, h)] {
+            if !v.is_finite() || v < 0.0 || v > n {
+                return bad(key, v, format!("0..{n}"));
+            }
+        }
+        for (key, v) in [
+            ("k1", self.k1),
+            ("k2", self.k2),
+            ("p1", self.p1),
+            ("p2", self.p2),
+            ("k3", self.k3),
+        ] {
+            if !v.is_finite() || v.abs() > MAX_ABS_DISTORTION {
+                return bad(
+                    key,
+                    v,
+                    format!("-{MAX_ABS_DISTORTION}..{MAX_ABS_DISTORTION}"),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// The same camera at another resolution (a calibration made on stills, used on video).
+    ///
+    /// Pixel-unit intrinsics scale with the image; the distortion coefficients act on
+    /// normalised coordinates and stay. Pixel centres are at integer coordinates, so the
+    /// principal point maps as `c' = (c + 0.5) * s − 0.5`. A size change returns a warning
+    /// because it only holds if the video is the same sensor area, merely resampled.
+    ///
+    /// # Errors
+    /// [`CameraError::AspectMismatch`] if the aspect ratio differs (a crop, not a resample:
+    /// scaling would silently give a wrong principal point), or a zero target size.
+    pub fn scaled_to(
+        &self,
+        width: u32,
+        height: u32,
+    ) -> Result<(CameraModel, Option<Warning>), CameraError> {
+        if width == self.image_width && height == self.image_height {
+            return Ok((*self, None));
+        }
+        if width == 0 || height == 0 {
+            return Err(CameraError::AspectMismatch {
+                from: (self.image_width, self.image_height),
+                to: (width, height),
+            });
+        }
+        let sx = width as f64 / self.image_width as f64;
+        let sy = height as f64 / self.image_height as f64;
+        if ((sx / sy) - 1.0).abs() > ASPECT_TOLERANCE {
+            return Err(CameraError::AspectMismatch {
+                from: (self.image_width, self.image_height),
+                to: (width, height),
+            });
+        }
+        let scaled = CameraModel {
+            fx: self.fx * sx,
+            fy: self.fy * sy,
+            cx: (self.cx + 0.5) * sx - 0.5,
+            cy: (self.cy + 0.5) * sy - 0.5,
+            image_width: width,
+            image_height: height,
+            ..*self
+        };
+        let warning = Warning::Rescaled {
+            from: (self.image_width, self.image_height),
+            to: (width, height),
+        };
+        Ok((scaled, Some(warning)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn udacity_like() -> CameraModel {
+        CameraModel {
+            k1: -0.247,
+            k2: -0.025,
+            p1: -0.0007,
+            p2: 0.0001,
+            k3: 0.011,
+            ..CameraModel::pinhole(1156.5, 1151.3, 671.3, 389.2, 1280, 720)
+        }
+    }
+
+    #[test]
+    fn undistort_inverts_distort_at_the_corner() {
+        let c = udacity_like();
+        let (u, v) = c.distort_pixel(0.0, 0.0);
+        let (x, y) = c.undistort_pixel(u, v);
+        assert!(x.abs() < 1e-6 && y.abs() < 1e-6, "{x} {y}");
+    }
+
+    #[test]
+    fn validate_names_the_key_and_range() {
+        let c = CameraModel {
+            cx: 5000.0,
+            ..udacity_like()
+        };
+        let msg = c.validate("cam.yaml").unwrap_err().to_string();
+        assert!(
+            msg.contains("cam.yaml") && msg.contains("cx") && msg.contains("5000"),
+            "{msg}"
+        );
+        let c = CameraModel {
+            k2: f64::NAN,
+            ..udacity_like()
+        };
+        assert!(c.validate("x").unwrap_err().to_string().contains("k2"));
+        let c = CameraModel {
+            fx: -3.0,
+            ..udacity_like()
+        };
+        assert!(c.validate("x").unwrap_err().to_string().contains("fx"));
+        udacity_like().validate("x").unwrap();
+    }
+
+    #[test]
+    fn scaling_keeps_distortion_and_scales_pixels() {
+        let c = udacity_like();
+        let (s, w) = c.scaled_to(640, 360).unwrap();
+        assert!(w.is_some());
+        assert!((s.fx - c.fx / 2.0).abs() < 1e-9);
+        assert!((s.cx - ((c.cx + 0.5) / 2.0 - 0.5)).abs() < 1e-9);
+        assert_eq!(s.k1, c.k1);
+        // The same physical point lands on the scaled pixel.
+        let (u, v) = c.distort_pixel(100.0, 50.0);
+        let (us, vs) = s.distort_pixel((100.0 + 0.5) / 2.0 - 0.5, (50.0 + 0.5) / 2.0 - 0.5);
+        assert!((us - ((u + 0.5) / 2.0 - 0.5)).abs() < 1e-9);
+        assert!((vs - ((v + 0.5) / 2.0 - 0.5)).abs() < 1e-9);
+        let (same, none) = c.scaled_to(1280, 720).unwrap();
+        assert_eq!(same, c);
+        assert!(none.is_none());
+        assert!(matches!(
+            c.scaled_to(1280, 960),
+            Err(CameraError::AspectMismatch { .. })
+        ));
     }
 }

@@ -1,5 +1,6 @@
 //! Subcommands of the binary: each turns raw flags into library calls.
 
+pub mod calibrate;
 pub mod run;
 
 /// One line with the whole cause chain: "open input x.mp4: Invalid data found ...".

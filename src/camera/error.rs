@@ -1,0 +1,90 @@
+//! Errors and warnings of the camera domain: reading, validating and rescaling camera models.
+
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+/// Something wrong with a camera model or its file. Every variant names the file (or other
+/// source) and the key, so a user can find the line to fix.
+#[derive(Debug, Error)]
+pub enum CameraError {
+    #[error("read camera file {path}: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("write camera file {path}: {source}")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(
+        "camera file {path}: not a lanetrack TOML, OpenCV YAML/XML or ROS camera_info YAML file"
+    )]
+    UnknownFormat { path: PathBuf },
+    #[error("camera file {path}: line {line}: {problem}")]
+    Syntax {
+        path: PathBuf,
+        line: usize,
+        problem: String,
+    },
+    #[error("camera file {path}: {source}")]
+    Toml {
+        path: PathBuf,
+        #[source]
+        source: toml::de::Error,
+    },
+    #[error("camera file {path}: unsupported version {version} (expected {expected})")]
+    Version {
+        path: PathBuf,
+        version: u32,
+        expected: u32,
+    },
+    #[error("camera file {path}: missing key `{key}`")]
+    MissingKey { path: PathBuf, key: String },
+    #[error("camera file {path}: key `{key}`: {problem}")]
+    BadValue {
+        path: PathBuf,
+        key: String,
+        problem: String,
+    },
+    #[error(
+        "camera file {path}: distortion model `{model}` is not supported (expected plumb_bob)"
+    )]
+    UnsupportedModel { path: PathBuf, model: String },
+    #[error("{source_name}: {key} = {value} is out of range (expected {expected})")]
+    InvalidParameter {
+        source_name: String,
+        key: &'static str,
+        value: f64,
+        expected: String,
+    },
+    #[error(
+        "calibration made at {}x{} cannot be used at {}x{}: the aspect ratio differs \
+         (a crop, not a rescale; calibrate at this resolution)",
+        from.0, from.1, to.0, to.1
+    )]
+    AspectMismatch { from: (u32, u32), to: (u32, u32) },
+}
+
+/// Something the caller should show the user but that does not stop the work.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Warning {
+    /// The calibration was scaled from another resolution.
+    Rescaled { from: (u32, u32), to: (u32, u32) },
+}
+
+impl std::fmt::Display for Warning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Warning::Rescaled { from, to } => write!(
+                f,
+                "camera calibrated at {}x{}, scaled to {}x{}: valid only if the video is the \
+                 same sensor area resampled",
+                from.0, from.1, to.0, to.1
+            ),
+        }
+    }
+}

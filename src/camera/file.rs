@@ -1,0 +1,683 @@
+//! Camera files: lanetrack's own versioned TOML, OpenCV FileStorage (YAML and XML) and ROS
+//! `camera_info` YAML.
+//!
+//! The OpenCV and ROS files are read by small hand-written parsers of the subset those tools
+//! write (top-level `key: value`, one level of nested mapping, flow sequences that may span
+//! lines; for XML, elements with text or child elements). A general YAML crate does not help:
+//! OpenCV's `%YAML:1.0` directive and its `!!opencv-matrix` local tag are rejected or need
+//! pre-processing, and the subset is small enough to parse with exact line numbers in errors.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::error::CameraError;
+use super::model::CameraModel;
+
+/// The version of the TOML layout written by [`CameraFile::save`].
+pub const CAMERA_FILE_VERSION: u32 = 1;
+
+/// lanetrack's camera file: the model plus how it was obtained.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CameraFile {
+    pub version: u32,
+    #[serde(flatten)]
+    pub camera: CameraModel,
+    /// RMS reprojection error of the calibration, pixels (OpenCV's definition).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rms_px: Option<f64>,
+    /// Inner-corner count of the chessboard, columns x rows.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub board_cols: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub board_rows: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub square_mm: Option<f64>,
+    /// File names of the calibration images that contributed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub images_used: Vec<String>,
+}
+
+impl CameraFile {
+    /// Serialise to TOML text.
+    pub fn to_toml(&self) -> String {
+        // Serialising plain numbers, strings and a string array cannot fail.
+        let body = toml::to_string(self).unwrap_or_default();
+        format!("# lanetrack camera model (pinhole + Brown-Conrady, OpenCV convention)\n{body}")
+    }
+
+    /// Write atomically: to a temporary file beside `path`, then rename, so a failed or
+    /// interrupted run never leaves a half-written camera file behind.
+    ///
+    /// # Errors
+    /// [`CameraError::Write`] with the path.
+    pub fn save(&self, path: &Path) -> Result<(), CameraError> {
+        write_atomically(path, self.to_toml().as_bytes())
+    }
+}
+
+/// Write `bytes` to `path` via a temporary sibling and a rename.
+///
+/// # Errors
+/// [`CameraError::Write`] naming `path`.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CameraError> {
+    let err = |source| CameraError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(err)
+}
+
+impl CameraModel {
+    /// Read a camera model from lanetrack TOML, OpenCV YAML/XML or ROS camera_info YAML,
+    /// recognised by content (then extension), and validate it.
+    ///
+    /// # Errors
+    /// A [`CameraError`] naming the file and, where there is one, the key at fault.
+    pub fn load(path: &Path) -> Result<CameraModel, CameraError> {
+        let text = std::fs::read_to_string(path).map_err(|source| CameraError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let camera = parse_camera_text(path, &text)?;
+        camera.validate(&path.display().to_string())?;
+        Ok(camera)
+    }
+}
+
+/// Parse the text of a camera file (any supported format) without validating the numbers.
+///
+/// # Errors
+/// A [`CameraError`] naming `path` and the problem.
+pub fn parse_camera_text(path: &Path, text: &str) -> Result<CameraModel, CameraError> {
+    let head = text.trim_start_matches('\u{feff}').trim_start();
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if head.starts_with("<?xml") || head.starts_with("<opencv_storage") || ext == "xml" {
+        let root = xml::parse(path, text)?;
+        from_tree(path, &root)
+    } else if head.starts_with("%YAML") || ext == "yaml" || ext == "yml" {
+        let root = yaml::parse(path, text)?;
+        from_tree(path, &root)
+    } else if ext == "toml" || head.starts_with('#') || head.starts_with("version") {
+        from_toml(path, text)
+    } else {
+        Err(CameraError::UnknownFormat {
+            path: path.to_path_buf(),
+        })
+    }
+}
+
+fn from_toml(path: &Path, text: &str) -> Result<CameraModel, CameraError> {
+    // Check the version first so a future layout gets "unsupported version", not a confusing
+    // "missing field" from serde.
+    let value: toml::Table = toml::from_str(text).map_err(|source| CameraError::Toml {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    match value.get("version") {
+        None => {
+            return Err(CameraError::MissingKey {
+                path: path.to_path_buf(),
+                key: "version".into(),
+            })
+        }
+        Some(toml::Value::Integer(v)) if *v == CAMERA_FILE_VERSION as i64 => {}
+        Some(toml::Value::Integer(v)) => {
+            return Err(CameraError::Version {
+                path: path.to_path_buf(),
+                version: (*v).clamp(0, u32::MAX as i64) as u32,
+                expected: CAMERA_FILE_VERSION,
+            })
+        }
+        Some(other) => {
+            return Err(CameraError::BadValue {
+                path: path.to_path_buf(),
+                key: "version".into(),
+                problem: format!("expected an integer, found {other}"),
+            })
+        }
+    }
+    let file: CameraFile = toml::from_str(text).map_err(|source| CameraError::Toml {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(file.camera)
+}
+
+/// The common shape of OpenCV and ROS files after parsing.
+#[derive(Clone, Debug, PartialEq)]
+enum Node {
+    /// A scalar, or the text of an XML element (whitespace-separated numbers for a matrix).
+    Scalar(String),
+    Seq(Vec<String>),
+    Map(Vec<(String, Node)>),
+}
+
+impl Node {
+    fn get(&self, key: &str) -> Option<&Node> {
+        match self {
+            Node::Map(entries) => entries.iter().find(|(k, _)| k == key).map(|(_, v)| v),
+            _ => None,
+        }
+    }
+}
+
+fn from_tree(path: &Path, root: &Node) -> Result<CameraModel, CameraError> {
+    let missing = |key: &str| CameraError::MissingKey {
+        path: path.to_path_buf(),
+        key: key.to_string(),
+    };
+    let bad = |key: &str, problem: String| CameraError::BadValue {
+        path: path.to_path_buf(),
+        key: key.to_string(),
+        problem,
+    };
+    let int = |key: &str| -> Result<u32, CameraError> {
+        match root.get(key) {
+            Some(Node::Scalar(s)) => s
+                .trim()
+                .parse::<u32>()
+                .map_err(|_| bad(key, format!("expected a positive integer, found `{s}`"))),
+            Some(_) => Err(bad(key, "expected a number".into())),
+            None => Err(missing(key)),
+        }
+    };
+    let image_width = int("image_width")?;
+    let image_height = int("image_height")?;
+
+    if let Some(model) = root.get("distortion_model") {
+        let Node::Scalar(m) = model else {
+            return Err(bad("distortion_model", "expected a name".into()));
+        };
+        let m = m.trim().trim_matches('"').trim_matches('\'');
+        if m != "plumb_bob" && m != "rational_polynomial" {
+            return Err(CameraError::UnsupportedModel {
+                path: path.to_path_buf(),
+                model: m.to_string(),
+            });
+        }
+    }
+
+    let k = matrix_data(path, root, "camera_matrix")?.ok_or_else(|| missing("camera_matrix"))?;
+    if k.len() != 9 {
+        return Err(bad(
+            "camera_matrix",
+            format!("expected 9 numbers (3x3), found {}", k.len()),
+        ));
+    }
+    // OpenCV and ROS write K = [fx s cx; 0 fy cy; 0 0 1]. Skew is not in our model: refuse a
+    // matrix that has it rather than silently dropping it.
+    if k[1].abs() > 1e-6 * k[0].abs().max(1.0)
+        || k[3] != 0.0
+        || k[6] != 0.0
+        || k[7] != 0.0
+        || (k[8] - 1.0).abs() > 1e-9
+    {
+        return Err(bad(
+            "camera_matrix",
+            format!("expected [fx 0 cx; 0 fy cy; 0 0 1], found {k:?}"),
+        ));
+    }
+
+    let (dkey, d) = match matrix_data(path, root, "distortion_coefficients")? {
+        Some(d) => ("distortion_coefficients", d),
+        None => match matrix_data(path, root, "dist_coeffs")? {
+            Some(d) => ("dist_coeffs", d),
+            None => return Err(missing("distortion_coefficients")),
+        },
+    };
+    if !matches!(d.len(), 4 | 5 | 8 | 12 | 14) {
+        return Err(bad(
+            dkey,
+            format!("expected 4, 5, 8, 12 or 14 coefficients, found {}", d.len()),
+        ));
+    }
+    // Beyond k3, OpenCV's rational and thin-prism terms: acceptable only when all zero.
+    if d.iter().skip(5).any(|&c| c != 0.0) {
+        return Err(bad(
+            dkey,
+            "terms beyond k1 k2 p1 p2 k3 (rational/thin-prism/tilted model) are not supported"
+                .into(),
+        ));
+    }
+    Ok(CameraModel {
+        fx: k[0],
+        fy: k[4],
+        cx: k[2],
+        cy: k[5],
+        k1: d[0],
+        k2: d[1],
+        p1: d[2],
+        p2: d[3],
+        k3: d.get(4).copied().unwrap_or(0.0),
+        image_width,
+        image_height,
+    })
+}
+
+/// The `data` of a matrix node (`{rows, cols, data}`), checked against `rows * cols`.
+fn matrix_data(path: &Path, root: &Node, key: &str) -> Result<Option<Vec<f64>>, CameraError> {
+    let bad = |problem: String| CameraError::BadValue {
+        path: path.to_path_buf(),
+        key: key.to_string(),
+        problem,
+    };
+    let Some(node) = root.get(key) else {
+        return Ok(None);
+    };
+    let data = match node {
+        Node::Map(_) => node.get("data").ok_or_else(|| CameraError::MissingKey {
+            path: path.to_path_buf(),
+            key: format!("{key}.data"),
+        })?,
+        // A bare list is accepted too (some hand-written files).
+        other => other,
+    };
+    let words: Vec<&str> = match data {
+        Node::Seq(items) => items.iter().map(|s| s.as_str()).collect(),
+        Node::Scalar(s) => s
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|w| !w.is_empty())
+            .collect(),
+        Node::Map(_) => return Err(bad("`data` must be a list of numbers".into())),
+    };
+    let mut values = Vec::with_capacity(words.len());
+    for w in words {
+        let v: f64 = w
+            .trim()
+            .parse()
+            .map_err(|_| bad(format!("`{w}` is not a number")))?;
+        values.push(v);
+    }
+    let dim = |k: &str| -> Result<Option<usize>, CameraError> {
+        match node.get(k) {
+            Some(Node::Scalar(s)) => s
+                .trim()
+                .parse()
+                .map(Some)
+                .map_err(|_| bad(format!("{k} `{s}` is not an integer"))),
+            _ => Ok(None),
+        }
+    };
+    if let (Some(r), Some(c)) = (dim("rows")?, dim("cols")?) {
+        if r * c != values.len() {
+            return Err(bad(format!(
+                "rows x cols = {r}x{c} but data has {} numbers",
+                values.len()
+            )));
+        }
+    }
+    Ok(Some(values))
+}
+
+mod yaml {
+    //! The YAML subset OpenCV's FileStorage and ROS's camera_info writer produce.
+
+    use super::{CameraError, Node};
+    use std::path::Path;
+
+    pub(super) fn parse(path: &Path, text: &str) -> Result<Node, CameraError> {
+        let syntax = |line: usize, problem: String| CameraError::Syntax {
+            path: path.to_path_buf(),
+            line,
+            problem,
+        };
+        // (line number, indent, content) of meaningful lines, with comments removed.
+        let mut lines = Vec::new();
+        for (i, raw) in text.lines().enumerate() {
+            let no = i + 1;
+            let l = strip_comment(raw);
+            let trimmed = l.trim();
+            if trimmed.is_empty()
+                || trimmed.starts_with('%')
+                || trimmed == "---"
+                || trimmed == "..."
+            {
+                continue;
+            }
+            if l.contains('\t') {
+                return Err(syntax(
+                    no,
+                    "tab characters are not allowed in YAML indentation".into(),
+                ));
+            }
+            let indent = l.len() - l.trim_start().len();
+            lines.push((no, indent, trimmed.to_string()));
+        }
+        let mut pos = 0;
+        let root = parse_map(&lines, &mut pos, 0, &syntax)?;
+        if pos < lines.len() {
+            return Err(syntax(lines[pos].0, "unexpected indentation".into()));
+        }
+        Ok(root)
+    }
+
+    type Lines = [(usize, usize, String)];
+
+    fn parse_map(
+        lines: &Lines,
+        pos: &mut usize,
+        indent: usize,
+        syntax: &dyn Fn(usize, String) -> CameraError,
+    ) -> Result<Node, CameraError> {
+        let mut entries = Vec::new();
+        while *pos < lines.len() {
+            let (no, ind, ref content) = lines[*pos];
+            if ind < indent {
+                break;
+            }
+            if ind > indent {
+                return Err(syntax(no, "unexpected indentation".into()));
+            }
+            let Some((key, rest)) = content.split_once(':') else {
+                return Err(syntax(
+                    no,
+                    format!("expected `key: value`, found `{content}`"),
+                ));
+            };
+            let key = key.trim().trim_matches('"').to_string();
+            let mut rest = rest.trim().to_string();
+            *pos += 1;
+            // A local tag such as OpenCV's `!!opencv-matrix` only says what the mapping is.
+            if rest.starts_with("!!") {
+                rest = rest
+                    .split_once(char::is_whitespace)
+                    .map(|(_, r)| r.trim().to_string())
+                    .unwrap_or_default();
+            }
+            let value = if rest.is_empty() {
+                match lines.get(*pos) {
+                    Some(&(_, child, _)) if child > indent => parse_map(lines, pos, child, syntax)?,
+                    _ => Node::Scalar(String::new()),
+                }
+            } else if rest.starts_with('[') {
+                // Flow sequences (OpenCV wraps long `data:` lists over several lines).
+                let mut flow = rest;
+                while !flow.contains(']') {
+                    let Some((_, _, next)) = lines.get(*pos) else {
+                        return Err(syntax(no, format!("unterminated `[` in `{key}`")));
+                    };
+                    flow.push(' ');
+                    flow.push_str(next);
+                    *pos += 1;
+                }
+                let inner = flow.trim_start_matches('[');
+                let (inner, after) = inner.split_once(']').unwrap_or((inner, ""));
+                if !after.trim().is_empty() {
+                    return Err(syntax(no, format!("text after `]` in `{key}`")));
+                }
+                Node::Seq(
+                    inner
+                        .split(',')
+                        .map(|s| s.trim().to_string())
+                        .filter(|s| !s.is_empty())
+                        .collect(),
+                )
+            } else if rest.starts_with('{') {
+                // ROS sometimes writes `{rows: 1, cols: 5, data: [...]}` on one line.
+                return Err(syntax(
+                    no,
+                    format!("flow mappings are not supported in `{key}`"),
+                ));
+            } else {
+                Node::Scalar(rest.trim_matches('"').trim_matches('\'').to_string())
+            };
+            entries.push((key, value));
+        }
+        Ok(Node::Map(entries))
+    }
+
+    fn strip_comment(line: &str) -> &str {
+        // `#` starts a comment at line start or after whitespace (values here hold no `#`).
+        let bytes = line.as_bytes();
+        for i in 0..bytes.len() {
+            if bytes[i] == b'#' && (i == 0 || bytes[i - 1].is_ascii_whitespace()) {
+                return &line[..i];
+            }
+        }
+        line
+    }
+}
+
+mod xml {
+    //! The XML OpenCV's FileStorage writes: `<opencv_storage>` holding elements whose content
+    //! is text or child elements. Attributes (`type_id`) are skipped; comments and the
+    //! declaration are ignored. No entities or CDATA occur in camera files.
+
+    use super::{CameraError, Node};
+    use std::path::Path;
+
+    pub(super) fn parse(path: &Path, text: &str) -> Result<Node, CameraError> {
+        let mut p = Parser { text, pos: 0, path };
+        p.skip_misc()?;
+        let (name, node) = p.element()?;
+        if name != "opencv_storage" {
+            return Err(p.err(format!(
+                "root element is <{name}>, expected <opencv_storage>"
+            )));
+        }
+        Ok(node)
+    }
+
+    struct Parser<'a> {
+        text: &'a str,
+        pos: usize,
+        path: &'a Path,
+    }
+
+    impl<'a> Parser<'a> {
+        fn err(&self, problem: String) -> CameraError {
+            let line = self.text[..self.pos.min(self.text.len())]
+                .matches('\n')
+                .count()
+                + 1;
+            CameraError::Syntax {
+                path: self.path.to_path_buf(),
+                line,
+                problem,
+            }
+        }
+
+        fn rest(&self) -> &'a str {
+            &self.text[self.pos..]
+        }
+
+        /// Skip whitespace, the XML declaration and comments.
+        fn skip_misc(&mut self) -> Result<(), CameraError> {
+            loop {
+                let trimmed = self.rest().trim_start();
+                self.pos = self.text.len() - trimmed.len();
+                let close = if trimmed.starts_with("<?") {
+                    "?>"
+                } else if trimmed.starts_with("<!--") {
+                    "-->"
+                } else {
+                    return Ok(());
+                };
+                match trimmed.find(close) {
+                    Some(i) => self.pos += i + close.len(),
+                    None => return Err(self.err(format!("missing `{close}`"))),
+                }
+            }
+        }
+
+        fn element(&mut self) -> Result<(String, Node), CameraError> {
+            if !self.rest().starts_with('<') {
+                return Err(self.err("expected an element".into()));
+            }
+            let Some(end) = self.rest().find('>') else {
+                return Err(self.err("unterminated tag".into()));
+            };
+            let tag = &self.rest()[1..end];
+            let self_closing = tag.ends_with('/');
+            let name = tag
+                .trim_end_matches('/')
+                .split_whitespace()
+                .next()
+                .unwrap_or("")
+                .to_string();
+            if name.is_empty() || name.starts_with('/') {
+                return Err(self.err(format!("unexpected `<{tag}>`")));
+            }
+            self.pos += end + 1;
+            if self_closing {
+                return Ok((name, Node::Scalar(String::new())));
+            }
+            let mut children = Vec::new();
+            let mut text = String::new();
+            loop {
+                self.skip_misc()?;
+                let rest = self.rest();
+                if rest.is_empty() {
+                    return Err(self.err(format!("missing </{name}>")));
+                }
+                if let Some(after) = rest.strip_prefix("</") {
+                    let Some(end) = after.find('>') else {
+                        return Err(self.err("unterminated closing tag".into()));
+                    };
+                    let closing = after[..end].trim();
+                    if closing != name {
+                        return Err(self.err(format!("</{closing}> closes <{name}>")));
+                    }
+                    self.pos += 2 + end + 1;
+                    break;
+                }
+                if rest.starts_with('<') {
+                    children.push(self.element()?);
+                } else {
+                    let end = rest.find('<').unwrap_or(rest.len());
+                    text.push_str(&rest[..end]);
+                    text.push(' ');
+                    self.pos += end;
+                }
+            }
+            let node = if children.is_empty() {
+                Node::Scalar(text.trim().to_string())
+            } else {
+                Node::Map(children)
+            };
+            Ok((name, node))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const OPENCV_YAML: &str = "%YAML:1.0\n---\nimage_width: 1280\nimage_height: 720\n\
+camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1.1565e+03, 0., 6.713e+02, 0.,\n       1.1513e+03, 3.892e+02, 0., 0., 1. ]\n\
+distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ -2.47e-01, -2.5e-02, -7.0e-04, 1.0e-04,\n       1.1e-02 ]\n";
+
+    const OPENCV_XML: &str = "<?xml version=\"1.0\"?>\n<opencv_storage>\n<image_width>1280</image_width>\n\
+<image_height>720</image_height>\n<!-- intrinsics -->\n<camera_matrix type_id=\"opencv-matrix\">\n  <rows>3</rows>\n  <cols>3</cols>\n  <dt>d</dt>\n\
+  <data>\n    1.1565e+03 0. 6.713e+02 0. 1.1513e+03 3.892e+02 0. 0. 1.</data></camera_matrix>\n\
+<dist_coeffs type_id=\"opencv-matrix\">\n  <rows>5</rows>\n  <cols>1</cols>\n  <dt>d</dt>\n  <data>\n    -2.47e-01 -2.5e-02 -7.0e-04 1.0e-04 1.1e-02</data></dist_coeffs>\n</opencv_storage>\n";
+
+    const ROS_YAML: &str = "image_width: 1280\nimage_height: 720\ncamera_name: dashcam\ncamera_matrix:\n  rows: 3\n  cols: 3\n\
+  data: [1156.5, 0, 671.3, 0, 1151.3, 389.2, 0, 0, 1]\ndistortion_model: plumb_bob\ndistortion_coefficients:\n  rows: 1\n  cols: 5\n\
+  data: [-0.247, -0.025, -0.0007, 0.0001, 0.011]\nrectification_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n";
+
+    fn check(c: CameraModel) {
+        assert_eq!((c.image_width, c.image_height), (1280, 720));
+        assert!((c.fx - 1156.5).abs() < 1e-9 && (c.fy - 1151.3).abs() < 1e-9);
+        assert!((c.cx - 671.3).abs() < 1e-9 && (c.cy - 389.2).abs() < 1e-9);
+        assert!((c.k1 + 0.247).abs() < 1e-12 && (c.k3 - 0.011).abs() < 1e-12);
+        assert!((c.p1 + 0.0007).abs() < 1e-12 && (c.p2 - 0.0001).abs() < 1e-12);
+    }
+
+    #[test]
+    fn reads_opencv_yaml() {
+        check(parse_camera_text(Path::new("c.yaml"), OPENCV_YAML).unwrap());
+    }
+
+    #[test]
+    fn reads_opencv_xml() {
+        check(parse_camera_text(Path::new("c.xml"), OPENCV_XML).unwrap());
+    }
+
+    #[test]
+    fn reads_ros_camera_info() {
+        check(parse_camera_text(Path::new("c.yaml"), ROS_YAML).unwrap());
+    }
+
+    #[test]
+    fn toml_round_trips() {
+        let c = parse_camera_text(Path::new("c.yaml"), ROS_YAML).unwrap();
+        let f = CameraFile {
+            version: CAMERA_FILE_VERSION,
+            camera: c,
+            rms_px: Some(0.5),
+            board_cols: Some(9),
+            board_rows: Some(6),
+            square_mm: Some(25.0),
+            images_used: vec!["a.jpg".into()],
+        };
+        let text = f.to_toml();
+        let back: CameraFile = toml::from_str(&text).unwrap();
+        assert_eq!(back, f);
+        check(parse_camera_text(Path::new("c.toml"), &text).unwrap());
+    }
+
+    #[test]
+    fn missing_and_malformed_keys_are_named() {
+        let no_dist = ROS_YAML.replace("distortion_coefficients:", "other:");
+        let e = parse_camera_text(Path::new("c.yaml"), &no_dist)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("c.yaml") && e.contains("distortion_coefficients"),
+            "{e}"
+        );
+        let short = OPENCV_YAML.replace("0., 0., 1. ]", "0., 0. ]");
+        let e = parse_camera_text(Path::new("c.yaml"), &short)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("camera_matrix") && e.contains("3x3"), "{e}");
+        let nan = ROS_YAML.replace("1156.5", "abc");
+        let e = parse_camera_text(Path::new("c.yaml"), &nan)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`abc` is not a number"), "{e}");
+        let model = ROS_YAML.replace("plumb_bob", "equidistant");
+        let e = parse_camera_text(Path::new("c.yaml"), &model)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("equidistant"), "{e}");
+        let xml = OPENCV_XML.replace("</camera_matrix>", "");
+        let e = parse_camera_text(Path::new("c.xml"), &xml)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("c.xml") && e.contains("line"), "{e}");
+        let e = parse_camera_text(Path::new("c.toml"), "version = 2\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("version 2"), "{e}");
+        let e = parse_camera_text(Path::new("c.toml"), "version = 1\nfx = 3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("c.toml") && e.contains("missing field"), "{e}");
+    }
+}
