@@ -43,7 +43,9 @@ pub struct CalibOptions {
     pub fix_k3: bool,
     /// Keep p1 = p2 = 0.
     pub zero_tangential: bool,
-    /// Use boards cut off by the frame edge when their visible part is a clean rectangle.
+    /// Also use boards cut off by the frame edge (see [`detect_board`] for when their labels
+    /// are trusted). Off by default: whole boards only is OpenCV's behaviour, so results
+    /// compare with OpenCV calibrations of the same photos.
     pub allow_partial: bool,
 }
 
@@ -52,7 +54,7 @@ impl Default for CalibOptions {
         CalibOptions {
             fix_k3: false,
             zero_tangential: false,
-            allow_partial: true,
+            allow_partial: false,
         }
     }
 }
@@ -300,4 +302,113 @@ pub fn file_name(p: &Path) -> String {
     p.file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| p.display().to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+    /// Board poses seen from a camera ~0.5 m away, tilted in different directions so the
+    /// homographies constrain all intrinsics (Zhang needs non-parallel boards).
+    fn poses() -> Vec<Isometry3<f64>> {
+        let tilts = [
+            (0.0, 0.0, 0.0),
+            (0.45, 0.0, 0.1),
+            (-0.45, 0.1, -0.1),
+            (0.0, 0.5, 0.2),
+            (0.1, -0.5, 0.0),
+            (0.35, 0.35, -0.3),
+            (-0.3, -0.35, 0.25),
+        ];
+        let offsets = [
+            (-100.0, -62.0, 420.0),
+            (-60.0, -40.0, 400.0),
+            (-150.0, -80.0, 430.0),
+            (-130.0, -90.0, 450.0),
+            (-40.0, -50.0, 420.0),
+            (-110.0, -30.0, 440.0),
+            (-70.0, -100.0, 430.0),
+        ];
+        tilts
+            .iter()
+            .zip(offsets)
+            .map(|(&(rx, ry, rz), (tx, ty, tz))| {
+                // Rotate about the board's middle so a tilted board stays in view.
+                let centre = Vector3::new(100.0, 62.5, 0.0);
+                let r = UnitQuaternion::from_euler_angles(rx, ry, rz);
+                let t = Vector3::new(tx, ty, tz) + centre - r * centre;
+                Isometry3::from_parts(Translation3::from(t), r)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn synthetic_views_recover_the_camera() {
+        let truth = CameraModel {
+            k1: -0.18,
+            k2: 0.04,
+            p1: 0.0005,
+            p2: -0.0003,
+            ..CameraModel::pinhole(620.0, 610.0, 322.0, 236.0, 640, 480)
+        };
+        let board = BoardSpec::new(9, 6, 25.0).unwrap();
+        let size = BoardSize { cols: 9, rows: 6 };
+        let mut dets = Vec::new();
+        for (i, pose) in poses().iter().enumerate() {
+            let img = render_chessboard_view(&truth, pose, &board, 3);
+            match detect_board(&img, size, false) {
+                Ok(d) => dets.push((format!("view{i}"), d)),
+                Err(e) => {
+                    let _ = img.save(format!("/tmp/lanetrack_synthetic_view{i}.png"));
+                    panic!("view {i}: {e}");
+                }
+            }
+        }
+        let cal = calibrate(
+            &dets,
+            &board,
+            640,
+            480,
+            &CalibOptions {
+                fix_k3: true,
+                ..CalibOptions::default()
+            },
+        )
+        .unwrap();
+        let c = cal.camera;
+        let rel = |a: f64, b: f64| ((a - b) / b).abs();
+        assert!(rel(c.fx, truth.fx) < 0.01, "fx {} vs {}", c.fx, truth.fx);
+        assert!(rel(c.fy, truth.fy) < 0.01, "fy {} vs {}", c.fy, truth.fy);
+        assert!(rel(c.cx, truth.cx) < 0.01, "cx {} vs {}", c.cx, truth.cx);
+        assert!(rel(c.cy, truth.cy) < 0.01, "cy {} vs {}", c.cy, truth.cy);
+        assert!(
+            (c.k1 - truth.k1).abs() < 0.01,
+            "k1 {} vs {}",
+            c.k1,
+            truth.k1
+        );
+        assert!(cal.rms_px < 0.3, "rms {}", cal.rms_px);
+    }
+
+    #[test]
+    fn renderer_puts_corners_where_the_camera_projects_them() {
+        // A frontal view without distortion: inner corner (i, j) at a known pixel.
+        let cam = CameraModel::pinhole(400.0, 400.0, 159.5, 119.5, 320, 240);
+        let board = BoardSpec::new(4, 3, 20.0).unwrap();
+        let pose = Isometry3::translation(-30.0, -20.0, 400.0);
+        let img = render_chessboard_view(&cam, &pose, &board, 4);
+        // Corner (0,0) projects to (159.5 - 30, 119.5 - 20); the square up-left of it is
+        // black (ix + iy = -2, even), the one up-right white.
+        let (u, v) = (129.5, 99.5);
+        let px = |du: f64, dv: f64| img.get_pixel((u + du) as u32, (v + dv) as u32).0[0];
+        assert!(
+            px(-5.0, -5.0) < 60 && px(5.0, 5.0) < 60,
+            "diagonal squares are black"
+        );
+        assert!(
+            px(5.0, -5.0) > 200 && px(-5.0, 5.0) > 200,
+            "the others white"
+        );
+    }
 }

@@ -587,18 +587,61 @@ mod xml {
 mod tests {
     use super::*;
 
-    const OPENCV_YAML: &str = "%YAML:1.0\n---\nimage_width: 1280\nimage_height: 720\n\
-camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1.1565e+03, 0., 6.713e+02, 0.,\n       1.1513e+03, 3.892e+02, 0., 0., 1. ]\n\
-distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ -2.47e-01, -2.5e-02, -7.0e-04, 1.0e-04,\n       1.1e-02 ]\n";
+    const OPENCV_YAML: &str = r#"%YAML:1.0
+---
+image_width: 1280
+image_height: 720
+camera_matrix: !!opencv-matrix
+   rows: 3
+   cols: 3
+   dt: d
+   data: [ 1.1565e+03, 0., 6.713e+02, 0.,
+       1.1513e+03, 3.892e+02, 0., 0., 1. ]
+distortion_coefficients: !!opencv-matrix
+   rows: 1
+   cols: 5
+   dt: d
+   data: [ -2.47e-01, -2.5e-02, -7.0e-04, 1.0e-04,
+       1.1e-02 ]
+"#;
 
-    const OPENCV_XML: &str = "<?xml version=\"1.0\"?>\n<opencv_storage>\n<image_width>1280</image_width>\n\
-<image_height>720</image_height>\n<!-- intrinsics -->\n<camera_matrix type_id=\"opencv-matrix\">\n  <rows>3</rows>\n  <cols>3</cols>\n  <dt>d</dt>\n\
-  <data>\n    1.1565e+03 0. 6.713e+02 0. 1.1513e+03 3.892e+02 0. 0. 1.</data></camera_matrix>\n\
-<dist_coeffs type_id=\"opencv-matrix\">\n  <rows>5</rows>\n  <cols>1</cols>\n  <dt>d</dt>\n  <data>\n    -2.47e-01 -2.5e-02 -7.0e-04 1.0e-04 1.1e-02</data></dist_coeffs>\n</opencv_storage>\n";
+    const OPENCV_XML: &str = r#"<?xml version="1.0"?>
+<opencv_storage>
+<image_width>1280</image_width>
+<image_height>720</image_height>
+<!-- intrinsics -->
+<camera_matrix type_id="opencv-matrix">
+  <rows>3</rows>
+  <cols>3</cols>
+  <dt>d</dt>
+  <data>
+    1.1565e+03 0. 6.713e+02 0. 1.1513e+03 3.892e+02 0. 0. 1.</data></camera_matrix>
+<dist_coeffs type_id="opencv-matrix">
+  <rows>5</rows>
+  <cols>1</cols>
+  <dt>d</dt>
+  <data>
+    -2.47e-01 -2.5e-02 -7.0e-04 1.0e-04 1.1e-02</data></dist_coeffs>
+</opencv_storage>
+"#;
 
-    const ROS_YAML: &str = "image_width: 1280\nimage_height: 720\ncamera_name: dashcam\ncamera_matrix:\n  rows: 3\n  cols: 3\n\
-  data: [1156.5, 0, 671.3, 0, 1151.3, 389.2, 0, 0, 1]\ndistortion_model: plumb_bob\ndistortion_coefficients:\n  rows: 1\n  cols: 5\n\
-  data: [-0.247, -0.025, -0.0007, 0.0001, 0.011]\nrectification_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n";
+    const ROS_YAML: &str = r#"image_width: 1280
+image_height: 720
+camera_name: dashcam  # a comment
+camera_matrix:
+  rows: 3
+  cols: 3
+  data: [1156.5, 0, 671.3, 0, 1151.3, 389.2, 0, 0, 1]
+distortion_model: plumb_bob
+distortion_coefficients:
+  rows: 1
+  cols: 5
+  data: [-0.247, -0.025, -0.0007, 0.0001, 0.011]
+rectification_matrix:
+  rows: 3
+  cols: 3
+  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]
+"#;
 
     fn check(c: CameraModel) {
         assert_eq!((c.image_width, c.image_height), (1280, 720));

@@ -308,3 +308,47 @@ mod tests {
         ));
     }
 }
+
+#[cfg(test)]
+mod proptests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn udacity_like() -> CameraModel {
+        CameraModel {
+            k1: -0.247,
+            k2: -0.025,
+            p1: -0.0007,
+            p2: 0.0001,
+            k3: 0.011,
+            ..CameraModel::pinhole(1156.5, 1151.3, 671.3, 389.2, 1280, 720)
+        }
+    }
+
+    proptest! {
+        /// Over the whole (distorted) frame, undistorting then distorting returns the pixel.
+        #[test]
+        fn distort_of_undistort_is_identity(u in 0.0f64..1280.0, v in 0.0f64..720.0) {
+            let c = udacity_like();
+            let (x, y) = c.undistort_pixel(u, v);
+            prop_assert!(x.is_finite() && y.is_finite());
+            let (u2, v2) = c.distort_pixel(x, y);
+            prop_assert!((u2 - u).abs() < 1e-6 && (v2 - v).abs() < 1e-6, "{u},{v} -> {u2},{v2}");
+        }
+
+        /// Same with a strong barrel lens and tangential terms, at a different size.
+        #[test]
+        fn inverse_holds_for_strong_distortion(u in 0.0f64..640.0, v in 0.0f64..480.0) {
+            let c = CameraModel {
+                k1: -0.35,
+                k2: 0.12,
+                p1: 0.002,
+                p2: -0.001,
+                ..CameraModel::pinhole(500.0, 505.0, 318.0, 243.0, 640, 480)
+            };
+            let (x, y) = c.undistort_pixel(u, v);
+            let (u2, v2) = c.distort_pixel(x, y);
+            prop_assert!((u2 - u).abs() < 1e-6 && (v2 - v).abs() < 1e-6, "{u},{v} -> {u2},{v2}");
+        }
+    }
+}

@@ -7,7 +7,7 @@ use anyhow::Context;
 use clap::Args;
 
 use lanetrack::calib::{self, BoardSize, BoardSpec, CalibOptions};
-use lanetrack::camera::{CameraFile, CAMERA_FILE_VERSION};
+use lanetrack::camera::{CameraFile, CameraModel, CAMERA_FILE_VERSION};
 
 #[derive(Args, Debug)]
 pub struct CalibrateArgs {
@@ -15,7 +15,8 @@ pub struct CalibrateArgs {
     pub images: Vec<PathBuf>,
     /// Inner corners of the chessboard, COLSxROWS (a board of 10x7 squares is 9x6).
     #[arg(long)]
-    pub board: BoardSize,
+    #[arg(required_unless_present = "import")]
+    pub board: Option<BoardSize>,
     /// Side of one square in millimetres (sets the unit of the board poses only).
     #[arg(long, default_value_t = 25.0)]
     pub square_mm: f64,
@@ -28,17 +29,26 @@ pub struct CalibrateArgs {
     /// Keep k3 at zero (fewer, flatter views than the lens's field).
     #[arg(long)]
     pub fix_k3: bool,
-    /// Use only boards found whole (by default a cut-off board whose visible part is a clean
-    /// rectangle of corners also counts).
+    /// Also use boards cut off by the frame edge (at least half the corners labelled).
     #[arg(long)]
-    pub whole_boards_only: bool,
+    pub allow_partial: bool,
+    /// Instead of calibrating, read an existing camera file (lanetrack TOML, OpenCV YAML/XML,
+    /// ROS camera_info YAML), validate it and write it as lanetrack TOML.
+    #[arg(long, value_name = "CAMERA_FILE", conflicts_with_all = ["images", "preview"])]
+    pub import: Option<PathBuf>,
 }
 
 pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
-    let board = BoardSpec::new(args.board.cols, args.board.rows, args.square_mm)?;
+    if let Some(src) = &args.import {
+        return import(src, &args.output);
+    }
+    let Some(size) = args.board else {
+        anyhow::bail!("--board COLSxROWS is required");
+    };
+    let board = BoardSpec::new(size.cols, size.rows, args.square_mm)?;
     let options = CalibOptions {
         fix_k3: args.fix_k3,
-        allow_partial: !args.whole_boards_only,
+        allow_partial: args.allow_partial,
         ..CalibOptions::default()
     };
     let (cal, reports) = calib::calibrate_images(&args.images, &board, &options)?;
@@ -104,6 +114,38 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     };
     file.save(&args.output)?;
     println!("wrote {}", args.output.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `--import`: validate a camera file of any supported format and write it as TOML.
+fn import(src: &Path, output: &Path) -> anyhow::Result<ExitCode> {
+    let camera = CameraModel::load(src)?;
+    let file = CameraFile {
+        version: CAMERA_FILE_VERSION,
+        camera,
+        rms_px: None,
+        board_cols: None,
+        board_rows: None,
+        square_mm: None,
+        images_used: Vec::new(),
+    };
+    file.save(output)?;
+    println!(
+        "{}: {}x{}, fx {:.3} fy {:.3} cx {:.3} cy {:.3}, k1 {:.6} k2 {:.6} p1 {:.6} p2 {:.6} k3 {:.6}",
+        src.display(),
+        camera.image_width,
+        camera.image_height,
+        camera.fx,
+        camera.fy,
+        camera.cx,
+        camera.cy,
+        camera.k1,
+        camera.k2,
+        camera.p1,
+        camera.p2,
+        camera.k3
+    );
+    println!("wrote {}", output.display());
     Ok(ExitCode::SUCCESS)
 }
 
