@@ -305,10 +305,7 @@ fn matrix_data(path: &Path, root: &Node, key: &str) -> Result<Option<Vec<f64>>, 
     };
     let mut values = Vec::with_capacity(words.len());
     for w in words {
-        let v: f64 = w
-            .trim()
-            .parse()
-            .map_err(|_| bad(format!("`{w}` is not a number")))?;
+        let v = parse_number(w).ok_or_else(|| bad(format!("`{w}` is not a number")))?;
         values.push(v);
     }
     let dim = |k: &str| -> Result<Option<usize>, CameraError> {
@@ -330,6 +327,18 @@ fn matrix_data(path: &Path, root: &Node, key: &str) -> Result<Option<Vec<f64>>, 
         }
     }
     Ok(Some(values))
+}
+
+/// A number as OpenCV writes it, including YAML's `.nan`/`.inf` (which `validate` then
+/// rejects with the key's name, rather than the parser with a vaguer message).
+fn parse_number(word: &str) -> Option<f64> {
+    let w = word.trim();
+    match w.to_ascii_lowercase().as_str() {
+        ".nan" => Some(f64::NAN),
+        ".inf" | "+.inf" => Some(f64::INFINITY),
+        "-.inf" => Some(f64::NEG_INFINITY),
+        _ => w.parse().ok(),
+    }
 }
 
 mod yaml {
