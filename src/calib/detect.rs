@@ -125,8 +125,8 @@ pub fn detect_board(
     // No duplicate labels (a detector invariant), so `found` corners in a span of the board's
     // size means every corner is there.
     let complete = found == expected && (cols * rows) as usize == found;
-    if !complete && !(allow_partial && found * 2 >= expected && cols.min(rows) >= MIN_PARTIAL_SIDE)
-    {
+    let partial_ok = allow_partial && found * 2 >= expected && cols.min(rows) >= MIN_PARTIAL_SIDE;
+    if !(complete || partial_ok) {
         return Err(SkipReason::Partial { found, expected });
     }
     let mut corners: Vec<LabelledCorner> = det

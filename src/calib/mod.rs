@@ -35,8 +35,8 @@ pub const MIN_VIEWS: usize = 3;
 /// row at the right/bottom edge, which moves no corner measured from the top-left.
 pub const SIZE_TOLERANCE_PX: u32 = 1;
 
-/// Which parameters the refinement may change.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Which parameters the refinement may change. The default frees all nine, like OpenCV.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CalibOptions {
     /// Keep k3 at zero (OpenCV's `CALIB_FIX_K3`): with few or frontal views k3 trades off
     /// against k1/k2 and can run wild outside the area the boards covered.
@@ -47,16 +47,6 @@ pub struct CalibOptions {
     /// are trusted). Off by default: whole boards only is OpenCV's behaviour, so results
     /// compare with OpenCV calibrations of the same photos.
     pub allow_partial: bool,
-}
-
-impl Default for CalibOptions {
-    fn default() -> Self {
-        CalibOptions {
-            fix_k3: false,
-            zero_tangential: false,
-            allow_partial: false,
-        }
-    }
 }
 
 /// One view that took part in the calibration.

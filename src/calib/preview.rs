@@ -45,8 +45,8 @@ pub fn undistort_rgb(camera: &CameraModel, img: &RgbImage) -> RgbImage {
     let table = RemapTable::from_fn(w, h, w, h, |x, y| camera.distort_pixel(x, y));
     let mut planes = [vec![0u8; w * h], vec![0u8; w * h], vec![0u8; w * h]];
     for (i, p) in img.pixels().enumerate() {
-        for c in 0..3 {
-            planes[c][i] = p.0[c];
+        for (plane, &v) in planes.iter_mut().zip(&p.0) {
+            plane[i] = v;
         }
     }
     let mut out = RgbImage::new(img.width(), img.height());

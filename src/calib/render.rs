@@ -64,8 +64,7 @@ pub fn render_chessboard_view(
             return BACKGROUND;
         }
         let (ix, iy) = ((bx / s).floor() as i64, (by / s).floor() as i64);
-        let inside =
-            ix >= -1 && ix <= board.cols as i64 - 1 && iy >= -1 && iy <= board.rows as i64 - 1;
+        let inside = (-1..board.cols as i64).contains(&ix) && (-1..board.rows as i64).contains(&iy);
         if !inside {
             WHITE
         } else if (ix + iy).rem_euclid(2) == 0 {
