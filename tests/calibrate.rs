@@ -163,7 +163,7 @@ fn undistorted_board_rows_and_columns_are_straight() {
             let raw: Vec<(f64, f64)> = line.iter().map(|c| (c.x, c.y)).collect();
             let und: Vec<(f64, f64)> = line
                 .iter()
-                .map(|c| cal.camera.undistort_pixel(c.x, c.y))
+                .map(|c| cal.camera.undistort_point(c.x, c.y))
                 .collect();
             sum += line_residuals(&und).iter().sum::<f64>();
             sum_raw += line_residuals(&raw).iter().sum::<f64>();

@@ -46,7 +46,7 @@ pub fn render_chessboard_view(
         s * (board.rows as f64 + MARGIN_SQUARES),
     );
     let shade = |u: f64, v: f64| -> f64 {
-        let (x, y) = camera.undistort_pixel(u, v);
+        let (x, y) = camera.undistort_point(u, v);
         let (xn, yn) = ((x - camera.cx) / camera.fx, (y - camera.cy) / camera.fy);
         if !(xn.is_finite() && yn.is_finite()) {
             return BACKGROUND;

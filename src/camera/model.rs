@@ -110,7 +110,7 @@ impl CameraModel {
     }
 
     /// Where the distorted pixel `(u, v)` (as detected in a frame) lies in the ideal image.
-    pub fn undistort_pixel(&self, u: f64, v: f64) -> (f64, f64) {
+    pub fn undistort_point(&self, u: f64, v: f64) -> (f64, f64) {
         let xd = (u - self.cx) / self.fx;
         let yd = (v - self.cy) / self.fy;
         let (x, y) = self.undistort_normalized(xd, yd);
@@ -258,7 +258,7 @@ mod tests {
     fn undistort_inverts_distort_at_the_corner() {
         let c = udacity_like();
         let (u, v) = c.distort_pixel(0.0, 0.0);
-        let (x, y) = c.undistort_pixel(u, v);
+        let (x, y) = c.undistort_point(u, v);
         assert!(x.abs() < 1e-6 && y.abs() < 1e-6, "{x} {y}");
     }
 
@@ -330,7 +330,7 @@ mod proptests {
         #[test]
         fn distort_of_undistort_is_identity(u in 0.0f64..1280.0, v in 0.0f64..720.0) {
             let c = udacity_like();
-            let (x, y) = c.undistort_pixel(u, v);
+            let (x, y) = c.undistort_point(u, v);
             prop_assert!(x.is_finite() && y.is_finite());
             let (u2, v2) = c.distort_pixel(x, y);
             prop_assert!((u2 - u).abs() < 1e-6 && (v2 - v).abs() < 1e-6, "{u},{v} -> {u2},{v2}");
@@ -346,7 +346,7 @@ mod proptests {
                 p2: -0.001,
                 ..CameraModel::pinhole(500.0, 505.0, 318.0, 243.0, 640, 480)
             };
-            let (x, y) = c.undistort_pixel(u, v);
+            let (x, y) = c.undistort_point(u, v);
             let (u2, v2) = c.distort_pixel(x, y);
             prop_assert!((u2 - u).abs() < 1e-6 && (v2 - v).abs() < 1e-6, "{u},{v} -> {u2},{v2}");
         }
