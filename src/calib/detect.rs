@@ -1,11 +1,15 @@
 //! Inner-corner detection on chessboard photos.
 //!
 //! Uses the `calib-targets-chessboard` crate (ChESS corner response, grid growing with local
-//! geometric checks, sub-pixel refinement) rather than a detector of our own: on the Udacity
-//! set it finds the board in every photo, including the three where the board is cut off,
-//! at ~10 ms per image. We depend on that crate directly, not on the `calib-targets` facade:
-//! the facade also pulls ChArUco/ArUco/PuzzleBoard detectors and `image` with every codec,
-//! while the chessboard crate shares our `nalgebra` (it accepts 0.34..0.36) and `image`.
+//! geometric checks, sub-pixel refinement) rather than a detector of our own. Tried on the
+//! Udacity set: it labels the board in all 20 photos (17 whole, the three cut-off ones as
+//! consistent fragments), ~10 ms per image in release, and the corners reproject to 0.87 px
+//! RMS after calibration (OpenCV's detector + calibration: 1.00 px). A robust detector of our
+//! own (saddle response, grid growing, mislabel rejection, sub-pixel fit) would be a project
+//! in itself. The cost is weight: 37 more crates (rayon, kiddo, tracing among them) and
+//! Rust 1.91. We depend on the chessboard crate directly, not on the `calib-targets` facade,
+//! which also pulls ChArUco/ArUco/PuzzleBoard detectors, `image` with every codec, and a
+//! second `nalgebra` (0.35); the chessboard crate accepts our `nalgebra` 0.34 and `image`.
 //!
 //! The detector returns whatever grid it can label, so the size and the label range are
 //! checked here against the board the user named.

@@ -26,7 +26,8 @@ pub struct CalibrateArgs {
     /// Also write, per used image, the detected corners and the undistorted photo here.
     #[arg(long)]
     pub preview: Option<PathBuf>,
-    /// Keep k3 at zero (fewer, flatter views than the lens's field).
+    /// Keep k3 at zero (OpenCV's CALIB_FIX_K3): steadier when the boards cover little of the
+    /// frame, since k3 then trades off against k2.
     #[arg(long)]
     pub fix_k3: bool,
     /// Also use boards cut off by the frame edge (at least half the corners labelled).
