@@ -396,3 +396,22 @@ fn cli_rejects_bad_camera_files() {
         assert_fails(&["--import".as_ref(), src.as_os_str()], needles);
     }
 }
+
+#[test]
+fn partial_boards_count_when_allowed_and_their_labels_hold() {
+    let board = BoardSpec::new(9, 6, 25.0).expect("board");
+    let opts = CalibOptions {
+        allow_partial: true,
+        ..CalibOptions::default()
+    };
+    let (cal, _) = calib::calibrate_images(&udacity_images(), &board, &opts).expect("calibration");
+    assert_eq!(cal.views.len(), 20);
+    assert!(cal.rms_px <= 1.0, "RMS {}", cal.rms_px);
+    let partial: Vec<_> = cal.views.iter().filter(|v| !v.detection.complete).collect();
+    assert_eq!(partial.len(), 3);
+    // A mislabelled fragment (a row or column off by one somewhere) would reproject several
+    // pixels off; consistent labels reproject like the whole boards do.
+    for v in partial {
+        assert!(v.rms_px < 1.5, "{}: RMS {:.2} px", v.name, v.rms_px);
+    }
+}
