@@ -18,6 +18,8 @@ struct Cli {
 enum Command {
     /// Process a video: find and track the lane, write an annotated MP4.
     Run(cli::run::RunArgs),
+    /// Calibrate the camera from chessboard photos; write a camera TOML.
+    Calibrate(cli::calibrate::CalibrateArgs),
     /// Score a per-frame report against ground truth.
     Eval(cli::eval::EvalArgs),
     /// Render a synthetic dashcam video of a road with known geometry, and its truth file.
@@ -37,6 +39,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(args) => cli::run::run(args),
+        Command::Calibrate(args) => cli::calibrate::run(args),
         Command::Eval(args) => cli::eval::run(args),
         Command::Synth(args) => cli::synth::run(args),
         Command::Frame(args) => cli::frame::run(args),

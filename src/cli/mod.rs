@@ -1,5 +1,6 @@
 //! Subcommands of the binary: each turns raw flags into library calls.
 
+pub mod calibrate;
 pub mod eval;
 pub mod frame;
 pub mod run;

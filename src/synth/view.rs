@@ -253,7 +253,10 @@ impl Projector {
         if zc < 0.1 {
             return None;
         }
-        Some((self.cam.fx * x / zc + self.cam.cx, self.cam.fy * yc / zc + self.cam.cy))
+        Some((
+            self.cam.fx * x / zc + self.cam.cx,
+            self.cam.fy * yc / zc + self.cam.cy,
+        ))
     }
 
     /// The bird's-eye warp this camera needs, as `calibrate-warp` would find it on a straight
@@ -273,8 +276,16 @@ impl Projector {
             }
         }
         let (near, far, half) = (lo, lo + view_length_m, lane_width_m / 2.0);
-        let f = |x: f64, z: f64| self.ground_to_ideal_pixel(x, z).map(|(u, v)| [u / w, v / h]);
-        Some([f(-half, far)?, f(half, far)?, f(half, near)?, f(-half, near)?])
+        let f = |x: f64, z: f64| {
+            self.ground_to_ideal_pixel(x, z)
+                .map(|(u, v)| [u / w, v / h])
+        };
+        Some([
+            f(-half, far)?,
+            f(half, far)?,
+            f(half, near)?,
+            f(-half, near)?,
+        ])
     }
 
     /// Distorted pixel `(u, v)` of the ground point, or `None` behind the camera or outside the
