@@ -24,6 +24,9 @@ pub struct FrameArgs {
     /// Lane config (TOML); defaults apply to missing keys.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Camera calibration file: the picture is undistorted before measuring.
+    #[arg(long, value_name = "FILE")]
+    pub camera: Option<PathBuf>,
     /// Write each stage as a PNG into this directory.
     #[arg(long)]
     pub stages: Option<PathBuf>,
@@ -36,20 +39,21 @@ const STILL_COLOR: ColorInfo = ColorInfo {
 };
 
 pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
+    // The same file as `run --config`; the [tracker] section has no use on a single still.
     let config = match &args.config {
-        Some(p) => {
-            let s = std::fs::read_to_string(p)
-                .with_context(|| format!("read lane config {}", p.display()))?;
-            LaneConfig::from_toml_str(&s).with_context(|| format!("lane config {}", p.display()))?
-        }
+        Some(p) => lanetrack::config::Config::load(p)?.lane,
         None => LaneConfig::default(),
     };
     let img = image::open(&args.image)
         .with_context(|| format!("read picture {}", args.image.display()))?
         .to_rgb8();
     let mut frame = yuv420_from_rgb(&img, STILL_COLOR);
-    // TODO(lead): pass the `--camera` model here once camera files are wired.
-    let camera = None;
+    let camera_model = args
+        .camera
+        .as_deref()
+        .map(|p| super::load_camera(p, frame.width, frame.height))
+        .transpose()?;
+    let camera = camera_model.as_ref();
     let finder = LaneFinder::new(&config, frame.width, frame.height, camera)
         .context("set up lane finder")?;
     let mut buffers = BirdsEyeBuffers::default();

@@ -31,3 +31,28 @@ macro_rules! usage {
     };
 }
 pub(crate) use usage;
+
+/// The bundled calibration of the Udacity camera (made by `lanetrack calibrate` from
+/// `assets/camera_cal`), used with the bundled sample clip.
+pub const SAMPLE_CAMERA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/udacity_camera.toml");
+
+/// Load `--camera` and fit it to a `width x height` picture (a calibration made at another size
+/// of the same aspect ratio is scaled, with a warning on stderr).
+///
+/// # Errors
+/// The file cannot be read or parsed, holds absurd values, or has another aspect ratio.
+pub fn load_camera(
+    path: &std::path::Path,
+    width: usize,
+    height: usize,
+) -> anyhow::Result<lanetrack::camera::CameraModel> {
+    use anyhow::Context;
+    let cam = lanetrack::camera::CameraModel::load(path)?;
+    let (cam, warning) = cam
+        .scaled_to(width as u32, height as u32)
+        .with_context(|| format!("{}: camera does not fit the video", path.display()))?;
+    if let Some(w) = warning {
+        eprintln!("lanetrack: warning: {}: {w}", path.display());
+    }
+    Ok(cam)
+}

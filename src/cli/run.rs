@@ -53,6 +53,11 @@ pub struct RunArgs {
     /// Worker threads for per-frame work. Default: available cores.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Camera calibration (lanetrack TOML, OpenCV YAML/XML or ROS camera_info): frames are
+    /// undistorted and distances measured with it. Default: none, except for the bundled sample,
+    /// which uses the bundled Udacity calibration.
+    #[arg(long, value_name = "FILE")]
+    pub camera: Option<PathBuf>,
     /// Lane-finding and tracking settings (TOML; see docs/config.md). Default: built-in values.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
@@ -203,7 +208,16 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
 
     let stop = Arc::new(AtomicBool::new(false));
     install_signal_handlers(&stop)?;
-    let processing = Processing::new(&info, None, &config.lane, &config.tracker)
+    let camera_path = match (&args.camera, &args.input) {
+        (Some(p), _) => Some(p.clone()),
+        (None, None) => Some(PathBuf::from(super::SAMPLE_CAMERA)),
+        (None, Some(_)) => None,
+    };
+    let camera = camera_path
+        .as_deref()
+        .map(|p| super::load_camera(p, info.width, info.height))
+        .transpose()?;
+    let processing = Processing::new(&info, camera.as_ref(), &config.lane, &config.tracker)
         .with_context(|| format!("set up lane processing for {}", plan.input.display()))?;
     let opts = RunOptions {
         threads: plan.threads,

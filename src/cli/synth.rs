@@ -41,6 +41,9 @@ pub struct SynthArgs {
     /// Camera pitch (rad, positive = down).
     #[arg(long, default_value_t = Mount::default().pitch_rad, allow_hyphen_values = true)]
     pub camera_pitch: f64,
+    /// Camera model to render through (any format `--camera` reads). Default: the Udacity camera.
+    #[arg(long, value_name = "FILE")]
+    pub camera: Option<PathBuf>,
     /// Leave out the bonnet at the bottom of the picture.
     #[arg(long)]
     pub no_hood: bool,
@@ -72,8 +75,16 @@ impl SynthArgs {
             pitch_rad: self.camera_pitch,
         };
         cfg.hood = !self.no_hood;
+        if let Some(p) = &self.camera {
+            cfg.camera = lanetrack::camera::CameraModel::load(p)?;
+        }
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// Where the camera model the video was rendered through goes (for `run --camera`).
+    pub fn camera_path(&self) -> PathBuf {
+        self.output.with_extension("camera.toml")
     }
 
     /// Where the matching lanetrack config (bird's-eye warp for this camera) goes.
@@ -160,13 +171,24 @@ pub fn run(args: SynthArgs) -> anyhow::Result<std::process::ExitCode> {
         .with_context(|| format!("write {}", args.config_path().display()))?;
     drop(w);
     pending_cfg.commit()?;
+    let camera_file = lanetrack::camera::CameraFile {
+        version: lanetrack::camera::CAMERA_FILE_VERSION,
+        camera: cfg.camera,
+        rms_px: None,
+        board_cols: None,
+        board_rows: None,
+        square_mm: None,
+        images_used: Vec::new(),
+    };
+    camera_file.save(&args.camera_path())?;
     let out = pending.commit()?;
     eprintln!(
-        "lanetrack: {frames} frames of {} -> {} (truth: {}, config: {})",
+        "lanetrack: {frames} frames of {} -> {} (truth: {}, config: {}, camera: {})",
         cfg.scenario,
         out.display(),
         args.truth_path().display(),
-        args.config_path().display()
+        args.config_path().display(),
+        args.camera_path().display()
     );
     Ok(std::process::ExitCode::SUCCESS)
 }

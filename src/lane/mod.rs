@@ -267,9 +267,15 @@ impl LaneFinder {
         let warp = BirdsEyeWarp::new(&config.warp, frame_w, frame_h, camera)?;
         let xm = config.warp.xm_per_px();
         let ym = config.warp.ym_per_px();
-        // The vehicle is where the camera's centre column meets the bottom of the frame.
+        // The vehicle is on the camera's optical axis: the principal point's column when the
+        // camera is calibrated (a forward-looking camera on the car's centre line), else the
+        // frame's middle column.
+        let car_col = warp
+            .camera
+            .map(|c| c.cx)
+            .unwrap_or(frame_w as f64 / 2.0 - 0.5);
         let vehicle_x = warp
-            .birdseye_from_undistorted(frame_w as f64 / 2.0 - 0.5, frame_h as f64 - 1.0)
+            .birdseye_from_undistorted(car_col, frame_h as f64 - 1.0)
             .map(|p| p.0)
             .unwrap_or(config.warp.width as f64 / 2.0);
         let scale = ViewScale {

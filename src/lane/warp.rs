@@ -201,11 +201,14 @@ impl BirdsEyeWarp {
     /// picture's rows and columns.
     pub fn curve_at_rows(&self, onto: Target, fit: &[f64; 3], rows: &[u32]) -> Vec<f64> {
         // A dense polyline of the curve in frame coordinates, then linear interpolation per row.
-        const STEPS: usize = 96;
+        // The curve is carried a third of a view length beyond the far edge: the painted lines go on
+        // towards the horizon, and labelled rows (TuSimple's, the synthetic truth's) reach there.
+        const STEPS: usize = 144;
+        const BEYOND: f64 = 0.35;
         let h = (self.height - 1) as f64;
         let pts: Vec<(f64, f64)> = (0..=STEPS)
             .filter_map(|i| {
-                let y = h * i as f64 / STEPS as f64;
+                let y = h * (-BEYOND + (1.0 + BEYOND) * i as f64 / STEPS as f64);
                 let x = fit[0] * y * y + fit[1] * y + fit[2];
                 self.to_target(onto, x, y)
             })

@@ -8,7 +8,7 @@
 //!   measurement's checks, the Kalman update, and the frame's report record.
 //! - `render`: the filtered lane and its numbers drawn onto the frame.
 
-use crate::camera::CameraModel;
+use crate::camera::{undistort_remap, CameraModel};
 use crate::color::{Rgb, Yuv};
 use crate::frame::Yuv420;
 use crate::lane::{
@@ -111,6 +111,7 @@ impl Processing {
                     height_px: w.height,
                     xm_per_px: w.xm_per_px(),
                     ym_per_px: w.ym_per_px(),
+                    car_col_px: Some(finder.scale.vehicle_x),
                 };
                 // Fail now, not at the first frame, if the tracker refuses these numbers.
                 Tracker::new(*tracker_config, scale)?;
@@ -125,12 +126,7 @@ impl Processing {
             Err(e) => return Err(e.into()),
         };
         let undistort = match (&lanes, camera) {
-            (Some(l), Some(_)) => l
-                .finder
-                .warp
-                .camera
-                .as_ref()
-                .map(|c| undistort_map(c, info)),
+            (Some(l), Some(_)) => l.finder.warp.camera.as_ref().map(undistort_remap),
             _ => None,
         };
         // Text about 1/24 of the frame height: readable at 480p, not huge at 1080p.
@@ -322,11 +318,4 @@ fn text_box(frame: &mut Yuv420, text: &TextRenderer, x: i64, y: i64, w: i64, lab
     let white: Yuv = frame.color.yuv_from_rgb(Rgb(255, 255, 255));
     overlay::fill_rect(frame, x - 6, y - 4, w + 12, line + 8, dark, 140);
     text.draw(frame, x, y, label, white);
-}
-
-/// Undistortion of whole frames: output pixel (ideal camera) → where it is in the decoded frame.
-fn undistort_map(camera: &CameraModel, info: &VideoInfo) -> Yuv420Remap {
-    Yuv420Remap::from_fn(info.width, info.height, info.width, info.height, |u, v| {
-        camera.distort_pixel(u, v)
-    })
 }

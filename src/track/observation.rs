@@ -62,6 +62,10 @@ pub struct BirdsEyeScale {
     pub xm_per_px: f64,
     /// Metres per pixel along the road.
     pub ym_per_px: f64,
+    /// Bird's-eye column of the vehicle's centre line at the bottom row; `None` = the middle
+    /// column. The lane finder knows it from the camera (its principal point).
+    #[serde(default)]
+    pub car_col_px: Option<f64>,
 }
 
 /// Why a [`BirdsEyeScale`] cannot be used.
@@ -95,6 +99,7 @@ impl BirdsEyeScale {
         height_px: 720,
         xm_per_px: 3.7 / 600.0,
         ym_per_px: 30.0 / 720.0,
+        car_col_px: None,
     };
 
     /// # Errors
@@ -127,7 +132,7 @@ impl BirdsEyeScale {
 
     /// Column of the car centre.
     pub fn centre_col(&self) -> f64 {
-        self.width_px as f64 / 2.0
+        self.car_col_px.unwrap_or(self.width_px as f64 / 2.0)
     }
 
     /// Distance ahead of the car, metres, of bird's-eye row `y`.
