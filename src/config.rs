@@ -34,6 +34,26 @@ pub enum ConfigFileError {
 }
 
 impl Config {
+    /// The defaults as a commented TOML file (`lanetrack config --print-default`).
+    pub fn default_toml() -> String {
+        #[derive(serde::Serialize)]
+        struct All<'a> {
+            #[serde(flatten)]
+            lane: &'a LaneConfig,
+            tracker: &'a TrackerConfig,
+        }
+        let c = Config::default();
+        let body = toml::to_string(&All {
+            lane: &c.lane,
+            tracker: &c.tracker,
+        })
+        .unwrap_or_else(|e| format!("# cannot serialise the defaults: {e}\n"));
+        format!(
+            "# lanetrack configuration: every key is optional; these are the defaults.\n\
+             # Meanings and ranges: docs/config.md.\n\n{body}"
+        )
+    }
+
     /// Read and validate a TOML config file.
     ///
     /// # Errors
@@ -84,6 +104,11 @@ mod tests {
 
     fn parse(s: &str) -> Result<Config, ConfigFileError> {
         Config::from_toml_str(s, Path::new("my.toml"))
+    }
+
+    #[test]
+    fn printed_defaults_parse_back_to_the_defaults() {
+        assert_eq!(parse(&Config::default_toml()).unwrap(), Config::default());
     }
 
     #[test]

@@ -20,6 +20,8 @@ enum Command {
     Run(cli::run::RunArgs),
     /// Calibrate the camera from chessboard photos; write a camera TOML.
     Calibrate(cli::calibrate::CalibrateArgs),
+    /// Show the configuration file's keys and defaults.
+    Config(cli::config::ConfigArgs),
     /// Score a per-frame report against ground truth.
     Eval(cli::eval::EvalArgs),
     /// Render a synthetic dashcam video of a road with known geometry, and its truth file.
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => cli::run::run(args),
         Command::Calibrate(args) => cli::calibrate::run(args),
+        Command::Config(args) => cli::config::run(args),
         Command::Eval(args) => cli::eval::run(args),
         Command::Synth(args) => cli::synth::run(args),
         Command::Frame(args) => cli::frame::run(args),

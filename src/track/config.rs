@@ -4,13 +4,13 @@
 //! Every field has a default, so a config file only names what it changes, and unknown fields are
 //! an error so that a misspelt name is not silently ignored.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// Spectral densities of the white noise driving each random-walk state variable (see
 /// [`super::model::LaneTransition`]). Over `dt` seconds a variable with density `q` gains
 /// variance `q·dt`, i.e. a standard deviation of `√q` after one second.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ProcessNoise {
     /// Direct lateral jitter of the lane centre (camera shake, pitch, bumps), m²/s.
@@ -47,7 +47,7 @@ impl Default for ProcessNoise {
 }
 
 /// How much a lane finder's fit is trusted (see [`super::model::LineModel`]).
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MeasurementNoise {
     /// Standard deviation of a fit's column at the car, px. Default `4`.
@@ -74,7 +74,7 @@ impl Default for MeasurementNoise {
 
 /// Initial standard deviations when a track starts from one frame's pair of fits. Wide enough that
 /// the first few frames settle the state, narrow enough that the gate is meaningful at once.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InitialSigma {
     /// Default `0.3` m.
@@ -102,7 +102,7 @@ impl Default for InitialSigma {
 }
 
 /// Everything the tracker can be told.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrackerConfig {
     /// Assumed vehicle speed, m/s, which turns time into distance travelled. Default `25`
