@@ -171,3 +171,44 @@ fn blank_and_lineless_video_is_reported_undetected_without_panicking() {
         assert_consistent(&lines);
     }
 }
+
+#[test]
+fn debug_view_adds_the_mask_and_birds_eye_thumbnails() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = dir.path().join("clip.mp4");
+    ffmpeg(&[
+        "-i",
+        sample_clip().to_str().unwrap(),
+        "-t",
+        "1",
+        "-an",
+        "-c",
+        "copy",
+        clip.to_str().unwrap(),
+    ]);
+    let mut dark_fraction = Vec::new();
+    for debug in [false, true] {
+        let out = dir.path().join(format!("o{debug}.mp4"));
+        let mut cmd = lanetrack();
+        cmd.arg("run")
+            .arg(&clip)
+            .arg("--camera")
+            .arg(camera())
+            .arg("-o")
+            .arg(&out)
+            .arg("--quiet");
+        if debug {
+            cmd.arg("--debug-view");
+        }
+        cmd.timeout(Duration::from_secs(120)).assert().success();
+        // The mask thumbnail sits in the top-right corner over the sky: mostly black when shown.
+        let img = gray_frame(&out, 20, dir.path());
+        let region: Vec<u8> = (20..220)
+            .flat_map(|y| (880..1050).map(move |x| (x, y)))
+            .map(|(x, y)| img.get_pixel(x, y)[0])
+            .collect();
+        dark_fraction.push(region.iter().filter(|&&p| p < 30).count() as f64 / region.len() as f64);
+    }
+    assert!(dark_fraction[0] < 0.05, "plain output: {dark_fraction:?}");
+    assert!(dark_fraction[1] > 0.5, "debug view: {dark_fraction:?}");
+}

@@ -61,6 +61,9 @@ pub struct RunArgs {
     /// Lane-finding and tracking settings (TOML; see docs/config.md). Default: built-in values.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// Add thumbnails of the binary mask and the bird's-eye view with search windows and fits.
+    #[arg(long)]
+    pub debug_view: bool,
     /// No progress bar and no final report line.
     #[arg(short, long)]
     pub quiet: bool,
@@ -219,6 +222,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         .transpose()?;
     let processing = Processing::new(&info, camera.as_ref(), &config.lane, &config.tracker)
         .with_context(|| format!("set up lane processing for {}", plan.input.display()))?;
+    let mut processing = processing;
+    processing.debug_view = args.debug_view;
     let opts = RunOptions {
         threads: plan.threads,
         stop: Some(&stop),

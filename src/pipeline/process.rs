@@ -11,6 +11,7 @@
 use crate::camera::{undistort_remap, CameraModel};
 use crate::color::{Rgb, Yuv};
 use crate::frame::Yuv420;
+use crate::lane::search::SearchTrace;
 use crate::lane::{
     draw, BirdsEyeBuffers, LaneConfig, LaneError, LaneFinder, LaneMeasurement, Target,
 };
@@ -77,6 +78,9 @@ pub struct Processing {
     small_text: TextRenderer,
     /// Draw the frame number and throughput in a corner.
     pub show_stats: bool,
+    /// Picture-in-picture thumbnails of the binary mask and the bird's-eye view with the
+    /// search windows and fits (`--debug-view`).
+    pub debug_view: bool,
 }
 
 /// State carried from frame to frame by the in-order stage.
@@ -88,6 +92,8 @@ pub struct SequentialState {
 #[derive(Clone, Debug, Default)]
 pub struct FrameLane {
     track: Option<TrackOutput>,
+    /// The search windows, kept only for `--debug-view`.
+    trace: Option<SearchTrace>,
 }
 
 impl Processing {
@@ -137,6 +143,7 @@ impl Processing {
             text: TextRenderer::new(px),
             small_text: TextRenderer::new((px * 0.7).max(10.0)),
             show_stats: true,
+            debug_view: false,
         })
     }
 
@@ -172,7 +179,10 @@ impl Processing {
             return (record, FrameLane::default());
         };
         let seed = tracker.search_seed(item.time.pts_s);
-        let meas = l.finder.measure(&item.birdseye, seed);
+        let mut trace = self.debug_view.then(SearchTrace::default);
+        let meas = l
+            .finder
+            .measure_traced(&item.birdseye, seed, trace.as_mut());
         let obs = observation(&meas, tracker.status());
         let track = tracker.step(item.time.pts_s, &obs);
         record.set_measurement(&meas);
@@ -189,7 +199,13 @@ impl Processing {
                     .curve_at_rows(Target::Decoded, &rf, &l.h_samples),
             ];
         }
-        (record, FrameLane { track: Some(track) })
+        (
+            record,
+            FrameLane {
+                track: Some(track),
+                trace,
+            },
+        )
     }
 
     /// Draw the overlay onto the frame.
@@ -209,6 +225,21 @@ impl Processing {
                 draw::draw_lane(frame, &l.finder.warp, onto, &lf, &rf, &style);
             }
             self.draw_numbers(frame, t);
+            if let (true, Some(trace)) = (self.debug_view, &lane.trace) {
+                let style = l.finder.overlay_style(frame.color);
+                let fits = t.left_fit.zip(t.right_fit);
+                let fits = fits.as_ref().map(|(a, b)| (a, b));
+                let view = &item.birdseye;
+                draw::draw_debug_pip(
+                    frame,
+                    &view.view,
+                    &view.masks,
+                    trace,
+                    fits,
+                    &style,
+                    frame.height / 3,
+                );
+            }
         }
         if self.show_stats {
             let label = format!("frame {}   {:.1} fps", record.frame, fps);
