@@ -10,19 +10,9 @@ use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::lane::still::yuv420_from_rgb;
 use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
 
-const UDACITY: CameraModel = CameraModel {
-    fx: 1156.0,
-    fy: 1151.0,
-    cx: 671.0,
-    cy: 389.0,
-    k1: -0.247,
-    k2: -0.025,
-    p1: -0.0007,
-    p2: 0.0001,
-    k3: 0.011,
-    image_width: 1280,
-    image_height: 720,
-};
+/// The Udacity camera's published OpenCV calibration (the synthetic generator's default too).
+static UDACITY: std::sync::LazyLock<CameraModel> =
+    std::sync::LazyLock::new(lanetrack::synth::udacity_camera);
 
 fn bench(c: &mut Criterion) {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/test_images/test1.jpg");
@@ -33,7 +23,7 @@ fn bench(c: &mut Criterion) {
     };
     let frame = yuv420_from_rgb(&img, color);
     let finder =
-        LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&UDACITY)).expect("finder");
+        LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&*UDACITY)).expect("finder");
     let mut buffers = BirdsEyeBuffers::default();
     finder.prepare(&frame, &mut buffers);
     let meas = finder.measure(&buffers, None);

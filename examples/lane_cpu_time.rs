@@ -8,19 +8,9 @@ use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::lane::still::yuv420_from_rgb;
 use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
 
-const UDACITY: CameraModel = CameraModel {
-    fx: 1156.0,
-    fy: 1151.0,
-    cx: 671.0,
-    cy: 389.0,
-    k1: -0.247,
-    k2: -0.025,
-    p1: -0.0007,
-    p2: 0.0001,
-    k3: 0.011,
-    image_width: 1280,
-    image_height: 720,
-};
+/// The Udacity camera's published OpenCV calibration (the synthetic generator's default too).
+static UDACITY: std::sync::LazyLock<CameraModel> =
+    std::sync::LazyLock::new(lanetrack::synth::udacity_camera);
 
 /// This thread's user + system CPU time in seconds.
 fn cpu_seconds() -> f64 {
@@ -46,7 +36,7 @@ fn main() -> anyhow::Result<()> {
         &LaneConfig::default(),
         frame.width,
         frame.height,
-        Some(&UDACITY),
+        Some(&*UDACITY),
     )?;
     let mut buffers = BirdsEyeBuffers::default();
     let mut out = frame.clone();

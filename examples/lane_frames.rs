@@ -13,19 +13,9 @@ use lanetrack::lane::search::SearchTrace;
 use lanetrack::lane::still::{rgb_from_yuv420, yuv420_from_rgb};
 use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
 
-const UDACITY: CameraModel = CameraModel {
-    fx: 1156.0,
-    fy: 1151.0,
-    cx: 671.0,
-    cy: 389.0,
-    k1: -0.247,
-    k2: -0.025,
-    p1: -0.0007,
-    p2: 0.0001,
-    k3: 0.011,
-    image_width: 1280,
-    image_height: 720,
-};
+/// The Udacity camera's published OpenCV calibration (the synthetic generator's default too).
+static UDACITY: std::sync::LazyLock<CameraModel> =
+    std::sync::LazyLock::new(lanetrack::synth::udacity_camera);
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
@@ -65,7 +55,7 @@ fn main() -> anyhow::Result<()> {
                 &LaneConfig::default(),
                 frame.width,
                 frame.height,
-                udacity.then_some(&UDACITY),
+                udacity.then_some(&*UDACITY),
             )?),
         };
         lf.prepare(&frame, &mut buffers);

@@ -5,26 +5,16 @@ use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::lane::still::{rgb_from_yuv420, yuv420_from_rgb};
 use lanetrack::lane::warp::undistort_remap;
 
-const UDACITY: CameraModel = CameraModel {
-    fx: 1156.0,
-    fy: 1151.0,
-    cx: 671.0,
-    cy: 389.0,
-    k1: -0.247,
-    k2: -0.025,
-    p1: -0.0007,
-    p2: 0.0001,
-    k3: 0.011,
-    image_width: 1280,
-    image_height: 720,
-};
+/// The Udacity camera's published OpenCV calibration (the synthetic generator's default too).
+static UDACITY: std::sync::LazyLock<CameraModel> =
+    std::sync::LazyLock::new(lanetrack::synth::udacity_camera);
 
 fn main() {
     let c = ColorInfo {
         matrix: Matrix::Bt601,
         full_range: true,
     };
-    let r = undistort_remap(Some(&UDACITY), 1280, 720).unwrap();
+    let r = undistort_remap(Some(&*UDACITY), 1280, 720).unwrap();
     for name in std::env::args().skip(1) {
         let f = yuv420_from_rgb(&image::open(&name).unwrap().to_rgb8(), c);
         let mut u = f.clone();

@@ -10,19 +10,9 @@ use lanetrack::lane::still::{rgb_from_yuv420, yuv420_from_rgb};
 use lanetrack::lane::warp::undistort_remap;
 use lanetrack::lane::{fit_x, BirdsEyeBuffers, Fit, LaneConfig, LaneFinder, LaneMeasurement};
 
-const UDACITY: CameraModel = CameraModel {
-    fx: 1156.0,
-    fy: 1151.0,
-    cx: 671.0,
-    cy: 389.0,
-    k1: -0.247,
-    k2: -0.025,
-    p1: -0.0007,
-    p2: 0.0001,
-    k3: 0.011,
-    image_width: 1280,
-    image_height: 720,
-};
+/// The Udacity camera's published OpenCV calibration (the synthetic generator's default too).
+static UDACITY: std::sync::LazyLock<CameraModel> =
+    std::sync::LazyLock::new(lanetrack::synth::udacity_camera);
 
 const FULL: ColorInfo = ColorInfo {
     matrix: Matrix::Bt601,
@@ -118,8 +108,8 @@ fn paint_columns(img: &image::RgbImage, v: u32) -> Vec<f64> {
 
 #[test]
 fn drawn_lane_lies_on_the_painted_lines() {
-    let finder = LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&UDACITY)).unwrap();
-    let undistort = undistort_remap(Some(&UDACITY), 1280, 720).unwrap();
+    let finder = LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&*UDACITY)).unwrap();
+    let undistort = undistort_remap(Some(&*UDACITY), 1280, 720).unwrap();
     let mut failures = Vec::new();
     for name in IMAGES {
         let frame = load(name);
@@ -187,7 +177,7 @@ fn drawn_lane_lies_on_the_painted_lines() {
 
 #[test]
 fn straight_lines1_warps_to_parallel_lines() {
-    let finder = LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&UDACITY)).unwrap();
+    let finder = LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&*UDACITY)).unwrap();
     let m = measure(&finder, &load("straight_lines1"));
     assert!(m.detected, "{:?}", m.reason);
     let h = (finder.warp.height - 1) as f64;
@@ -205,7 +195,7 @@ fn straight_lines1_warps_to_parallel_lines() {
 
 #[test]
 fn bad_frames_are_not_detected() {
-    let finder = LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&UDACITY)).unwrap();
+    let finder = LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&*UDACITY)).unwrap();
     let mut frames = Vec::new();
     for y in [0u8, 255] {
         let mut f = Yuv420::new(1280, 720, FULL);
