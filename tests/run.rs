@@ -265,8 +265,11 @@ fn injected_stage_errors_end_the_run_and_leave_no_output() {
         "track:30",
         "render:30",
         "encode:30",
-        "track:30:panic",
+        "decode:30:panic",
         "worker:7:panic",
+        "track:30:panic",
+        "render:30:panic",
+        "encode:30:panic",
     ] {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("o.mp4");

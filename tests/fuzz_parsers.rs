@@ -1,0 +1,65 @@
+//! Property-based fuzzing of the two file parsers users hand us: the config TOML and camera files.
+//! Whatever the bytes, they return a value or an error naming the file; they never panic.
+
+use std::path::Path;
+
+use lanetrack::camera::parse_camera_text;
+use lanetrack::config::Config;
+use proptest::prelude::*;
+
+const CAMERA_TOML: &str = include_str!("../assets/udacity_camera.toml");
+
+/// A valid file with one random edit: a byte replaced, a range cut out, or text inserted.
+fn mutate(base: &str, pos: usize, len: usize, insert: &str, kind: u8) -> String {
+    let b = base.as_bytes();
+    let pos = pos % b.len();
+    let end = (pos + len).min(b.len());
+    let mut out = b[..pos].to_vec();
+    match kind % 3 {
+        0 => out.extend_from_slice(insert.as_bytes()),
+        1 => {}
+        _ => {
+            out.extend_from_slice(insert.as_bytes());
+            out.extend_from_slice(&b[pos..end]);
+        }
+    }
+    out.extend_from_slice(&b[end..]);
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 512, .. ProptestConfig::default() })]
+
+    #[test]
+    fn config_parser_never_panics(text in ".{0,400}") {
+        if let Err(e) = Config::from_toml_str(&text, Path::new("fuzz.toml")) {
+            prop_assert!(e.to_string().contains("fuzz.toml"));
+        }
+    }
+
+    #[test]
+    fn mutated_default_config_never_panics(pos in 0usize..4000, len in 0usize..40, insert in "[a-z_=\\[\\]\\. 0-9\"\\-\n]{0,20}", kind in 0u8..3) {
+        let text = mutate(&Config::default_toml(), pos, len, &insert, kind);
+        if let Err(e) = Config::from_toml_str(&text, Path::new("fuzz.toml")) {
+            prop_assert!(e.to_string().contains("fuzz.toml"));
+        }
+    }
+
+    #[test]
+    fn camera_parser_never_panics(text in ".{0,400}") {
+        let _ = parse_camera_text(Path::new("fuzz.yaml"), &text);
+    }
+
+    #[test]
+    fn mutated_camera_file_never_panics_and_rejects_nonsense(pos in 0usize..2000, len in 0usize..30, insert in "[a-z_=\\[\\] \\.0-9\\-\n]{0,16}|nan|inf|1e308", kind in 0u8..3) {
+        let text = mutate(CAMERA_TOML, pos, len, &insert, kind);
+        match parse_camera_text(Path::new("fuzz.toml"), &text) {
+            Ok(cam) => {
+                // Anything accepted is usable: finite, positive focal lengths.
+                prop_assert!(cam.fx.is_finite() && cam.fx > 0.0 && cam.fy.is_finite() && cam.fy > 0.0);
+                prop_assert!(cam.k1.is_finite() && cam.k2.is_finite() && cam.k3.is_finite());
+            }
+            Err(e) => prop_assert!(e.to_string().contains("fuzz.toml"), "{e}"),
+        }
+    }
+}
