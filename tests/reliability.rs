@@ -426,3 +426,23 @@ fn decode_stage_fault_is_reported_too() {
     assert!(String::from_utf8_lossy(&a.get_output().stderr).contains("stage decode at frame 12"));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
+
+#[test]
+fn huge_8000x8000_frames_are_processed() {
+    let dir = tempfile::tempdir().unwrap();
+    let big = dir.path().join("big.mp4");
+    ffmpeg(&[
+        "-f",
+        "lavfi",
+        "-i",
+        "testsrc=size=8000x8000:rate=5",
+        "-frames:v",
+        "2",
+        "-c:v",
+        "libx264",
+        "-preset",
+        "ultrafast",
+        big.to_str().unwrap(),
+    ]);
+    assert_processes(&big, 2);
+}

@@ -39,6 +39,10 @@ use stats::Busy;
 /// is felt at once, long enough to cost nothing.
 const POLL: Duration = Duration::from_millis(20);
 
+/// Bytes of frame buffers the in-flight and recycled work items may hold, roughly (720p frames
+/// never reach it; it only limits very large frames).
+const FRAME_MEMORY_BUDGET: usize = 768 << 20;
+
 /// Everything that can end a run.
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
@@ -218,7 +222,13 @@ pub fn run(
     let (done_tx, done_rx) = bounded::<Box<WorkItem>>(threads);
     // Caps frames between decode and track (so the reorder buffer is bounded even when one
     // worker stalls): each frame takes a token at decode and gives it back at track.
-    let (token_tx, token_rx) = bounded::<()>(2 * threads + 2);
+    // Huge frames (8000x8000 is 96 MB a picture, two per work item) get fewer tokens, so memory
+    // stays near FRAME_MEMORY_BUDGET instead of growing with the frame size; never fewer than
+    // two, which keeps the decoder and one worker busy.
+    let item_bytes = 2 * reader.info().width * reader.info().height * 3 / 2; // frame + scratch
+    let by_memory = (FRAME_MEMORY_BUDGET / item_bytes.max(1)).max(2);
+    let in_flight = (2 * threads + 2).min(by_memory);
+    let (token_tx, token_rx) = bounded::<()>(in_flight);
     // Two frames absorb jitter between the sequential stages; the encoder sets the pace.
     let (tracked_tx, tracked_rx) = bounded::<Tracked>(2);
     let (render_tx, render_rx) = bounded::<Tracked>(2);
@@ -226,7 +236,7 @@ pub fn run(
     // for long; it only decouples the decoder from the muxer.
     let (audio_tx, audio_rx) = bounded::<AudioPacket>(64);
     // Spent frame buffers flow back to the decoder so steady state allocates nothing.
-    let (recycle_tx, recycle_rx) = bounded::<Box<WorkItem>>(4 * threads + 8);
+    let (recycle_tx, recycle_rx) = bounded::<Box<WorkItem>>((4 * threads + 8).min(by_memory));
     let has_writer = writer.is_some();
     let frames_total = std::sync::atomic::AtomicU64::new(0);
     let interrupted = AtomicBool::new(false);

@@ -55,7 +55,8 @@ impl WorkItem {
             index: 0,
             time: FrameTime { pts: 0, pts_s: 0.0 },
             frame: Yuv420::new(info.width, info.height, info.color),
-            scratch: Yuv420::new(info.width, info.height, info.color),
+            // Sized on first use: only undistortion needs it.
+            scratch: Yuv420::new(0, 0, info.color),
             birdseye: BirdsEyeBuffers::default(),
         }
     }
