@@ -420,12 +420,15 @@ fn sigint_and_sigterm_finish_a_valid_file_of_the_frames_done() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("i.mp4");
         let report = dir.path().join("i.jsonl");
+        let summary = dir.path().join("i.json");
         // A slow preset so the run is still going when the signal arrives.
         let child = Command::new(assert_cmd::cargo::cargo_bin("lanetrack"))
             .args(["run", "--quiet", "--preset", "medium", "-o"])
             .arg(&out)
             .arg("--report")
             .arg(&report)
+            .arg("--summary")
+            .arg(&summary)
             .arg(sample_clip())
             .stderr(Stdio::piped())
             .spawn()
@@ -454,6 +457,17 @@ fn sigint_and_sigterm_finish_a_valid_file_of_the_frames_done() {
         assert!(
             (n - reported).abs() <= 3,
             "SIG{sig}: video has {n} frames, report {reported}"
+        );
+        let sum: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+        assert_eq!(
+            sum["interrupted"], true,
+            "SIG{sig}: summary says interrupted"
+        );
+        assert_eq!(
+            sum["frames"].as_i64(),
+            Some(reported),
+            "SIG{sig}: summary and report agree"
         );
         assert!(decode_errors(&out).is_empty());
     }
