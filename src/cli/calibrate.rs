@@ -10,6 +10,9 @@ use lanetrack::calib::{self, BoardSize, BoardSpec, CalibOptions};
 use lanetrack::camera::{CameraFile, CameraModel, CAMERA_FILE_VERSION};
 
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  lanetrack calibrate photos/*.jpg --board 9x6 -o camera.toml --preview preview/\n  lanetrack calibrate --import opencv.yaml -o camera.toml"
+)]
 pub struct CalibrateArgs {
     /// Chessboard photos (JPEG or PNG), all from the same camera mode.
     pub images: Vec<PathBuf>,

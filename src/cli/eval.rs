@@ -7,6 +7,9 @@ use anyhow::Context;
 use clap::Args;
 
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Example:\n  lanetrack synth -o s.mp4 --scenario gentle\n  lanetrack run s.mp4 --camera s.camera.toml --config s.config.toml --no-video --report s.jsonl\n  lanetrack eval --report s.jsonl --truth s.truth.jsonl --json scores.json"
+)]
 pub struct EvalArgs {
     /// The pipeline's per-frame report (JSON lines).
     #[arg(long)]

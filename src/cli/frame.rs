@@ -15,6 +15,9 @@ use lanetrack::lane::warp::undistort_remap;
 use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
 
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  lanetrack frame road.jpg -o road.lanes.png --camera camera.toml\n  lanetrack frame road.jpg -o road.lanes.png --stages stages/   # every stage as a picture"
+)]
 pub struct FrameArgs {
     /// Input picture (JPEG or PNG).
     pub image: PathBuf,
