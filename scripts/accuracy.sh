@@ -30,7 +30,14 @@ echo "|---|---|---|---|---|---|"
 for clip in ../shared/data/udacity/project_video.mp4 ../shared/data/udacity/challenge_video_first6s.mp4 assets/sample.mp4; do
   [ -f "$clip" ] || { echo "| $(basename "$clip") | skipped: not found | | | | |"; continue; }
   name=$(basename "$clip" .mp4)
-  "$BIN" run "$clip" --camera assets/udacity_camera.toml --no-video --quiet --report "$OUT/$name.jsonl"
+  config=()
+  if [ "$name" = challenge_video_first6s ]; then
+    # Mounted differently from the project video: calibrate its warp on its own frame at 2 s.
+    ffmpeg -nostdin -v error -y -ss 2 -i "$clip" -frames:v 1 "$OUT/$name.png"
+    "$BIN" calibrate-warp "$OUT/$name.png" --camera assets/udacity_camera.toml -o "$OUT/$name.warp.toml" 2>/dev/null
+    config=(--config "$OUT/$name.warp.toml")
+  fi
+  "$BIN" run "$clip" --camera assets/udacity_camera.toml "${config[@]}" --no-video --quiet --report "$OUT/$name.jsonl"
   python3 - "$name" "$OUT/$name.jsonl" <<'PY'
 import json, sys, statistics
 from collections import Counter

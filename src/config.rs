@@ -34,20 +34,24 @@ pub enum ConfigFileError {
 }
 
 impl Config {
-    /// The defaults as a commented TOML file (`lanetrack config --print-default`).
-    pub fn default_toml() -> String {
+    /// This config as TOML (every key written out).
+    pub fn to_toml(&self) -> String {
         #[derive(serde::Serialize)]
         struct All<'a> {
             #[serde(flatten)]
             lane: &'a LaneConfig,
             tracker: &'a TrackerConfig,
         }
-        let c = Config::default();
-        let body = toml::to_string(&All {
-            lane: &c.lane,
-            tracker: &c.tracker,
+        toml::to_string(&All {
+            lane: &self.lane,
+            tracker: &self.tracker,
         })
-        .unwrap_or_else(|e| format!("# cannot serialise the defaults: {e}\n"));
+        .unwrap_or_else(|e| format!("# cannot serialise the config: {e}\n"))
+    }
+
+    /// The defaults as a commented TOML file (`lanetrack config --print-default`).
+    pub fn default_toml() -> String {
+        let body = Config::default().to_toml();
         format!(
             "# lanetrack configuration: every key is optional; these are the defaults.\n\
              # Meanings and ranges: docs/config.md.\n\n{body}"

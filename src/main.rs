@@ -20,6 +20,8 @@ enum Command {
     Run(cli::run::RunArgs),
     /// Calibrate the camera from chessboard photos; write a camera TOML.
     Calibrate(cli::calibrate::CalibrateArgs),
+    /// Find the bird's-eye warp for a camera from a picture of a straight road.
+    CalibrateWarp(cli::calibrate_warp::CalibrateWarpArgs),
     /// Show the configuration file's keys and defaults.
     Config(cli::config::ConfigArgs),
     /// Score a per-frame report against ground truth.
@@ -43,6 +45,7 @@ fn main() -> ExitCode {
         Command::Run(args) => cli::run::run(args),
         Command::Calibrate(args) => cli::calibrate::run(args),
         Command::Config(args) => cli::config::run(args),
+        Command::CalibrateWarp(args) => cli::calibrate_warp::run(args),
         Command::Eval(args) => cli::eval::run(args),
         Command::Synth(args) => cli::synth::run(args),
         Command::Frame(args) => cli::frame::run(args),

@@ -1,6 +1,7 @@
 //! Subcommands of the binary: each turns raw flags into library calls.
 
 pub mod calibrate;
+pub mod calibrate_warp;
 pub mod config;
 pub mod eval;
 pub mod frame;

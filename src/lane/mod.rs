@@ -11,6 +11,7 @@
 //! frame ─▶ remap (bird's-eye, undistortion folded in) ─▶ masks ─▶ search ─▶ fit ─▶ checks ─▶ metres
 //! ```
 
+pub mod autowarp;
 pub mod config;
 pub mod draw;
 pub mod fit;

@@ -1,0 +1,151 @@
+//! `lanetrack calibrate-warp`: the warp found from one straight-road picture.
+
+mod common;
+
+use std::path::Path;
+use std::time::Duration;
+
+use common::*;
+
+fn asset(p: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join(p)
+}
+
+fn src_points(config: &Path) -> Vec<[f64; 2]> {
+    let t: toml::Table = toml::from_str(&std::fs::read_to_string(config).unwrap()).unwrap();
+    t["warp"]["src"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            let a = p.as_array().unwrap();
+            [a[0].as_float().unwrap(), a[1].as_float().unwrap()]
+        })
+        .collect()
+}
+
+#[test]
+fn straight_road_gives_the_hand_tuned_warp_and_finds_the_lane() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("warp.toml");
+    lanetrack()
+        .arg("calibrate-warp")
+        .arg(asset("test_images/straight_lines1.jpg"))
+        .arg("--camera")
+        .arg(asset("udacity_camera.toml"))
+        .arg("-o")
+        .arg(&cfg)
+        .assert()
+        .success();
+    // The default warp was tuned by hand on this picture: the automatic one lands within
+    // 1.5 % of the frame of each corner.
+    let hand = [
+        [0.4564, 0.64],
+        [0.5481, 0.64],
+        [0.8190, 0.95],
+        [0.2019, 0.95],
+    ];
+    for (a, b) in src_points(&cfg).iter().zip(hand) {
+        assert!(
+            (a[0] - b[0]).abs() < 0.015 && (a[1] - b[1]).abs() < 0.015,
+            "{a:?} vs {b:?}"
+        );
+    }
+    // And the lane is found with it on both straight pictures, straight and centred.
+    for img in ["straight_lines1.jpg", "straight_lines2.jpg"] {
+        let a = lanetrack()
+            .arg("frame")
+            .arg(asset(&format!("test_images/{img}")))
+            .arg("--camera")
+            .arg(asset("udacity_camera.toml"))
+            .arg("--config")
+            .arg(&cfg)
+            .arg("-o")
+            .arg(dir.path().join("out.png"))
+            .assert()
+            .success();
+        let out = String::from_utf8_lossy(&a.get_output().stderr).into_owned()
+            + &String::from_utf8_lossy(&a.get_output().stdout);
+        assert!(out.contains("detected:"), "{img}: {out}");
+    }
+}
+
+#[test]
+fn a_picture_without_lines_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let blank = dir.path().join("blank.png");
+    image::RgbImage::from_pixel(640, 360, image::Rgb([90, 90, 90]))
+        .save(&blank)
+        .unwrap();
+    let a = lanetrack()
+        .arg("calibrate-warp")
+        .arg(&blank)
+        .arg("-o")
+        .arg(dir.path().join("w.toml"))
+        .assert()
+        .code(1);
+    let err = String::from_utf8_lossy(&a.get_output().stderr).into_owned();
+    assert!(
+        err.contains("blank.png") && err.contains("lane line"),
+        "{err}"
+    );
+    assert!(!dir.path().join("w.toml").exists());
+}
+
+#[test]
+fn challenge_clip_is_tracked_with_its_own_warp() {
+    let Some(clip) = shared_data(
+        "challenge_video_first6s.mp4",
+        "challenge_clip_is_tracked_with_its_own_warp",
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let still = dir.path().join("f.png");
+    ffmpeg(&[
+        "-ss",
+        "2",
+        "-i",
+        clip.to_str().unwrap(),
+        "-frames:v",
+        "1",
+        still.to_str().unwrap(),
+    ]);
+    let cfg = dir.path().join("warp.toml");
+    lanetrack()
+        .arg("calibrate-warp")
+        .arg(&still)
+        .arg("--camera")
+        .arg(asset("udacity_camera.toml"))
+        .arg("-o")
+        .arg(&cfg)
+        .assert()
+        .success();
+    let report = dir.path().join("r.jsonl");
+    lanetrack()
+        .arg("run")
+        .arg(&clip)
+        .arg("--camera")
+        .arg(asset("udacity_camera.toml"))
+        .arg("--config")
+        .arg(&cfg)
+        .args(["--no-video", "--quiet", "--report"])
+        .arg(&report)
+        .timeout(Duration::from_secs(300))
+        .assert()
+        .success();
+    let lines = read_jsonl(&report);
+    let detected =
+        lines.iter().filter(|l| l["detected"] == true).count() as f64 / lines.len() as f64;
+    assert!(detected > 0.4, "detection {detected}");
+    // The seam and the crack run beside the lane: taking one for a line would make the lane
+    // about half as wide. Every tracked frame has a plausible lane width.
+    for l in lines.iter().filter(|l| l["status"] == "tracking") {
+        let w = l["lane_width_m"].as_f64().unwrap();
+        assert!(
+            (2.8..=4.6).contains(&w),
+            "lane width {w} at frame {}",
+            l["frame"]
+        );
+    }
+}
