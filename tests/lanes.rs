@@ -175,17 +175,7 @@ fn blank_and_lineless_video_is_reported_undetected_without_panicking() {
 #[test]
 fn debug_view_adds_the_mask_and_birds_eye_thumbnails() {
     let dir = tempfile::tempdir().unwrap();
-    let clip = dir.path().join("clip.mp4");
-    ffmpeg(&[
-        "-i",
-        sample_clip().to_str().unwrap(),
-        "-t",
-        "1",
-        "-an",
-        "-c",
-        "copy",
-        clip.to_str().unwrap(),
-    ]);
+    let clip = from_sample(dir.path(), "clip.mp4", &["-t", "1", "-an", "-c", "copy"]);
     let mut dark_fraction = Vec::new();
     for debug in [false, true] {
         let out = dir.path().join(format!("o{debug}.mp4"));

@@ -8,17 +8,6 @@ use std::time::Duration;
 
 use common::*;
 
-/// Make a test input from the sample clip with ffmpeg arguments placed before the output.
-fn make(dir: &Path, name: &str, args: &[&str]) -> PathBuf {
-    let out = dir.join(name);
-    let sample = sample_clip();
-    let mut all = vec!["-i", sample.to_str().unwrap()];
-    all.extend_from_slice(args);
-    all.push(out.to_str().unwrap());
-    ffmpeg(&all);
-    out
-}
-
 fn run(input: &Path, output: &Path) -> (Option<i32>, String) {
     let a = lanetrack()
         .arg("run")
@@ -75,7 +64,7 @@ fn unusual_formats_and_sizes_process_correctly() {
     let one_s = ["-t", "1", "-an"];
     let cases: Vec<(PathBuf, u64)> = vec![
         (
-            make(
+            from_sample(
                 d,
                 "ten_bit.mp4",
                 &[
@@ -94,7 +83,7 @@ fn unusual_formats_and_sizes_process_correctly() {
             25,
         ),
         (
-            make(
+            from_sample(
                 d,
                 "yuv444.mp4",
                 &[
@@ -113,7 +102,7 @@ fn unusual_formats_and_sizes_process_correctly() {
             25,
         ),
         (
-            make(
+            from_sample(
                 d,
                 "gray.mkv",
                 &[&one_s[..], &["-pix_fmt", "gray", "-c:v", "ffv1"]].concat(),
@@ -121,7 +110,7 @@ fn unusual_formats_and_sizes_process_correctly() {
             25,
         ),
         (
-            make(
+            from_sample(
                 d,
                 "fps60.mp4",
                 &[
@@ -133,7 +122,7 @@ fn unusual_formats_and_sizes_process_correctly() {
             60,
         ),
         (
-            make(
+            from_sample(
                 d,
                 "hd1080.mp4",
                 &[
@@ -152,7 +141,7 @@ fn unusual_formats_and_sizes_process_correctly() {
             25,
         ),
         (
-            make(
+            from_sample(
                 d,
                 "portrait.mp4",
                 &[
@@ -171,7 +160,7 @@ fn unusual_formats_and_sizes_process_correctly() {
             25,
         ),
         (
-            make(
+            from_sample(
                 d,
                 "tiny1.mkv",
                 &[&one_s[..], &["-vf", "scale=1:1", "-c:v", "ffv1"]].concat(),
@@ -179,7 +168,7 @@ fn unusual_formats_and_sizes_process_correctly() {
             25,
         ),
         (
-            make(
+            from_sample(
                 d,
                 "tiny2.mp4",
                 &[
@@ -190,7 +179,7 @@ fn unusual_formats_and_sizes_process_correctly() {
             ),
             25,
         ),
-        (make(d, "still.png", &["-frames:v", "1"]), 1),
+        (from_sample(d, "still.png", &["-frames:v", "1"]), 1),
     ];
     for (input, frames) in cases {
         assert_processes(&input, frames);
@@ -201,12 +190,12 @@ fn unusual_formats_and_sizes_process_correctly() {
 fn resolution_change_mid_stream_is_scaled_to_the_first_size() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let a = make(
+    let a = from_sample(
         d,
         "a.ts",
         &["-t", "1", "-an", "-c:v", "libx264", "-preset", "ultrafast"],
     );
-    let b = make(
+    let b = from_sample(
         d,
         "b.ts",
         &[
@@ -292,7 +281,7 @@ fn garbage_inputs_fail_cleanly() {
 #[test]
 fn truncated_files_at_10_50_90_percent() {
     let dir = tempfile::tempdir().unwrap();
-    let fast = make(
+    let fast = from_sample(
         dir.path(),
         "fast.mp4",
         &["-c", "copy", "-movflags", "+faststart"],

@@ -104,24 +104,24 @@ fn full_project_video_keeps_timing() {
 #[test]
 fn vfr_input_keeps_its_timestamps() {
     let dir = tempfile::tempdir().unwrap();
-    let vfr = dir.path().join("vfr.mp4");
     // Drop frames 10..=20 and 30..=32 without re-timing: the gaps make the stream variable-rate.
-    ffmpeg(&[
-        "-i",
-        sample_clip().to_str().unwrap(),
-        "-t",
-        "2",
-        "-an",
-        "-vf",
-        "select='not(between(n\\,10\\,20))*not(between(n\\,30\\,32))'",
-        "-fps_mode",
-        "vfr",
-        "-c:v",
-        "libx264",
-        "-preset",
-        "ultrafast",
-        vfr.to_str().unwrap(),
-    ]);
+    let vfr = from_sample(
+        dir.path(),
+        "vfr.mp4",
+        &[
+            "-t",
+            "2",
+            "-an",
+            "-vf",
+            "select='not(between(n\\,10\\,20))*not(between(n\\,30\\,32))'",
+            "-fps_mode",
+            "vfr",
+            "-c:v",
+            "libx264",
+            "-preset",
+            "ultrafast",
+        ],
+    );
     let out = dir.path().join("vfr.lanes.mp4");
     run_ok(&vfr, &out, &[]);
     let (ti, to) = (frame_times(&vfr), frame_times(&out));
@@ -135,19 +135,11 @@ fn vfr_input_keeps_its_timestamps() {
 #[test]
 fn odd_sized_input_is_padded_to_even() {
     let dir = tempfile::tempdir().unwrap();
-    let odd = dir.path().join("odd.mkv");
-    ffmpeg(&[
-        "-i",
-        sample_clip().to_str().unwrap(),
-        "-t",
-        "1",
-        "-an",
-        "-vf",
-        "scale=1279:719",
-        "-c:v",
-        "ffv1",
-        odd.to_str().unwrap(),
-    ]);
+    let odd = from_sample(
+        dir.path(),
+        "odd.mkv",
+        &["-t", "1", "-an", "-vf", "scale=1279:719", "-c:v", "ffv1"],
+    );
     let out = dir.path().join("odd.mp4");
     run_ok(&odd, &out, &[]);
     let p = probe(&out);
@@ -175,21 +167,13 @@ fn odd_sized_input_is_padded_to_even() {
 #[test]
 fn full_range_yuvj420p_stays_full_range() {
     let dir = tempfile::tempdir().unwrap();
-    let j = dir.path().join("j.mkv");
-    ffmpeg(&[
-        "-i",
-        sample_clip().to_str().unwrap(),
-        "-t",
-        "1",
-        "-an",
-        "-c:v",
-        "mjpeg",
-        "-q:v",
-        "2",
-        "-pix_fmt",
-        "yuvj420p",
-        j.to_str().unwrap(),
-    ]);
+    let j = from_sample(
+        dir.path(),
+        "j.mkv",
+        &[
+            "-t", "1", "-an", "-c:v", "mjpeg", "-q:v", "2", "-pix_fmt", "yuvj420p",
+        ],
+    );
     assert_eq!(stream(&probe(&j), "video").unwrap()["pix_fmt"], "yuvj420p");
     let out = dir.path().join("j.mp4");
     run_ok(&j, &out, &[]);
@@ -214,18 +198,11 @@ fn full_range_yuvj420p_stays_full_range() {
 #[test]
 fn rotated_phone_video_keeps_its_rotation() {
     let dir = tempfile::tempdir().unwrap();
-    let rot = dir.path().join("rot.mp4");
-    ffmpeg(&[
-        "-i",
-        sample_clip().to_str().unwrap(),
-        "-t",
-        "1",
-        "-c",
-        "copy",
-        "-metadata:s:v:0",
-        "rotate=90",
-        rot.to_str().unwrap(),
-    ]);
+    let rot = from_sample(
+        dir.path(),
+        "rot.mp4",
+        &["-t", "1", "-c", "copy", "-metadata:s:v:0", "rotate=90"],
+    );
     let rotation = |p: &serde_json::Value| -> Option<f64> {
         let v = stream(p, "video")?;
         v["side_data_list"]
@@ -373,16 +350,11 @@ fn truncated_mp4_with_index_at_the_end_cannot_be_opened() {
 #[test]
 fn truncated_mp4_with_index_first_is_an_error_but_keeps_what_was_read() {
     let dir = tempfile::tempdir().unwrap();
-    let fast = dir.path().join("fast.mp4");
-    ffmpeg(&[
-        "-i",
-        sample_clip().to_str().unwrap(),
-        "-c",
-        "copy",
-        "-movflags",
-        "+faststart",
-        fast.to_str().unwrap(),
-    ]);
+    let fast = from_sample(
+        dir.path(),
+        "fast.mp4",
+        &["-c", "copy", "-movflags", "+faststart"],
+    );
     let bytes = std::fs::read(&fast).unwrap();
     let cut = dir.path().join("cut.mp4");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();

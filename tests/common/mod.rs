@@ -34,6 +34,18 @@ pub fn lanetrack() -> assert_cmd::Command {
     assert_cmd::Command::cargo_bin("lanetrack").expect("lanetrack binary")
 }
 
+/// Make a test input `dir/name` from the bundled sample with ffmpeg `args` (between the input
+/// and the output).
+pub fn from_sample(dir: &Path, name: &str, args: &[&str]) -> PathBuf {
+    let out = dir.join(name);
+    let sample = sample_clip();
+    let mut all = vec!["-i", sample.to_str().unwrap()];
+    all.extend_from_slice(args);
+    all.push(out.to_str().unwrap());
+    ffmpeg(&all);
+    out
+}
+
 /// Run the ffmpeg CLI quietly; panics with its stderr if it fails (test setup, not the product).
 pub fn ffmpeg(args: &[&str]) {
     let out = Command::new("ffmpeg")
