@@ -28,7 +28,11 @@ fn mutate(base: &str, pos: usize, len: usize, insert: &str, kind: u8) -> String 
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 512, .. ProptestConfig::default() })]
+    // 512 cases per run by default; PROPTEST_CASES=N for a longer hunt.
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(512),
+        .. ProptestConfig::default()
+    })]
 
     #[test]
     fn config_parser_never_panics(text in ".{0,400}") {
@@ -53,7 +57,10 @@ proptest! {
     #[test]
     fn mutated_camera_file_never_panics_and_rejects_nonsense(pos in 0usize..2000, len in 0usize..30, insert in "[a-z_=\\[\\] \\.0-9\\-\n]{0,16}|nan|inf|1e308", kind in 0u8..3) {
         let text = mutate(CAMERA_TOML, pos, len, &insert, kind);
-        match parse_camera_text(Path::new("fuzz.toml"), &text) {
+        // Parse, then validate, as `CameraModel::load` does (parsing alone keeps any number).
+        let loaded = parse_camera_text(Path::new("fuzz.toml"), &text)
+            .and_then(|c| c.validate("fuzz.toml").map(|()| c));
+        match loaded {
             Ok(cam) => {
                 // Anything accepted is usable: finite, positive focal lengths.
                 prop_assert!(cam.fx.is_finite() && cam.fx > 0.0 && cam.fy.is_finite() && cam.fy > 0.0);
