@@ -28,14 +28,7 @@ fn udacity_images() -> Vec<PathBuf> {
 
 /// OpenCV's `calibrateCamera` on the same 20 photos (17 boards found), RMS 1.00 px.
 fn opencv_reference() -> CameraModel {
-    CameraModel {
-        k1: -0.247,
-        k2: -0.025,
-        p1: -0.0007,
-        p2: 0.0001,
-        k3: 0.011,
-        ..CameraModel::pinhole(1156.5, 1151.3, 671.3, 389.2, 1280, 720)
-    }
+    lanetrack::camera::udacity_reference()
 }
 
 /// One calibration shared by the tests of this binary (it is the slow part).

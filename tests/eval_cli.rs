@@ -1,7 +1,6 @@
 //! `lanetrack eval` end to end: synthetic truth scored against a perturbed, incomplete report.
 
 use assert_cmd::Command;
-use lanetrack::camera::CameraModel;
 use lanetrack::eval::records::ReportRecord;
 use lanetrack::synth::{udacity_camera, Generator, Scenario, SynthConfig};
 use predicates::str::contains;
@@ -18,16 +17,7 @@ fn write_jsonl<T: serde::Serialize>(path: &std::path::Path, recs: &[T]) {
 fn eval_scores_a_report_and_writes_json() {
     let mut cfg = SynthConfig::new(Scenario::Gentle);
     cfg.frames = 20;
-    let c = udacity_camera();
-    cfg.camera = CameraModel {
-        fx: c.fx / 4.0,
-        fy: c.fy / 4.0,
-        cx: c.cx / 4.0,
-        cy: c.cy / 4.0,
-        image_width: 320,
-        image_height: 180,
-        ..c
-    };
+    cfg.camera = udacity_camera().scaled_to(320, 180).unwrap().0;
     let g = Generator::new(cfg).unwrap();
     let truth: Vec<_> = (0..20).map(|f| g.truth(f)).collect();
     let mut report: Vec<ReportRecord> = truth.iter().map(ReportRecord::from_truth).collect();

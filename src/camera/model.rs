@@ -239,24 +239,27 @@ impl CameraModel {
     }
 }
 
+/// The Udacity dashcam as OpenCV's `calibrateCamera` calibrated it (17 of the 20 chessboard
+/// photos, RMS 1.00 px): the reference the calibration tests compare with, and the synthetic
+/// generator's default camera.
+pub fn udacity_reference() -> CameraModel {
+    CameraModel {
+        k1: -0.247,
+        k2: -0.025,
+        p1: -0.0007,
+        p2: 0.0001,
+        k3: 0.011,
+        ..CameraModel::pinhole(1156.5, 1151.3, 671.3, 389.2, 1280, 720)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn udacity_like() -> CameraModel {
-        CameraModel {
-            k1: -0.247,
-            k2: -0.025,
-            p1: -0.0007,
-            p2: 0.0001,
-            k3: 0.011,
-            ..CameraModel::pinhole(1156.5, 1151.3, 671.3, 389.2, 1280, 720)
-        }
-    }
-
     #[test]
     fn undistort_inverts_distort_at_the_corner() {
-        let c = udacity_like();
+        let c = udacity_reference();
         let (u, v) = c.distort_pixel(0.0, 0.0);
         let (x, y) = c.undistort_point(u, v);
         assert!(x.abs() < 1e-6 && y.abs() < 1e-6, "{x} {y}");
@@ -266,7 +269,7 @@ mod tests {
     fn validate_names_the_key_and_range() {
         let c = CameraModel {
             cx: 5000.0,
-            ..udacity_like()
+            ..udacity_reference()
         };
         let msg = c.validate("cam.yaml").unwrap_err().to_string();
         assert!(
@@ -275,20 +278,20 @@ mod tests {
         );
         let c = CameraModel {
             k2: f64::NAN,
-            ..udacity_like()
+            ..udacity_reference()
         };
         assert!(c.validate("x").unwrap_err().to_string().contains("k2"));
         let c = CameraModel {
             fx: -3.0,
-            ..udacity_like()
+            ..udacity_reference()
         };
         assert!(c.validate("x").unwrap_err().to_string().contains("fx"));
-        udacity_like().validate("x").unwrap();
+        udacity_reference().validate("x").unwrap();
     }
 
     #[test]
     fn scaling_keeps_distortion_and_scales_pixels() {
-        let c = udacity_like();
+        let c = udacity_reference();
         let (s, w) = c.scaled_to(640, 360).unwrap();
         assert!(w.is_some());
         assert!((s.fx - c.fx / 2.0).abs() < 1e-9);
@@ -314,22 +317,11 @@ mod proptests {
     use super::*;
     use proptest::prelude::*;
 
-    fn udacity_like() -> CameraModel {
-        CameraModel {
-            k1: -0.247,
-            k2: -0.025,
-            p1: -0.0007,
-            p2: 0.0001,
-            k3: 0.011,
-            ..CameraModel::pinhole(1156.5, 1151.3, 671.3, 389.2, 1280, 720)
-        }
-    }
-
     proptest! {
         /// Over the whole (distorted) frame, undistorting then distorting returns the pixel.
         #[test]
         fn distort_of_undistort_is_identity(u in 0.0f64..1280.0, v in 0.0f64..720.0) {
-            let c = udacity_like();
+            let c = udacity_reference();
             let (x, y) = c.undistort_point(u, v);
             prop_assert!(x.is_finite() && y.is_finite());
             let (u2, v2) = c.distort_pixel(x, y);

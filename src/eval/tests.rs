@@ -2,23 +2,13 @@
 
 use super::records::{ReportRecord, TruthFrame};
 use super::*;
-use crate::camera::CameraModel;
 use crate::synth::{udacity_camera, Generator, Scenario, SynthConfig, TruthRecord};
 
 fn truth(scenario: Scenario, frames: u32) -> Vec<TruthRecord> {
     let mut cfg = SynthConfig::new(scenario);
     cfg.frames = frames;
     // Truth only: a quarter-size camera keeps the ray table cheap; geometry is unchanged.
-    let c = udacity_camera();
-    cfg.camera = CameraModel {
-        fx: c.fx / 4.0,
-        fy: c.fy / 4.0,
-        cx: c.cx / 4.0,
-        cy: c.cy / 4.0,
-        image_width: 320,
-        image_height: 180,
-        ..c
-    };
+    cfg.camera = udacity_camera().scaled_to(320, 180).unwrap().0;
     let g = Generator::new(cfg).unwrap();
     (0..frames).map(|f| g.truth(f)).collect()
 }

@@ -293,11 +293,12 @@ pub fn undistort_remap(
     w: usize,
     h: usize,
 ) -> Result<Yuv420Remap, LaneError> {
-    let cam = camera.map(|c| camera_for_frame(c, w, h)).transpose()?;
-    Ok(Yuv420Remap::from_fn(w, h, w, h, |u, v| match &cam {
-        Some(c) => c.distort_pixel(u, v),
-        None => (u, v),
-    }))
+    Ok(
+        match camera.map(|c| camera_for_frame(c, w, h)).transpose()? {
+            Some(c) => crate::camera::undistort_remap(&c),
+            None => Yuv420Remap::from_fn(w, h, w, h, |u, v| (u, v)),
+        },
+    )
 }
 
 #[cfg(test)]

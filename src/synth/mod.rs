@@ -56,19 +56,7 @@ pub const MAX_FRAMES: u32 = 216_000;
 /// The Udacity project's dashcam calibration (1280x720), used until the camera file is read
 /// from `assets/`.
 pub fn udacity_camera() -> CameraModel {
-    CameraModel {
-        fx: 1156.5,
-        fy: 1151.3,
-        cx: 671.3,
-        cy: 389.2,
-        k1: -0.247,
-        k2: -0.025,
-        p1: -0.0007,
-        p2: 0.0001,
-        k3: 0.011,
-        image_width: 1280,
-        image_height: 720,
-    }
+    crate::camera::udacity_reference()
 }
 
 /// Everything that determines a synthetic video.
