@@ -106,6 +106,26 @@ impl FrameRecord {
     }
 }
 
+/// Where the pipeline hands each frame's record, in frame order, from its tracking thread.
+///
+/// Report writers ([`JsonLines`]) implement it, and so does any `FnMut(&FrameRecord)` closure
+/// returning `io::Result<()>`, for callers that want the numbers without a file. An error ends
+/// the run (as [`crate::pipeline::PipelineError::Report`]).
+pub trait FrameSink: Send {
+    /// # Errors
+    /// The record could not be stored; the run stops.
+    fn frame(&mut self, record: &FrameRecord) -> std::io::Result<()>;
+}
+
+impl<F> FrameSink for F
+where
+    F: FnMut(&FrameRecord) -> std::io::Result<()> + Send,
+{
+    fn frame(&mut self, record: &FrameRecord) -> std::io::Result<()> {
+        self(record)
+    }
+}
+
 /// Writes [`FrameRecord`]s as JSON Lines.
 pub struct JsonLines<W: Write> {
     out: W,
@@ -128,6 +148,12 @@ impl<W: Write> JsonLines<W> {
     pub fn into_inner(mut self) -> std::io::Result<W> {
         self.out.flush()?;
         Ok(self.out)
+    }
+}
+
+impl<W: Write + Send> FrameSink for JsonLines<W> {
+    fn frame(&mut self, record: &FrameRecord) -> std::io::Result<()> {
+        self.write(record)
     }
 }
 

@@ -248,7 +248,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         reader,
         writer,
         &processing,
-        report.as_mut(),
+        report
+            .as_mut()
+            .map(|r| r as &mut dyn lanetrack::report::FrameSink),
         &opts,
         &progress,
     );

@@ -30,7 +30,7 @@ pub use fault::{Fault, FAULT_ENV};
 pub use process::{FrameLane, Processing, ProcessingError, WorkItem};
 pub use stats::{StageStat, Stats};
 
-use crate::report::{FrameRecord, JsonLines};
+use crate::report::{FrameRecord, FrameSink};
 use crate::video::{AudioPacket, InputDamage, VideoError, VideoReader, VideoWriter};
 use reorder::Reorder;
 use stats::Busy;
@@ -204,7 +204,7 @@ pub fn run(
     mut reader: VideoReader,
     writer: Option<VideoWriter>,
     processing: &Processing,
-    report: Option<&mut JsonLines<Box<dyn std::io::Write + Send>>>,
+    report: Option<&mut dyn FrameSink>,
     opts: &RunOptions,
     progress: &dyn Progress,
 ) -> Result<RunResult, PipelineError> {
@@ -424,7 +424,7 @@ fn track_stage(
     done_rx: &Receiver<Box<WorkItem>>,
     token_rx: &Receiver<()>,
     tracked_tx: &Sender<Tracked>,
-    mut report: Option<&mut JsonLines<Box<dyn std::io::Write + Send>>>,
+    mut report: Option<&mut dyn FrameSink>,
 ) -> Result<(), PipelineError> {
     let mut busy = Busy::new();
     let mut reorder = Reorder::new();
@@ -438,7 +438,7 @@ fn track_stage(
             fault::check(&shared.opts.fault, "track", item.index)?;
             let (record, lane) = busy.time(|| processing.sequential(&mut state, &mut item));
             if let Some(r) = report.as_deref_mut() {
-                r.write(&record).map_err(PipelineError::Report)?;
+                r.frame(&record).map_err(PipelineError::Report)?;
             }
             next = item.index + 1;
             if !shared.send(tracked_tx, Tracked { item, record, lane }) {
