@@ -1,41 +1,72 @@
-//! Per-frame cost of undistorting a 1280x720 Yuv420 frame with a prebuilt table
-//! (target: ≤ 2 ms on one core).
+//! Per-frame cost of undistorting a real Yuv420 frame with a prebuilt table, at 1280x720
+//! (target: ≤ 2 ms on one core) and 1920x1080, for both table representations side by side:
+//! the coarse grid the pipeline uses for smooth maps and the per-pixel table it falls back to.
 //!
-//! Measured on the shared 2-core CI-class VM while other benches ran (load 3–8): 2.5–2.6 ms
-//! for `RemapTable::apply` as it stands. Variants tried, each alternated with the original
-//! in the same run, none faster: 6-byte entries in two arrays (1/128 weights) plus one pass
-//! for U and V together; one multiply per lerp (`a·256 + (b−a)·f`); two lerps per multiply
-//! (SWAR); unchecked `unsafe` reads; a gather-then-weight split in blocks of 32/64 (2x
-//! slower). For scale: a bare byte gather through a `u32` table of the same length costs
-//! ~1 ms, and a nearest-neighbour pass over this table ~2.1 ms, so the loop is bound by its
-//! loads, not the arithmetic; what is left is fewer bytes per entry or a second core.
+//! History (per-pixel table only, 2.5–2.6 ms at 720p): six variants of its inner loop were tried
+//! and none was faster — 6-byte entries, one multiply per lerp, SWAR, unchecked reads, a
+//! gather-then-weight split — because the loop was bound by streaming the 11 MB table, not by
+//! arithmetic. The grid removes that stream (a few KB of nodes, interpolated per pixel).
 
-use criterion::{criterion_group, criterion_main, Criterion};
-use lanetrack::camera::{undistort_remap, CameraModel};
-use lanetrack::color::ColorInfo;
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use lanetrack::camera::{udacity_reference, CameraModel};
+use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::frame::Yuv420;
+use lanetrack::lane::still::yuv420_from_rgb;
+use lanetrack::remap::Yuv420Remap;
+
+fn real_frame(w: u32, h: u32) -> Yuv420 {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/test_images/test1.jpg");
+    let img = image::open(&p).expect("test image").to_rgb8();
+    let img = if (img.width(), img.height()) == (w, h) {
+        img
+    } else {
+        image::imageops::resize(&img, w, h, image::imageops::FilterType::Triangle)
+    };
+    let color = ColorInfo {
+        matrix: Matrix::Bt601,
+        full_range: true,
+    };
+    yuv420_from_rgb(&img, color)
+}
+
+/// The undistortion remap in either representation (the library picks the grid by itself).
+fn remap(camera: &CameraModel, exact: bool) -> Yuv420Remap {
+    let (w, h) = (camera.image_width as usize, camera.image_height as usize);
+    let map = |x, y| camera.distort_pixel(x, y);
+    if exact {
+        Yuv420Remap::exact_from_fn(w, h, w, h, map)
+    } else {
+        Yuv420Remap::from_fn(w, h, w, h, map)
+    }
+}
 
 fn bench_undistort(c: &mut Criterion) {
-    let camera = CameraModel {
-        k1: -0.247,
-        k2: -0.025,
-        p1: -0.0007,
-        p2: 0.0001,
-        k3: 0.011,
-        ..CameraModel::pinhole(1156.5, 1151.3, 671.3, 389.2, 1280, 720)
-    };
-    let table = undistort_remap(&camera);
-    let mut src = Yuv420::new(1280, 720, ColorInfo::default());
-    for (i, p) in src.y.iter_mut().enumerate() {
-        *p = (i * 31 % 251) as u8;
+    for (w, h) in [(1280u32, 720u32), (1920, 1080)] {
+        let camera = udacity_reference()
+            .scaled_to(w, h)
+            .expect("same aspect ratio")
+            .0;
+        let src = real_frame(w, h);
+        let mut dst = Yuv420::new(w as usize, h as usize, src.color);
+        let mut g = c.benchmark_group(format!("undistort_{w}x{h}"));
+        g.throughput(Throughput::Elements(u64::from(w * h)));
+        for (name, exact) in [("grid", false), ("per-pixel table", true)] {
+            let table = remap(&camera, exact);
+            if !exact && !table.luma.is_grid() {
+                eprintln!("no AVX2 here: the library uses the per-pixel table for both");
+            }
+            g.bench_function(name, |b| {
+                b.iter(|| table.apply(std::hint::black_box(&src), &mut dst))
+            });
+        }
+        g.sample_size(10);
+        g.bench_function("build (once per video)", |b| {
+            b.iter(|| lanetrack::camera::undistort_remap(std::hint::black_box(&camera)))
+        });
+        g.finish();
     }
-    let mut dst = Yuv420::new(1280, 720, ColorInfo::default());
-    c.bench_function("undistort_1280x720_yuv420", |b| {
-        b.iter(|| table.apply(std::hint::black_box(&src), &mut dst))
-    });
-    c.bench_function("build_undistort_table_1280x720", |b| {
-        b.iter(|| undistort_remap(std::hint::black_box(&camera)))
-    });
 }
 
 criterion_group!(benches, bench_undistort);

@@ -38,7 +38,8 @@ pub struct RunArgs {
     /// Write the run summary (frames, fps, per-stage times) as JSON to this file.
     #[arg(long, value_name = "SUMMARY.json")]
     pub summary: Option<PathBuf>,
-    /// Run every stage except encoding (to measure processing throughput).
+    /// Compute every number (report, summary) but write no video: skips encoding and the
+    /// picture-only work (lens correction of the whole frame, drawing).
     #[arg(long)]
     pub no_video: bool,
     /// Drop the audio streams instead of copying them.

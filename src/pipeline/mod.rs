@@ -270,7 +270,7 @@ pub fn run(
             let (work_rx, done_tx) = (work_rx.clone(), done_tx.clone());
             handles.push(spawn(s, format!("worker-{w}"), move || {
                 shared.stage("worker", || {
-                    worker_stage(shared, processing, &work_rx, &done_tx)
+                    worker_stage(shared, processing, &work_rx, &done_tx, has_writer)
                 })
             }));
         }
@@ -287,7 +287,7 @@ pub fn run(
         // render
         handles.push(spawn(s, "render".into(), move || {
             shared.stage("render", || {
-                render_stage(shared, processing, &tracked_rx, &render_tx)
+                render_stage(shared, processing, &tracked_rx, &render_tx, has_writer)
             })
         }));
         // encode
@@ -401,6 +401,7 @@ fn worker_stage(
     processing: &Processing,
     work_rx: &Receiver<Box<WorkItem>>,
     done_tx: &Sender<Box<WorkItem>>,
+    picture: bool,
 ) -> Result<(), PipelineError> {
     let mut busy = Busy::new();
     let mut result = Ok(());
@@ -409,7 +410,13 @@ fn worker_stage(
             result = Err(e);
             break;
         }
-        busy.time(|| processing.prepare(&mut item));
+        busy.time(|| {
+            processing.prepare(&mut item);
+            // Without a video to write, nobody sees the picture: skip its lens correction.
+            if picture {
+                processing.prepare_picture(&mut item);
+            }
+        });
         if !shared.send(done_tx, item) {
             break;
         }
@@ -459,6 +466,7 @@ fn render_stage(
     processing: &Processing,
     tracked_rx: &Receiver<Tracked>,
     render_tx: &Sender<Tracked>,
+    picture: bool,
 ) -> Result<(), PipelineError> {
     let mut busy = Busy::new();
     let mut rendered = 0u64;
@@ -470,7 +478,9 @@ fn render_stage(
         }
         rendered += 1;
         let fps = rendered as f64 / shared.started.elapsed().as_secs_f64().max(1e-3);
-        busy.time(|| processing.render(&mut t.item, &t.record, &t.lane, fps));
+        if picture {
+            busy.time(|| processing.render(&mut t.item, &t.record, &t.lane, fps));
+        }
         if !shared.send(render_tx, t) {
             break;
         }

@@ -156,13 +156,18 @@ impl Processing {
         SequentialState { tracker }
     }
 
-    /// Stateless per-frame work (runs on any worker, in any order).
+    /// Stateless per-frame work for the numbers (runs on any worker, in any order).
     pub fn prepare(&self, item: &mut WorkItem) {
         if let Some(l) = &self.lanes {
             // From the decoded frame: the bird's-eye table includes the lens correction, so the
             // warp interpolates once instead of twice.
             l.finder.prepare(&item.frame, &mut item.birdseye);
         }
+    }
+
+    /// Stateless per-frame work for the picture: lens correction of the whole frame. Only a run
+    /// that writes video needs it (no number depends on it), after [`Self::prepare`].
+    pub fn prepare_picture(&self, item: &mut WorkItem) {
         if let Some(map) = &self.undistort {
             map.apply(&item.frame, &mut item.scratch);
             std::mem::swap(&mut item.frame, &mut item.scratch);
