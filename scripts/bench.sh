@@ -4,7 +4,8 @@
 # Prints the median wall time and peak RSS of each command, the ratios
 #   transcode: lanetrack run --no-audio   vs  ffmpeg -c:v libx264 -preset veryfast -crf 20 -an
 #   decode:    lanetrack run --no-video   vs  ffmpeg -f null -
-# (as speed ratios: >1 means lanetrack is faster) and lanetrack's per-stage ms/frame.
+# (as speed ratios: >1 means lanetrack is faster), the same ratios of CPU time (user + sys; far
+# less disturbed than wall time when the machine is shared), and lanetrack's per-stage ms/frame.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 IN=${1:-../shared/data/udacity/project_video.mp4}
@@ -17,12 +18,13 @@ CAMERA=()
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 
-declare -A TIMES RSS
+declare -A TIMES RSS CPU
 measure() { # name cmd...
   local name=$1; shift
-  /usr/bin/time -f "%e %M" -o "$TMP/t" "$@" >/dev/null 2>"$TMP/err" || { cat "$TMP/err" >&2; exit 1; }
-  read -r t m <"$TMP/t"
+  /usr/bin/time -f "%e %M %U %S" -o "$TMP/t" "$@" >/dev/null 2>"$TMP/err" || { cat "$TMP/err" >&2; exit 1; }
+  read -r t m u s <"$TMP/t"
   TIMES[$name]="${TIMES[$name]:-} $t"
+  CPU[$name]="${CPU[$name]:-} $(echo "$u + $s" | bc -l)"
   RSS[$name]="${RSS[$name]:-} $m"
 }
 median() { tr ' ' '\n' | grep -v '^$' | sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
@@ -36,13 +38,14 @@ for i in $(seq "$RUNS"); do
   measure lanetrack_no_video "$BIN" run "$IN" "${CAMERA[@]}" --no-video --quiet --summary "$TMP/novideo.json"
 done
 
-printf '%-20s %10s %12s\n' command median_s peak_rss_MB
+printf '%-20s %10s %12s %12s\n' command median_s median_cpu_s peak_rss_MB
 for n in ffmpeg_transcode lanetrack_run ffmpeg_decode lanetrack_no_video; do
-  printf '%-20s %10s %12.1f\n' "$n" "$(echo "${TIMES[$n]}" | median)" "$(echo "$(echo "${RSS[$n]}" | maxof) / 1024" | bc -l)"
+  printf '%-20s %10s %12s %12.1f\n' "$n" "$(echo "${TIMES[$n]}" | median)" "$(echo "${CPU[$n]}" | median)" "$(echo "$(echo "${RSS[$n]}" | maxof) / 1024" | bc -l)"
 done
 ratio() { echo "scale=3; $(echo "${TIMES[$1]}" | median) / $(echo "${TIMES[$2]}" | median)" | bc -l; }
-echo "speed ratio lanetrack run / ffmpeg transcode (2/1): $(ratio ffmpeg_transcode lanetrack_run)"
-echo "speed ratio lanetrack --no-video / ffmpeg decode (4/3): $(ratio ffmpeg_decode lanetrack_no_video)"
+cpu_ratio() { echo "scale=3; $(echo "${CPU[$1]}" | median) / $(echo "${CPU[$2]}" | median)" | bc -l; }
+echo "speed ratio lanetrack run / ffmpeg transcode (2/1): $(ratio ffmpeg_transcode lanetrack_run) (CPU time: $(cpu_ratio ffmpeg_transcode lanetrack_run))"
+echo "speed ratio lanetrack --no-video / ffmpeg decode (4/3): $(ratio ffmpeg_decode lanetrack_no_video) (CPU time: $(cpu_ratio ffmpeg_decode lanetrack_no_video))"
 for f in run novideo; do
   echo "per-stage ms/frame ($f, last run):"
   python3 -c "import json,sys; s=json.load(open(sys.argv[1])); [print(f'  {k:10s} {v[\"ms_per_frame\"]:8.2f}') for k,v in s['stages'].items()]; print(f'  fps        {s[\"fps\"]:8.1f}')" "$TMP/$f.json" 2>/dev/null || grep -o '"[a-z-]*": {[^}]*ms_per_frame[^,]*' "$TMP/$f.json"

@@ -30,6 +30,7 @@ pub use fault::{Fault, FAULT_ENV};
 pub use process::{FrameLane, Processing, ProcessingError, WorkItem};
 pub use stats::{StageStat, Stats};
 
+use crate::frame::Yuv420;
 use crate::report::{FrameRecord, FrameSink};
 use crate::video::{AudioPacket, InputDamage, VideoError, VideoReader, VideoWriter};
 use reorder::Reorder;
@@ -222,10 +223,10 @@ pub fn run(
     let (done_tx, done_rx) = bounded::<Box<WorkItem>>(threads);
     // Caps frames between decode and track (so the reorder buffer is bounded even when one
     // worker stalls): each frame takes a token at decode and gives it back at track.
-    // Huge frames (8000x8000 is 96 MB a picture, two per work item) get fewer tokens, so memory
+    // Huge frames (8000x8000 is 96 MB a picture) get fewer tokens, so memory
     // stays near FRAME_MEMORY_BUDGET instead of growing with the frame size; never fewer than
     // two, which keeps the decoder and one worker busy.
-    let item_bytes = 2 * reader.info().width * reader.info().height * 3 / 2; // frame + scratch
+    let item_bytes = reader.info().width * reader.info().height * 3 / 2;
     let by_memory = (FRAME_MEMORY_BUDGET / item_bytes.max(1)).max(2);
     let in_flight = (2 * threads + 2).min(by_memory);
     let (token_tx, token_rx) = bounded::<()>(in_flight);
@@ -405,6 +406,8 @@ fn worker_stage(
 ) -> Result<(), PipelineError> {
     let mut busy = Busy::new();
     let mut result = Ok(());
+    // Sized by the first undistortion; afterwards it is whichever frame buffer was swapped out.
+    let mut scratch = Yuv420::new(0, 0, Default::default());
     while let Some(mut item) = shared.recv(work_rx) {
         if let Err(e) = fault::check(&shared.opts.fault, "worker", item.index) {
             result = Err(e);
@@ -414,7 +417,7 @@ fn worker_stage(
             processing.prepare(&mut item);
             // Without a video to write, nobody sees the picture: skip its lens correction.
             if picture {
-                processing.prepare_picture(&mut item);
+                processing.prepare_picture(&mut item, &mut scratch);
             }
         });
         if !shared.send(done_tx, item) {

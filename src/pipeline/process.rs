@@ -43,9 +43,9 @@ pub enum ProcessingError {
 pub struct WorkItem {
     pub index: u64,
     pub time: FrameTime,
-    /// The picture: decoded into, undistorted (via `scratch`), drawn on, encoded.
+    /// The picture: decoded into, undistorted (swapped with the worker's scratch frame), drawn
+    /// on, encoded.
     pub frame: Yuv420,
-    scratch: Yuv420,
     birdseye: BirdsEyeBuffers,
 }
 
@@ -55,8 +55,6 @@ impl WorkItem {
             index: 0,
             time: FrameTime { pts: 0, pts_s: 0.0 },
             frame: Yuv420::new(info.width, info.height, info.color),
-            // Sized on first use: only undistortion needs it.
-            scratch: Yuv420::new(0, 0, info.color),
             birdseye: BirdsEyeBuffers::default(),
         }
     }
@@ -167,10 +165,14 @@ impl Processing {
 
     /// Stateless per-frame work for the picture: lens correction of the whole frame. Only a run
     /// that writes video needs it (no number depends on it), after [`Self::prepare`].
-    pub fn prepare_picture(&self, item: &mut WorkItem) {
+    ///
+    /// `scratch` belongs to the worker, not the frame: the corrected picture is written there
+    /// and the two buffers swap, so there is one spare frame per worker rather than per frame
+    /// in flight (1.4 MB each at 720p).
+    pub fn prepare_picture(&self, item: &mut WorkItem, scratch: &mut Yuv420) {
         if let Some(map) = &self.undistort {
-            map.apply(&item.frame, &mut item.scratch);
-            std::mem::swap(&mut item.frame, &mut item.scratch);
+            map.apply(&item.frame, scratch);
+            std::mem::swap(&mut item.frame, scratch);
         }
     }
 
