@@ -236,6 +236,38 @@ fn thread_count_does_not_change_the_report() {
 }
 
 #[test]
+fn skipping_the_picture_does_not_change_the_numbers() {
+    // --no-video skips the lens correction and drawing of the output picture; every number in
+    // the report must be what a run that writes the video reports.
+    let dir = tempfile::tempdir().unwrap();
+    let (with, without) = (
+        dir.path().join("with.jsonl"),
+        dir.path().join("without.jsonl"),
+    );
+    lanetrack()
+        .args(["run", "--quiet", "-o"])
+        .arg(dir.path().join("out.mp4"))
+        .arg("--report")
+        .arg(&with)
+        .timeout(Duration::from_secs(300))
+        .assert()
+        .success();
+    lanetrack()
+        .args(["run", "--quiet", "--no-video", "--report"])
+        .arg(&without)
+        .timeout(Duration::from_secs(300))
+        .assert()
+        .success();
+    let (a, b) = (
+        std::fs::read_to_string(&with).unwrap(),
+        std::fs::read_to_string(&without).unwrap(),
+    );
+    assert_eq!(a.lines().count(), 125);
+    assert!(a.contains("\"detected\":true"), "the sample clip has lanes");
+    assert_eq!(a, b);
+}
+
+#[test]
 fn injected_stage_errors_end_the_run_and_leave_no_output() {
     for fault in [
         "worker:30",

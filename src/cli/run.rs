@@ -51,7 +51,7 @@ pub struct RunArgs {
     /// x264 constant rate factor (0 = lossless, 51 = worst).
     #[arg(long, default_value_t = 20.0, value_name = "N")]
     pub crf: f32,
-    /// Worker threads for per-frame work. Default: available cores.
+    /// Threads for decoding and for the per-frame work (each). Default: available cores.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
     /// Camera calibration (lanetrack TOML, OpenCV YAML/XML or ROS camera_info): frames are
@@ -185,7 +185,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         Some(p) => Config::load(p)?,
         None => Config::default(),
     };
-    let reader = VideoReader::open(&plan.input)?;
+    // An explicit --threads bounds the decoder too; by default it uses every core.
+    let reader = VideoReader::open_with_threads(&plan.input, args.threads.unwrap_or(0))?;
     let info = reader.info().clone();
 
     // Outputs are created before the first frame, so a bad path fails at once, and written to

@@ -113,12 +113,22 @@ pub struct VideoReader {
 }
 
 impl VideoReader {
-    /// Open `path` and its best video stream, with frame-threaded decoding.
+    /// Open `path` and its best video stream, with frame-threaded decoding on every core.
     ///
     /// # Errors
     /// A missing file, a directory, an empty file, something FFmpeg cannot read, or a file with no
     /// video stream: each a [`VideoError`] naming the file.
     pub fn open(path: &Path) -> Result<Self, VideoError> {
+        Self::open_with_threads(path, 0)
+    }
+
+    /// Like [`Self::open`] with `threads` decoding threads (0: one per core). A caller that
+    /// limits its own threads (`lanetrack run --threads`, files decoded side by side) limits
+    /// the decoder's too, or FFmpeg's frame threads take the cores back.
+    ///
+    /// # Errors
+    /// As [`Self::open`].
+    pub fn open_with_threads(path: &Path, threads: usize) -> Result<Self, VideoError> {
         log::init();
         check_readable_file(path)?;
         log::clear();
@@ -162,7 +172,7 @@ impl VideoReader {
         // with count 0 means "one per core".
         ctx.set_threading(threading::Config {
             kind: threading::Type::Frame,
-            count: 0,
+            count: threads,
             ..Default::default()
         });
         let mut decoder = ctx.decoder().video().map_err(|e| {
