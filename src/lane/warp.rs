@@ -359,6 +359,18 @@ mod tests {
         assert!(camera_for_frame(&c, 640, 640).is_err());
     }
 
+    #[test]
+    fn default_birdseye_warp_is_smooth_enough_for_the_grid() {
+        // The remap's grid form is verified against the exact map when built; the default
+        // warp's luma through the reference lens must pass it (else it costs the slower table).
+        // Chroma, at half the output resolution, may keep its table: each of its pixels spans
+        // twice the source, and the smallest cells are too coarse for that.
+        let cam = crate::camera::udacity_reference();
+        let w = BirdsEyeWarp::new(&WarpConfig::default(), 1280, 720, Some(&cam)).unwrap();
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        assert_eq!(w.remap.luma.is_grid(), avx2);
+    }
+
     proptest! {
         #[test]
         fn forward_then_inverse_is_identity(

@@ -1,8 +1,8 @@
 //! Smooth maps stored as source positions on a coarse grid, interpolated per pixel.
 //!
 //! Lens and perspective maps are smooth: their source positions at every 32nd (or 16th, 8th)
-//! pixel, interpolated linearly in between, are within a few hundredths of a pixel of the exact
-//! ones. The grid is a few kilobytes instead of an 8-byte entry per pixel, and positions that
+//! pixel of a row, on every 32nd (down to every) row, interpolated linearly in between, are
+//! within a few hundredths of a pixel of the exact ones. The grid is a few kilobytes instead of an 8-byte entry per pixel, and positions that
 //! advance by a constant step along a span let eight samples be computed at once with AVX2
 //! gathers (`simd`): 1.7 ms instead of 2.6 ms for a 1280x720 frame, measured side by side.
 //! Without AVX2 the scalar loop over a grid is slower than the per-pixel table (whose stream the
@@ -14,13 +14,17 @@
 
 use super::{blend, entry_for, OUTSIDE};
 
-/// Largest interpolation error accepted, in source pixels: a twentieth of a pixel moves an edge
-/// by less than one code value in all but the sharpest edges, and nothing downstream (masks,
-/// fits, drawing) resolves it.
+/// Largest interpolation error accepted, in output pixels (source pixels where the map does not
+/// shrink the picture): a twentieth of a pixel moves an edge by less than one code value in all
+/// but the sharpest edges, and nothing downstream (masks, fits, drawing) resolves it.
 const MAX_ERROR_PX: f64 = 0.05;
 
-/// Cell sizes tried, largest first (powers of two, so the interpolation divides by shifting).
-const CELL_SHIFTS: [u32; 3] = [5, 4, 3];
+/// Cell widths and heights tried (powers of two, so the interpolation divides by shifting),
+/// coarsest first. Heights go down to one row: a perspective warp's source positions are
+/// nearly linear along a row but not down the columns (the bird's-eye view's near rows spread
+/// over several source rows each), so short, wide cells keep the AVX2 spans long.
+const CELL_SHIFTS_X: [u32; 3] = [5, 4, 3];
+const CELL_SHIFTS_Y: [u32; 6] = [5, 4, 3, 2, 1, 0];
 
 /// Positions are 16.16 fixed point; nodes are clamped to this many pixels from the origin so
 /// that sums stay far from `i32` overflow (a clamped node fails the accuracy check if it
@@ -34,11 +38,12 @@ const ROUND: i64 = 1 << (FRAC_BITS - 9);
 
 #[derive(Clone, Debug)]
 pub(super) struct GridMap {
-    shift: u32,
+    shift_x: u32,
+    shift_y: u32,
     /// Nodes per grid row: one per cell boundary, including the right edge.
     cols: usize,
     /// Source position (x, y) in 16.16 fixed point at output pixel
-    /// `(col << shift, row << shift)`.
+    /// `(col << shift_x, row << shift_y)`.
     nodes: Vec<[i32; 2]>,
 }
 
@@ -61,7 +66,10 @@ impl GridMap {
         if out_w == 0 || out_h == 0 || exact.iter().flatten().any(|v| !v.is_finite()) {
             return None;
         }
-        CELL_SHIFTS.iter().find_map(|&shift| {
+        let shapes = CELL_SHIFTS_Y
+            .iter()
+            .flat_map(|&sy| CELL_SHIFTS_X.iter().map(move |&sx| (sx, sy)));
+        shapes.into_iter().find_map(|shift| {
             let grid = Self::sample(out_w, out_h, shift, map)?;
             grid.within_tolerance(out_w, out_h, src_w, src_h, exact)
                 .then_some(grid)
@@ -71,15 +79,15 @@ impl GridMap {
     fn sample(
         out_w: usize,
         out_h: usize,
-        shift: u32,
+        (shift_x, shift_y): (u32, u32),
         map: &mut impl FnMut(f64, f64) -> (f64, f64),
     ) -> Option<Self> {
-        let cols = out_w.div_ceil(1 << shift) + 1;
-        let rows = out_h.div_ceil(1 << shift) + 1;
+        let cols = out_w.div_ceil(1 << shift_x) + 1;
+        let rows = out_h.div_ceil(1 << shift_y) + 1;
         let mut nodes = Vec::with_capacity(cols * rows);
         for gy in 0..rows {
             for gx in 0..cols {
-                let (sx, sy) = map((gx << shift) as f64, (gy << shift) as f64);
+                let (sx, sy) = map((gx << shift_x) as f64, (gy << shift_y) as f64);
                 if !(sx.is_finite() && sy.is_finite()) {
                     return None;
                 }
@@ -88,22 +96,27 @@ impl GridMap {
                 nodes.push([fixed(sx), fixed(sy)]);
             }
         }
-        Some(GridMap { shift, cols, nodes })
+        Some(GridMap {
+            shift_x,
+            shift_y,
+            cols,
+            nodes,
+        })
     }
 
     /// Left end of output row `y`'s cell `gx` and the per-pixel step, in 16.16 fixed point
     /// (exactly what [`Self::apply`] walks along).
     #[inline(always)]
     fn span(&self, gx: usize, y: usize) -> ([i64; 2], [i64; 2]) {
-        let gy = y >> self.shift;
-        let ty = (y & ((1 << self.shift) - 1)) as i64;
+        let gy = y >> self.shift_y;
+        let ty = (y & ((1 << self.shift_y) - 1)) as i64;
         let node = |gx: usize, gy: usize| self.nodes[gy * self.cols + gx];
         let lerp = |a: [i32; 2], b: [i32; 2]| {
-            [0, 1].map(|k| a[k] as i64 + (((b[k] - a[k]) as i64 * ty) >> self.shift))
+            [0, 1].map(|k| a[k] as i64 + (((b[k] - a[k]) as i64 * ty) >> self.shift_y))
         };
         let l = lerp(node(gx, gy), node(gx, gy + 1));
         let r = lerp(node(gx + 1, gy), node(gx + 1, gy + 1));
-        let step = [0, 1].map(|k| (r[k] - l[k]) >> self.shift);
+        let step = [0, 1].map(|k| (r[k] - l[k]) >> self.shift_x);
         (l, step)
     }
 
@@ -115,7 +128,7 @@ impl GridMap {
         src_h: usize,
         exact: &[[f32; 2]],
     ) -> bool {
-        let cell = 1usize << self.shift;
+        let cell = 1usize << self.shift_x;
         // Only positions that can be sampled matter: far outside both fill the same.
         let near = |x: f64, y: f64| {
             x > -2.0 && y > -2.0 && x < src_w as f64 + 1.0 && y < src_h as f64 + 1.0
@@ -128,9 +141,14 @@ impl GridMap {
                     let gxp = (l[0] + step[0] * i as i64) as f64 / FIXED_ONE;
                     let gyp = (l[1] + step[1] * i as i64) as f64 / FIXED_ONE;
                     let [ex, ey] = exact[y * out_w + x].map(f64::from);
-                    if (near(ex, ey) || near(gxp, gyp))
-                        && ((gxp - ex).abs() > MAX_ERROR_PX || (gyp - ey).abs() > MAX_ERROR_PX)
-                    {
+                    if !(near(ex, ey) || near(gxp, gyp)) {
+                        continue;
+                    }
+                    // In output pixels: where one output pixel spans several source pixels (a
+                    // bird's-eye view's near rows), a shift of a fraction of a source pixel
+                    // moves the picture by less than that fraction of its own pixels.
+                    let limit = MAX_ERROR_PX * source_pixels_per_output(exact, out_w, out_h, x, y);
+                    if (gxp - ex).abs() > limit || (gyp - ey).abs() > limit {
                         return false;
                     }
                 }
@@ -190,7 +208,7 @@ impl GridMap {
         fill: u8,
         simd: bool,
     ) {
-        let cell = 1usize << self.shift;
+        let cell = 1usize << self.shift_x;
         // The fast path needs the whole 2x2 footprint inside: x0 <= w-2, y0 <= h-2.
         let x_end = ((src_w as i64 - 1) << FRAC_BITS) - 1;
         let y_end = ((src_h as i64 - 1) << FRAC_BITS) - 1;
@@ -237,4 +255,15 @@ impl GridMap {
             }
         }
     }
+}
+
+/// How far the source position moves per output pixel at `(x, y)` (at least 1): the local
+/// scale of the map, from the exact positions of the next pixel across and down.
+fn source_pixels_per_output(exact: &[[f32; 2]], w: usize, h: usize, x: usize, y: usize) -> f64 {
+    let at = |x: usize, y: usize| exact[y * w + x].map(f64::from);
+    let p = at(x, y);
+    let dist = |q: [f64; 2]| (q[0] - p[0]).hypot(q[1] - p[1]);
+    let across = if x + 1 < w { dist(at(x + 1, y)) } else { 0.0 };
+    let down = if y + 1 < h { dist(at(x, y + 1)) } else { 0.0 };
+    across.max(down).max(1.0)
 }
