@@ -1,9 +1,10 @@
 //! The one configuration file (`--config`): lane finding (`[warp]`, `[masks]`, `[search]`,
-//! `[checks]`, `[draw]`) and tracking (`[tracker]`), every key optional with a documented
-//! default. Unknown keys are errors that name the key, so a typo never silently does nothing.
+//! `[checks]`, `[draw]`), tracking (`[tracker]`) and the lane departure warning (`[departure]`),
+//! every key optional with a documented default. Unknown keys are errors that name the key, so a typo never silently does nothing.
 
 use std::path::{Path, PathBuf};
 
+use crate::departure::{DepartureConfig, DepartureConfigError};
 use crate::lane::{LaneConfig, LaneError};
 use crate::track::{ConfigError as TrackerConfigError, TrackerConfig};
 
@@ -12,6 +13,7 @@ use crate::track::{ConfigError as TrackerConfigError, TrackerConfig};
 pub struct Config {
     pub lane: LaneConfig,
     pub tracker: TrackerConfig,
+    pub departure: DepartureConfig,
 }
 
 /// A config file that cannot be used; names the file.
@@ -31,6 +33,11 @@ pub enum ConfigFileError {
         path: PathBuf,
         source: TrackerConfigError,
     },
+    #[error("{}: {source}", path.display())]
+    Departure {
+        path: PathBuf,
+        source: DepartureConfigError,
+    },
 }
 
 impl Config {
@@ -41,10 +48,12 @@ impl Config {
             #[serde(flatten)]
             lane: &'a LaneConfig,
             tracker: &'a TrackerConfig,
+            departure: &'a DepartureConfig,
         }
         toml::to_string(&All {
             lane: &self.lane,
             tracker: &self.tracker,
+            departure: &self.departure,
         })
         .unwrap_or_else(|e| format!("# cannot serialise the config: {e}\n"))
     }
@@ -87,6 +96,12 @@ impl Config {
                 .map_err(|e: toml::de::Error| parse(format!("[tracker]: {e}")))?,
             None => TrackerConfig::default(),
         };
+        let departure: DepartureConfig = match table.remove("departure") {
+            Some(v) => v
+                .try_into()
+                .map_err(|e: toml::de::Error| parse(format!("[departure]: {e}")))?,
+            None => DepartureConfig::default(),
+        };
         let lane: LaneConfig = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| parse(e.to_string()))?;
@@ -98,7 +113,17 @@ impl Config {
             path: path.to_path_buf(),
             source: e,
         })?;
-        Ok(Config { lane, tracker })
+        departure
+            .validate()
+            .map_err(|e| ConfigFileError::Departure {
+                path: path.to_path_buf(),
+                source: e,
+            })?;
+        Ok(Config {
+            lane,
+            tracker,
+            departure,
+        })
     }
 }
 
@@ -125,6 +150,23 @@ mod tests {
         let c = parse("[warp]\nlane_width_m = 3.5\n[tracker]\ncoast_timeout_s = 1.5\n").unwrap();
         assert_eq!(c.lane.warp.lane_width_m, 3.5);
         assert_eq!(c.tracker.coast_timeout_s, 1.5);
+        let c = parse("[departure]\nwarn_tlc_s = 0.8\n").unwrap();
+        assert_eq!(c.departure.warn_tlc_s, 0.8);
+        assert_eq!(
+            c.departure.clear_tlc_s,
+            DepartureConfig::default().clear_tlc_s
+        );
+        let e = parse("[departure]\nwarn_tlc = 0.8\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("my.toml") && e.contains("warn_tlc"), "{e}");
+        let e = parse("[departure]\nmin_hold_s = -1.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("my.toml") && e.contains("departure.min_hold_s"),
+            "{e}"
+        );
     }
 
     #[test]

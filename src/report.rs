@@ -1,10 +1,23 @@
-//! Per-frame records (the `--report` JSON Lines) and the run summary (`--summary`).
+//! Per-frame records (the `--report` JSON Lines or CSV) and the run summary (`--summary`).
+//!
+//! Sinks: [`JsonLines`] and [`CsvRecords`] write records; [`LaneStats`] accumulates the
+//! summary's lane figures; [`Tee`] hands each record to several sinks; [`ReportFile`] opens the
+//! right writer for a path's extension behind a [`PendingFile`](crate::output::PendingFile).
 
 use std::collections::BTreeMap;
 use std::io::Write;
 
 use serde::Serialize;
 
+mod csv;
+mod file;
+mod stats;
+
+pub use self::csv::{CsvRecords, CSV_COLUMNS, CSV_OMITTED};
+pub use file::{ReportError, ReportFile, ReportFormat};
+pub use stats::{Departures, Distribution, LaneStats, LaneSummary, LostStretch, StateTime, States};
+
+use crate::departure::{DepartureStatus, Side};
 use crate::lane::LaneMeasurement;
 use crate::pipeline::StageStat;
 use crate::track::{TrackOutput, TrackStatus};
@@ -42,6 +55,10 @@ pub struct FrameRecord {
     pub measurement_accepted: bool,
     /// Mahalanobis distance of the measurement from the prediction.
     pub innovation: Option<f64>,
+    /// Lane departure warning (after hysteresis): the line about to be crossed.
+    pub departure: Option<Side>,
+    /// Time to crossing the line the vehicle moves towards, seconds.
+    pub tlc_s: Option<f64>,
     /// The drawn lines' x at the rows `h_samples` of the decoded frame (TuSimple layout,
     /// -2 where a line does not reach a row); empty when no lane is drawn.
     pub h_samples: Vec<u32>,
@@ -70,6 +87,8 @@ impl FrameRecord {
             confidence: 0.0,
             measurement_accepted: false,
             innovation: None,
+            departure: None,
+            tlc_s: None,
             h_samples: Vec::new(),
             lanes: Vec::new(),
         }
@@ -103,6 +122,24 @@ impl FrameRecord {
             self.offset_m = t.offset_m;
             self.lane_width_m = t.lane_width_m;
         }
+    }
+}
+
+impl FrameRecord {
+    /// Fill in the lane departure warning.
+    pub fn set_departure(&mut self, d: &DepartureStatus) {
+        self.departure = d.warning;
+        self.tlc_s = d.tlc_s;
+    }
+}
+
+/// The status as the report spells it (as serde writes it in the JSON).
+pub(crate) fn status_name(s: TrackStatus) -> &'static str {
+    match s {
+        TrackStatus::Acquiring => "acquiring",
+        TrackStatus::Tracking => "tracking",
+        TrackStatus::Coasting => "coasting",
+        TrackStatus::Lost => "lost",
     }
 }
 
@@ -157,6 +194,30 @@ impl<W: Write + Send> FrameSink for JsonLines<W> {
     }
 }
 
+/// Hands every record to each of its sinks in turn (the report file, the summary's statistics,
+/// the plot's series), so one pass over the frames feeds them all. The first error stops it.
+#[derive(Default)]
+pub struct Tee<'a> {
+    sinks: Vec<&'a mut dyn FrameSink>,
+}
+
+impl<'a> Tee<'a> {
+    pub fn new() -> Self {
+        Tee { sinks: Vec::new() }
+    }
+
+    /// Add a sink; records reach sinks in the order they were added.
+    pub fn push(&mut self, sink: &'a mut dyn FrameSink) {
+        self.sinks.push(sink);
+    }
+}
+
+impl FrameSink for Tee<'_> {
+    fn frame(&mut self, record: &FrameRecord) -> std::io::Result<()> {
+        self.sinks.iter_mut().try_for_each(|s| s.frame(record))
+    }
+}
+
 /// The whole run in numbers (`--summary`).
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
@@ -173,4 +234,7 @@ pub struct Summary {
     pub interrupted: bool,
     /// Damage found in the input (corrupt packets, early end), with where it was met.
     pub input_damage: Vec<String>,
+    /// Detection rate, offset and radius statistics, time per track state, lost stretches and
+    /// departure warnings (`None` when no records were accumulated).
+    pub lane: Option<LaneSummary>,
 }

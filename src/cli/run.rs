@@ -14,7 +14,8 @@ use super::usage;
 use lanetrack::config::Config;
 use lanetrack::output::PendingFile;
 use lanetrack::pipeline::{self, Fault, Processing, Progress, RunOptions};
-use lanetrack::report::{JsonLines, Summary};
+use lanetrack::plot::{self as plot_file, PlotFormat, PlotSeries};
+use lanetrack::report::{LaneStats, ReportFile, ReportFormat, Summary, Tee};
 use lanetrack::video::{EncodeSettings, VideoReader, VideoWriter, X264_PRESETS};
 
 /// The bundled sample clip (first 5 s of the Udacity project video, MIT licence).
@@ -24,6 +25,7 @@ pub const SAMPLE_CLIP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sampl
 #[command(
     after_help = "Examples:\n  lanetrack run                      # the bundled sample clip\n  \
     lanetrack run drive.mp4 -o drive.lanes.mp4 --report drive.jsonl\n  \
+    lanetrack run drive.mp4 --report drive.csv --plot drive.png --summary drive.json\n  \
     lanetrack run drive.mp4 --no-video --summary speed.json   # throughput only"
 )]
 pub struct RunArgs {
@@ -32,9 +34,12 @@ pub struct RunArgs {
     /// Output video. Default: <input-stem>.lanes.mp4 in the current directory.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Write one JSON object per frame (JSON Lines) to this file.
-    #[arg(long, value_name = "FRAMES.jsonl")]
+    /// Write one record per frame to this file: JSON Lines (.jsonl) or CSV (.csv).
+    #[arg(long, value_name = "FRAMES.jsonl|.csv")]
     pub report: Option<PathBuf>,
+    /// Plot offset, radius and confidence over time, lost stretches shaded (.png or .svg).
+    #[arg(long, value_name = "PLOT.png|.svg")]
+    pub plot: Option<PathBuf>,
     /// Write the run summary (frames, fps, per-stage times) as JSON to this file.
     #[arg(long, value_name = "SUMMARY.json")]
     pub summary: Option<PathBuf>,
@@ -91,6 +96,12 @@ fn plan(args: &RunArgs) -> anyhow::Result<Plan> {
     }
     if !(0.0..=51.0).contains(&args.crf) {
         usage!("invalid --crf {} (expected 0 to 51)", args.crf);
+    }
+    if let Some(Err(e)) = args.report.as_deref().map(ReportFormat::from_path) {
+        usage!("invalid --report: {e}");
+    }
+    if let Some(Err(e)) = args.plot.as_deref().map(PlotFormat::from_path) {
+        usage!("invalid --plot: {e}");
     }
     let threads = match args.threads {
         Some(0) => usage!("invalid --threads 0 (expected at least 1)"),
@@ -200,14 +211,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         )?),
         None => None,
     };
-    let (pending_report, mut report) = match &args.report {
-        Some(path) => {
-            let (p, w) = PendingFile::create_writer(path)?;
-            let w: Box<dyn std::io::Write + Send> = Box::new(w);
-            (Some(p), Some(JsonLines::new(w)))
-        }
-        None => (None, None),
-    };
+    let mut report = args.report.as_deref().map(ReportFile::create).transpose()?;
 
     let stop = Arc::new(AtomicBool::new(false));
     install_signal_handlers(&stop)?;
@@ -224,6 +228,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("set up lane processing for {}", plan.input.display()))?;
     let mut processing = processing;
     processing.debug_view = args.debug_view;
+    processing.departure = config.departure;
     let opts = RunOptions {
         threads: plan.threads,
         stop: Some(&stop),
@@ -244,25 +249,35 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     );
     let progress = Bar(bar);
 
+    // One pass over the records feeds the report file, the summary's statistics and the plot.
+    let mut stats = LaneStats::new();
+    let mut series = args.plot.as_ref().map(|_| PlotSeries::new());
+    let mut sinks = Tee::new();
+    sinks.push(&mut stats);
+    if let Some(r) = report.as_mut() {
+        sinks.push(r);
+    }
+    if let Some(s) = series.as_mut() {
+        sinks.push(s);
+    }
     let result = pipeline::run(
         reader,
         writer,
         &processing,
-        report
-            .as_mut()
-            .map(|r| r as &mut dyn lanetrack::report::FrameSink),
+        Some(&mut sinks),
         &opts,
         &progress,
     );
+    drop(sinks);
     progress.0.finish_and_clear();
     let result = result.with_context(|| format!("processing {}", plan.input.display()))?;
 
     // Success (or a graceful stop): move the files into place.
     let output = pending_video.map(|p| p.commit()).transpose()?;
-    if let (Some(p), Some(r)) = (pending_report, report) {
-        r.into_inner()
-            .with_context(|| format!("write report {}", p.target().display()))?;
-        p.commit()?;
+    report.map(ReportFile::commit).transpose()?;
+    if let (Some(path), Some(series)) = (&args.plot, &series) {
+        let title = plan.input.file_name().unwrap_or_default().to_string_lossy();
+        plot_file::write_plot(path, series, &title)?;
     }
     let wall_s = result.wall.as_secs_f64();
     let fps = result.frames as f64 / wall_s.max(1e-9);
@@ -278,6 +293,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         height: info.height,
         interrupted: result.interrupted,
         input_damage: result.damage.iter().map(describe_damage).collect(),
+        lane: Some(stats.finish()),
     };
     if let Some(path) = &args.summary {
         let (p, mut w) = PendingFile::create_writer(path)?;
@@ -344,4 +360,26 @@ fn print_summary(s: &Summary) {
         .map(|(k, v)| format!("{k} {:.2}", v.ms_per_frame))
         .collect();
     eprintln!("lanetrack: ms/frame per stage: {}", stages.join(", "));
+    if let Some(l) = &s.lane {
+        let median = |d: Option<lanetrack::report::Distribution>, unit: &str| {
+            d.map(|d| format!("{:.2}{unit}", d.p50))
+                .unwrap_or("-".into())
+        };
+        let lost = l
+            .longest_lost
+            .map(|x| format!("{:.1} s from {:.1} s", x.seconds, x.start_s))
+            .unwrap_or("none".into());
+        eprintln!(
+            "lanetrack: detected {:.0}%, tracking {:.0}%, coasting {:.0}%, lost {:.0}% \
+             (longest {lost}); median offset {}, median radius {}; departure warnings {} left, {} right",
+            l.detection_rate * 100.0,
+            l.states.tracking.fraction * 100.0,
+            l.states.coasting.fraction * 100.0,
+            l.states.lost.fraction * 100.0,
+            median(l.offset_m, " m"),
+            l.radius_m.map(|d| format!("{:.0} m", d.p50)).unwrap_or("-".into()),
+            l.departures.left,
+            l.departures.right,
+        );
+    }
 }

@@ -6,6 +6,7 @@
 mod text;
 
 pub use text::TextRenderer;
+pub(crate) use text::FONT_BYTES;
 
 use crate::color::Yuv;
 use crate::frame::Yuv420;

@@ -10,6 +10,7 @@
 
 use crate::camera::{undistort_remap, CameraModel};
 use crate::color::{Rgb, Yuv};
+use crate::departure::{DepartureConfig, DepartureMonitor, LanePosition, Side};
 use crate::frame::Yuv420;
 use crate::lane::search::SearchTrace;
 use crate::lane::{
@@ -82,11 +83,14 @@ pub struct Processing {
     /// Picture-in-picture thumbnails of the binary mask and the bird's-eye view with the
     /// search windows and fits (`--debug-view`).
     pub debug_view: bool,
+    /// The lane departure warning (`[departure]`); validated by the caller.
+    pub departure: DepartureConfig,
 }
 
 /// State carried from frame to frame by the in-order stage.
 pub struct SequentialState {
     tracker: Option<Tracker>,
+    departure: DepartureMonitor,
 }
 
 /// What the in-order stage hands to the renderer besides the record.
@@ -145,6 +149,7 @@ impl Processing {
             small_text: TextRenderer::new((px * 0.7).max(10.0)),
             show_stats: true,
             debug_view: false,
+            departure: DepartureConfig::default(),
         })
     }
 
@@ -153,7 +158,10 @@ impl Processing {
             .lanes
             .as_ref()
             .and_then(|l| Tracker::new(l.tracker_config, l.scale).ok());
-        SequentialState { tracker }
+        SequentialState {
+            tracker,
+            departure: DepartureMonitor::new(self.departure),
+        }
     }
 
     /// Stateless per-frame work (runs on any worker, in any order).
@@ -188,6 +196,13 @@ impl Processing {
         let track = tracker.step(item.time.pts_s, &obs);
         record.set_measurement(&meas);
         record.set_track(&track);
+        record.set_departure(&state.departure.step(&LanePosition {
+            pts_s: item.time.pts_s,
+            trusted: matches!(track.status, TrackStatus::Tracking | TrackStatus::Coasting),
+            offset_m: track.offset_m,
+            lane_width_m: track.lane_width_m,
+            relabelled: track.lane_change.is_some(),
+        }));
         if let (Some(lf), Some(rf)) = (track.left_fit, track.right_fit) {
             // Points in the decoded picture, as labelled datasets (and `lanetrack synth`) give them.
             record.h_samples = l.h_samples.clone();
@@ -226,6 +241,9 @@ impl Processing {
                 draw::draw_lane(frame, &l.finder.warp, onto, &lf, &rf, &style);
             }
             self.draw_numbers(frame, t);
+            if let Some(side) = record.departure {
+                self.draw_departure(frame, side);
+            }
             if let (true, Some(trace)) = (self.debug_view, &lane.trace) {
                 let style = l.finder.overlay_style(frame.color);
                 let fits = t.left_fit.zip(t.right_fit);
@@ -249,6 +267,24 @@ impl Processing {
             let w = self.small_text.width(&label).ceil() as i64;
             text_box(frame, &self.small_text, x, y, w, &label);
         }
+    }
+
+    /// A red banner at the top centre, with an arrow on the side of the line being crossed.
+    fn draw_departure(&self, frame: &mut Yuv420, side: Side) {
+        let label = match side {
+            Side::Left => "<<  LANE DEPARTURE LEFT",
+            Side::Right => "LANE DEPARTURE RIGHT  >>",
+        };
+        let line = self.text.line_height().ceil() as i64;
+        let w = self.text.width(label).ceil() as i64;
+        let x = (frame.width as i64 - w) / 2;
+        // Below the three-line numbers box in the top-left corner, which it would overlap at
+        // the top on frames narrower than about twice the banner.
+        let y = line / 2 + line * 4;
+        let red = frame.color.yuv_from_rgb(Rgb(210, 20, 20));
+        overlay::fill_rect(frame, x - line / 2, y - 6, w + line, line + 12, red, 210);
+        let white = frame.color.yuv_from_rgb(Rgb(255, 255, 255));
+        self.text.draw(frame, x, y, label, white);
     }
 
     fn draw_numbers(&self, frame: &mut Yuv420, t: &TrackOutput) {

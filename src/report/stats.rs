@@ -1,0 +1,356 @@
+//! The summary's lane figures, accumulated record by record as the pipeline hands them out (no
+//! second pass over the report file): detection rate, offset and radius distributions, time in
+//! each track state, lost stretches and departure warnings.
+//!
+//! A frame lasts until the next frame's timestamp; the last frame lasts as long as the one before
+//! it (a single frame lasts 0 s). Percentiles need every value, so the accumulator keeps the
+//! offsets and radii: 16 bytes a frame, about 1.7 MB for an hour at 30 fps.
+
+use serde::Serialize;
+
+use super::{FrameRecord, FrameSink};
+use crate::departure::Side;
+use crate::track::TrackStatus;
+
+/// Mean and percentiles of one quantity over the frames that have it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Distribution {
+    /// Frames that had a value.
+    pub frames: u64,
+    pub mean: f64,
+    pub p5: f64,
+    pub p50: f64,
+    pub p95: f64,
+}
+
+impl Distribution {
+    /// `None` for no values. Percentiles interpolate linearly between the closest ranks (the
+    /// usual "type 7" definition: p0 is the minimum, p100 the maximum). Sorts `values`.
+    pub fn of(values: &mut [f64]) -> Option<Distribution> {
+        if values.is_empty() {
+            return None;
+        }
+        values.sort_by(f64::total_cmp);
+        let n = values.len();
+        let pct = |p: f64| {
+            let rank = p / 100.0 * (n - 1) as f64;
+            let (lo, hi) = (rank.floor() as usize, rank.ceil() as usize);
+            values[lo] + (values[hi] - values[lo]) * (rank - lo as f64)
+        };
+        Some(Distribution {
+            frames: n as u64,
+            mean: values.iter().sum::<f64>() / n as f64,
+            p5: pct(5.0),
+            p50: pct(50.0),
+            p95: pct(95.0),
+        })
+    }
+}
+
+/// Time spent in one track state.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct StateTime {
+    pub frames: u64,
+    pub seconds: f64,
+    /// Of the whole run's duration.
+    pub fraction: f64,
+}
+
+/// Time in each track state (frames without lane processing are in none of them).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct States {
+    pub acquiring: StateTime,
+    pub tracking: StateTime,
+    pub coasting: StateTime,
+    pub lost: StateTime,
+}
+
+/// A run of consecutive `lost` frames.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LostStretch {
+    pub frames: u64,
+    pub seconds: f64,
+    pub start_frame: u64,
+    pub start_s: f64,
+}
+
+/// Departure warnings raised (a warning held over several frames counts once).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Departures {
+    pub left: u64,
+    pub right: u64,
+    /// Time with a warning on.
+    pub seconds: f64,
+}
+
+/// The summary's `"lane"` object; field meanings in `docs/report.md`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LaneSummary {
+    pub frames: u64,
+    pub duration_s: f64,
+    pub detected_frames: u64,
+    /// `detected_frames / frames`.
+    pub detection_rate: f64,
+    /// Filtered offset from the lane centre, m (signed, positive = right).
+    pub offset_m: Option<Distribution>,
+    /// Filtered radius of curvature, m, as a magnitude (the sign only says which way the road
+    /// bends; mixing signs would make the mean meaningless). Straights count at the report's
+    /// cap of 100 km, so read the median, not the mean.
+    pub radius_m: Option<Distribution>,
+    pub states: States,
+    /// The longest run of `lost` frames (`None`: never lost).
+    pub longest_lost: Option<LostStretch>,
+    /// How many separate runs of `lost` frames there were.
+    pub lost_stretches: u64,
+    pub departures: Departures,
+}
+
+/// A [`FrameSink`] that accumulates the [`LaneSummary`].
+#[derive(Clone, Debug, Default)]
+pub struct LaneStats {
+    frames: u64,
+    detected: u64,
+    offsets: Vec<f64>,
+    radii: Vec<f64>,
+    states: States,
+    duration_s: f64,
+    /// The previous frame, whose duration is known once this one arrives.
+    prev: Option<Prev>,
+    last_dt: f64,
+    lost_now: Option<LostStretch>,
+    longest_lost: Option<LostStretch>,
+    lost_stretches: u64,
+    departures: Departures,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Prev {
+    pts_s: f64,
+    status: Option<TrackStatus>,
+    warned: bool,
+}
+
+impl LaneStats {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Take in one record (in frame order).
+    pub fn add(&mut self, r: &FrameRecord) {
+        if let Some(p) = self.prev {
+            // Timestamps that repeat or go backwards give the frame no time rather than negative.
+            let dt = (r.pts_s - p.pts_s).max(0.0);
+            self.last_dt = dt;
+            self.account(p, dt);
+        }
+        self.frames += 1;
+        self.detected += u64::from(r.detected);
+        self.offsets.extend(r.offset_m.filter(|v| v.is_finite()));
+        self.radii
+            .extend(r.radius_m.filter(|v| v.is_finite()).map(f64::abs));
+        if let Some(s) = r.status {
+            self.state_mut(s).frames += 1;
+        }
+        if r.status == Some(TrackStatus::Lost) {
+            let run = self.lost_now.get_or_insert(LostStretch {
+                frames: 0,
+                seconds: 0.0,
+                start_frame: r.frame,
+                start_s: r.pts_s,
+            });
+            run.frames += 1;
+        } else {
+            self.close_lost();
+        }
+        let was = self.prev.is_some_and(|p| p.warned);
+        match r.departure {
+            Some(Side::Left) if !was => self.departures.left += 1,
+            Some(Side::Right) if !was => self.departures.right += 1,
+            _ => {}
+        }
+        self.prev = Some(Prev {
+            pts_s: r.pts_s,
+            status: r.status,
+            warned: r.departure.is_some(),
+        });
+    }
+
+    /// The figures so far; the last frame is given the duration of the one before it.
+    pub fn finish(mut self) -> LaneSummary {
+        if let Some(p) = self.prev.take() {
+            self.account(p, self.last_dt);
+        }
+        self.close_lost();
+        let total = self.duration_s;
+        let fraction = |t: &mut StateTime| {
+            t.fraction = if total > 0.0 { t.seconds / total } else { 0.0 };
+        };
+        let s = &mut self.states;
+        for t in [
+            &mut s.acquiring,
+            &mut s.tracking,
+            &mut s.coasting,
+            &mut s.lost,
+        ] {
+            fraction(t);
+        }
+        LaneSummary {
+            frames: self.frames,
+            duration_s: total,
+            detected_frames: self.detected,
+            detection_rate: if self.frames > 0 {
+                self.detected as f64 / self.frames as f64
+            } else {
+                0.0
+            },
+            offset_m: Distribution::of(&mut self.offsets),
+            radius_m: Distribution::of(&mut self.radii),
+            states: self.states,
+            longest_lost: self.longest_lost,
+            lost_stretches: self.lost_stretches,
+            departures: self.departures,
+        }
+    }
+
+    /// Give the previous frame its duration.
+    fn account(&mut self, p: Prev, dt: f64) {
+        self.duration_s += dt;
+        if let Some(s) = p.status {
+            self.state_mut(s).seconds += dt;
+        }
+        if p.status == Some(TrackStatus::Lost) {
+            if let Some(run) = self.lost_now.as_mut() {
+                run.seconds += dt;
+            }
+        }
+        if p.warned {
+            self.departures.seconds += dt;
+        }
+    }
+
+    fn close_lost(&mut self) {
+        if let Some(run) = self.lost_now.take() {
+            self.lost_stretches += 1;
+            if self.longest_lost.is_none_or(|l| run.frames > l.frames) {
+                self.longest_lost = Some(run);
+            }
+        }
+    }
+
+    fn state_mut(&mut self, s: TrackStatus) -> &mut StateTime {
+        match s {
+            TrackStatus::Acquiring => &mut self.states.acquiring,
+            TrackStatus::Tracking => &mut self.states.tracking,
+            TrackStatus::Coasting => &mut self.states.coasting,
+            TrackStatus::Lost => &mut self.states.lost,
+        }
+    }
+}
+
+impl FrameSink for LaneStats {
+    fn frame(&mut self, record: &FrameRecord) -> std::io::Result<()> {
+        self.add(record);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_interpolate_between_ranks() {
+        let mut v: Vec<f64> = (0..=100).rev().map(f64::from).collect();
+        let d = Distribution::of(&mut v).unwrap();
+        assert_eq!((d.p5, d.p50, d.p95, d.mean), (5.0, 50.0, 95.0, 50.0));
+        let d = Distribution::of(&mut [1.0, 2.0]).unwrap();
+        assert_eq!((d.p5, d.p50, d.p95), (1.05, 1.5, 1.95));
+        assert_eq!(Distribution::of(&mut []), None);
+    }
+
+    /// Records at 10 fps with these statuses (`L` lost, `T` tracking, `A` acquiring, `C`
+    /// coasting).
+    fn records(states: &str) -> Vec<FrameRecord> {
+        states
+            .chars()
+            .enumerate()
+            .map(|(i, c)| {
+                let mut r = FrameRecord::new(i as u64, i as f64 * 0.1);
+                r.status = Some(match c {
+                    'A' => TrackStatus::Acquiring,
+                    'T' => TrackStatus::Tracking,
+                    'C' => TrackStatus::Coasting,
+                    _ => TrackStatus::Lost,
+                });
+                r.detected = c == 'T';
+                if c != 'L' {
+                    r.offset_m = Some(i as f64);
+                }
+                r
+            })
+            .collect()
+    }
+
+    #[test]
+    fn states_time_and_lost_stretches() {
+        let mut s = LaneStats::new();
+        for r in records("AATTTLLCLLLT") {
+            s.frame(&r).unwrap();
+        }
+        let sum = s.finish();
+        assert_eq!(sum.frames, 12);
+        assert_eq!(sum.detected_frames, 4);
+        assert!((sum.duration_s - 1.2).abs() < 1e-9);
+        assert_eq!(sum.states.lost.frames, 5);
+        assert!((sum.states.lost.seconds - 0.5).abs() < 1e-9);
+        assert!((sum.states.lost.fraction - 5.0 / 12.0).abs() < 1e-9);
+        assert_eq!(sum.lost_stretches, 2);
+        let l = sum.longest_lost.unwrap();
+        assert_eq!((l.frames, l.start_frame), (3, 8));
+        assert!((l.seconds - 0.3).abs() < 1e-9 && (l.start_s - 0.8).abs() < 1e-9);
+        let total: f64 = [
+            sum.states.acquiring,
+            sum.states.tracking,
+            sum.states.coasting,
+            sum.states.lost,
+        ]
+        .iter()
+        .map(|t| t.fraction)
+        .sum();
+        assert!((total - 1.0).abs() < 1e-9);
+        assert_eq!(sum.offset_m.unwrap().frames, 7);
+    }
+
+    #[test]
+    fn a_run_that_ends_lost_counts_its_last_stretch() {
+        let mut s = LaneStats::new();
+        for r in records("TLLLL") {
+            s.add(&r);
+        }
+        let l = s.finish().longest_lost.unwrap();
+        assert_eq!((l.frames, l.start_frame), (4, 1));
+        assert!((l.seconds - 0.4).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_held_warning_counts_once() {
+        let mut s = LaneStats::new();
+        for (i, d) in [
+            None,
+            Some(Side::Right),
+            Some(Side::Right),
+            None,
+            Some(Side::Left),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let mut r = FrameRecord::new(i as u64, i as f64 * 0.1);
+            r.departure = d;
+            s.add(&r);
+        }
+        let d = s.finish().departures;
+        assert_eq!((d.left, d.right), (1, 1));
+        assert!((d.seconds - 0.3).abs() < 1e-9);
+    }
+}
