@@ -505,6 +505,16 @@ mod tests {
     }
 
     #[test]
+    fn every_key_is_documented_in_config_md() {
+        let doc = include_str!("../docs/config.md");
+        let keys = toml::Table::try_from(DepartureConfig::default()).unwrap();
+        for key in keys.keys() {
+            let row = format!("| `[departure]` | `{key}` |");
+            assert!(doc.contains(&row), "docs/config.md lacks {row}");
+        }
+    }
+
+    #[test]
     fn config_ranges_are_checked() {
         DepartureConfig::default().validate().unwrap();
         let c = DepartureConfig {

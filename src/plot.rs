@@ -253,7 +253,7 @@ fn draw<DB: DrawingBackend>(
 ) -> DrawResult<DB> {
     root.fill(&WHITE)?;
     let root = root.titled(
-        &format!("{title}   (red: lane lost, orange: departure warning)"),
+        &format!("{title}  —  grey: measured offset · red: lane lost · orange: departure warning"),
         ("sans-serif", 22),
     )?;
     let (t0, t1) = match (s.points.first(), s.points.last()) {
@@ -276,6 +276,7 @@ fn draw<DB: DrawingBackend>(
         .y_desc("offset (m, + right)")
         .x_desc("time (s)")
         .label_style(("sans-serif", 15))
+        .max_light_lines(2)
         .draw()?;
     shade(&mut c, &departures, -reach, reach, DEPARTURE_SHADE)?;
     shade(&mut c, &lost, -reach, reach, LOST_SHADE)?;
@@ -294,6 +295,7 @@ fn draw<DB: DrawingBackend>(
         .x_desc("time (s)")
         .y_label_formatter(&|v| format!("{v:.0}"))
         .label_style(("sans-serif", 15))
+        .max_light_lines(2)
         .draw()?;
     shade(&mut c, &lost, lo, hi, LOST_SHADE)?;
     let clamp = |p: &Point| p.radius_m.map(|r| r.clamp(lo, hi));
@@ -304,6 +306,7 @@ fn draw<DB: DrawingBackend>(
         .y_desc("confidence")
         .x_desc("time (s)")
         .label_style(("sans-serif", 15))
+        .max_light_lines(2)
         .draw()?;
     shade(&mut c, &lost, 0.0, 1.05, LOST_SHADE)?;
     lines(&mut c, s.segments(|p| Some(p.confidence)), SERIES, 2)?;

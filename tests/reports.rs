@@ -93,7 +93,9 @@ fn csv_and_jsonl_reports_hold_the_same_values() {
         // Every JSON field is in the CSV, except the arrays the CSV leaves out.
         for key in line.as_object().unwrap().keys() {
             assert!(
-                header.iter().any(|c| c == key || c.starts_with(&format!("{key}_")))
+                header
+                    .iter()
+                    .any(|c| c == key || c.starts_with(&format!("{key}_")))
                     || lanetrack::report::CSV_OMITTED.contains(&key.as_str()),
                 "{key} missing from the CSV"
             );
@@ -143,22 +145,37 @@ fn summary_statistics_agree_with_the_report_and_the_plot_shades_the_lost_stretch
 
         let detected = lines.iter().filter(|l| l["detected"] == true).count();
         assert_eq!(lane["detected_frames"], detected as u64);
-        assert!(close(num(&lane["detection_rate"]), detected as f64 / n as f64));
+        assert!(close(
+            num(&lane["detection_rate"]),
+            detected as f64 / n as f64
+        ));
 
-        let mut offsets: Vec<f64> = lines.iter().filter_map(|l| l["offset_m"].as_f64()).collect();
+        let mut offsets: Vec<f64> = lines
+            .iter()
+            .filter_map(|l| l["offset_m"].as_f64())
+            .collect();
         offsets.sort_by(f64::total_cmp);
         let o = &lane["offset_m"];
         assert_eq!(o["frames"], offsets.len() as u64);
-        assert!(close(num(&o["mean"]), offsets.iter().sum::<f64>() / offsets.len() as f64));
+        assert!(close(
+            num(&o["mean"]),
+            offsets.iter().sum::<f64>() / offsets.len() as f64
+        ));
         for p in [5.0, 50.0, 95.0] {
-            assert!(close(num(&o[format!("p{p}")]), percentile(&offsets, p)), "p{p}");
+            assert!(
+                close(num(&o[format!("p{p}")]), percentile(&offsets, p)),
+                "p{p}"
+            );
         }
         let mut radii: Vec<f64> = lines
             .iter()
             .filter_map(|l| l["radius_m"].as_f64().map(f64::abs))
             .collect();
         radii.sort_by(f64::total_cmp);
-        assert!(close(num(&lane["radius_m"]["p50"]), percentile(&radii, 50.0)));
+        assert!(close(
+            num(&lane["radius_m"]["p50"]),
+            percentile(&radii, 50.0)
+        ));
 
         // Time per state: each frame lasts until the next one (the last as long as the one
         // before it).
@@ -254,7 +271,8 @@ fn svg_plot_holds_the_three_series_and_the_shading() {
     assert_eq!(shading, 3, "one lost stretch shaded in each panel");
     for label in ["offset (m, + right)", "|radius| (m, log)", "confidence"] {
         assert!(
-            doc.descendants().any(|n| n.text().map(str::trim) == Some(label)),
+            doc.descendants()
+                .any(|n| n.text().map(str::trim) == Some(label)),
             "axis label {label}"
         );
     }
@@ -370,7 +388,39 @@ fn departure_warning_fires_before_a_lane_change_crosses_and_not_on_a_straight() 
         .iter()
         .filter(|r| r["status"] == "tracking" || r["status"] == "coasting")
         .count();
-    assert!(trusted > 120, "the warning was active ({trusted} trusted frames)");
-    let warned: Vec<&Value> = report.iter().filter(|r| !r["departure"].is_null()).collect();
-    assert!(warned.is_empty(), "warnings on a straight: {:?}", warned[0]["frame"]);
+    assert!(
+        trusted > 120,
+        "the warning was active ({trusted} trusted frames)"
+    );
+    let warned: Vec<&Value> = report
+        .iter()
+        .filter(|r| !r["departure"].is_null())
+        .collect();
+    assert!(
+        warned.is_empty(),
+        "warnings on a straight: {:?}",
+        warned[0]["frame"]
+    );
+}
+
+#[test]
+fn a_failed_run_leaves_no_csv_report_summary_or_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    for plot in ["p.png", "p.svg"] {
+        lanetrack()
+            .env(lanetrack::pipeline::FAULT_ENV, "track:30")
+            .args(["run", "--no-video", "--quiet", "--report"])
+            .arg(dir.path().join("r.csv"))
+            .arg("--summary")
+            .arg(dir.path().join("s.json"))
+            .arg("--plot")
+            .arg(dir.path().join(plot))
+            .arg(sample_clip())
+            .timeout(Duration::from_secs(300))
+            .assert()
+            .code(1)
+            .stderr(contains("frame 30"));
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert!(left.is_empty(), "files left behind: {left:?}");
+    }
 }

@@ -40,7 +40,7 @@ pub struct RunArgs {
     /// Plot offset, radius and confidence over time, lost stretches shaded (.png or .svg).
     #[arg(long, value_name = "PLOT.png|.svg")]
     pub plot: Option<PathBuf>,
-    /// Write the run summary (frames, fps, per-stage times) as JSON to this file.
+    /// Write the run summary (frames, fps, per-stage times, lane statistics) as JSON to this file.
     #[arg(long, value_name = "SUMMARY.json")]
     pub summary: Option<PathBuf>,
     /// Run every stage except encoding (to measure processing throughput).
