@@ -361,25 +361,6 @@ fn print_summary(s: &Summary) {
         .collect();
     eprintln!("lanetrack: ms/frame per stage: {}", stages.join(", "));
     if let Some(l) = &s.lane {
-        let median = |d: Option<lanetrack::report::Distribution>, unit: &str| {
-            d.map(|d| format!("{:.2}{unit}", d.p50))
-                .unwrap_or("-".into())
-        };
-        let lost = l
-            .longest_lost
-            .map(|x| format!("{:.1} s from {:.1} s", x.seconds, x.start_s))
-            .unwrap_or("none".into());
-        eprintln!(
-            "lanetrack: detected {:.0}%, tracking {:.0}%, coasting {:.0}%, lost {:.0}% \
-             (longest {lost}); median offset {}, median radius {}; departure warnings {} left, {} right",
-            l.detection_rate * 100.0,
-            l.states.tracking.fraction * 100.0,
-            l.states.coasting.fraction * 100.0,
-            l.states.lost.fraction * 100.0,
-            median(l.offset_m, " m"),
-            l.radius_m.map(|d| format!("{:.0} m", d.p50)).unwrap_or("-".into()),
-            l.departures.left,
-            l.departures.right,
-        );
+        eprintln!("lanetrack: {}", l.one_line());
     }
 }

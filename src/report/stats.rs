@@ -105,6 +105,33 @@ pub struct LaneSummary {
     pub departures: Departures,
 }
 
+impl LaneSummary {
+    /// The key figures in one line, for the end of a run on stderr.
+    pub fn one_line(&self) -> String {
+        let lost = self
+            .longest_lost
+            .map(|x| format!("{:.1} s from {:.1} s", x.seconds, x.start_s))
+            .unwrap_or_else(|| "none".into());
+        let median = |d: Option<Distribution>, digits: usize| {
+            d.map(|d| format!("{:.digits$} m", d.p50))
+                .unwrap_or_else(|| "-".into())
+        };
+        let pct = |t: &StateTime| t.fraction * 100.0;
+        format!(
+            "detected {:.0}%, tracking {:.0}%, coasting {:.0}%, lost {:.0}% (longest {lost}); \
+             median offset {}, median radius {}; departure warnings {} left, {} right",
+            self.detection_rate * 100.0,
+            pct(&self.states.tracking),
+            pct(&self.states.coasting),
+            pct(&self.states.lost),
+            median(self.offset_m, 2),
+            median(self.radius_m, 0),
+            self.departures.left,
+            self.departures.right,
+        )
+    }
+}
+
 /// A [`FrameSink`] that accumulates the [`LaneSummary`].
 #[derive(Clone, Debug, Default)]
 pub struct LaneStats {
@@ -319,6 +346,13 @@ mod tests {
         .sum();
         assert!((total - 1.0).abs() < 1e-9);
         assert_eq!(sum.offset_m.unwrap().frames, 7);
+        let line = sum.one_line();
+        assert!(
+            line.starts_with(
+                "detected 33%, tracking 33%, coasting 8%, lost 42% (longest 0.3 s from 0.8 s)"
+            ),
+            "{line}"
+        );
     }
 
     #[test]
