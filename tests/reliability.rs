@@ -9,12 +9,17 @@ use std::time::Duration;
 use common::*;
 
 fn run(input: &Path, output: &Path) -> (Option<i32>, String) {
+    run_with(input, output, &[])
+}
+
+fn run_with(input: &Path, output: &Path, extra: &[&str]) -> (Option<i32>, String) {
     let a = lanetrack()
         .arg("run")
         .arg(input)
         .arg("-o")
         .arg(output)
         .arg("--quiet")
+        .args(extra)
         .timeout(Duration::from_secs(180))
         .assert();
     let o = a.get_output();
@@ -287,12 +292,18 @@ fn truncated_files_at_10_50_90_percent() {
         &["-c", "copy", "-movflags", "+faststart"],
     );
     let bytes = std::fs::read(&fast).unwrap();
-    for pct in [10, 50, 90] {
+    // Decoder frame threads change where a bad packet's error surfaces (on a later send, the
+    // end-of-stream one included), so the cut is tried with each thread count.
+    for (pct, threads) in [(10, "0"), (10, "1"), (10, "2"), (50, "0"), (90, "2")] {
         let cut = dir.path().join(format!("cut{pct}.mp4"));
         std::fs::write(&cut, &bytes[..bytes.len() * pct / 100]).unwrap();
         let out = dir.path().join(format!("cut{pct}.out.mp4"));
-        let (code, stderr) = run(&cut, &out);
-        assert_eq!(code, Some(1), "{pct}%: {stderr}");
+        let threads: &[&str] = match threads {
+            "0" => &[],
+            t => &["--threads", t],
+        };
+        let (code, stderr) = run_with(&cut, &out, threads);
+        assert_eq!(code, Some(1), "{pct}% {threads:?}: {stderr}");
         assert!(
             stderr.contains(&format!("cut{pct}.mp4")) && stderr.contains("truncated"),
             "{pct}%: {stderr}"

@@ -335,9 +335,18 @@ impl VideoReader {
 
     fn send_eof(&mut self) -> Result<(), VideoError> {
         self.eof_sent = true;
-        self.decoder
-            .send_eof()
-            .map_err(|e| VideoError::ffmpeg(&self.path, "flush video decoder", e))
+        match self.decoder.send_eof() {
+            Ok(()) => Ok(()),
+            // With frame threads a bad packet's error surfaces on a later call, this one
+            // included; FFmpeg has queued the end of stream before decoding, so the frames
+            // still inside drain as usual. Damage, not a failure.
+            Err(ffmpeg::Error::InvalidData) => {
+                let why = log::take_recent().unwrap_or_else(|| "invalid data".into());
+                self.note_damage(None, format!("corrupt video data at the end: {why}"));
+                Ok(())
+            }
+            Err(e) => Err(VideoError::ffmpeg(&self.path, "flush video decoder", e)),
+        }
     }
 
     fn note_damage(&mut self, byte_pos: Option<u64>, message: String) {
