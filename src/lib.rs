@@ -3,7 +3,12 @@
 //! The library owns every stage; the `lanetrack` binary only parses flags, shows progress and
 //! maps errors to exit codes. Frames are planar YUV 4:2:0 ([`frame::Yuv420`]) from decoding to
 //! encoding, so the lane maths and the overlay build and test without FFmpeg.
+//!
+//! To process a video from Rust, start with [`Pipeline`]: it does what `lanetrack run` does, and
+//! can hand every frame's numbers to a closure as they are produced.
 
+pub mod api;
+pub mod batch;
 pub mod calib;
 pub mod camera;
 pub mod color;
@@ -19,3 +24,5 @@ pub mod report;
 pub mod synth;
 pub mod track;
 pub mod video;
+
+pub use api::{Pipeline, RunError, RunSummary};

@@ -2,13 +2,27 @@
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 mod cli;
 
 /// Turn dashcam video into annotated lane-tracking video.
 #[derive(Parser, Debug)]
-#[command(name = "lanetrack", version, about, long_about = None)]
+#[command(
+    name = "lanetrack",
+    version,
+    about,
+    long_about = "Turn dashcam video into annotated lane-tracking video: the lens corrected, the \
+    lane found in a bird's-eye view and tracked with a Kalman filter, drawn onto an H.264 MP4 \
+    with the radius of curvature and the vehicle's offset, plus per-frame numbers (JSON Lines) \
+    and a summary. Each subcommand has --help with examples.",
+    after_help = "Examples:\n  \
+    lanetrack run                                    # annotate the bundled sample clip\n  \
+    lanetrack run drive.mp4 --camera camera.toml --report drive.jsonl\n  \
+    lanetrack run clips/ -o out/                     # every video in clips/, a batch\n  \
+    lanetrack calibrate photos/*.jpg --board 9x6 -o camera.toml\n  \
+    lanetrack completions bash > ~/.local/share/bash-completion/completions/lanetrack"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -16,7 +30,7 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Process a video: find and track the lane, write an annotated MP4.
+    /// Process videos (one, several or a directory): find and track the lane, write annotated MP4s.
     Run(cli::run::RunArgs),
     /// Calibrate the camera from chessboard photos; write a camera TOML.
     Calibrate(cli::calibrate::CalibrateArgs),
@@ -30,6 +44,10 @@ enum Command {
     Synth(cli::synth::SynthArgs),
     /// Find the lane in one still picture (and optionally write every stage).
     Frame(cli::frame::FrameArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    Completions(cli::completions::CompletionsArgs),
+    /// Write the manual pages (roff).
+    Man(cli::man::ManArgs),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +67,8 @@ fn main() -> ExitCode {
         Command::Eval(args) => cli::eval::run(args),
         Command::Synth(args) => cli::synth::run(args),
         Command::Frame(args) => cli::frame::run(args),
+        Command::Completions(args) => cli::completions::run(args, Cli::command()),
+        Command::Man(args) => cli::man::run(args, Cli::command()),
     };
     match result {
         Ok(code) => code,

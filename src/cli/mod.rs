@@ -1,10 +1,13 @@
 //! Subcommands of the binary: each turns raw flags into library calls.
 
+pub mod batch;
 pub mod calibrate;
 pub mod calibrate_warp;
+pub mod completions;
 pub mod config;
 pub mod eval;
 pub mod frame;
+pub mod man;
 pub mod run;
 pub mod synth;
 

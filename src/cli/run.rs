@@ -11,35 +11,57 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::usage;
-use lanetrack::config::Config;
+use lanetrack::api::{same_file, MAX_THREADS};
 use lanetrack::output::PendingFile;
-use lanetrack::pipeline::{self, Fault, Processing, Progress, RunOptions};
-use lanetrack::report::{JsonLines, Summary};
-use lanetrack::video::{EncodeSettings, VideoReader, VideoWriter, X264_PRESETS};
+use lanetrack::pipeline::{Fault, Progress};
+use lanetrack::report::Summary;
+use lanetrack::video::{EncodeSettings, X264_PRESETS};
+use lanetrack::{Pipeline, RunSummary};
 
 /// The bundled sample clip (first 5 s of the Udacity project video, MIT licence).
 pub const SAMPLE_CLIP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sample.mp4");
 
 #[derive(Args, Debug)]
 #[command(
+    long_about = "Process videos: find and track the lane in every frame and write an annotated \
+    H.264 MP4, a per-frame report and a summary.\n\n\
+    With one input file the flags name the output files. With several inputs or a directory \
+    (its video files: .mp4 .m4v .mov .mkv .webm .avi .mpg .mpeg .ts .mts .m2ts .flv .wmv .3gp, \
+    any case, sorted by name, not recursive) it is a batch: -o is the output directory, and \
+    each input NAME gets NAME.lanes.mp4, NAME.jsonl and NAME.summary.json there, plus \
+    batch.json for the whole batch. Files that fail are reported and skipped (exit code 1).",
     after_help = "Examples:\n  lanetrack run                      # the bundled sample clip\n  \
     lanetrack run drive.mp4 -o drive.lanes.mp4 --report drive.jsonl\n  \
-    lanetrack run drive.mp4 --no-video --summary speed.json   # throughput only"
+    lanetrack run drive.mp4 --no-video --summary speed.json   # throughput only\n  \
+    lanetrack run clips/ -o out/ --camera camera.toml          # batch: every video in clips/\n  \
+    lanetrack run a.mp4 b.mov -o out/ --report 'reports/{name}.jsonl' --jobs 2"
 )]
 pub struct RunArgs {
-    /// Input video (any format FFmpeg reads). Default: the bundled sample clip.
-    pub input: Option<PathBuf>,
-    /// Output video. Default: <input-stem>.lanes.mp4 in the current directory.
+    /// Input videos or directories of videos (any format FFmpeg reads). Default: the bundled
+    /// sample clip.
+    #[arg(value_name = "INPUT")]
+    pub inputs: Vec<PathBuf>,
+    /// Output video. Default: <input-stem>.lanes.mp4 in the current directory. In a batch: the
+    /// output directory (created if missing; default: the current directory).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Write one JSON object per frame (JSON Lines) to this file.
+    /// Write one JSON object per frame (JSON Lines) to this file. In a batch: a directory, or a
+    /// path with {name} in it (default: OUTDIR/{name}.jsonl).
     #[arg(long, value_name = "FRAMES.jsonl")]
     pub report: Option<PathBuf>,
-    /// Write the run summary (frames, fps, per-stage times) as JSON to this file.
+    /// Write the run summary (frames, fps, per-stage times) as JSON to this file. In a batch: a
+    /// directory, or a path with {name} in it (default: OUTDIR/{name}.summary.json).
     #[arg(long, value_name = "SUMMARY.json")]
     pub summary: Option<PathBuf>,
-    /// Compute every number (report, summary) but write no video: skips encoding and the
-    /// picture-only work (lens correction of the whole frame, drawing).
+    /// Batch only: the overall summary (each file's status, frames, fps, error; totals).
+    /// Default: OUTDIR/batch.json.
+    #[arg(long, value_name = "FILE")]
+    pub batch_summary: Option<PathBuf>,
+    /// Batch only: files processed at the same time; --threads is shared among them.
+    /// Default: one per two cores.
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Run every stage except encoding (to measure processing throughput).
     #[arg(long)]
     pub no_video: bool,
     /// Drop the audio streams instead of copying them.
@@ -51,7 +73,8 @@ pub struct RunArgs {
     /// x264 constant rate factor (0 = lossless, 51 = worst).
     #[arg(long, default_value_t = 20.0, value_name = "N")]
     pub crf: f32,
-    /// Threads for decoding and for the per-frame work (each). Default: available cores.
+    /// Worker threads for per-frame work (in a batch: shared among the files running at once).
+    /// Default: available cores.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
     /// Camera calibration (lanetrack TOML, OpenCV YAML/XML or ROS camera_info): frames are
@@ -65,24 +88,29 @@ pub struct RunArgs {
     /// Add thumbnails of the binary mask and the bird's-eye view with search windows and fits.
     #[arg(long)]
     pub debug_view: bool,
-    /// No progress bar and no final report line.
+    /// No progress bars and no final report lines (errors are still printed).
     #[arg(short, long)]
     pub quiet: bool,
 }
 
-/// Flags checked and resolved into what the run needs, before anything is opened.
-struct Plan {
-    input: PathBuf,
-    output: Option<PathBuf>,
-    threads: usize,
-    encode: EncodeSettings,
+/// Settings shared by every input of a run, checked before anything is opened.
+pub(crate) struct Common {
+    /// Worker threads of the whole run (a batch splits them among its jobs).
+    pub threads: usize,
+    pub encode: EncodeSettings,
 }
 
-fn plan(args: &RunArgs) -> anyhow::Result<Plan> {
-    let input = args
-        .input
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(SAMPLE_CLIP));
+/// One input and where its results go: everything [`run_one`] needs besides the flags.
+pub(crate) struct Job {
+    pub input: PathBuf,
+    pub output: Option<PathBuf>,
+    pub report: Option<PathBuf>,
+    pub summary: Option<PathBuf>,
+    pub camera: Option<PathBuf>,
+    pub threads: usize,
+}
+
+pub(crate) fn common(args: &RunArgs) -> anyhow::Result<Common> {
     if !X264_PRESETS.contains(&args.preset.as_str()) {
         usage!(
             "invalid --preset {:?} (expected one of: {})",
@@ -95,12 +123,29 @@ fn plan(args: &RunArgs) -> anyhow::Result<Plan> {
     }
     let threads = match args.threads {
         Some(0) => usage!("invalid --threads 0 (expected at least 1)"),
-        Some(n) if n > 256 => usage!("invalid --threads {n} (expected at most 256)"),
+        Some(n) if n > MAX_THREADS => {
+            usage!("invalid --threads {n} (expected at most {MAX_THREADS})")
+        }
         Some(n) => n,
         None => std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1),
     };
+    let encode = EncodeSettings {
+        preset: args.preset.clone(),
+        crf: args.crf,
+        copy_audio: !args.no_audio,
+    };
+    Ok(Common { threads, encode })
+}
+
+/// The one job of a single-input run: the flags name the files, as they always have.
+fn single_job(args: &RunArgs, threads: usize) -> anyhow::Result<Job> {
+    let input = args
+        .inputs
+        .first()
+        .cloned()
+        .unwrap_or_else(|| PathBuf::from(SAMPLE_CLIP));
     let output = if args.no_video {
         None
     } else {
@@ -116,16 +161,19 @@ fn plan(args: &RunArgs) -> anyhow::Result<Plan> {
         }
         Some(out)
     };
-    let encode = EncodeSettings {
-        preset: args.preset.clone(),
-        crf: args.crf,
-        copy_audio: !args.no_audio,
+    // The bundled sample comes with its camera.
+    let camera = match (&args.camera, args.inputs.is_empty()) {
+        (Some(p), _) => Some(p.clone()),
+        (None, true) => Some(PathBuf::from(super::SAMPLE_CAMERA)),
+        (None, false) => None,
     };
-    Ok(Plan {
+    Ok(Job {
         input,
         output,
+        report: args.report.clone(),
+        summary: args.summary.clone(),
+        camera,
         threads,
-        encode,
     })
 }
 
@@ -137,27 +185,28 @@ fn default_output(input: &Path) -> PathBuf {
     PathBuf::from(format!("{stem}.lanes.mp4"))
 }
 
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    }
-}
-
-/// indicatif bar on stderr, only when it is a terminal.
-struct Bar(ProgressBar);
+/// An indicatif bar fed by the pipeline (hidden when stderr is not a terminal).
+pub(crate) struct Bar(pub ProgressBar);
 
 impl Progress for Bar {
+    fn start(&self, frames_hint: Option<u64>) {
+        self.0.set_length(frames_hint.unwrap_or(0));
+    }
+
     fn frame_done(&self, frames_done: u64) -> bool {
         self.0.set_position(frames_done);
         true
     }
 }
 
+pub(crate) fn frame_bar_style(template: &str) -> ProgressStyle {
+    ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar())
+}
+
 /// Which signal asked us to stop (0: none), for the exit code.
 static SIGNAL: AtomicUsize = AtomicUsize::new(0);
 
-fn install_signal_handlers(stop: &Arc<AtomicBool>) -> anyhow::Result<()> {
+pub(crate) fn install_signal_handlers(stop: &Arc<AtomicBool>) -> anyhow::Result<()> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     // A file-size limit (ulimit -f) must surface as a write error we can clean up after, not
     // kill the process with SIGXFSZ and leave a temporary file behind.
@@ -179,155 +228,115 @@ fn install_signal_handlers(stop: &Arc<AtomicBool>) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Exit code for a run stopped by a signal: 128 + the signal, like a shell.
+pub(crate) fn interrupted_exit_code() -> ExitCode {
+    match SIGNAL.load(Ordering::SeqCst) as i32 {
+        signal_hook::consts::SIGTERM => ExitCode::from(143),
+        _ => ExitCode::from(130),
+    }
+}
+
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
-    let plan = plan(&args)?;
-    let config = match &args.config {
-        Some(p) => Config::load(p)?,
-        None => Config::default(),
-    };
-    // An explicit --threads bounds the decoder too; by default it uses every core.
-    let reader = VideoReader::open_with_threads(&plan.input, args.threads.unwrap_or(0))?;
-    let info = reader.info().clone();
-
-    // Outputs are created before the first frame, so a bad path fails at once, and written to
-    // temporary files that only replace the targets when the run succeeds.
-    let pending_video = plan.output.as_deref().map(PendingFile::new).transpose()?;
-    let writer = match &pending_video {
-        Some(p) => Some(VideoWriter::create(
-            p.temp_path(),
-            p.target(),
-            &info,
-            Some(reader.input()),
-            &plan.encode,
-        )?),
-        None => None,
-    };
-    let (pending_report, mut report) = match &args.report {
-        Some(path) => {
-            let (p, w) = PendingFile::create_writer(path)?;
-            let w: Box<dyn std::io::Write + Send> = Box::new(w);
-            (Some(p), Some(JsonLines::new(w)))
-        }
-        None => (None, None),
-    };
-
+    let batch = args.inputs.len() > 1 || args.inputs.iter().any(|p| p.is_dir());
+    if batch {
+        return super::batch::run(&args);
+    }
+    if args.batch_summary.is_some() || args.jobs.is_some() {
+        usage!("--batch-summary and --jobs are for several inputs or a directory");
+    }
+    let common = common(&args)?;
+    let job = single_job(&args, common.threads)?;
     let stop = Arc::new(AtomicBool::new(false));
     install_signal_handlers(&stop)?;
-    let camera_path = match (&args.camera, &args.input) {
-        (Some(p), _) => Some(p.clone()),
-        (None, None) => Some(PathBuf::from(super::SAMPLE_CAMERA)),
-        (None, Some(_)) => None,
-    };
-    let camera = camera_path
-        .as_deref()
-        .map(|p| super::load_camera(p, info.width, info.height))
-        .transpose()?;
-    let processing = Processing::new(&info, camera.as_ref(), &config.lane, &config.tracker)
-        .with_context(|| format!("set up lane processing for {}", plan.input.display()))?;
-    let mut processing = processing;
-    processing.debug_view = args.debug_view;
-    let opts = RunOptions {
-        threads: plan.threads,
-        stop: Some(&stop),
-        fault: Fault::from_env(),
-    };
 
     let show_bar = !args.quiet && std::io::stderr().is_terminal();
     let bar = if show_bar {
-        ProgressBar::new(info.frames_hint.unwrap_or(0))
+        ProgressBar::new(0)
     } else {
         ProgressBar::hidden()
     };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} frames {per_sec} ETA {eta}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    bar.set_style(frame_bar_style(
+        "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} frames {per_sec} ETA {eta}",
+    ));
     let progress = Bar(bar);
-
-    let result = pipeline::run(
-        reader,
-        writer,
-        &processing,
-        report
-            .as_mut()
-            .map(|r| r as &mut dyn lanetrack::report::FrameSink),
-        &opts,
-        &progress,
-    );
+    let result = run_one(&args, &common, &job, &stop, &progress);
     progress.0.finish_and_clear();
-    let result = result.with_context(|| format!("processing {}", plan.input.display()))?;
+    let done = result?;
 
-    // Success (or a graceful stop): move the files into place.
-    let output = pending_video.map(|p| p.commit()).transpose()?;
-    if let (Some(p), Some(r)) = (pending_report, report) {
-        r.into_inner()
-            .with_context(|| format!("write report {}", p.target().display()))?;
-        p.commit()?;
-    }
-    let wall_s = result.wall.as_secs_f64();
-    let fps = result.frames as f64 / wall_s.max(1e-9);
-    let summary = Summary {
-        input: plan.input.display().to_string(),
-        output: output.as_ref().map(|p| p.display().to_string()),
-        frames: result.frames,
-        wall_s,
-        fps,
-        stages: result.stages.clone(),
-        threads: plan.threads,
-        width: info.width,
-        height: info.height,
-        interrupted: result.interrupted,
-        input_damage: result.damage.iter().map(describe_damage).collect(),
-    };
-    if let Some(path) = &args.summary {
-        let (p, mut w) = PendingFile::create_writer(path)?;
-        serde_json::to_writer_pretty(&mut w, &summary)
-            .with_context(|| format!("write summary {}", path.display()))?;
-        std::io::Write::flush(&mut w)
-            .with_context(|| format!("write summary {}", path.display()))?;
-        drop(w);
-        p.commit()?;
+    for w in &done.warnings {
+        eprintln!("lanetrack: warning: {w}");
     }
     if !args.quiet {
-        print_summary(&summary);
+        print_summary(&done.summary);
     }
-    for d in &summary.input_damage {
-        eprintln!("lanetrack: warning: {}: {d}", plan.input.display());
+    for d in &done.summary.input_damage {
+        eprintln!("lanetrack: warning: {}: {d}", job.input.display());
     }
-    if result.interrupted {
-        let code = match SIGNAL.load(Ordering::SeqCst) as i32 {
-            signal_hook::consts::SIGTERM => 143,
-            _ => 130,
-        };
+    if done.interrupted() {
         eprintln!(
             "lanetrack: interrupted after {} frames; the output holds them",
-            result.frames
+            done.summary.frames
         );
-        return Ok(ExitCode::from(code));
+        return Ok(interrupted_exit_code());
     }
     // A cut-off or unreadable input is an error even though what could be read was kept.
-    if result
-        .damage
-        .iter()
-        .any(|d| d.message.contains("ends early") || d.message.starts_with("read error"))
-    {
+    if done.input_cut_short() {
         eprintln!(
             "lanetrack: error: {}: input is damaged or truncated; the {} frames read were processed",
-            plan.input.display(),
-            result.frames
+            job.input.display(),
+            done.summary.frames
         );
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn describe_damage(d: &lanetrack::video::InputDamage) -> String {
-    match d.byte_pos {
-        Some(pos) => format!("frame {} (byte {pos}): {}", d.at_frame, d.message),
-        None => format!("frame {}: {}", d.at_frame, d.message),
+/// Process one input as the flags say and write its summary: the whole per-input path, shared by
+/// single runs and batches.
+///
+/// # Errors
+/// Anything that stops this input; no output of it is left behind.
+pub(crate) fn run_one(
+    args: &RunArgs,
+    common: &Common,
+    job: &Job,
+    stop: &AtomicBool,
+    progress: &dyn Progress,
+) -> anyhow::Result<RunSummary> {
+    let mut pipeline = Pipeline::new(&job.input)
+        .threads(job.threads)
+        .encode(common.encode.clone())
+        .debug_view(args.debug_view)
+        .stop_flag(stop)
+        .progress(progress)
+        .fault(Fault::from_env());
+    if let Some(p) = &args.config {
+        pipeline = pipeline.config_file(p);
     }
+    if let Some(p) = &job.camera {
+        pipeline = pipeline.camera_file(p);
+    }
+    if let Some(p) = &job.output {
+        pipeline = pipeline.output(p);
+    }
+    if let Some(p) = &job.report {
+        pipeline = pipeline.report(p);
+    }
+    let done = pipeline.run()?;
+    if let Some(path) = &job.summary {
+        write_json(path, &done.summary)?;
+    }
+    Ok(done)
+}
+
+/// Pretty JSON into `path`, via a temporary file that only replaces it when complete.
+pub(crate) fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<PathBuf> {
+    let (p, mut w) = PendingFile::create_writer(path)?;
+    serde_json::to_writer_pretty(&mut w, value)
+        .with_context(|| format!("write summary {}", path.display()))?;
+    std::io::Write::flush(&mut w).with_context(|| format!("write summary {}", path.display()))?;
+    drop(w);
+    Ok(p.commit()?)
 }
 
 fn print_summary(s: &Summary) {

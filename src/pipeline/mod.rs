@@ -87,6 +87,9 @@ pub struct RunOptions<'a> {
 
 /// Told about finished frames; return `false` to stop the run gracefully (like Ctrl-C).
 pub trait Progress: Sync {
+    /// Called once before the first frame by [`crate::Pipeline::run`] with the container's
+    /// frame count, when it gives one (to size a progress bar).
+    fn start(&self, _frames_hint: Option<u64>) {}
     fn frame_done(&self, frames_done: u64) -> bool;
 }
 

@@ -1,0 +1,448 @@
+//! The library's front door: [`Pipeline`] does to one video what `lanetrack run` does.
+//!
+//! It opens the input, creates the outputs as [`PendingFile`]s (so a failed run leaves nothing
+//! behind), loads the camera and the config, sets up the [`Processing`], runs the threaded
+//! [`pipeline::run`] and moves the finished files into place. Each frame's [`FrameRecord`] can be
+//! handed to a closure or any [`FrameSink`] as it is produced, in frame order. The binary is a
+//! thin layer over this: flags, signals, progress bars and exit codes stay there.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use crate::camera::{CameraError, CameraModel};
+use crate::config::{Config, ConfigFileError};
+use crate::output::{OutputError, PendingFile};
+use crate::pipeline::{
+    self, Fault, NoProgress, PipelineError, Processing, ProcessingError, Progress, RunOptions,
+};
+use crate::report::{FrameRecord, FrameSink, JsonLines, Summary};
+use crate::video::{EncodeSettings, InputDamage, VideoError, VideoReader, VideoWriter};
+
+/// Most worker threads one run accepts: more only costs memory (each holds frames in flight).
+pub const MAX_THREADS: usize = 256;
+
+/// Why a run could not start or did not finish. Each variant names the file concerned.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("invalid thread count {0} (expected 1 to {MAX_THREADS})")]
+    Threads(usize),
+    #[error("{}: output would overwrite the input", .0.display())]
+    OutputIsInput(PathBuf),
+    #[error(transparent)]
+    Config(#[from] ConfigFileError),
+    #[error(transparent)]
+    Video(#[from] VideoError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error(transparent)]
+    CameraFile(#[from] CameraError),
+    #[error("{camera}: camera does not fit the video: {source}")]
+    CameraSize {
+        camera: String,
+        #[source]
+        source: CameraError,
+    },
+    #[error("set up lane processing for {}: {source}", input.display())]
+    Processing {
+        input: PathBuf,
+        #[source]
+        source: ProcessingError,
+    },
+    #[error("processing {}: {source}", input.display())]
+    Pipeline {
+        input: PathBuf,
+        #[source]
+        source: PipelineError,
+    },
+    #[error("write report {}: {source}", path.display())]
+    Report {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// What a finished (or gracefully stopped) run did.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    /// The numbers `--summary` writes.
+    pub summary: Summary,
+    /// Damage met in the input (also in `summary.input_damage`, as text).
+    pub damage: Vec<InputDamage>,
+    /// Things the caller should show the user that did not stop the run (a rescaled camera).
+    pub warnings: Vec<String>,
+    /// Where the JSON Lines report went, when one was asked for.
+    pub report: Option<PathBuf>,
+}
+
+impl RunSummary {
+    /// Stopped early by the stop flag or the progress callback; the outputs hold the frames done.
+    pub fn interrupted(&self) -> bool {
+        self.summary.interrupted
+    }
+
+    /// The input was cut off or could not be read to its end: what could be read was processed
+    /// and kept, but the run is not a success.
+    pub fn input_cut_short(&self) -> bool {
+        self.damage
+            .iter()
+            .any(|d| d.message.contains("ends early") || d.message.starts_with("read error"))
+    }
+}
+
+enum CameraSource {
+    Model(CameraModel),
+    File(PathBuf),
+}
+
+enum ConfigSource {
+    Value(Config),
+    File(PathBuf),
+}
+
+/// A sink the caller keeps (to read it back after the run).
+struct Borrowed<'a>(&'a mut dyn FrameSink);
+
+impl FrameSink for Borrowed<'_> {
+    fn frame(&mut self, record: &FrameRecord) -> std::io::Result<()> {
+        self.0.frame(record)
+    }
+}
+
+/// Hands each record to every sink in turn; the first error stops the run.
+struct Tee<'s, 'a>(Vec<&'s mut (dyn FrameSink + 'a)>);
+
+impl FrameSink for Tee<'_, '_> {
+    fn frame(&mut self, record: &FrameRecord) -> std::io::Result<()> {
+        self.0.iter_mut().try_for_each(|s| s.frame(record))
+    }
+}
+
+/// One video through the whole lane-tracking pipeline, configured step by step.
+///
+/// Nothing is opened until [`run`](Self::run). Without [`output`](Self::output) no video is
+/// encoded (every other stage runs); without [`camera`](Self::camera) frames are not
+/// undistorted; without [`config`](Self::config) the built-in settings apply.
+///
+/// ```
+/// use lanetrack::Pipeline;
+///
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// # let clip = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sample.mp4");
+/// # let camera = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/udacity_camera.toml");
+/// let mut offsets = Vec::new();
+/// let done = Pipeline::new(clip)
+///     .camera_file(camera)
+///     .threads(2)
+///     .on_frame(|rec| offsets.push(rec.offset_m))
+///     .run()?;
+/// assert_eq!(done.summary.frames, 125);
+/// assert_eq!(offsets.len(), 125);
+/// // The tracker locks on within the first second of this clip.
+/// assert!(offsets[25..].iter().all(|o| o.is_some()));
+/// # Ok(())
+/// # }
+/// ```
+pub struct Pipeline<'a> {
+    input: PathBuf,
+    output: Option<PathBuf>,
+    report: Option<PathBuf>,
+    camera: Option<CameraSource>,
+    config: ConfigSource,
+    threads: Option<usize>,
+    encode: EncodeSettings,
+    debug_view: bool,
+    sinks: Vec<Box<dyn FrameSink + 'a>>,
+    stop: Option<&'a AtomicBool>,
+    progress: Option<&'a dyn Progress>,
+    fault: Option<Fault>,
+}
+
+impl<'a> Pipeline<'a> {
+    /// A run on `input` (any file FFmpeg reads) with every setting at its default.
+    pub fn new(input: impl Into<PathBuf>) -> Self {
+        Pipeline {
+            input: input.into(),
+            output: None,
+            report: None,
+            camera: None,
+            config: ConfigSource::Value(Config::default()),
+            threads: None,
+            encode: EncodeSettings::default(),
+            debug_view: false,
+            sinks: Vec::new(),
+            stop: None,
+            progress: None,
+            fault: None,
+        }
+    }
+
+    /// Write the annotated video (H.264 MP4) here.
+    pub fn output(mut self, path: impl Into<PathBuf>) -> Self {
+        self.output = Some(path.into());
+        self
+    }
+
+    /// Write one JSON object per frame (JSON Lines, `docs/report.md`) here.
+    pub fn report(mut self, path: impl Into<PathBuf>) -> Self {
+        self.report = Some(path.into());
+        self
+    }
+
+    /// Undistort and measure with this camera (scaled to the video if calibrated at another size
+    /// of the same aspect ratio).
+    pub fn camera(mut self, model: CameraModel) -> Self {
+        self.camera = Some(CameraSource::Model(model));
+        self
+    }
+
+    /// The same, loaded from a camera file (lanetrack TOML, OpenCV YAML/XML, ROS camera_info).
+    pub fn camera_file(mut self, path: impl Into<PathBuf>) -> Self {
+        self.camera = Some(CameraSource::File(path.into()));
+        self
+    }
+
+    /// Lane-finding and tracking settings.
+    pub fn config(mut self, config: Config) -> Self {
+        self.config = ConfigSource::Value(config);
+        self
+    }
+
+    /// The same, loaded from a TOML file (`docs/config.md`).
+    pub fn config_file(mut self, path: impl Into<PathBuf>) -> Self {
+        self.config = ConfigSource::File(path.into());
+        self
+    }
+
+    /// Worker threads for the per-frame stage. Default: available cores.
+    pub fn threads(mut self, n: usize) -> Self {
+        self.threads = Some(n);
+        self
+    }
+
+    /// Encoder settings (preset, quality, audio copy).
+    pub fn encode(mut self, settings: EncodeSettings) -> Self {
+        self.encode = settings;
+        self
+    }
+
+    /// Draw thumbnails of the mask and the bird's-eye search into the video.
+    pub fn debug_view(mut self, on: bool) -> Self {
+        self.debug_view = on;
+        self
+    }
+
+    /// Call `f` with each frame's record, in frame order, from the pipeline's tracking thread.
+    pub fn on_frame(mut self, mut f: impl FnMut(&FrameRecord) + Send + 'a) -> Self {
+        self.sinks.push(Box::new(move |r: &FrameRecord| {
+            f(r);
+            Ok(())
+        }));
+        self
+    }
+
+    /// Hand each record to `sink` too (a fallible callback: an error ends the run). The caller
+    /// keeps the sink and can read it after the run.
+    pub fn sink(mut self, sink: &'a mut dyn FrameSink) -> Self {
+        self.sinks.push(Box::new(Borrowed(sink)));
+        self
+    }
+
+    /// Stop gracefully when this flag becomes true (e.g. from a signal handler): reading stops,
+    /// the frames already read are finished and the outputs are kept, valid.
+    pub fn stop_flag(mut self, stop: &'a AtomicBool) -> Self {
+        self.stop = Some(stop);
+        self
+    }
+
+    /// Told about every finished frame; it can also stop the run.
+    pub fn progress(mut self, progress: &'a dyn Progress) -> Self {
+        self.progress = Some(progress);
+        self
+    }
+
+    /// Test hook: make a stage fail at a frame (see [`Fault`]).
+    #[doc(hidden)]
+    pub fn fault(mut self, fault: Option<Fault>) -> Self {
+        self.fault = fault;
+        self
+    }
+
+    /// Run to the end of the input (or until stopped) and move the outputs into place.
+    ///
+    /// # Errors
+    /// A bad setting, an input that cannot be opened, an output that cannot be created, or a
+    /// failure while processing (the root cause, naming the file). On error no output file is
+    /// left behind.
+    pub fn run(mut self) -> Result<RunSummary, RunError> {
+        let threads = match self.threads {
+            Some(n) if n == 0 || n > MAX_THREADS => return Err(RunError::Threads(n)),
+            Some(n) => n,
+            None => std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1),
+        };
+        if let Some(out) = &self.output {
+            if same_file(&self.input, out) {
+                return Err(RunError::OutputIsInput(out.clone()));
+            }
+        }
+        let config = match &self.config {
+            ConfigSource::Value(c) => c.clone(),
+            ConfigSource::File(p) => Config::load(p)?,
+        };
+        let reader = VideoReader::open(&self.input)?;
+        let info = reader.info().clone();
+
+        // Outputs are created before the first frame, so a bad path fails at once, and written
+        // to temporary files that only replace the targets when the run succeeds.
+        let pending_video = self.output.as_deref().map(PendingFile::new).transpose()?;
+        let writer = match &pending_video {
+            Some(p) => Some(VideoWriter::create(
+                p.temp_path(),
+                p.target(),
+                &info,
+                Some(reader.input()),
+                &self.encode,
+            )?),
+            None => None,
+        };
+        let (pending_report, mut report) = match &self.report {
+            Some(path) => {
+                let (p, w) = PendingFile::create_writer(path)?;
+                (Some(p), Some(JsonLines::new(w)))
+            }
+            None => (None, None),
+        };
+
+        let mut warnings = Vec::new();
+        let camera = match self.camera.take() {
+            Some(source) => {
+                let (model, name) = match source {
+                    CameraSource::Model(m) => (m, "camera".to_string()),
+                    CameraSource::File(p) => (CameraModel::load(&p)?, p.display().to_string()),
+                };
+                let (model, warning) = model
+                    .scaled_to(info.width as u32, info.height as u32)
+                    .map_err(|source| RunError::CameraSize {
+                        camera: name.clone(),
+                        source,
+                    })?;
+                if let Some(w) = warning {
+                    warnings.push(format!("{name}: {w}"));
+                }
+                Some(model)
+            }
+            None => None,
+        };
+        let mut processing = Processing::new(&info, camera.as_ref(), &config.lane, &config.tracker)
+            .map_err(|source| RunError::Processing {
+                input: self.input.clone(),
+                source,
+            })?;
+        processing.debug_view = self.debug_view;
+        let opts = RunOptions {
+            threads,
+            stop: self.stop,
+            fault: self.fault.take(),
+        };
+        let progress = self.progress.unwrap_or(&NoProgress);
+        progress.start(info.frames_hint);
+
+        let mut tee: Vec<&mut (dyn FrameSink + 'a)> = Vec::new();
+        if let Some(r) = report.as_mut() {
+            tee.push(r);
+        }
+        for s in self.sinks.iter_mut() {
+            tee.push(s.as_mut());
+        }
+        let mut tee = Tee(tee);
+        let sink = (!tee.0.is_empty()).then_some(&mut tee as &mut dyn FrameSink);
+        let result = pipeline::run(reader, writer, &processing, sink, &opts, progress).map_err(
+            |source| RunError::Pipeline {
+                input: self.input.clone(),
+                source,
+            },
+        )?;
+        drop(tee);
+
+        // Success (or a graceful stop): move the files into place.
+        let output = pending_video.map(|p| p.commit()).transpose()?;
+        let report_path = match (pending_report, report) {
+            (Some(p), Some(r)) => {
+                r.into_inner().map_err(|source| RunError::Report {
+                    path: p.target().to_path_buf(),
+                    source,
+                })?;
+                Some(p.commit()?)
+            }
+            _ => None,
+        };
+        let wall_s = result.wall.as_secs_f64();
+        let summary = Summary {
+            input: self.input.display().to_string(),
+            output: output.as_ref().map(|p| p.display().to_string()),
+            frames: result.frames,
+            wall_s,
+            fps: result.frames as f64 / wall_s.max(1e-9),
+            stages: result.stages,
+            threads,
+            width: info.width,
+            height: info.height,
+            interrupted: result.interrupted,
+            input_damage: result.damage.iter().map(describe_damage).collect(),
+        };
+        Ok(RunSummary {
+            summary,
+            damage: result.damage,
+            warnings,
+            report: report_path,
+        })
+    }
+}
+
+/// "frame 12 (byte 3456): corrupt packet".
+pub fn describe_damage(d: &InputDamage) -> String {
+    match d.byte_pos {
+        Some(pos) => format!("frame {} (byte {pos}): {}", d.at_frame, d.message),
+        None => format!("frame {}: {}", d.at_frame, d.message),
+    }
+}
+
+/// Both paths name the same existing file.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The builder's handle must be movable to a thread (the CLI runs several at once).
+    #[test]
+    fn pipeline_is_send() {
+        fn send<T: Send>() {}
+        send::<Pipeline<'static>>();
+    }
+
+    #[test]
+    fn bad_thread_count_is_refused_before_opening_anything() {
+        let e = Pipeline::new("/nonexistent.mp4")
+            .threads(0)
+            .run()
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("invalid thread count 0 (expected 1 to {MAX_THREADS})")
+        );
+    }
+
+    #[test]
+    fn missing_input_names_the_file() {
+        let e = Pipeline::new("/nonexistent/x.mp4").run().unwrap_err();
+        assert!(e.to_string().contains("/nonexistent/x.mp4"), "{e}");
+    }
+}
