@@ -34,13 +34,14 @@ pub enum RunError {
     Video(#[from] VideoError),
     #[error(transparent)]
     Output(#[from] OutputError),
+    // Camera errors are boxed: they are large and rare, and would make every `Result` big.
     #[error(transparent)]
-    CameraFile(#[from] CameraError),
+    CameraFile(Box<CameraError>),
     #[error("{camera}: camera does not fit the video: {source}")]
     CameraSize {
         camera: String,
         #[source]
-        source: CameraError,
+        source: Box<CameraError>,
     },
     #[error("set up lane processing for {}: {source}", input.display())]
     Processing {
@@ -96,7 +97,7 @@ enum CameraSource {
 }
 
 enum ConfigSource {
-    Value(Config),
+    Value(Box<Config>),
     File(PathBuf),
 }
 
@@ -166,7 +167,7 @@ impl<'a> Pipeline<'a> {
             output: None,
             report: None,
             camera: None,
-            config: ConfigSource::Value(Config::default()),
+            config: ConfigSource::Value(Box::default()),
             threads: None,
             encode: EncodeSettings::default(),
             debug_view: false,
@@ -204,7 +205,7 @@ impl<'a> Pipeline<'a> {
 
     /// Lane-finding and tracking settings.
     pub fn config(mut self, config: Config) -> Self {
-        self.config = ConfigSource::Value(config);
+        self.config = ConfigSource::Value(Box::new(config));
         self
     }
 
@@ -288,7 +289,7 @@ impl<'a> Pipeline<'a> {
             }
         }
         let config = match &self.config {
-            ConfigSource::Value(c) => c.clone(),
+            ConfigSource::Value(c) => (**c).clone(),
             ConfigSource::File(p) => Config::load(p)?,
         };
         let reader = VideoReader::open(&self.input)?;
@@ -320,13 +321,17 @@ impl<'a> Pipeline<'a> {
             Some(source) => {
                 let (model, name) = match source {
                     CameraSource::Model(m) => (m, "camera".to_string()),
-                    CameraSource::File(p) => (CameraModel::load(&p)?, p.display().to_string()),
+                    CameraSource::File(p) => {
+                        let m =
+                            CameraModel::load(&p).map_err(|e| RunError::CameraFile(Box::new(e)))?;
+                        (m, p.display().to_string())
+                    }
                 };
                 let (model, warning) = model
                     .scaled_to(info.width as u32, info.height as u32)
                     .map_err(|source| RunError::CameraSize {
                         camera: name.clone(),
-                        source,
+                        source: Box::new(source),
                     })?;
                 if let Some(w) = warning {
                     warnings.push(format!("{name}: {w}"));

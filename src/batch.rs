@@ -307,7 +307,7 @@ mod tests {
         let empty = dir.path().join("empty");
         std::fs::create_dir(&empty).unwrap();
         let got = expand_inputs(&[f.clone(), dir.path().to_path_buf(), empty.clone()]).unwrap();
-        assert_eq!(got.files, [f.clone()]);
+        assert_eq!(got.files, std::slice::from_ref(&f));
         assert_eq!(got.duplicates, [f]);
         assert_eq!(got.empty_dirs, [empty]);
     }

@@ -31,6 +31,19 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Process videos (one, several or a directory): find and track the lane, write annotated MP4s.
+    ///
+    /// Each frame's lens is corrected (with --camera), the lane is found in a bird's-eye view and
+    /// tracked; the output is an H.264 MP4 at the input's frame rate and timestamps with the
+    /// audio copied, plus a per-frame report (JSON Lines) and a summary.
+    ///
+    /// With one input file the flags name the output files. With several inputs or a directory
+    /// it is a batch: a directory means its video files (extensions .mp4 .m4v .mov .mkv .webm
+    /// .avi .mpg .mpeg .ts .mts .m2ts .flv .wmv .3gp in any case, sorted by name, not recursive,
+    /// skipping hidden files and *.lanes.mp4 outputs); -o is the output directory, where each
+    /// input NAME (its file stem; a clash gets NAME-2, NAME-3, ...) gets NAME.lanes.mp4,
+    /// NAME.jsonl and NAME.summary.json, plus batch.json for the whole batch. Files run --jobs at
+    /// a time, sharing --threads. A file that fails is reported and skipped and the exit code is
+    /// 1; Ctrl-C stops every running file, keeping valid outputs of the frames done (exit 130).
     Run(cli::run::RunArgs),
     /// Calibrate the camera from chessboard photos; write a camera TOML.
     Calibrate(cli::calibrate::CalibrateArgs),

@@ -296,17 +296,23 @@ fn entry_for(job: &Job, name: &str, result: anyhow::Result<RunSummary>) -> FileE
 
 /// The line printed when a file finishes (failures even with --quiet: they are errors).
 fn report_file(args: &RunArgs, e: &FileEntry, i: usize, n: usize) {
-    let tag = format!("[{}/{n}] {}", i + 1, e.input);
+    let tag = format!("[{}/{n}] {}:", i + 1, e.input);
     for w in &e.warnings {
-        eprintln!("lanetrack: warning: {tag}: {w}");
+        eprintln!("lanetrack: warning: {tag} {w}");
     }
     match e.status {
-        FileStatus::Failed => eprintln!(
-            "lanetrack: error: {tag}: {} (skipped)",
-            e.error.as_deref().unwrap_or("failed")
-        ),
+        FileStatus::Failed => {
+            // Most errors already start with the file's name; do not say it twice.
+            let why = e.error.as_deref().unwrap_or("failed");
+            let tag = if why.contains(&e.input) {
+                format!("[{}/{n}]", i + 1)
+            } else {
+                tag
+            };
+            eprintln!("lanetrack: error: {tag} {why} (skipped)")
+        }
         FileStatus::Damaged => eprintln!(
-            "lanetrack: error: {tag}: input is damaged or truncated; the {} frames read were \
+            "lanetrack: error: {tag} input is damaged or truncated; the {} frames read were \
              processed ({})",
             e.frames,
             e.input_damage.join("; ")
@@ -324,7 +330,7 @@ fn report_file(args: &RunArgs, e: &FileEntry, i: usize, n: usize) {
                 ""
             };
             eprintln!(
-                "lanetrack: {tag}: {} frames in {:.2} s ({:.1} fps){out}{stopped}",
+                "lanetrack: {tag} {} frames in {:.2} s ({:.1} fps){out}{stopped}",
                 e.frames, e.wall_s, e.fps
             );
         }

@@ -23,13 +23,6 @@ pub const SAMPLE_CLIP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sampl
 
 #[derive(Args, Debug)]
 #[command(
-    long_about = "Process videos: find and track the lane in every frame and write an annotated \
-    H.264 MP4, a per-frame report and a summary.\n\n\
-    With one input file the flags name the output files. With several inputs or a directory \
-    (its video files: .mp4 .m4v .mov .mkv .webm .avi .mpg .mpeg .ts .mts .m2ts .flv .wmv .3gp, \
-    any case, sorted by name, not recursive) it is a batch: -o is the output directory, and \
-    each input NAME gets NAME.lanes.mp4, NAME.jsonl and NAME.summary.json there, plus \
-    batch.json for the whole batch. Files that fail are reported and skipped (exit code 1).",
     after_help = "Examples:\n  lanetrack run                      # the bundled sample clip\n  \
     lanetrack run drive.mp4 -o drive.lanes.mp4 --report drive.jsonl\n  \
     lanetrack run drive.mp4 --no-video --summary speed.json   # throughput only\n  \
