@@ -350,8 +350,22 @@ fn bad_inputs_fail_with_one_clear_line() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     assert_clean_failure(&d.join("missing.mp4"), "no such file");
+    // A directory is a batch of its videos (tests/batch.rs); one with none is a usage error.
     std::fs::create_dir(d.join("folder.mp4")).unwrap();
-    assert_clean_failure(&d.join("folder.mp4"), "is a directory");
+    let assert = lanetrack()
+        .arg("run")
+        .arg(d.join("folder.mp4"))
+        .arg("-o")
+        .arg(d.join("out"))
+        .assert()
+        .code(2);
+    let stderr = String::from_utf8_lossy(&assert.get_output().stderr).into_owned();
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("folder.mp4: no video files in it"),
+        "{stderr}"
+    );
+    assert!(!d.join("out").exists());
     std::fs::write(d.join("empty.mp4"), b"").unwrap();
     assert_clean_failure(&d.join("empty.mp4"), "file is empty");
     std::fs::write(d.join("text.mp4"), "this is not a video\n".repeat(50)).unwrap();

@@ -19,7 +19,9 @@ use super::run::{
 };
 use super::{error_chain, usage};
 use lanetrack::api::same_file;
-use lanetrack::batch::{expand_inputs, unique_names, BatchSummary, FileEntry, FileStatus};
+use lanetrack::batch::{
+    expand_inputs, unique_names, BatchSummary, FileEntry, FileStatus, VIDEO_EXTENSIONS,
+};
 use lanetrack::RunSummary;
 
 /// Default files at once: one per two cores. A single file already keeps about two cores busy
@@ -113,6 +115,18 @@ fn check_distinct(jobs: &[Job], batch_summary: &Path) -> anyhow::Result<()> {
 pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     let common = common(args)?;
     let listed = expand_inputs(&args.inputs)?;
+    if listed.files.is_empty() {
+        let dirs: Vec<String> = listed
+            .empty_dirs
+            .iter()
+            .map(|d| d.display().to_string())
+            .collect();
+        usage!(
+            "{}: no video files in it (looked for .{})",
+            dirs.join(", "),
+            VIDEO_EXTENSIONS.join(" .")
+        );
+    }
     for d in &listed.empty_dirs {
         eprintln!("lanetrack: warning: {}: no video files in it", d.display());
     }
@@ -123,9 +137,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         );
     }
     let inputs = listed.files;
-    if inputs.is_empty() {
-        usage!("no video files to process");
-    }
     let jobs = match args.jobs {
         Some(0) => usage!("invalid --jobs 0 (expected at least 1)"),
         Some(n) => n,
