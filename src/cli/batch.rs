@@ -215,7 +215,22 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
                 )));
                 bar.set_prefix(names[i].clone());
                 let progress = Bar(bar);
-                let result = run_one(args, &common, job, &stop, &progress);
+                // The pipeline turns its stages' panics into errors; this catches one in the
+                // set-up around it, so a bug met by one file still cannot stop the batch.
+                let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    run_one(args, &common, job, &stop, &progress)
+                }))
+                .unwrap_or_else(|p| {
+                    let why = p
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| p.downcast_ref::<String>().cloned())
+                        .unwrap_or_else(|| "unknown panic".into());
+                    Err(anyhow::anyhow!(
+                        "{}: internal error: {why}",
+                        job.input.display()
+                    ))
+                });
                 progress.0.finish_and_clear();
                 multi.remove(&progress.0);
                 let entry = entry_for(job, &names[i], result);
