@@ -250,7 +250,8 @@ impl<'a> Pipeline<'a> {
     }
 
     /// Stop gracefully when this flag becomes true (e.g. from a signal handler): reading stops,
-    /// the frames already read are finished and the outputs are kept, valid.
+    /// the frames already read are finished and the outputs are kept, valid. Stopped before the
+    /// first frame, no output is written.
     pub fn stop_flag(mut self, stop: &'a AtomicBool) -> Self {
         self.stop = Some(stop);
         self
@@ -371,6 +372,13 @@ impl<'a> Pipeline<'a> {
         )?;
         drop(tee);
 
+        // Stopped before the first frame: there is nothing to keep, and an MP4 without a single
+        // frame is not a playable video, so the outputs are dropped (and removed) instead.
+        let (pending_video, pending_report) = if result.interrupted && result.frames == 0 {
+            (None, None)
+        } else {
+            (pending_video, pending_report)
+        };
         // Success (or a graceful stop): move the files into place.
         let output = pending_video.map(|p| p.commit()).transpose()?;
         let report_path = match (pending_report, report) {

@@ -236,15 +236,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
                 let entry = entry_for(job, &names[i], result);
                 multi.suspend(|| report_file(args, &entry, i, planned.len()));
                 overall.inc(1);
-                if let Ok(mut e) = entries.lock() {
-                    e[i] = Some(entry);
-                }
+                let mut stored = entries.lock().unwrap_or_else(|p| p.into_inner());
+                stored[i] = Some(entry);
             });
         }
     });
     overall.finish_and_clear();
 
-    let entries = entries.into_inner().unwrap_or_default();
+    // A poisoned lock still holds every entry stored before the panic.
+    let entries = entries.into_inner().unwrap_or_else(|p| p.into_inner());
     let entries: Vec<FileEntry> = entries
         .into_iter()
         .zip(&planned)

@@ -266,10 +266,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         eprintln!("lanetrack: warning: {}: {d}", job.input.display());
     }
     if done.interrupted() {
-        eprintln!(
-            "lanetrack: interrupted after {} frames; the output holds them",
-            done.summary.frames
-        );
+        match done.summary.frames {
+            0 => eprintln!("lanetrack: interrupted before the first frame; no output written"),
+            n => eprintln!("lanetrack: interrupted after {n} frames; the output holds them"),
+        }
         return Ok(interrupted_exit_code());
     }
     // A cut-off or unreadable input is an error even though what could be read was kept.
