@@ -248,7 +248,10 @@ fn sigint_stops_the_batch_and_keeps_what_was_done() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
+    assert!(
+        wait_for_first_report_line(&out, Duration::from_secs(120)),
+        "no frame was tracked"
+    );
     let status = Command::new("kill")
         .arg("-INT")
         .arg(child.id().to_string())

@@ -451,7 +451,10 @@ fn sigint_and_sigterm_finish_a_valid_file_of_the_frames_done() {
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
-        std::thread::sleep(Duration::from_millis(1500));
+        assert!(
+            wait_for_first_report_line(dir.path(), Duration::from_secs(120)),
+            "SIG{sig}: no frame was tracked"
+        );
         let status = Command::new("kill")
             .arg(format!("-{sig}"))
             .arg(child.id().to_string())

@@ -131,6 +131,8 @@ impl VideoReader {
     pub fn open_with_threads(path: &Path, threads: usize) -> Result<Self, VideoError> {
         log::init();
         check_readable_file(path)?;
+        // Until the decoder is open, FFmpeg's log lines are this file's (see `log::opening`).
+        let _opening = log::opening();
         log::clear();
         let input = ffmpeg::format::input(&path)
             .map_err(|e| VideoError::ffmpeg(path, "cannot open as video", e))?;

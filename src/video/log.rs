@@ -7,7 +7,7 @@
 
 use std::collections::VecDeque;
 use std::ffi::{c_char, c_int, c_void, CStr};
-use std::sync::{Mutex, Once};
+use std::sync::{Mutex, MutexGuard, Once};
 
 use ffmpeg::ffi;
 use ffmpeg_next as ffmpeg;
@@ -72,6 +72,17 @@ unsafe extern "C" fn capture(
         }
         lines.push_back(line);
     }
+}
+
+/// Held while an input is opened: the capture is process-wide, so two files opened at the same
+/// time (a batch) would otherwise quote each other's reasons. Decoding does not take it; a line
+/// logged by another file's decoder while one opens can still slip in, which is rare and harmless
+/// beside a wrong "moov atom not found" on the wrong file.
+static OPENING: Mutex<()> = Mutex::new(());
+
+/// Take the opening lock (see [`OPENING`]); a poisoned lock is still a lock.
+pub(crate) fn opening() -> MutexGuard<'static, ()> {
+    OPENING.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 /// Take (and forget) the lines logged since the last call, joined with "; ".

@@ -159,3 +159,29 @@ pub fn read_jsonl(path: &Path) -> Vec<serde_json::Value> {
         .map(|l| serde_json::from_str(l).expect("report line is JSON"))
         .collect()
 }
+
+/// Wait (up to `limit`) until a report being written in `dir` (a hidden `.NAME.partial-PID.jsonl`
+/// temporary) holds a line: the run has tracked a frame. Tests that interrupt a run send their
+/// signal after this rather than after a fixed sleep, which on a loaded machine can come before
+/// the first frame. `false` if it never happened.
+pub fn wait_for_first_report_line(dir: &Path, limit: std::time::Duration) -> bool {
+    let start = std::time::Instant::now();
+    while start.elapsed() < limit {
+        let started = std::fs::read_dir(dir)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .any(|e| {
+                let name = e.file_name().to_string_lossy().into_owned();
+                name.starts_with('.')
+                    && name.contains(".partial-")
+                    && name.ends_with(".jsonl")
+                    && e.metadata().is_ok_and(|m| m.len() > 0)
+            });
+        if started {
+            return true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    false
+}
