@@ -122,7 +122,7 @@ impl FrameSink for Tee<'_, '_> {
 /// One video through the whole lane-tracking pipeline, configured step by step.
 ///
 /// Nothing is opened until [`run`](Self::run). Without [`output`](Self::output) no video is
-/// encoded (every other stage runs); without [`camera`](Self::camera) frames are not
+/// written (every number is still computed; encoding and the picture-only work are skipped); without [`camera`](Self::camera) frames are not
 /// undistorted; without [`config`](Self::config) the built-in settings apply.
 ///
 /// ```
@@ -151,6 +151,7 @@ pub struct Pipeline<'a> {
     camera: Option<CameraSource>,
     config: ConfigSource,
     threads: Option<usize>,
+    decode_threads: usize,
     encode: EncodeSettings,
     debug_view: bool,
     sinks: Vec<Box<dyn FrameSink + 'a>>,
@@ -169,6 +170,7 @@ impl<'a> Pipeline<'a> {
             camera: None,
             config: ConfigSource::Value(Box::default()),
             threads: None,
+            decode_threads: 0,
             encode: EncodeSettings::default(),
             debug_view: false,
             sinks: Vec::new(),
@@ -218,6 +220,13 @@ impl<'a> Pipeline<'a> {
     /// Worker threads for the per-frame stage. Default: available cores.
     pub fn threads(mut self, n: usize) -> Self {
         self.threads = Some(n);
+        self
+    }
+
+    /// FFmpeg's decoding threads (0, the default: one per core). Bound them when several
+    /// pipelines share the cores.
+    pub fn decode_threads(mut self, n: usize) -> Self {
+        self.decode_threads = n;
         self
     }
 
@@ -293,7 +302,7 @@ impl<'a> Pipeline<'a> {
             ConfigSource::Value(c) => (**c).clone(),
             ConfigSource::File(p) => Config::load(p)?,
         };
-        let reader = VideoReader::open(&self.input)?;
+        let reader = VideoReader::open_with_threads(&self.input, self.decode_threads)?;
         let info = reader.info().clone();
 
         // Outputs are created before the first frame, so a bad path fails at once, and written

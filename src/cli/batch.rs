@@ -144,6 +144,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     }
     .min(inputs.len());
     let threads_per_file = (common.threads / jobs).max(1);
+    // Files decoded side by side share the cores, so each decoder is bounded then (or when
+    // --threads says so); one file at a time decodes as a single run does.
+    let decode_threads = if jobs > 1 || args.threads.is_some() {
+        threads_per_file
+    } else {
+        0
+    };
 
     let outdir = args.output.clone().unwrap_or_else(|| PathBuf::from("."));
     if outdir.is_file() {
@@ -174,6 +181,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
             summary: Some(summary.path(name)),
             camera: args.camera.clone(),
             threads: threads_per_file,
+            decode_threads,
         })
         .collect();
     check_distinct(&planned, &batch_summary)?;

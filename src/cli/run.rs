@@ -54,7 +54,8 @@ pub struct RunArgs {
     /// Default: one per two cores.
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
-    /// Run every stage except encoding (to measure processing throughput).
+    /// Compute every number (report, summary) but write no video: skips encoding and the
+    /// picture-only work (lens correction of the whole frame, drawing).
     #[arg(long)]
     pub no_video: bool,
     /// Drop the audio streams instead of copying them.
@@ -66,8 +67,8 @@ pub struct RunArgs {
     /// x264 constant rate factor (0 = lossless, 51 = worst).
     #[arg(long, default_value_t = 20.0, value_name = "N")]
     pub crf: f32,
-    /// Worker threads for per-frame work (in a batch: shared among the files running at once).
-    /// Default: available cores.
+    /// Threads for decoding and for the per-frame work (each; in a batch: shared among the
+    /// files running at once). Default: available cores.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
     /// Camera calibration (lanetrack TOML, OpenCV YAML/XML or ROS camera_info): frames are
@@ -101,6 +102,8 @@ pub(crate) struct Job {
     pub summary: Option<PathBuf>,
     pub camera: Option<PathBuf>,
     pub threads: usize,
+    /// FFmpeg's decoding threads (0: one per core).
+    pub decode_threads: usize,
 }
 
 pub(crate) fn common(args: &RunArgs) -> anyhow::Result<Common> {
@@ -167,6 +170,8 @@ fn single_job(args: &RunArgs, threads: usize) -> anyhow::Result<Job> {
         summary: args.summary.clone(),
         camera,
         threads,
+        // An explicit --threads bounds the decoder too; by default it uses every core.
+        decode_threads: args.threads.unwrap_or(0),
     })
 }
 
@@ -298,6 +303,7 @@ pub(crate) fn run_one(
 ) -> anyhow::Result<RunSummary> {
     let mut pipeline = Pipeline::new(&job.input)
         .threads(job.threads)
+        .decode_threads(job.decode_threads)
         .encode(common.encode.clone())
         .debug_view(args.debug_view)
         .stop_flag(stop)
