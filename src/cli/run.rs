@@ -11,12 +11,13 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::usage;
-use lanetrack::config::Config;
+use lanetrack::api::{same_file, MAX_THREADS};
 use lanetrack::output::PendingFile;
-use lanetrack::pipeline::{self, Fault, Processing, Progress, RunOptions};
-use lanetrack::plot::{self as plot_file, PlotFormat, PlotSeries};
-use lanetrack::report::{LaneStats, ReportFile, ReportFormat, Summary, Tee};
-use lanetrack::video::{EncodeSettings, VideoReader, VideoWriter, X264_PRESETS};
+use lanetrack::pipeline::{Fault, Progress};
+use lanetrack::plot::PlotFormat;
+use lanetrack::report::{ReportFormat, Summary};
+use lanetrack::video::{EncodeSettings, X264_PRESETS};
+use lanetrack::{Pipeline, RunSummary};
 
 /// The bundled sample clip (first 5 s of the Udacity project video, MIT licence).
 pub const SAMPLE_CLIP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sample.mp4");
@@ -26,23 +27,40 @@ pub const SAMPLE_CLIP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sampl
     after_help = "Examples:\n  lanetrack run                      # the bundled sample clip\n  \
     lanetrack run drive.mp4 -o drive.lanes.mp4 --report drive.jsonl\n  \
     lanetrack run drive.mp4 --report drive.csv --plot drive.png --summary drive.json\n  \
-    lanetrack run drive.mp4 --no-video --summary speed.json   # throughput only"
+    lanetrack run drive.mp4 --no-video --summary speed.json   # throughput only\n  \
+    lanetrack run clips/ -o out/ --camera camera.toml          # batch: every video in clips/\n  \
+    lanetrack run a.mp4 b.mov -o out/ --report 'reports/{name}.jsonl' --jobs 2"
 )]
 pub struct RunArgs {
-    /// Input video (any format FFmpeg reads). Default: the bundled sample clip.
-    pub input: Option<PathBuf>,
-    /// Output video. Default: <input-stem>.lanes.mp4 in the current directory.
+    /// Input videos or directories of videos (any format FFmpeg reads). Default: the bundled
+    /// sample clip.
+    #[arg(value_name = "INPUT")]
+    pub inputs: Vec<PathBuf>,
+    /// Output video. Default: <input-stem>.lanes.mp4 in the current directory. In a batch: the
+    /// output directory (created if missing; default: the current directory).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Write one record per frame to this file: JSON Lines (.jsonl) or CSV (.csv).
+    /// Write one record per frame to this file: JSON Lines (.jsonl) or CSV (.csv). In a batch:
+    /// a directory, or a path with {name} in it (default: OUTDIR/{name}.jsonl).
     #[arg(long, value_name = "FRAMES.jsonl|.csv")]
     pub report: Option<PathBuf>,
-    /// Plot offset, radius and confidence over time, lost stretches shaded (.png or .svg).
+    /// Plot offset, radius and confidence over time, lost stretches shaded (.png or .svg). In a
+    /// batch: a directory (one NAME.png each), or a path with {name} in it.
     #[arg(long, value_name = "PLOT.png|.svg")]
     pub plot: Option<PathBuf>,
-    /// Write the run summary (frames, fps, per-stage times, lane statistics) as JSON to this file.
+    /// Write the run summary (frames, fps, per-stage times, lane statistics) as JSON to this
+    /// file. In a batch: a
+    /// directory, or a path with {name} in it (default: OUTDIR/{name}.summary.json).
     #[arg(long, value_name = "SUMMARY.json")]
     pub summary: Option<PathBuf>,
+    /// Batch only: the overall summary (each file's status, frames, fps, error; totals).
+    /// Default: OUTDIR/batch.json.
+    #[arg(long, value_name = "FILE")]
+    pub batch_summary: Option<PathBuf>,
+    /// Batch only: files processed at the same time; --threads is shared among them.
+    /// Default: one per two cores.
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
     /// Compute every number (report, summary) but write no video: skips encoding and the
     /// picture-only work (lens correction of the whole frame, drawing).
     #[arg(long)]
@@ -56,7 +74,8 @@ pub struct RunArgs {
     /// x264 constant rate factor (0 = lossless, 51 = worst).
     #[arg(long, default_value_t = 20.0, value_name = "N")]
     pub crf: f32,
-    /// Threads for decoding and for the per-frame work (each). Default: available cores.
+    /// Threads for decoding and for the per-frame work (each; in a batch: shared among the
+    /// files running at once). Default: available cores.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
     /// Camera calibration (lanetrack TOML, OpenCV YAML/XML or ROS camera_info): frames are
@@ -70,24 +89,32 @@ pub struct RunArgs {
     /// Add thumbnails of the binary mask and the bird's-eye view with search windows and fits.
     #[arg(long)]
     pub debug_view: bool,
-    /// No progress bar and no final report line.
+    /// No progress bars and no final report lines (errors are still printed).
     #[arg(short, long)]
     pub quiet: bool,
 }
 
-/// Flags checked and resolved into what the run needs, before anything is opened.
-struct Plan {
-    input: PathBuf,
-    output: Option<PathBuf>,
-    threads: usize,
-    encode: EncodeSettings,
+/// Settings shared by every input of a run, checked before anything is opened.
+pub(crate) struct Common {
+    /// Worker threads of the whole run (a batch splits them among its jobs).
+    pub threads: usize,
+    pub encode: EncodeSettings,
 }
 
-fn plan(args: &RunArgs) -> anyhow::Result<Plan> {
-    let input = args
-        .input
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(SAMPLE_CLIP));
+/// One input and where its results go: everything [`run_one`] needs besides the flags.
+pub(crate) struct Job {
+    pub input: PathBuf,
+    pub output: Option<PathBuf>,
+    pub report: Option<PathBuf>,
+    pub plot: Option<PathBuf>,
+    pub summary: Option<PathBuf>,
+    pub camera: Option<PathBuf>,
+    pub threads: usize,
+    /// FFmpeg's decoding threads (0: one per core).
+    pub decode_threads: usize,
+}
+
+pub(crate) fn common(args: &RunArgs) -> anyhow::Result<Common> {
     if !X264_PRESETS.contains(&args.preset.as_str()) {
         usage!(
             "invalid --preset {:?} (expected one of: {})",
@@ -98,20 +125,31 @@ fn plan(args: &RunArgs) -> anyhow::Result<Plan> {
     if !(0.0..=51.0).contains(&args.crf) {
         usage!("invalid --crf {} (expected 0 to 51)", args.crf);
     }
-    if let Some(Err(e)) = args.report.as_deref().map(ReportFormat::from_path) {
-        usage!("invalid --report: {e}");
-    }
-    if let Some(Err(e)) = args.plot.as_deref().map(PlotFormat::from_path) {
-        usage!("invalid --plot: {e}");
-    }
     let threads = match args.threads {
         Some(0) => usage!("invalid --threads 0 (expected at least 1)"),
-        Some(n) if n > 256 => usage!("invalid --threads {n} (expected at most 256)"),
+        Some(n) if n > MAX_THREADS => {
+            usage!("invalid --threads {n} (expected at most {MAX_THREADS})")
+        }
         Some(n) => n,
         None => std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1),
     };
+    let encode = EncodeSettings {
+        preset: args.preset.clone(),
+        crf: args.crf,
+        copy_audio: !args.no_audio,
+    };
+    Ok(Common { threads, encode })
+}
+
+/// The one job of a single-input run: the flags name the files, as they always have.
+fn single_job(args: &RunArgs, threads: usize) -> anyhow::Result<Job> {
+    let input = args
+        .inputs
+        .first()
+        .cloned()
+        .unwrap_or_else(|| PathBuf::from(SAMPLE_CLIP));
     let output = if args.no_video {
         None
     } else {
@@ -127,17 +165,45 @@ fn plan(args: &RunArgs) -> anyhow::Result<Plan> {
         }
         Some(out)
     };
-    let encode = EncodeSettings {
-        preset: args.preset.clone(),
-        crf: args.crf,
-        copy_audio: !args.no_audio,
+    if let Some(p) = &args.report {
+        check_report_path(p)?;
+    }
+    if let Some(p) = &args.plot {
+        check_plot_path(p)?;
+    }
+    // The bundled sample comes with its camera.
+    let camera = match (&args.camera, args.inputs.is_empty()) {
+        (Some(p), _) => Some(p.clone()),
+        (None, true) => Some(PathBuf::from(super::SAMPLE_CAMERA)),
+        (None, false) => None,
     };
-    Ok(Plan {
+    Ok(Job {
         input,
         output,
+        report: args.report.clone(),
+        plot: args.plot.clone(),
+        summary: args.summary.clone(),
+        camera,
         threads,
-        encode,
+        // An explicit --threads bounds the decoder too; by default it uses every core.
+        decode_threads: args.threads.unwrap_or(0),
     })
+}
+
+/// An unknown report extension is a usage error, found before anything is opened.
+pub(crate) fn check_report_path(p: &Path) -> anyhow::Result<()> {
+    match ReportFormat::from_path(p) {
+        Ok(_) => Ok(()),
+        Err(e) => usage!("invalid --report: {e}"),
+    }
+}
+
+/// Likewise for the plot.
+pub(crate) fn check_plot_path(p: &Path) -> anyhow::Result<()> {
+    match PlotFormat::from_path(p) {
+        Ok(_) => Ok(()),
+        Err(e) => usage!("invalid --plot: {e}"),
+    }
 }
 
 fn default_output(input: &Path) -> PathBuf {
@@ -148,27 +214,28 @@ fn default_output(input: &Path) -> PathBuf {
     PathBuf::from(format!("{stem}.lanes.mp4"))
 }
 
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    }
-}
-
-/// indicatif bar on stderr, only when it is a terminal.
-struct Bar(ProgressBar);
+/// An indicatif bar fed by the pipeline (hidden when stderr is not a terminal).
+pub(crate) struct Bar(pub ProgressBar);
 
 impl Progress for Bar {
+    fn start(&self, frames_hint: Option<u64>) {
+        self.0.set_length(frames_hint.unwrap_or(0));
+    }
+
     fn frame_done(&self, frames_done: u64) -> bool {
         self.0.set_position(frames_done);
         true
     }
 }
 
+pub(crate) fn frame_bar_style(template: &str) -> ProgressStyle {
+    ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar())
+}
+
 /// Which signal asked us to stop (0: none), for the exit code.
 static SIGNAL: AtomicUsize = AtomicUsize::new(0);
 
-fn install_signal_handlers(stop: &Arc<AtomicBool>) -> anyhow::Result<()> {
+pub(crate) fn install_signal_handlers(stop: &Arc<AtomicBool>) -> anyhow::Result<()> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     // A file-size limit (ulimit -f) must surface as a write error we can clean up after, not
     // kill the process with SIGXFSZ and leave a temporary file behind.
@@ -190,160 +257,119 @@ fn install_signal_handlers(stop: &Arc<AtomicBool>) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Exit code for a run stopped by a signal: 128 + the signal, like a shell.
+pub(crate) fn interrupted_exit_code() -> ExitCode {
+    match SIGNAL.load(Ordering::SeqCst) as i32 {
+        signal_hook::consts::SIGTERM => ExitCode::from(143),
+        _ => ExitCode::from(130),
+    }
+}
+
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
-    let plan = plan(&args)?;
-    let config = match &args.config {
-        Some(p) => Config::load(p)?,
-        None => Config::default(),
-    };
-    // An explicit --threads bounds the decoder too; by default it uses every core.
-    let reader = VideoReader::open_with_threads(&plan.input, args.threads.unwrap_or(0))?;
-    let info = reader.info().clone();
-
-    // Outputs are created before the first frame, so a bad path fails at once, and written to
-    // temporary files that only replace the targets when the run succeeds.
-    let pending_video = plan.output.as_deref().map(PendingFile::new).transpose()?;
-    let writer = match &pending_video {
-        Some(p) => Some(VideoWriter::create(
-            p.temp_path(),
-            p.target(),
-            &info,
-            Some(reader.input()),
-            &plan.encode,
-        )?),
-        None => None,
-    };
-    let mut report = args.report.as_deref().map(ReportFile::create).transpose()?;
-
+    let batch = args.inputs.len() > 1 || args.inputs.iter().any(|p| p.is_dir());
+    if batch {
+        return super::batch::run(&args);
+    }
+    if args.batch_summary.is_some() || args.jobs.is_some() {
+        usage!("--batch-summary and --jobs are for several inputs or a directory");
+    }
+    let common = common(&args)?;
+    let job = single_job(&args, common.threads)?;
     let stop = Arc::new(AtomicBool::new(false));
     install_signal_handlers(&stop)?;
-    let camera_path = match (&args.camera, &args.input) {
-        (Some(p), _) => Some(p.clone()),
-        (None, None) => Some(PathBuf::from(super::SAMPLE_CAMERA)),
-        (None, Some(_)) => None,
-    };
-    let camera = camera_path
-        .as_deref()
-        .map(|p| super::load_camera(p, info.width, info.height))
-        .transpose()?;
-    let processing = Processing::new(&info, camera.as_ref(), &config.lane, &config.tracker)
-        .with_context(|| format!("set up lane processing for {}", plan.input.display()))?;
-    let mut processing = processing;
-    processing.debug_view = args.debug_view;
-    processing.departure = config.departure;
-    let opts = RunOptions {
-        threads: plan.threads,
-        stop: Some(&stop),
-        fault: Fault::from_env(),
-    };
 
     let show_bar = !args.quiet && std::io::stderr().is_terminal();
     let bar = if show_bar {
-        ProgressBar::new(info.frames_hint.unwrap_or(0))
+        ProgressBar::new(0)
     } else {
         ProgressBar::hidden()
     };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} frames {per_sec} ETA {eta}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    bar.set_style(frame_bar_style(
+        "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} frames {per_sec} ETA {eta}",
+    ));
     let progress = Bar(bar);
-
-    // One pass over the records feeds the report file, the summary's statistics and the plot.
-    let mut stats = LaneStats::new();
-    let mut series = args.plot.as_ref().map(|_| PlotSeries::new());
-    let mut sinks = Tee::new();
-    sinks.push(&mut stats);
-    if let Some(r) = report.as_mut() {
-        sinks.push(r);
-    }
-    if let Some(s) = series.as_mut() {
-        sinks.push(s);
-    }
-    let result = pipeline::run(
-        reader,
-        writer,
-        &processing,
-        Some(&mut sinks),
-        &opts,
-        &progress,
-    );
-    drop(sinks);
+    let result = run_one(&args, &common, &job, &stop, &progress);
     progress.0.finish_and_clear();
-    let result = result.with_context(|| format!("processing {}", plan.input.display()))?;
+    let done = result?;
 
-    // Success (or a graceful stop): move the files into place.
-    let output = pending_video.map(|p| p.commit()).transpose()?;
-    report.map(ReportFile::commit).transpose()?;
-    if let (Some(path), Some(series)) = (&args.plot, &series) {
-        let title = plan.input.file_name().unwrap_or_default().to_string_lossy();
-        plot_file::write_plot(path, series, &title)?;
-    }
-    let wall_s = result.wall.as_secs_f64();
-    let fps = result.frames as f64 / wall_s.max(1e-9);
-    let summary = Summary {
-        input: plan.input.display().to_string(),
-        output: output.as_ref().map(|p| p.display().to_string()),
-        frames: result.frames,
-        wall_s,
-        fps,
-        stages: result.stages.clone(),
-        threads: plan.threads,
-        width: info.width,
-        height: info.height,
-        interrupted: result.interrupted,
-        input_damage: result.damage.iter().map(describe_damage).collect(),
-        lane: Some(stats.finish()),
-    };
-    if let Some(path) = &args.summary {
-        let (p, mut w) = PendingFile::create_writer(path)?;
-        serde_json::to_writer_pretty(&mut w, &summary)
-            .with_context(|| format!("write summary {}", path.display()))?;
-        std::io::Write::flush(&mut w)
-            .with_context(|| format!("write summary {}", path.display()))?;
-        drop(w);
-        p.commit()?;
+    for w in &done.warnings {
+        eprintln!("lanetrack: warning: {w}");
     }
     if !args.quiet {
-        print_summary(&summary);
+        print_summary(&done.summary);
     }
-    for d in &summary.input_damage {
-        eprintln!("lanetrack: warning: {}: {d}", plan.input.display());
+    for d in &done.summary.input_damage {
+        eprintln!("lanetrack: warning: {}: {d}", job.input.display());
     }
-    if result.interrupted {
-        let code = match SIGNAL.load(Ordering::SeqCst) as i32 {
-            signal_hook::consts::SIGTERM => 143,
-            _ => 130,
-        };
-        eprintln!(
-            "lanetrack: interrupted after {} frames; the output holds them",
-            result.frames
-        );
-        return Ok(ExitCode::from(code));
+    if done.interrupted() {
+        match done.summary.frames {
+            0 => eprintln!("lanetrack: interrupted before the first frame; no output written"),
+            n => eprintln!("lanetrack: interrupted after {n} frames; the output holds them"),
+        }
+        return Ok(interrupted_exit_code());
     }
     // A cut-off or unreadable input is an error even though what could be read was kept.
-    if result
-        .damage
-        .iter()
-        .any(|d| d.message.contains("ends early") || d.message.starts_with("read error"))
-    {
+    if done.input_cut_short() {
         eprintln!(
             "lanetrack: error: {}: input is damaged or truncated; the {} frames read were processed",
-            plan.input.display(),
-            result.frames
+            job.input.display(),
+            done.summary.frames
         );
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn describe_damage(d: &lanetrack::video::InputDamage) -> String {
-    match d.byte_pos {
-        Some(pos) => format!("frame {} (byte {pos}): {}", d.at_frame, d.message),
-        None => format!("frame {}: {}", d.at_frame, d.message),
+/// Process one input as the flags say and write its summary: the whole per-input path, shared by
+/// single runs and batches.
+///
+/// # Errors
+/// Anything that stops this input; no output of it is left behind.
+pub(crate) fn run_one(
+    args: &RunArgs,
+    common: &Common,
+    job: &Job,
+    stop: &AtomicBool,
+    progress: &dyn Progress,
+) -> anyhow::Result<RunSummary> {
+    let mut pipeline = Pipeline::new(&job.input)
+        .threads(job.threads)
+        .decode_threads(job.decode_threads)
+        .encode(common.encode.clone())
+        .debug_view(args.debug_view)
+        .stop_flag(stop)
+        .progress(progress)
+        .fault(Fault::from_env());
+    if let Some(p) = &args.config {
+        pipeline = pipeline.config_file(p);
     }
+    if let Some(p) = &job.camera {
+        pipeline = pipeline.camera_file(p);
+    }
+    if let Some(p) = &job.output {
+        pipeline = pipeline.output(p);
+    }
+    if let Some(p) = &job.report {
+        pipeline = pipeline.report(p);
+    }
+    if let Some(p) = &job.plot {
+        pipeline = pipeline.plot(p);
+    }
+    let done = pipeline.run()?;
+    if let Some(path) = &job.summary {
+        write_json(path, &done.summary)?;
+    }
+    Ok(done)
+}
+
+/// Pretty JSON into `path`, via a temporary file that only replaces it when complete.
+pub(crate) fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<PathBuf> {
+    let (p, mut w) = PendingFile::create_writer(path)?;
+    serde_json::to_writer_pretty(&mut w, value)
+        .with_context(|| format!("write summary {}", path.display()))?;
+    std::io::Write::flush(&mut w).with_context(|| format!("write summary {}", path.display()))?;
+    drop(w);
+    Ok(p.commit()?)
 }
 
 fn print_summary(s: &Summary) {
