@@ -41,6 +41,17 @@ pub fn lane_area(set: &LaneSet) -> Spans {
     spans
 }
 
+/// `pred` restricted to the rows `truth` spans (first to last labelled row), when the truth has
+/// any area. Below the last labelled row the lines are hidden (the bonnet) or out of the picture,
+/// not absent: the label says nothing there, as TuSimple scores only the rows it labels. A frame
+/// whose truth has no area keeps all of `pred`, so a lane drawn where none is counts against it.
+pub fn within_labelled_rows(pred: &Spans, truth: &Spans) -> Spans {
+    match (truth.keys().next(), truth.keys().next_back()) {
+        (Some(&lo), Some(&hi)) => pred.range(lo..=hi).map(|(&y, &s)| (y, s)).collect(),
+        _ => pred.clone(),
+    }
+}
+
 /// Pixel columns (centres at integers) inside `[a, b]`, clipped to `[0, width)` if known.
 fn columns(a: f64, b: f64, width: Option<u32>) -> u64 {
     let lo = a.ceil().max(0.0);
@@ -160,6 +171,19 @@ mod tests {
         );
         let s = c.scores();
         assert_eq!((s.precision, s.recall, s.iou, s.dice), (1.0, 1.0, 1.0, 1.0));
+    }
+
+    #[test]
+    fn area_below_the_labels_is_not_scored_but_a_lane_where_none_is_labelled_is() {
+        let truth = lane_area(&set(vec![0.0, 0.0], vec![9.0, 9.0]));
+        let longer = lane_area(&LaneSet {
+            h_samples: vec![0, 10, 20],
+            lanes: vec![vec![0.0, 0.0, 0.0], vec![9.0, 9.0, 9.0]],
+        });
+        let clipped = within_labelled_rows(&longer, &truth);
+        assert_eq!(compare(&clipped, &truth, None).scores().iou, 1.0);
+        let none = Spans::new();
+        assert_eq!(within_labelled_rows(&longer, &none), longer);
     }
 
     #[test]

@@ -174,7 +174,7 @@ pub fn evaluate(report: &[ReportRecord], truth: &[TruthFrame]) -> EvalSummary {
                 .collect(),
         };
         pixels.add(&area::compare(
-            &area::lane_area(&pred_on_truth_rows),
+            &area::within_labelled_rows(&area::lane_area(&pred_on_truth_rows), &truth_area),
             &truth_area,
             t.image_width,
         ));

@@ -1,7 +1,8 @@
 //! Lane geometry in metres from bird's-eye fits: curvature at the car, centre offset, width.
 //!
 //! The bird's-eye view is a scaled top view of the road plane, so metres are pixels times the
-//! per-axis scale from [`super::config::WarpConfig`]. The car is at the bottom row.
+//! per-axis scale from [`super::config::WarpConfig`]. The view starts some metres ahead of the
+//! car; the car's own row (below the view) is where offset and curvature are read.
 
 use super::fit::{fit_slope, fit_x, Fit};
 
@@ -11,8 +12,11 @@ pub struct ViewScale {
     /// Metres per pixel across / along the road.
     pub xm: f64,
     pub ym: f64,
-    /// Row at which the car's measurements are taken (the bottom row).
+    /// The view's bottom row, where the lane width is checked.
     pub y_car: f64,
+    /// Row of the road point under the camera (at or below `y_car`, outside the view): offset
+    /// and curvature are measured there, where the vehicle is.
+    pub y_camera: f64,
     /// Bird's-eye column of the camera's optical centre line (the vehicle centre).
     pub vehicle_x: f64,
 }
@@ -47,7 +51,7 @@ pub fn centre_fit(l: &Fit, r: &Fit) -> Fit {
 
 /// Signed offset (m) of the vehicle from the lane centre at the car, positive = vehicle right.
 pub fn offset_m(l: &Fit, r: &Fit, s: &ViewScale) -> f64 {
-    let centre = (fit_x(l, s.y_car) + fit_x(r, s.y_car)) / 2.0;
+    let centre = (fit_x(l, s.y_camera) + fit_x(r, s.y_camera)) / 2.0;
     (s.vehicle_x - centre) * s.xm
 }
 
@@ -64,6 +68,7 @@ mod tests {
         xm: 0.02,
         ym: 0.05,
         y_car: 599.0,
+        y_camera: 599.0,
         vehicle_x: 200.0,
     };
 

@@ -227,6 +227,31 @@ struct CheckParams {
     cfg: config::CheckConfig,
 }
 
+/// A camera further than this behind the start of the view is not a dashcam looking at the road
+/// ahead; the warp is then taken to be a hand-drawn trapezoid with no metric meaning beyond the
+/// view, and measurements stay at the view's bottom row.
+const MAX_CAMERA_BEHIND_VIEW_M: f64 = 20.0;
+/// Largest tilt, across the view, of the bird's-eye line through the camera's ground point (the
+/// camera's sideways direction): beyond it the camera looks well off the road's direction, or the
+/// trapezoid is not a rectangle on the road.
+const MAX_CAMERA_LINE_TILT: f64 = 0.1;
+
+/// Bird's-eye row of the road point under the camera, or `y_bottom` when the warp does not place
+/// it plausibly behind the view (see [`BirdsEyeWarp::camera_ground_point`]).
+fn camera_row(warp: &BirdsEyeWarp, car_col: f64, y_bottom: f64, ym: f64) -> f64 {
+    let m = &warp.undistorted_from_birdseye.m;
+    // The camera's sideways line in bird's-eye coordinates: m20·x + m21·y + m22 = 0.
+    let level = m[(2, 1)].abs() > 1e-12 && (m[(2, 0)] / m[(2, 1)]).abs() < MAX_CAMERA_LINE_TILT;
+    match warp.camera_ground_point(car_col) {
+        Some((_, y))
+            if level && y >= y_bottom && (y - y_bottom) * ym <= MAX_CAMERA_BEHIND_VIEW_M =>
+        {
+            y
+        }
+        _ => y_bottom,
+    }
+}
+
 /// The lane finder for one video: geometry and thresholds fixed at construction.
 #[derive(Clone, Debug)]
 pub struct LaneFinder {
@@ -279,10 +304,13 @@ impl LaneFinder {
             .birdseye_from_undistorted(car_col, frame_h as f64 - 1.0)
             .map(|p| p.0)
             .unwrap_or(config.warp.width as f64 / 2.0);
+        let y_bottom = (config.warp.height - 1) as f64;
+        let y_camera = camera_row(&warp, car_col, y_bottom, ym);
         let scale = ViewScale {
             xm,
             ym,
-            y_car: (config.warp.height - 1) as f64,
+            y_car: y_bottom,
+            y_camera,
             vehicle_x,
         };
         let px = |m: f64| (m / xm).round().max(1.0) as usize;
@@ -463,7 +491,7 @@ impl LaneFinder {
         let (l, r) = (lf.fit, rf.fit);
         let s = &self.scale;
         let centre = geometry::centre_fit(&l, &r);
-        let k = geometry::curvature_per_m(&centre, s.y_car, s);
+        let k = geometry::curvature_per_m(&centre, s.y_camera, s);
         let mut meas = LaneMeasurement {
             detected: true,
             reason: None,

@@ -115,6 +115,9 @@ fn normalising_transform(p: &[(f64, f64); 4]) -> (Matrix3<f64>, [(f64, f64); 4])
     (t, out)
 }
 
+/// How far beyond the far edge of the view, in view lengths, reported lines are carried.
+pub const FAR_EXTENSION: f64 = 1.6;
+
 /// Which picture a drawing or a point refers to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Target {
@@ -199,20 +202,14 @@ impl BirdsEyeWarp {
     /// Frame x where the bird's-eye curve `x = fit(y)` crosses each frame row of `rows`
     /// (TuSimple layout: `-2` where the curve does not reach that row). `onto` picks which
     /// picture's rows and columns.
+    ///
+    /// Labelled rows (TuSimple's, the synthetic truth's) run from near the horizon down to the
+    /// bonnet, beyond both ends of the view, so the curve is carried past them: up to
+    /// [`FAR_EXTENSION`] view lengths beyond the far edge (the painted lines go on towards the
+    /// horizon; on a 1 km bend the parabola stays within a few pixels there) and towards the
+    /// car until it leaves the bottom of the picture.
     pub fn curve_at_rows(&self, onto: Target, fit: &[f64; 3], rows: &[u32]) -> Vec<f64> {
-        // A dense polyline of the curve in frame coordinates, then linear interpolation per row.
-        // The curve is carried a third of a view length beyond the far edge: the painted lines go on
-        // towards the horizon, and labelled rows (TuSimple's, the synthetic truth's) reach there.
-        const STEPS: usize = 144;
-        const BEYOND: f64 = 0.35;
-        let h = (self.height - 1) as f64;
-        let pts: Vec<(f64, f64)> = (0..=STEPS)
-            .filter_map(|i| {
-                let y = h * (-BEYOND + (1.0 + BEYOND) * i as f64 / STEPS as f64);
-                let x = fit[0] * y * y + fit[1] * y + fit[2];
-                self.to_target(onto, x, y)
-            })
-            .collect();
+        let pts = self.curve_polyline(onto, fit);
         rows.iter()
             .map(|&r| {
                 let r = r as f64;
@@ -231,6 +228,80 @@ impl BirdsEyeWarp {
                     .unwrap_or(-2.0)
             })
             .collect()
+    }
+
+    /// A dense polyline of the curve in `onto`'s coordinates, from far to near, with image rows
+    /// strictly increasing: points past the horizon or behind the camera (where the homography
+    /// folds over) are cut off rather than joined across.
+    fn curve_polyline(&self, onto: Target, fit: &[f64; 3]) -> Vec<(f64, f64)> {
+        // Steps per view length; a bird's-eye pixel row or so at the default sizes.
+        const STEPS: usize = 144;
+        let h = (self.height - 1) as f64;
+        let step = h / STEPS as f64;
+        // A bird's-eye point is in front of the camera when its homogeneous depth has the sign
+        // the view's own points have; beyond the horizon (or behind the car) it flips, and the
+        // projected point would land on the wrong side of the picture.
+        let m = &self.undistorted_from_birdseye.m;
+        let depth = |x: f64, y: f64| m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)];
+        let front = depth(self.width as f64 / 2.0, h / 2.0).signum();
+        let at = |y: f64| {
+            let x = fit[0] * y * y + fit[1] * y + fit[2];
+            // A margin keeps points right at the horizon (huge coordinates) out.
+            if depth(x, y) * front <= 1e-6 * depth(self.width as f64 / 2.0, h).abs() {
+                return None;
+            }
+            self.to_target(onto, x, y)
+        };
+        let far_steps = (FAR_EXTENSION * STEPS as f64).round() as usize;
+        let mut pts: Vec<(f64, f64)> = Vec::with_capacity(far_steps + STEPS * 2);
+        // From the far end inwards, a point joins only if it lies below the previous one.
+        for i in 0..=(far_steps + STEPS) {
+            let y = -(far_steps as f64) * step + i as f64 * step;
+            if let Some(p) = at(y) {
+                match pts.last() {
+                    Some(&(_, v)) if p.1 <= v => pts.clear(),
+                    _ => {}
+                }
+                pts.push(p);
+            }
+        }
+        // Towards the car, until the picture's bottom row is passed or the map folds over.
+        let bottom = (self.frame_height - 1) as f64;
+        for i in 1..=STEPS {
+            let Some(p) = at(h + i as f64 * step) else {
+                break;
+            };
+            match pts.last() {
+                Some(&(_, v)) if p.1 <= v => break,
+                _ => pts.push(p),
+            }
+            if p.1 > bottom {
+                break;
+            }
+        }
+        pts
+    }
+
+    /// Bird's-eye column and row of the road point under the camera, for a camera whose
+    /// principal point is at column `cx` of the undistorted frame.
+    ///
+    /// It is outside the picture, but the homography still knows it: the rays parallel to the
+    /// image plane (the undistorted frame's line at infinity) meet the road on a line through the
+    /// point under the camera (exactly, for a level camera; `height · tan(pitch)` away otherwise,
+    /// a few centimetres), and the principal point's column is the road line straight ahead.
+    /// The two lines' intersection in bird's-eye coordinates is the point. `None` when the warp
+    /// is not a view of a plane seen from above it (parallel lines, a point at infinity).
+    pub fn camera_ground_point(&self, cx: f64) -> Option<(f64, f64)> {
+        let mt = self.undistorted_from_birdseye.m.transpose();
+        // An image line l (l · p = 0) is the bird's-eye line Mᵀ l.
+        let ahead = mt * Vector3::new(1.0, 0.0, -cx);
+        let at_infinity = mt * Vector3::new(0.0, 0.0, 1.0);
+        let p = ahead.cross(&at_infinity);
+        if p.z.abs() < 1e-12 {
+            return None;
+        }
+        let (x, y) = (p.x / p.z, p.y / p.z);
+        (x.is_finite() && y.is_finite()).then_some((x, y))
     }
 
     /// Bird's-eye column and row of an undistorted frame pixel.

@@ -119,6 +119,7 @@ impl Processing {
                     xm_per_px: w.xm_per_px(),
                     ym_per_px: w.ym_per_px(),
                     car_col_px: Some(finder.scale.vehicle_x),
+                    car_row_px: Some(finder.scale.y_camera),
                 };
                 // Fail now, not at the first frame, if the tracker refuses these numbers.
                 Tracker::new(*tracker_config, scale)?;

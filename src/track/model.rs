@@ -87,6 +87,13 @@ pub fn curvature_at_car(x: &State) -> f64 {
     curvature_of(x[SLOPE], x[CURVATURE])
 }
 
+/// Signed curvature of the lane centre `s` metres ahead of the bottom row (negative `s`:
+/// behind it, e.g. under the camera), following the clothoid the state describes.
+pub fn curvature_at(x: &State, s: f64) -> f64 {
+    let (_, slope) = centre_at(x, s);
+    curvature_of(slope, x[CURVATURE] + s * x[CURVATURE_RATE])
+}
+
 /// The state after relabelling the lane as its neighbour `side` (a lane change): the centre moves
 /// one lane width across, everything else is shared by neighbouring lanes.
 ///

@@ -66,6 +66,12 @@ pub struct BirdsEyeScale {
     /// column. The lane finder knows it from the camera (its principal point).
     #[serde(default)]
     pub car_col_px: Option<f64>,
+    /// Bird's-eye row of the road point under the camera (below the bottom row: the view starts
+    /// some metres ahead of the car); `None` = the bottom row. Offset and curvature are reported
+    /// there, where the vehicle is, rather than where the view happens to begin: with a heading
+    /// error the two differ by distance × heading. The lane finder knows it from the warp.
+    #[serde(default)]
+    pub car_row_px: Option<f64>,
 }
 
 /// Why a [`BirdsEyeScale`] cannot be used.
@@ -100,6 +106,7 @@ impl BirdsEyeScale {
         xm_per_px: 3.7 / 600.0,
         ym_per_px: 30.0 / 720.0,
         car_col_px: None,
+        car_row_px: None,
     };
 
     /// # Errors
@@ -133,6 +140,14 @@ impl BirdsEyeScale {
     /// Column of the car centre.
     pub fn centre_col(&self) -> f64 {
         self.car_col_px.unwrap_or(self.width_px as f64 / 2.0)
+    }
+
+    /// Distance ahead of the bottom row, metres, of the road point under the camera (zero or
+    /// negative: the camera is behind the view).
+    pub fn car_s(&self) -> f64 {
+        self.car_row_px
+            .filter(|y| y.is_finite())
+            .map_or(0.0, |y| self.s_of_row(y).min(0.0))
     }
 
     /// Distance ahead of the car, metres, of bird's-eye row `y`.
