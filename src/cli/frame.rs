@@ -6,11 +6,10 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Args;
 
-use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::frame::Yuv420;
 use lanetrack::lane::draw::draw_debug_pip;
 use lanetrack::lane::search::SearchTrace;
-use lanetrack::lane::still::{gray_image, rgb_from_yuv420, yuv420_from_rgb};
+use lanetrack::lane::still::{gray_image, rgb_from_yuv420, yuv420_from_rgb, STILL_COLOR};
 use lanetrack::lane::warp::undistort_remap;
 use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
 
@@ -34,12 +33,6 @@ pub struct FrameArgs {
     #[arg(long)]
     pub stages: Option<PathBuf>,
 }
-
-/// Stills are decoded to RGB; BT.601 full range makes the RGB → YUV → RGB trip near-lossless.
-const STILL_COLOR: ColorInfo = ColorInfo {
-    matrix: Matrix::Bt601,
-    full_range: true,
-};
 
 pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
     // The same file as `run --config`; the [tracker] section has no use on a single still.

@@ -20,8 +20,20 @@ use lanetrack::video::{EncodeSettings, VideoInfo, VideoWriter};
 )]
 pub struct SynthArgs {
     /// Output video.
-    #[arg(short, long)]
-    pub output: PathBuf,
+    #[arg(short, long, required_unless_present_any = ["tusimple", "chessboards"])]
+    pub output: Option<PathBuf>,
+    /// Instead of a video, write the frames as PNG stills with a TuSimple label file
+    /// (`DIR/label_data.json`, one object per still: raw_file, h_samples, lanes) and the camera
+    /// and config to score them with (`lanetrack eval --tusimple`). Use a small --frames.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["output", "chessboards"])]
+    pub tusimple: Option<PathBuf>,
+    /// Instead of a video, render chessboard views (9x6 inner corners, 25 mm squares) in seeded
+    /// poses through the camera as `DIR/board_NN.png`, for `lanetrack calibrate`.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["output", "tusimple"])]
+    pub chessboards: Option<PathBuf>,
+    /// Number of chessboard views (with --chessboards).
+    #[arg(long, default_value_t = 12, value_parser = clap::value_parser!(u32).range(3..=100))]
+    pub count: u32,
     /// straight, gentle, sharp, shadows, worn, dropout or lane-change.
     #[arg(long, default_value = "straight", value_parser = clap::value_parser!(ScenarioArg))]
     pub scenario: ScenarioArg,
@@ -82,20 +94,31 @@ impl SynthArgs {
         Ok(cfg)
     }
 
+    /// The output video (the stills modes have none).
+    fn video(&self) -> PathBuf {
+        self.output.clone().unwrap_or_default()
+    }
+
     /// Where the camera model the video was rendered through goes (for `run --camera`).
     pub fn camera_path(&self) -> PathBuf {
-        self.output.with_extension("camera.toml")
+        match &self.tusimple {
+            Some(dir) => dir.join("camera.toml"),
+            None => self.video().with_extension("camera.toml"),
+        }
     }
 
     /// Where the matching lanetrack config (bird's-eye warp for this camera) goes.
     pub fn config_path(&self) -> PathBuf {
-        self.output.with_extension("config.toml")
+        match &self.tusimple {
+            Some(dir) => dir.join("config.toml"),
+            None => self.video().with_extension("config.toml"),
+        }
     }
 
     pub fn truth_path(&self) -> PathBuf {
         self.truth
             .clone()
-            .unwrap_or_else(|| self.output.with_extension("truth.jsonl"))
+            .unwrap_or_else(|| self.video().with_extension("truth.jsonl"))
     }
 }
 
@@ -133,13 +156,19 @@ pub fn run_with_sink(
 /// # Errors
 /// Bad flags, an unwritable output, or an encoder failure; nothing is left at the targets.
 pub fn run(args: SynthArgs) -> anyhow::Result<std::process::ExitCode> {
+    if let Some(dir) = &args.tusimple {
+        return run_tusimple(&args, dir);
+    }
+    if let Some(dir) = &args.chessboards {
+        return run_chessboards(&args, dir);
+    }
     let cfg = args.config()?;
     let (w, h) = (
         cfg.camera.image_width as usize,
         cfg.camera.image_height as usize,
     );
     let info = VideoInfo::generated(w, h, cfg.fps, cfg.color);
-    let pending = PendingFile::new(&args.output)?;
+    let pending = PendingFile::new(&args.video())?;
     let settings = EncodeSettings {
         preset: "veryfast".into(),
         crf: 18.0,
@@ -157,8 +186,23 @@ pub fn run(args: SynthArgs) -> anyhow::Result<std::process::ExitCode> {
         Ok(())
     })?;
     let frames = writer.finish()?;
-    // The config a user would get from calibrating the warp on this camera: the exact ground
-    // rectangle, so accuracy figures measure the detector, not a guessed warp.
+    write_config_and_camera(&args, &cfg)?;
+    let out = pending.commit()?;
+    eprintln!(
+        "lanetrack: {frames} frames of {} -> {} (truth: {}, config: {}, camera: {})",
+        cfg.scenario,
+        out.display(),
+        args.truth_path().display(),
+        args.config_path().display(),
+        args.camera_path().display()
+    );
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// Write the lanetrack config a user would get from calibrating the warp on this camera (the
+/// exact ground rectangle, so accuracy figures measure the detector, not a guessed warp) and the
+/// camera model the pictures were rendered through.
+fn write_config_and_camera(args: &SynthArgs, cfg: &SynthConfig) -> anyhow::Result<()> {
     let mut lane = LaneConfig::default();
     let projector = Projector::new(&cfg.camera, &cfg.mount);
     lane.warp.src = projector
@@ -171,24 +215,101 @@ pub fn run(args: SynthArgs) -> anyhow::Result<std::process::ExitCode> {
         .with_context(|| format!("write {}", args.config_path().display()))?;
     drop(w);
     pending_cfg.commit()?;
-    let camera_file = lanetrack::camera::CameraFile {
+    camera_file(cfg.camera).save(&args.camera_path())?;
+    Ok(())
+}
+
+fn camera_file(camera: lanetrack::camera::CameraModel) -> lanetrack::camera::CameraFile {
+    lanetrack::camera::CameraFile {
         version: lanetrack::camera::CAMERA_FILE_VERSION,
-        camera: cfg.camera,
+        camera,
         rms_px: None,
         board_cols: None,
         board_rows: None,
         square_mm: None,
         images_used: Vec::new(),
-    };
-    camera_file.save(&args.camera_path())?;
-    let out = pending.commit()?;
+    }
+}
+
+/// Name of the label file `--tusimple DIR` writes.
+pub const TUSIMPLE_LABELS: &str = "label_data.json";
+
+/// `lanetrack synth --tusimple DIR`: every frame as a PNG still, its ego lines as a TuSimple
+/// label line. The label file is written last and atomically: it only exists once every
+/// picture it names does.
+fn run_tusimple(args: &SynthArgs, dir: &std::path::Path) -> anyhow::Result<std::process::ExitCode> {
+    let cfg = args.config()?;
+    let scenario = cfg.scenario.to_string();
+    let clips = dir.join("clips").join(&scenario);
+    std::fs::create_dir_all(&clips).with_context(|| format!("create {}", clips.display()))?;
+    let generator = Generator::new(cfg.clone())?;
+    let labels_path = dir.join(TUSIMPLE_LABELS);
+    let (pending, mut out) = PendingFile::create_writer(&labels_path)?;
+    generator.run(|frame, truth| -> anyhow::Result<()> {
+        let raw_file = format!("clips/{scenario}/{:05}.png", truth.frame);
+        let path = dir.join(&raw_file);
+        let pending_png = PendingFile::new(&path)?;
+        lanetrack::lane::still::rgb_from_yuv420(frame)
+            .save_with_format(pending_png.temp_path(), image::ImageFormat::Png)
+            .with_context(|| format!("write {}", path.display()))?;
+        pending_png.commit()?;
+        let label = lanetrack::eval::stills::TusimpleLabel {
+            raw_file,
+            h_samples: truth.h_samples.clone(),
+            lanes: truth.lanes.clone(),
+        };
+        serde_json::to_writer(&mut out, &label)?;
+        out.write_all(b"\n")
+            .with_context(|| format!("write {}", labels_path.display()))
+    })?;
+    out.flush()
+        .with_context(|| format!("write {}", labels_path.display()))?;
+    drop(out);
+    write_config_and_camera(args, &cfg)?;
+    pending.commit()?;
     eprintln!(
-        "lanetrack: {frames} frames of {} -> {} (truth: {}, config: {}, camera: {})",
-        cfg.scenario,
-        out.display(),
-        args.truth_path().display(),
-        args.config_path().display(),
-        args.camera_path().display()
+        "lanetrack: {} stills of {scenario} -> {} (labels: {})",
+        cfg.frames,
+        clips.display(),
+        labels_path.display()
+    );
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// `lanetrack synth --chessboards DIR`: seeded chessboard views through `--camera`, and that
+/// camera as `DIR/truth.camera.toml` to compare a calibration with.
+fn run_chessboards(
+    args: &SynthArgs,
+    dir: &std::path::Path,
+) -> anyhow::Result<std::process::ExitCode> {
+    let cfg = args.config()?;
+    let board = lanetrack::calib::BoardSpec::new(9, 6, 25.0)?;
+    let poses = lanetrack::synth::chessboards::chessboard_poses(
+        &cfg.camera,
+        &board,
+        args.count as usize,
+        args.seed,
+    )
+    .context("the camera cannot see a whole 9x6 board in any tried pose")?;
+    std::fs::create_dir_all(dir).with_context(|| format!("create {}", dir.display()))?;
+    for (i, pose) in poses.iter().enumerate() {
+        let img = lanetrack::calib::render_chessboard_view(
+            &cfg.camera,
+            pose,
+            &board,
+            lanetrack::synth::chessboards::SUPERSAMPLE,
+        );
+        let path = dir.join(format!("board_{i:02}.png"));
+        let pending = PendingFile::new(&path)?;
+        img.save_with_format(pending.temp_path(), image::ImageFormat::Png)
+            .with_context(|| format!("write {}", path.display()))?;
+        pending.commit()?;
+    }
+    camera_file(cfg.camera).save(&dir.join("truth.camera.toml"))?;
+    eprintln!(
+        "lanetrack: {} chessboard views (9x6 inner corners, 25 mm) -> {}",
+        poses.len(),
+        dir.display()
     );
     Ok(std::process::ExitCode::SUCCESS)
 }

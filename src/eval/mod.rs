@@ -8,6 +8,7 @@
 
 pub mod area;
 pub mod records;
+pub mod stills;
 pub mod tusimple;
 
 use std::collections::BTreeMap;
@@ -40,6 +41,22 @@ pub enum EvalError {
     },
     #[error("truth file {} has no frames (expected at least 1)", .0.display())]
     EmptyTruth(PathBuf),
+    #[error("label file {} line {line}: {reason}", path.display())]
+    Label {
+        path: PathBuf,
+        line: usize,
+        reason: String,
+    },
+    #[error("picture {}: {source}", path.display())]
+    Image {
+        path: PathBuf,
+        source: image::ImageError,
+    },
+    #[error("lane finder for picture {}: {source}", path.display())]
+    Lane {
+        path: PathBuf,
+        source: crate::lane::LaneError,
+    },
     #[error("write {}: {source}", path.display())]
     Write {
         path: PathBuf,
@@ -242,15 +259,19 @@ pub fn evaluate_files(report: &Path, truth: &Path) -> Result<EvalSummary, EvalEr
 ///
 /// # Errors
 /// [`EvalError::Write`] if the file cannot be written.
-pub fn write_json(summary: &EvalSummary, path: &Path) -> Result<(), EvalError> {
-    let text = serde_json::to_string_pretty(summary).map_err(|e| EvalError::Write {
-        path: path.to_path_buf(),
-        source: e.into(),
-    })?;
-    std::fs::write(path, text + "\n").map_err(|source| EvalError::Write {
+/// Written beside the target and renamed, so a failed write leaves nothing that looks complete.
+pub fn write_json<T: Serialize>(summary: &T, path: &Path) -> Result<(), EvalError> {
+    let write_err = |source| EvalError::Write {
         path: path.to_path_buf(),
         source,
-    })
+    };
+    let text = serde_json::to_string_pretty(summary).map_err(|e| write_err(e.into()))?;
+    let pending = crate::output::PendingFile::new(path).map_err(|e| write_err(e.source))?;
+    std::fs::write(pending.temp_path(), text + "\n").map_err(write_err)?;
+    pending
+        .commit()
+        .map(|_| ())
+        .map_err(|e| write_err(e.source))
 }
 
 fn opt(x: Option<f64>, digits: usize) -> String {

@@ -8,6 +8,13 @@ use image::RgbImage;
 use crate::color::{ColorInfo, Rgb, Yuv};
 use crate::frame::Yuv420;
 
+/// The colour space stills are carried in: decoded to RGB, BT.601 full range makes the
+/// RGB → YUV → RGB trip near-lossless.
+pub const STILL_COLOR: ColorInfo = ColorInfo {
+    matrix: crate::color::Matrix::Bt601,
+    full_range: true,
+};
+
 /// Convert a packed RGB picture into a 4:2:0 frame in colour space `color`.
 pub fn yuv420_from_rgb(img: &RgbImage, color: ColorInfo) -> Yuv420 {
     let (w, h) = (img.width() as usize, img.height() as usize);

@@ -9,6 +9,7 @@
 //! The generator only produces frames and truth; the binary hands the frames to the encoder.
 //! Everything is a pure function of the [`SynthConfig`], so a seed gives byte-identical video.
 
+pub mod chessboards;
 pub mod noise;
 pub mod road;
 pub mod scenario;

@@ -8,8 +8,8 @@ use serde::Serialize;
 use super::config::{ConfigError, TrackerConfig};
 use super::ekf::{self, Gaussian, Innovation};
 use super::model::{
-    self, fits_of, shifted_to_neighbour, LaneTransition, LineModel, PairModel,
-    Side, State, CENTRE, CURVATURE, CURVATURE_RATE, N, SLOPE, WIDTH,
+    self, fits_of, shifted_to_neighbour, LaneTransition, LineModel, PairModel, Side, State, CENTRE,
+    CURVATURE, CURVATURE_RATE, N, SLOPE, WIDTH,
 };
 use super::observation::{
     BirdsEyeScale, LaneObservation, LineObservation, RawGeometry, ScaleError,
