@@ -188,7 +188,8 @@ pub struct CheckConfig {
     /// Largest difference between the widest and narrowest lane width along the view (parallel
     /// lines), metres. Default 0.8.
     pub max_width_spread_m: f64,
-    /// Smallest plausible radius of curvature, metres. Default 150.
+    /// Smallest plausible radius of curvature, metres. Default 100: below the tightest
+    /// highway bends, with room for a 150 m bend measured a few percent tight.
     pub min_radius_m: f64,
     /// Largest RMS distance of a line's pixels from its fit, metres. Default 0.25.
     pub max_residual_m: f64,
@@ -202,7 +203,7 @@ impl Default for CheckConfig {
             min_lane_width_m: 2.6,
             max_lane_width_m: 4.8,
             max_width_spread_m: 0.8,
-            min_radius_m: 150.0,
+            min_radius_m: 100.0,
             max_residual_m: 0.25,
         }
     }

@@ -87,13 +87,6 @@ pub fn curvature_at_car(x: &State) -> f64 {
     curvature_of(x[SLOPE], x[CURVATURE])
 }
 
-/// Signed curvature of the lane centre `s` metres ahead of the bottom row (negative `s`:
-/// behind it, e.g. under the camera), following the clothoid the state describes.
-pub fn curvature_at(x: &State, s: f64) -> f64 {
-    let (_, slope) = centre_at(x, s);
-    curvature_of(slope, x[CURVATURE] + s * x[CURVATURE_RATE])
-}
-
 /// The state after relabelling the lane as its neighbour `side` (a lane change): the centre moves
 /// one lane width across, everything else is shared by neighbouring lanes.
 ///
@@ -231,10 +224,11 @@ impl LineModel {
     ) -> LineModel {
         let rows = measurement_rows(scale);
         let s = rows.map(|y| scale.s_of_row(y));
-        let reach = scale.look_ahead_m();
+        // Noise grows from the near edge of the view to its far edge.
+        let (near, reach) = (scale.view_start_m(), scale.look_ahead_m());
         let starved = (noise.reference_pixels / line.pixels.max(1) as f64).max(1.0);
         let variances = s.map(|si| {
-            let f = si / reach;
+            let f = (si - near) / (reach - near);
             let sigma = noise.sigma_near_px + (noise.sigma_far_px - noise.sigma_near_px) * f * f;
             (sigma * sigma + line.residual_px * line.residual_px) * starved
         });

@@ -67,9 +67,11 @@ pub struct BirdsEyeScale {
     #[serde(default)]
     pub car_col_px: Option<f64>,
     /// Bird's-eye row of the road point under the camera (below the bottom row: the view starts
-    /// some metres ahead of the car); `None` = the bottom row. Offset and curvature are reported
-    /// there, where the vehicle is, rather than where the view happens to begin: with a heading
-    /// error the two differ by distance × heading. The lane finder knows it from the warp.
+    /// some metres ahead of the car); `None` = the bottom row. Distances ahead (`s`) count from
+    /// it, so the state, the offset and the curvature are where the vehicle is rather than where
+    /// the view happens to begin: with a heading error the two offsets differ by distance ×
+    /// heading, and only at the car does the heading of a car following a bend decay to zero,
+    /// as the transition model assumes. The lane finder knows the row from the warp.
     #[serde(default)]
     pub car_row_px: Option<f64>,
 }
@@ -142,22 +144,22 @@ impl BirdsEyeScale {
         self.car_col_px.unwrap_or(self.width_px as f64 / 2.0)
     }
 
-    /// Distance ahead of the bottom row, metres, of the road point under the camera (zero or
-    /// negative: the camera is behind the view).
-    pub fn car_s(&self) -> f64 {
+    /// Bird's-eye row of the car: [`Self::car_row_px`] when it is a finite row at or below the
+    /// bottom row, else the bottom row.
+    pub fn car_row(&self) -> f64 {
         self.car_row_px
-            .filter(|y| y.is_finite())
-            .map_or(0.0, |y| self.s_of_row(y).min(0.0))
+            .filter(|y| y.is_finite() && *y >= self.bottom_row())
+            .unwrap_or_else(|| self.bottom_row())
     }
 
     /// Distance ahead of the car, metres, of bird's-eye row `y`.
     pub fn s_of_row(&self, y: f64) -> f64 {
-        (self.bottom_row() - y) * self.ym_per_px
+        (self.car_row() - y) * self.ym_per_px
     }
 
     /// Bird's-eye row at `s` metres ahead.
     pub fn row_of_s(&self, s: f64) -> f64 {
-        self.bottom_row() - s / self.ym_per_px
+        self.car_row() - s / self.ym_per_px
     }
 
     /// Metres right of the car centre of bird's-eye column `x`.
@@ -173,6 +175,11 @@ impl BirdsEyeScale {
     /// How far ahead the view reaches, metres.
     pub fn look_ahead_m(&self) -> f64 {
         self.s_of_row(0.0)
+    }
+
+    /// How far ahead the view starts, metres (0 when the car is taken to be at the bottom row).
+    pub fn view_start_m(&self) -> f64 {
+        self.s_of_row(self.bottom_row())
     }
 }
 
@@ -199,7 +206,8 @@ impl RawGeometry {
             0.5 * (left[1] + right[1]),
             0.5 * (left[2] + right[2]),
         ];
-        let y0 = scale.bottom_row();
+        // At the car: the fits are carried down past the view's bottom row to the car's row.
+        let y0 = scale.car_row();
         let (xm, ym) = (scale.xm_per_px, scale.ym_per_px);
         // x_m(s) = xm·(fit(y0 − s/ym) − W/2), so each s-derivative brings a factor −1/ym.
         let centre_m = scale.metres_of_col(eval_fit(&centre, y0));

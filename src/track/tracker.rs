@@ -8,8 +8,8 @@ use serde::Serialize;
 use super::config::{ConfigError, TrackerConfig};
 use super::ekf::{self, Gaussian, Innovation};
 use super::model::{
-    self, fits_of, shifted_to_neighbour, LaneTransition, LineModel, PairModel, Side, State, CENTRE,
-    CURVATURE, CURVATURE_RATE, N, SLOPE, WIDTH,
+    self, curvature_at_car, fits_of, shifted_to_neighbour, LaneTransition, LineModel, PairModel,
+    Side, State, CENTRE, CURVATURE, CURVATURE_RATE, N, SLOPE, WIDTH,
 };
 use super::observation::{
     BirdsEyeScale, LaneObservation, LineObservation, RawGeometry, ScaleError,
@@ -548,9 +548,7 @@ impl Tracker {
             }
             None => 0.0,
         };
-        // Read where the vehicle is, not at the view's bottom row (see `BirdsEyeScale::car_row_px`).
-        let s_car = self.scale.car_s();
-        let curvature = estimate.map(|b| model::curvature_at(&b.x, s_car));
+        let curvature = estimate.map(|b| curvature_at_car(&b.x));
         TrackOutput {
             pts_s,
             status: self.status,
@@ -564,7 +562,7 @@ impl Tracker {
             right_fit: fits.map(|f| f.1),
             radius_m: curvature.map(radius_of),
             curvature_per_m: curvature,
-            offset_m: estimate.map(|b| -model::centre_at(&b.x, s_car).0),
+            offset_m: estimate.map(|b| -b.x[CENTRE]),
             lane_width_m: estimate.map(|b| b.x[WIDTH]),
             offset_sigma_m: sigma,
         }
