@@ -33,6 +33,9 @@ pub struct ReportRecord {
     /// `[left line, right line]` x per `h_samples` row, negative where not found.
     #[serde(default)]
     pub lanes: Vec<Vec<f64>>,
+    /// The tracker's state (`acquiring`, `tracking`, `coasting`, `lost`), if the report has one.
+    #[serde(default)]
+    pub status: Option<String>,
 }
 
 /// What eval needs of one truth frame; a [`TruthRecord`] line parses into it, and so could any
@@ -64,10 +67,17 @@ impl TruthFrame {
 }
 
 impl ReportRecord {
+    /// The lines this frame shows. With a tracker status, the lane drawn is scored whenever the
+    /// track is not lost (the tracker carries the lane through frames whose own measurement
+    /// failed its checks, and that is what the user sees); without one, only detected frames'.
     pub fn lane_set(&self) -> LaneSet {
+        let shown = match self.status.as_deref() {
+            Some(s) => s != "lost",
+            None => self.detected,
+        };
         LaneSet {
             h_samples: self.h_samples.clone(),
-            lanes: if self.detected {
+            lanes: if shown {
                 self.lanes.clone()
             } else {
                 Vec::new()
@@ -86,6 +96,7 @@ impl ReportRecord {
             lane_width_m: Some(t.lane_width_m),
             h_samples: t.h_samples.clone(),
             lanes: t.lanes.clone(),
+            status: None,
         }
     }
 }
@@ -156,6 +167,19 @@ mod tests {
             ..Default::default()
         };
         assert!(r.lane_set().lanes.is_empty());
+        // A tracker holding the lane through the frame: its drawn lane is scored; a lost
+        // track's is not.
+        let held = ReportRecord {
+            status: Some("coasting".into()),
+            ..r.clone()
+        };
+        assert_eq!(held.lane_set().lanes, vec![vec![5.0]]);
+        let lost = ReportRecord {
+            status: Some("lost".into()),
+            detected: true,
+            ..r
+        };
+        assert!(lost.lane_set().lanes.is_empty());
     }
 
     #[test]

@@ -613,6 +613,32 @@ mod tests {
         LaneFinder::new(&LaneConfig::default(), 320, 180, None).unwrap()
     }
 
+    #[test]
+    fn the_car_row_is_where_the_warp_puts_the_road_under_the_camera() {
+        // A level camera 1.35 m up: the view's near edge (95 % of the height) is
+        // fy·1.35 / (0.95·h − cy) metres ahead, so the car is that far below the bottom row.
+        let cam = crate::synth::udacity_camera();
+        let mount = crate::synth::Mount {
+            height_m: 1.35,
+            pitch_rad: 0.0,
+        };
+        let mut cfg = LaneConfig::default();
+        cfg.warp.src = crate::synth::view::Projector::new(&cam, &mount)
+            .warp_source(cfg.warp.lane_width_m, cfg.warp.view_length_m)
+            .unwrap();
+        let (w, h) = (cam.image_width as usize, cam.image_height as usize);
+        let f = LaneFinder::new(&cfg, w, h, Some(&cam)).unwrap();
+        let near_m = cam.fy * 1.35 / (0.95 * h as f64 - cam.cy);
+        let got_m = (f.scale.y_camera - f.scale.y_car) * f.scale.ym;
+        assert!((got_m - near_m).abs() < 0.01, "{got_m} m vs {near_m} m");
+        // Lines that diverge towards the horizon are no view of the road from above it: the
+        // measurements stay at the bottom row.
+        let mut odd = LaneConfig::default();
+        odd.warp.src = [[0.3, 0.6], [0.7, 0.6], [0.55, 0.95], [0.45, 0.95]];
+        let f = LaneFinder::new(&odd, w, h, None).unwrap();
+        assert_eq!(f.scale.y_camera, f.scale.y_car);
+    }
+
     fn uniform(y: u8) -> Yuv420 {
         let mut f = Yuv420::new(320, 180, FULL);
         f.y.fill(y);

@@ -22,6 +22,13 @@
 //! parabola coefficients with a shared-shape constraint would say the same with less meaning and
 //! with coefficients whose scales differ by 10⁶.
 //!
+//! "At the car" means at the road point under the camera ([`BirdsEyeScale::car_row_px`], which
+//! the lane finder derives from the warp), several metres before the view's bottom row. It
+//! matters: only there does the slope of a car following a bend decay to zero, as `F` assumes
+//! (at the view's bottom row a bend of curvature `k` shows a steady slope `k·d`), and only there
+//! is `−x_c` the offset a user means. Measured on the synthetic scenarios, counting `s` from the
+//! bottom row instead made the offset error 5–7 cm and the radius error ~27 % (docs/accuracy.md).
+//!
 //! # The filter
 //!
 //! * `F`, `Q` — [`model::LaneTransition`]: the car drifts laterally by the slope times the
@@ -31,7 +38,7 @@
 //!   `v` is [`TrackerConfig::speed_mps`] and `dt` the real interval between timestamps. `Q` is
 //!   the exact discretisation of white noise on the derivatives, densities in [`ProcessNoise`].
 //! * `H`, `R` — [`model::LineModel`]: a measurement is one line's parabola sampled at three
-//!   bird's-eye rows (car, middle, far end), in pixels. The boundary lies `w/2 · √(1 + x_c'(s)²)`
+//!   bird's-eye rows (near edge, middle, far end of the view), in pixels. The boundary lies `w/2 · √(1 + x_c'(s)²)`
 //!   across from the centre along a row, so `h` is non-linear and `H = ∂h/∂x` is evaluated at the
 //!   prediction (tested against finite differences). `R` grows towards the far rows, with the
 //!   fit's residual, and when the fit rests on few pixels ([`MeasurementNoise`]).
