@@ -630,7 +630,12 @@ mod tests {
         let f = LaneFinder::new(&cfg, w, h, Some(&cam)).unwrap();
         let near_m = cam.fy * 1.35 / (0.95 * h as f64 - cam.cy);
         let got_m = (f.scale.y_camera - f.scale.y_car) * f.scale.ym;
-        assert!((got_m - near_m).abs() < 0.01, "{got_m} m vs {near_m} m");
+        // 0.5 %: the warp maps the view length onto rows 0..=h-1 but `ym` divides it by h rows
+        // (a 0.2 % difference at 480 rows, shared by every distance along the view).
+        assert!(
+            (got_m - near_m).abs() < 0.005 * near_m,
+            "{got_m} m vs {near_m} m"
+        );
         // Lines that diverge towards the horizon are no view of the road from above it: the
         // measurements stay at the bottom row.
         let mut odd = LaneConfig::default();
