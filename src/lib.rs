@@ -10,6 +10,7 @@ pub mod color;
 pub mod config;
 pub mod eval;
 pub mod frame;
+pub mod hough;
 pub mod lane;
 pub mod output;
 pub mod overlay;

@@ -1,0 +1,55 @@
+//! The straight-lane detector (`lanetrack run --detector hough`, and `calibrate-warp`'s line
+//! finder): the luma plane of the region of interest, Canny edges, the progressive probabilistic
+//! Hough transform, left and right segments by lean, outliers removed per side by the
+//! interquartile-range rule, one mean line per side, their vanishing point and a turn hint, and
+//! a light Kalman tracker of the two lines.
+//!
+//! | file | owns |
+//! | --- | --- |
+//! | `config` | the `[hough]` section and `DetectorKind` |
+//! | `canny` | blur, Sobel, non-maximum suppression, hysteresis |
+//! | `pht` | the probabilistic Hough transform: segments from edges |
+//! | `lines` | segments → two lines (lean, side, IQR rule, weighted mean) |
+//! | `detector` | one video's region of interest and working plane; one frame's measurement |
+//! | `tracker` | the two lines over time (random-walk Kalman filter per line) |
+//! | `draw` | the lines on a frame |
+//!
+//! Everything works on the Y plane of [`crate::frame::Yuv420`]: no colour conversion.
+
+pub mod canny;
+pub mod config;
+pub mod detector;
+pub mod draw;
+pub mod lines;
+pub mod pht;
+pub mod tracker;
+
+pub use config::{DetectorKind, HoughConfig, HoughConfigError};
+pub use detector::{HoughBuffers, HoughDetector, HoughMeasurement, HoughRejection, Turn};
+pub use lines::{Line, LaneSide, Verdict};
+pub use tracker::{LinesOutput, LinesTracker};
+
+/// Why the detector cannot be set up.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum HoughError {
+    #[error(transparent)]
+    Config(#[from] HoughConfigError),
+    #[error(
+        "frame {width}x{height} is too small for the region of interest \
+         (working plane {work_w}x{work_h}, expected at least 16x16)"
+    )]
+    FrameSize {
+        width: usize,
+        height: usize,
+        work_w: usize,
+        work_h: usize,
+    },
+}
+
+/// `Send`: measurements cross from the workers to the in-order stage, detectors are shared.
+const _: fn() = || {
+    fn assert_send_sync<T: Send + Sync>() {}
+    assert_send_sync::<HoughMeasurement>();
+    assert_send_sync::<HoughBuffers>();
+    assert_send_sync::<HoughDetector>();
+};
