@@ -1,9 +1,11 @@
 //! The one configuration file (`--config`): lane finding (`[warp]`, `[masks]`, `[search]`,
-//! `[checks]`, `[draw]`) and tracking (`[tracker]`), every key optional with a documented
+//! `[checks]`, `[draw]`), tracking (`[tracker]`) and the straight-lane detector (`[hough]`),
+//! every key optional with a documented
 //! default. Unknown keys are errors that name the key, so a typo never silently does nothing.
 
 use std::path::{Path, PathBuf};
 
+use crate::hough::{HoughConfig, HoughConfigError};
 use crate::lane::{LaneConfig, LaneError};
 use crate::track::{ConfigError as TrackerConfigError, TrackerConfig};
 
@@ -12,6 +14,7 @@ use crate::track::{ConfigError as TrackerConfigError, TrackerConfig};
 pub struct Config {
     pub lane: LaneConfig,
     pub tracker: TrackerConfig,
+    pub hough: HoughConfig,
 }
 
 /// A config file that cannot be used; names the file.
@@ -31,6 +34,11 @@ pub enum ConfigFileError {
         path: PathBuf,
         source: TrackerConfigError,
     },
+    #[error("{}: {source}", path.display())]
+    Hough {
+        path: PathBuf,
+        source: HoughConfigError,
+    },
 }
 
 impl Config {
@@ -41,10 +49,12 @@ impl Config {
             #[serde(flatten)]
             lane: &'a LaneConfig,
             tracker: &'a TrackerConfig,
+            hough: &'a HoughConfig,
         }
         toml::to_string(&All {
             lane: &self.lane,
             tracker: &self.tracker,
+            hough: &self.hough,
         })
         .unwrap_or_else(|e| format!("# cannot serialise the config: {e}\n"))
     }
@@ -87,6 +97,12 @@ impl Config {
                 .map_err(|e: toml::de::Error| parse(format!("[tracker]: {e}")))?,
             None => TrackerConfig::default(),
         };
+        let hough: HoughConfig = match table.remove("hough") {
+            Some(v) => v
+                .try_into()
+                .map_err(|e: toml::de::Error| parse(format!("[hough]: {e}")))?,
+            None => HoughConfig::default(),
+        };
         let lane: LaneConfig = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| parse(e.to_string()))?;
@@ -98,7 +114,15 @@ impl Config {
             path: path.to_path_buf(),
             source: e,
         })?;
-        Ok(Config { lane, tracker })
+        hough.validate().map_err(|e| ConfigFileError::Hough {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        Ok(Config {
+            lane,
+            tracker,
+            hough,
+        })
     }
 }
 
@@ -148,6 +172,18 @@ mod tests {
         assert!(e.contains("my.toml") && e.contains("gate_chi2"), "{e}");
         let e = parse("[warp]\nwidth = 0\n").unwrap_err().to_string();
         assert!(e.contains("my.toml") && e.contains("width"), "{e}");
+        let e = parse("[hough]\ndownscale = 3\n").unwrap_err().to_string();
+        assert!(
+            e.contains("my.toml") && e.contains("hough.downscale"),
+            "{e}"
+        );
+        let e = parse("[hough]\ndetector = \"sobel\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("detector"), "{e}");
+        let c = parse("[hough]\ndetector = \"hough\"\nturn_threshold = 0.1\n").unwrap();
+        assert_eq!(c.hough.detector, crate::hough::DetectorKind::Hough);
+        assert_eq!(c.hough.turn_threshold, 0.1);
         let e = parse("not toml = = 3").unwrap_err().to_string();
         assert!(e.contains("my.toml"), "{e}");
     }

@@ -5,6 +5,7 @@ use std::io::Write;
 
 use serde::Serialize;
 
+use crate::hough::Turn;
 use crate::lane::LaneMeasurement;
 use crate::pipeline::StageStat;
 use crate::track::{TrackOutput, TrackStatus};
@@ -46,6 +47,10 @@ pub struct FrameRecord {
     /// -2 where a line does not reach a row); empty when no lane is drawn.
     pub h_samples: Vec<u32>,
     pub lanes: Vec<Vec<f64>>,
+    /// `--detector hough` only (null otherwise): where the two tracked lines meet, `[x, y]`
+    /// in decoded pixels, and the turn hint it gives.
+    pub vanishing_point: Option<[f64; 2]>,
+    pub turn: Option<Turn>,
 }
 
 impl FrameRecord {
@@ -72,6 +77,8 @@ impl FrameRecord {
             innovation: None,
             h_samples: Vec::new(),
             lanes: Vec::new(),
+            vanishing_point: None,
+            turn: None,
         }
     }
 

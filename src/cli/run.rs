@@ -12,6 +12,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::usage;
 use lanetrack::config::Config;
+use lanetrack::hough::DetectorKind;
 use lanetrack::output::PendingFile;
 use lanetrack::pipeline::{self, Fault, Processing, Progress, RunOptions};
 use lanetrack::report::{JsonLines, Summary};
@@ -61,6 +62,11 @@ pub struct RunArgs {
     /// Lane-finding and tracking settings (TOML; see docs/config.md). Default: built-in values.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// Lane detector: `birdseye` (bird's-eye view, curves, radius) or `hough` (Canny + Hough
+    /// straight lines and a turn hint; faster). Default: `[hough] detector` of --config, else
+    /// birdseye.
+    #[arg(long, value_name = "birdseye|hough")]
+    pub detector: Option<DetectorKind>,
     /// Add thumbnails of the binary mask and the bird's-eye view with search windows and fits.
     #[arg(long)]
     pub debug_view: bool,
@@ -222,7 +228,15 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         .transpose()?;
     let processing = Processing::new(&info, camera.as_ref(), &config.lane, &config.tracker)
         .with_context(|| format!("set up lane processing for {}", plan.input.display()))?;
-    let mut processing = processing;
+    let detector = args.detector.unwrap_or(config.hough.detector);
+    let mut processing = processing
+        .with_detector(detector, &config.hough)
+        .with_context(|| {
+            format!(
+                "set up the {detector:?} detector for {}",
+                plan.input.display()
+            )
+        })?;
     processing.debug_view = args.debug_view;
     let opts = RunOptions {
         threads: plan.threads,

@@ -57,8 +57,7 @@ fn blur5(src: &[u8], w: usize, h: usize, s: &mut CannyScratch) {
         let at = |x: isize| row[x.clamp(0, w as isize - 1) as usize] as u16;
         for x in [0, 1, w - 2, w - 1] {
             let x = x as isize;
-            out[x as usize] =
-                at(x - 2) + 4 * at(x - 1) + 6 * at(x) + 4 * at(x + 1) + at(x + 2);
+            out[x as usize] = at(x - 2) + 4 * at(x - 1) + 6 * at(x) + 4 * at(x + 1) + at(x + 2);
         }
         // Interior without clamping: the hot loop.
         for (o, win) in out[2..w - 2].iter_mut().zip(row.windows(5)) {
@@ -219,7 +218,9 @@ mod tests {
         let (w, h) = (16, 16);
         assert!(run(&[90; 256], w, h, 10, 20).iter().all(|&v| v == 0));
         // A 5-level step reads about 20 in L1 magnitude: below a low threshold of 40.
-        let src: Vec<u8> = (0..w * h).map(|i| if i % w < 8 { 90 } else { 95 }).collect();
+        let src: Vec<u8> = (0..w * h)
+            .map(|i| if i % w < 8 { 90 } else { 95 })
+            .collect();
         assert!(run(&src, w, h, 40, 80).iter().all(|&v| v == 0));
     }
 
@@ -237,7 +238,10 @@ mod tests {
         }
         let e = run(&src, w, h, 60, 300);
         let col_has = |y: usize, x0: usize, x1: usize| (x0..x1).any(|x| e[y * w + x] == EDGE);
-        assert!(col_has(15, 6, 10), "weak part joined to the strong part is kept");
+        assert!(
+            col_has(15, 6, 10),
+            "weak part joined to the strong part is kept"
+        );
         let lone = {
             let mut s = vec![50u8; w * h];
             for y in 0..h {

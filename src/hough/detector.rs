@@ -217,8 +217,8 @@ impl HoughDetector {
         let mut paint = Vec::with_capacity(buf.segments.len());
         let mut not_paint = Vec::new();
         for s in &buf.segments {
-            let c = self.paint_contrast(&buf.gray, s);
-            if c >= self.config.paint_contrast {
+            let min = self.config.paint_contrast;
+            if min <= 0.0 || self.paint_contrast(&buf.gray, s) >= min {
                 paint.push(to_frame(s));
             } else {
                 not_paint.push(to_frame(s));
@@ -283,8 +283,7 @@ impl HoughDetector {
         let (nx, ny) = (-(s.y2 - s.y1) / len, (s.x2 - s.x1) / len);
         let at = |x: f64, y: f64| {
             let (xi, yi) = (x.round() as isize, y.round() as isize);
-            (xi >= 0 && yi >= 0 && xi < ww && yi < wh)
-                .then(|| gray[(yi * ww + xi) as usize] as f64)
+            (xi >= 0 && yi >= 0 && xi < ww && yi < wh).then(|| gray[(yi * ww + xi) as usize] as f64)
         };
         let (mut sum, mut n) = (0.0, 0usize);
         for k in 0..SAMPLES {
@@ -402,7 +401,10 @@ mod tests {
         assert!((l.x_at(yb) - el).abs() < 12.0, "{} vs {el}", l.x_at(yb));
         assert!((r.x_at(yb) - er).abs() < 12.0, "{} vs {er}", r.x_at(yb));
         let (vx, vy) = m.vanishing_point.unwrap();
-        assert!((vx - vp.0).abs() < 10.0 && (vy - vp.1).abs() < 15.0, "{vx} {vy}");
+        assert!(
+            (vx - vp.0).abs() < 10.0 && (vy - vp.1).abs() < 15.0,
+            "{vx} {vy}"
+        );
         assert_eq!(d.turn((vx, vy)), Turn::Straight);
     }
 

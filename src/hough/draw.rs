@@ -43,8 +43,15 @@ mod tests {
     #[test]
     fn a_line_is_drawn_where_it_runs_and_nowhere_else() {
         let mut f = Yuv420::new(64, 48, ColorInfo::default());
-        let l = Line { x0: 10.0, dxdy: 0.5 };
-        let white = Yuv { y: 235, u: 128, v: 128 };
+        let l = Line {
+            x0: 10.0,
+            dxdy: 0.5,
+        };
+        let white = Yuv {
+            y: 235,
+            u: 128,
+            v: 128,
+        };
         draw_line(&mut f, &l, 8.0, 40.0, 2.0, white, 256);
         assert_eq!(f.y[20 * 64 + 20], 235); // x = 10 + 0.5·20 = 20
         assert_eq!(f.y[20 * 64 + 30], 16);

@@ -204,7 +204,14 @@ mod tests {
     fn sides_by_lean_and_position_and_an_outlier_is_fenced_out() {
         // Four pieces of a left line x = 600 - 0.8·(y - 400), a stray left-leaning one at
         // another angle (a crack), one right line, one flat shadow edge.
-        let left = |y1: f64, y2: f64| seg(600.0 - 0.8 * (y1 - 400.0), y1, 600.0 - 0.8 * (y2 - 400.0), y2);
+        let left = |y1: f64, y2: f64| {
+            seg(
+                600.0 - 0.8 * (y1 - 400.0),
+                y1,
+                600.0 - 0.8 * (y2 - 400.0),
+                y2,
+            )
+        };
         let segs = [
             left(450.0, 500.0),
             left(520.0, 560.0),
@@ -216,7 +223,10 @@ mod tests {
         ];
         let s = fit_sides(&segs, 640.0, 700.0, 20.0, 80.0, 1.5);
         let l = s.left.unwrap();
-        assert!((l.dxdy + 0.8).abs() < 1e-9 && (l.x_at(400.0) - 600.0).abs() < 1e-6, "{l:?}");
+        assert!(
+            (l.dxdy + 0.8).abs() < 1e-9 && (l.x_at(400.0) - 600.0).abs() < 1e-6,
+            "{l:?}"
+        );
         assert_eq!(s.segments[4].1, Verdict::Outlier(LaneSide::Left));
         assert_eq!(s.segments[5].1, Verdict::Kept(LaneSide::Right));
         assert_eq!(s.segments[6].1, Verdict::Lean);

@@ -91,8 +91,7 @@ pub fn segments(
     out: &mut Vec<Segment>,
 ) {
     out.clear();
-    if w == 0 || h == 0 || p.normals.is_empty() || w > u16::MAX as usize || h > u16::MAX as usize
-    {
+    if w == 0 || h == 0 || p.normals.is_empty() || w > u16::MAX as usize || h > u16::MAX as usize {
         return;
     }
     let diag = ((w * w + h * h) as f64).sqrt().ceil() as i32;
@@ -261,11 +260,16 @@ mod tests {
     fn a_drawn_line_is_found_with_its_angle_and_end_points() {
         let (w, h) = (200, 120);
         // Leaning 50° from the horizontal, going up to the right.
-        let (a, b) = ((40.0, 110.0), (40.0 + 90.0 / 50f64.to_radians().tan(), 20.0));
+        let (a, b) = (
+            (40.0, 110.0),
+            (40.0 + 90.0 / 50f64.to_radians().tan(), 20.0),
+        );
         let segs = run(&plane_with_line(w, h, a, b), w, h);
         assert_eq!(segs.len(), 1, "{segs:?}");
         let s = segs[0];
-        let lean = ((s.y2 - s.y1).abs()).atan2((s.x2 - s.x1).abs()).to_degrees();
+        let lean = ((s.y2 - s.y1).abs())
+            .atan2((s.x2 - s.x1).abs())
+            .to_degrees();
         assert!((lean - 50.0).abs() < 1.0, "lean {lean}");
         // End points within two pixels of the drawn ones, in either order.
         let near = |p: (f64, f64), q: (f64, f64)| (p.0 - q.0).hypot(p.1 - q.1) < 2.0;

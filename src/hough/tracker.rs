@@ -117,12 +117,7 @@ impl LinesTracker {
 
     /// Advance to `pts_s` and take this frame's measured lines (left, right); `pair_ok` says the
     /// measured pair passed the detector's checks (only such a pair may start a track).
-    pub fn step(
-        &mut self,
-        pts_s: f64,
-        measured: [Option<Line>; 2],
-        pair_ok: bool,
-    ) -> LinesOutput {
+    pub fn step(&mut self, pts_s: f64, measured: [Option<Line>; 2], pair_ok: bool) -> LinesOutput {
         let dt = self
             .last_s
             .map(|t| (pts_s - t).clamp(0.0, 1.0))
@@ -229,12 +224,19 @@ mod tests {
     #[test]
     fn steady_lines_are_tracked_and_a_wild_one_is_gated_out() {
         let mut t = LinesTracker::new(670.0, 720, 13.8, 0.5);
-        let mut out = t.step(0.0, [Some(line(250.0, -1.4)), Some(line(1050.0, 1.5))], true);
+        let mut out = t.step(
+            0.0,
+            [Some(line(250.0, -1.4)), Some(line(1050.0, 1.5))],
+            true,
+        );
         for i in 1..10 {
             let noise = if i % 2 == 0 { 2.0 } else { -2.0 };
             out = t.step(
                 i as f64 / 25.0,
-                [Some(line(250.0 + noise, -1.4)), Some(line(1050.0 - noise, 1.5))],
+                [
+                    Some(line(250.0 + noise, -1.4)),
+                    Some(line(1050.0 - noise, 1.5)),
+                ],
                 true,
             );
         }

@@ -17,6 +17,7 @@
 
 mod fault;
 mod process;
+mod process_hough;
 mod reorder;
 mod stats;
 

@@ -7,10 +7,16 @@
 //! - `sequential` (strictly in order): the lane search seeded by the tracker's prediction, the
 //!   measurement's checks, the Kalman update, and the frame's report record.
 //! - `render`: the filtered lane and its numbers drawn onto the frame.
+//!
+//! With `--detector hough` ([`Processing::with_detector`]) the straight-lane detector replaces
+//! the bird's-eye one in all three (`process_hough.rs`).
 
 use crate::camera::{undistort_remap, CameraModel};
 use crate::color::{Rgb, Yuv};
 use crate::frame::Yuv420;
+use crate::hough::{
+    DetectorKind, HoughBuffers, HoughConfig, HoughError, HoughMeasurement, LinesTracker,
+};
 use crate::lane::search::SearchTrace;
 use crate::lane::{
     draw, BirdsEyeBuffers, LaneConfig, LaneError, LaneFinder, LaneMeasurement, Target,
@@ -25,6 +31,8 @@ use crate::track::{
 };
 use crate::video::{FrameTime, VideoInfo};
 
+use super::process_hough::{HoughFrame, HoughLanes};
+
 /// Radii beyond this are shown as "straight": at highway scale the difference between 3 km and
 /// 30 km is noise in the fit, not information.
 const STRAIGHT_RADIUS_M: f64 = 3000.0;
@@ -36,6 +44,8 @@ pub enum ProcessingError {
     Lane(#[from] LaneError),
     #[error(transparent)]
     Tracker(#[from] TrackerError),
+    #[error(transparent)]
+    Hough(#[from] HoughError),
 }
 
 /// One frame and its scratch buffers, recycled from the encoder back to the decoder.
@@ -47,6 +57,9 @@ pub struct WorkItem {
     pub frame: Yuv420,
     scratch: Yuv420,
     birdseye: BirdsEyeBuffers,
+    /// `--detector hough`: its buffers, and the frame's measurement from `prepare`.
+    hough: HoughBuffers,
+    hough_meas: HoughMeasurement,
 }
 
 impl WorkItem {
@@ -58,6 +71,8 @@ impl WorkItem {
             // Sized on first use: only undistortion needs it.
             scratch: Yuv420::new(0, 0, info.color),
             birdseye: BirdsEyeBuffers::default(),
+            hough: HoughBuffers::default(),
+            hough_meas: HoughMeasurement::default(),
         }
     }
 }
@@ -75,6 +90,8 @@ struct Lanes {
 pub struct Processing {
     undistort: Option<Yuv420Remap>,
     lanes: Option<Lanes>,
+    /// Set when the straight-lane detector replaces the bird's-eye one.
+    hough: Option<HoughLanes>,
     text: TextRenderer,
     small_text: TextRenderer,
     /// Draw the frame number and throughput in a corner.
@@ -87,6 +104,7 @@ pub struct Processing {
 /// State carried from frame to frame by the in-order stage.
 pub struct SequentialState {
     tracker: Option<Tracker>,
+    lines: Option<LinesTracker>,
 }
 
 /// What the in-order stage hands to the renderer besides the record.
@@ -95,6 +113,7 @@ pub struct FrameLane {
     track: Option<TrackOutput>,
     /// The search windows, kept only for `--debug-view`.
     trace: Option<SearchTrace>,
+    hough: Option<HoughFrame>,
 }
 
 impl Processing {
@@ -141,6 +160,7 @@ impl Processing {
         Ok(Processing {
             undistort,
             lanes,
+            hough: None,
             text: TextRenderer::new(px),
             small_text: TextRenderer::new((px * 0.7).max(10.0)),
             show_stats: true,
@@ -148,16 +168,53 @@ impl Processing {
         })
     }
 
+    /// Choose the detector (the default is [`DetectorKind::Birdseye`], as built by `new`).
+    ///
+    /// # Errors
+    /// [`ProcessingError::Hough`] when the `[hough]` settings cannot work for this video.
+    pub fn with_detector(
+        mut self,
+        kind: DetectorKind,
+        hough: &HoughConfig,
+    ) -> Result<Self, ProcessingError> {
+        self.hough = match (kind, &self.lanes) {
+            (DetectorKind::Hough, Some(l)) => {
+                let w = &l.finder.warp;
+                Some(HoughLanes::new(
+                    hough,
+                    w.frame_width,
+                    w.frame_height,
+                    w,
+                    l.finder.scale,
+                    self.undistort.is_some(),
+                    l.h_samples.clone(),
+                )?)
+            }
+            _ => None,
+        };
+        Ok(self)
+    }
+
     pub(super) fn new_sequential_state(&self) -> SequentialState {
         let tracker = self
             .lanes
             .as_ref()
             .and_then(|l| Tracker::new(l.tracker_config, l.scale).ok());
-        SequentialState { tracker }
+        let lines = self.hough.as_ref().map(HoughLanes::new_tracker);
+        SequentialState { tracker, lines }
     }
 
     /// Stateless per-frame work (runs on any worker, in any order).
     pub fn prepare(&self, item: &mut WorkItem) {
+        if let Some(h) = &self.hough {
+            // The lines are found in the picture that is drawn on, so undistort first.
+            if let Some(map) = &self.undistort {
+                map.apply(&item.frame, &mut item.scratch);
+                std::mem::swap(&mut item.frame, &mut item.scratch);
+            }
+            item.hough_meas = h.detector.detect(&item.frame.y, &mut item.hough);
+            return;
+        }
         if let Some(l) = &self.lanes {
             // From the decoded frame: the bird's-eye table includes the lens correction, so the
             // warp interpolates once instead of twice.
@@ -176,6 +233,14 @@ impl Processing {
         item: &mut WorkItem,
     ) -> (FrameRecord, FrameLane) {
         let mut record = FrameRecord::new(item.index, item.time.pts_s);
+        if let (Some(h), Some(lines)) = (&self.hough, state.lines.as_mut()) {
+            let f = h.sequential(lines, item.time.pts_s, &item.hough_meas, &mut record);
+            let lane = FrameLane {
+                hough: Some(f),
+                ..FrameLane::default()
+            };
+            return (record, lane);
+        }
         let (Some(l), Some(tracker)) = (&self.lanes, state.tracker.as_mut()) else {
             return (record, FrameLane::default());
         };
@@ -205,6 +270,7 @@ impl Processing {
             FrameLane {
                 track: Some(track),
                 trace,
+                hough: None,
             },
         )
     }
@@ -217,6 +283,13 @@ impl Processing {
         } else {
             Target::Decoded
         };
+        if let (Some(h), Some(l), Some(f)) = (&self.hough, &self.lanes, &lane.hough) {
+            let d = &l.finder.config.draw;
+            let rgb = |v: [u8; 3]| Rgb(v[0], v[1], v[2]);
+            let alpha = (d.line_alpha * 256.0).round() as u32;
+            let text = h.render(frame, f, rgb(d.left_rgb), rgb(d.right_rgb), alpha);
+            self.draw_text_lines(frame, &text);
+        }
         if let (Some(l), Some(t)) = (&self.lanes, &lane.track) {
             if let (Some(lf), Some(rf), false) =
                 (t.left_fit, t.right_fit, t.status == TrackStatus::Lost)
@@ -274,6 +347,11 @@ impl Processing {
             let status = format!("{} · confidence {:.2}", status_word(t.status), t.confidence);
             vec![radius, offset, status]
         };
+        self.draw_text_lines(frame, &lines);
+    }
+
+    /// Lines of white text on a translucent box in the top-left corner.
+    fn draw_text_lines(&self, frame: &mut Yuv420, lines: &[String]) {
         let line = self.text.line_height().ceil() as i64;
         let w = lines
             .iter()
@@ -292,7 +370,7 @@ impl Processing {
             120,
         );
         let white = frame.color.yuv_from_rgb(Rgb(255, 255, 255));
-        for s in &lines {
+        for s in lines {
             self.text.draw(frame, x, y, s, white);
             y += line;
         }

@@ -1,0 +1,240 @@
+//! What `--detector hough` does to each frame, called from [`super::process`]:
+//! - `prepare` (any worker): Canny + Hough + the two lines on the luma of the picture that is
+//!   drawn on (the undistorted frame when a camera is given), stateless.
+//! - `sequential` (in order): the two-line Kalman tracker, the turn hint and the report record.
+//! - `render`: the two lines and the hint as text.
+//!
+//! Lines are straight in the picture the detector saw; the report's TuSimple points are in the
+//! decoded picture, so with a camera each line is carried through the lens model (where it bends
+//! slightly) and sampled per row.
+
+use crate::camera::CameraModel;
+use crate::color::Rgb;
+use crate::frame::Yuv420;
+use crate::hough::draw::draw_line;
+use crate::hough::{
+    HoughConfig, HoughDetector, HoughError, HoughMeasurement, Line, LinesOutput, LinesTracker,
+    Turn, Verdict,
+};
+use crate::lane::geometry::ViewScale;
+use crate::lane::BirdsEyeWarp;
+use crate::report::FrameRecord;
+use crate::track::TrackStatus;
+
+/// The straight-lane machinery of one video.
+pub(super) struct HoughLanes {
+    pub detector: HoughDetector,
+    /// The lens model at the frame's size, when frames are undistorted before detection.
+    camera: Option<CameraModel>,
+    /// The bird's-eye calibration (a ground-plane homography): lines → metres for the offset.
+    warp: BirdsEyeWarp,
+    scale: ViewScale,
+    h_samples: Vec<u32>,
+}
+
+/// What the in-order stage hands to the renderer.
+#[derive(Clone, Debug, Default)]
+pub struct HoughFrame {
+    pub(super) lines: Option<LinesOutput>,
+    pub(super) turn: Option<Turn>,
+    pub(super) offset_m: Option<f64>,
+}
+
+impl HoughLanes {
+    pub(super) fn new(
+        config: &HoughConfig,
+        width: usize,
+        height: usize,
+        warp: &BirdsEyeWarp,
+        scale: ViewScale,
+        undistorts: bool,
+        h_samples: Vec<u32>,
+    ) -> Result<Self, HoughError> {
+        Ok(HoughLanes {
+            detector: HoughDetector::new(config, width, height)?,
+            camera: if undistorts { warp.camera } else { None },
+            warp: warp.clone(),
+            scale,
+            h_samples,
+        })
+    }
+
+    pub(super) fn new_tracker(&self) -> LinesTracker {
+        let c = &self.detector.config;
+        LinesTracker::new(
+            self.detector.roi_rows().1,
+            self.detector.height,
+            c.gate_chi2,
+            c.coast_timeout_s,
+        )
+    }
+
+    /// In-order work: track, fill the record.
+    pub(super) fn sequential(
+        &self,
+        tracker: &mut LinesTracker,
+        pts_s: f64,
+        meas: &HoughMeasurement,
+        record: &mut FrameRecord,
+    ) -> HoughFrame {
+        let out = tracker.step(pts_s, [meas.lines.left, meas.lines.right], meas.detected);
+        record.detected = meas.detected;
+        record.rejection = meas.rejection.map(|r| r.to_string());
+        let kept = |side| {
+            meas.lines
+                .segments
+                .iter()
+                .filter(|(_, v)| *v == Verdict::Kept(side))
+                .map(|(s, _)| s.length().round() as usize)
+                .sum()
+        };
+        record.left_pixels = kept(crate::hough::LaneSide::Left);
+        record.right_pixels = kept(crate::hough::LaneSide::Right);
+        if let (true, Some(l), Some(r)) = (meas.detected, meas.lines.left, meas.lines.right) {
+            record.measured_offset_m = self.offset_and_width(&l, &r).map(|o| o.0);
+        }
+        record.status = Some(out.status);
+        record.confidence = out.confidence;
+        record.measurement_accepted = out.accepted;
+        record.innovation = out.innovation;
+        let mut frame = HoughFrame {
+            lines: Some(out),
+            ..HoughFrame::default()
+        };
+        if out.status == TrackStatus::Lost {
+            return frame;
+        }
+        record.left_fit = out.left.map(|l| l.as_fit());
+        record.right_fit = out.right.map(|l| l.as_fit());
+        let (Some(l), Some(r)) = (out.left, out.right) else {
+            return frame;
+        };
+        if let Some((offset, width)) = self.offset_and_width(&l, &r) {
+            record.offset_m = Some(offset);
+            record.lane_width_m = Some(width);
+            frame.offset_m = Some(offset);
+        }
+        if let Some(vp) = self.detector.vanishing_point(&l, &r) {
+            let turn = self.detector.turn(vp);
+            let (x, y) = self.to_decoded(vp.0, vp.1);
+            record.vanishing_point = Some([round2(x), round2(y)]);
+            record.turn = Some(turn);
+            frame.turn = Some(turn);
+            let top = self.top_row(vp.1);
+            record.h_samples = self.h_samples.clone();
+            record.lanes = [l, r]
+                .iter()
+                .map(|line| self.line_at_rows(line, top))
+                .collect();
+        }
+        frame
+    }
+
+    /// Draw the tracked lines and the hint.
+    pub(super) fn render(
+        &self,
+        frame: &mut Yuv420,
+        f: &HoughFrame,
+        left: Rgb,
+        right: Rgb,
+        alpha: u32,
+    ) -> Vec<String> {
+        let Some(out) = f.lines.filter(|o| o.status != TrackStatus::Lost) else {
+            return vec!["Lane lost: searching".to_string()];
+        };
+        let (Some(l), Some(r)) = (out.left, out.right) else {
+            return vec!["Lane lost: searching".to_string()];
+        };
+        let vp_y = l.intersection(&r).map_or(0.0, |p| p.1);
+        let (top, bottom) = (self.top_row(vp_y), self.detector.roi_rows().1);
+        let half = (frame.height as f64 * 0.006).max(1.5);
+        for (line, c) in [(l, left), (r, right)] {
+            let c = frame.color.yuv_from_rgb(c);
+            draw_line(frame, &line, top, bottom, half, c, alpha);
+        }
+        let mut text = vec![f.turn.map_or("Turn: unknown", Turn::label).to_string()];
+        if let Some(o) = f.offset_m {
+            text.push(if o.abs() < 0.005 {
+                "Vehicle at lane centre".to_string()
+            } else {
+                format!(
+                    "Vehicle {:.2} m {} of centre",
+                    o.abs(),
+                    if o > 0.0 { "right" } else { "left" }
+                )
+            });
+        }
+        text
+    }
+
+    /// Where lines start being drawn and reported: the region's top, and not within 2 % of the
+    /// frame height of the vanishing point, where the two lines merge.
+    fn top_row(&self, vp_y: f64) -> f64 {
+        let (roi_top, _) = self.detector.roi_rows();
+        roi_top.max(vp_y + 0.02 * self.detector.height as f64)
+    }
+
+    /// Offset (positive: vehicle right of the lane centre) and lane width, metres, where the
+    /// bird's-eye calibration measures them (its near edge), by mapping the lines' points on
+    /// that row through the calibrated ground-plane homography. This is the same definition
+    /// as the bird's-eye detector's, so the two can be compared.
+    fn offset_and_width(&self, l: &Line, r: &Line) -> Option<(f64, f64)> {
+        let y = self
+            .warp
+            .undistorted_from_birdseye
+            .apply(self.scale.vehicle_x, self.scale.y_car)?;
+        let row = y.1;
+        let xl = self.warp.birdseye_from_undistorted(l.x_at(row), row)?.0;
+        let xr = self.warp.birdseye_from_undistorted(r.x_at(row), row)?.0;
+        let (offset, width) = (
+            (self.scale.vehicle_x - (xl + xr) / 2.0) * self.scale.xm,
+            (xr - xl) * self.scale.xm,
+        );
+        (offset.is_finite() && width > 0.0).then_some((offset, width))
+    }
+
+    /// A point of the detector's picture in the decoded picture.
+    fn to_decoded(&self, x: f64, y: f64) -> (f64, f64) {
+        match &self.camera {
+            Some(c) => c.distort_pixel(x, y),
+            None => (x, y),
+        }
+    }
+
+    /// The line's decoded-picture column at each report row (TuSimple: -2 where it does not
+    /// reach the row), from `top` to the bottom of the frame.
+    fn line_at_rows(&self, line: &Line, top: f64) -> Vec<f64> {
+        const STEPS: usize = 96;
+        let (w, h) = (self.detector.width as f64, self.detector.height as f64);
+        // Undistortion magnifies the middle, so the decoded picture's bottom rows lie below the
+        // undistorted frame's: carry the line 10 % of the height beyond it.
+        let bottom = 1.1 * h;
+        let pts: Vec<(f64, f64)> = (0..=STEPS)
+            .map(|i| {
+                let y = top + (bottom - top) * i as f64 / STEPS as f64;
+                self.to_decoded(line.x_at(y), y)
+            })
+            .collect();
+        self.h_samples
+            .iter()
+            .map(|&row| {
+                let r = row as f64;
+                pts.windows(2)
+                    .find_map(|s| {
+                        let ((x0, y0), (x1, y1)) = (s[0], s[1]);
+                        let (lo, hi) = (y0.min(y1), y0.max(y1));
+                        if r < lo || r > hi || (y1 - y0).abs() < 1e-9 {
+                            return None;
+                        }
+                        let x = x0 + (r - y0) / (y1 - y0) * (x1 - x0);
+                        (0.0..=w - 1.0).contains(&x).then_some(round2(x))
+                    })
+                    .unwrap_or(-2.0)
+            })
+            .collect()
+    }
+}
+
+fn round2(v: f64) -> f64 {
+    (v * 100.0).round() / 100.0
+}

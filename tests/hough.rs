@@ -1,0 +1,215 @@
+//! The straight-lane detector (`--detector hough`) on real pictures: Udacity's straight stills,
+//! a challenge-video frame with a crack and an asphalt/concrete seam beside the lane, and the
+//! straight stretches of the real video. The painted markings are located here independently of
+//! the detector: runs of bright columns on a few rows, brighter than the row's median.
+
+mod common;
+
+use std::path::Path;
+
+use common::*;
+use lanetrack::camera::CameraModel;
+use lanetrack::color::{ColorInfo, Matrix};
+use lanetrack::frame::Yuv420;
+use lanetrack::hough::{
+    HoughBuffers, HoughConfig, HoughDetector, HoughMeasurement, LaneSide, Line, Turn, Verdict,
+};
+use lanetrack::lane::still::yuv420_from_rgb;
+use lanetrack::lane::warp::undistort_remap;
+
+static UDACITY: std::sync::LazyLock<CameraModel> =
+    std::sync::LazyLock::new(lanetrack::synth::udacity_camera);
+
+const FULL: ColorInfo = ColorInfo {
+    matrix: Matrix::Bt601,
+    full_range: true,
+};
+
+/// How far (px) a found line may be from the painted marking's centre.
+const TOLERANCE_PX: f64 = 20.0;
+
+fn asset(rel: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets")
+        .join(rel)
+}
+
+fn load(rel: &str) -> Yuv420 {
+    let p = asset(rel);
+    let img = image::open(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    yuv420_from_rgb(&img.to_rgb8(), FULL)
+}
+
+fn undistorted(f: &Yuv420) -> Yuv420 {
+    let map = undistort_remap(Some(&UDACITY), f.width, f.height).unwrap();
+    let mut out = f.clone();
+    map.apply(f, &mut out);
+    out
+}
+
+fn detect_with(f: &Yuv420, cfg: &HoughConfig) -> (HoughDetector, HoughMeasurement) {
+    let d = HoughDetector::new(cfg, f.width, f.height).unwrap();
+    let m = d.detect(&f.y, &mut HoughBuffers::default());
+    (d, m)
+}
+
+/// Centres of the painted markings nearest the middle on each side at `row`: columns brighter
+/// by 20 levels than both the 20 px of road beyond 20 px on either side (paint is a narrow
+/// bright band; a sunlit slab of road is not brighter than its own inside), on at least 2 of
+/// the 5 rows around `row`, in runs 4 to 60 px wide.
+fn markings_at(f: &Yuv420, row: usize) -> (f64, f64) {
+    const NEAR: usize = 20;
+    const FAR: usize = 40;
+    let w = f.width;
+    let mut count = vec![0u32; w];
+    for r in row - 2..=row + 2 {
+        let line = &f.y[r * w..(r + 1) * w];
+        let mean =
+            |a: usize, b: usize| line[a..b].iter().map(|&v| v as f64).sum::<f64>() / (b - a) as f64;
+        for c in FAR..w - FAR {
+            let side = mean(c - FAR, c - NEAR).max(mean(c + NEAR, c + FAR));
+            if line[c] as f64 > side + 20.0 {
+                count[c] += 1;
+            }
+        }
+    }
+    let mut runs = Vec::new();
+    let mut start = None;
+    for c in 0..=w {
+        let bright = c < w && count[c] >= 2;
+        match (bright, start) {
+            (true, None) => start = Some(c),
+            (false, Some(s)) => {
+                if (4..=60).contains(&(c - s)) {
+                    runs.push((s + c - 1) as f64 / 2.0);
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    let mid = w as f64 / 2.0;
+    let left = runs
+        .iter()
+        .copied()
+        .filter(|&x| x < mid)
+        .fold(f64::NAN, f64::max);
+    let right = runs
+        .iter()
+        .copied()
+        .filter(|&x| x > mid)
+        .fold(f64::NAN, f64::min);
+    assert!(
+        left.is_finite() && right.is_finite(),
+        "no markings found on row {row}: runs {runs:?}"
+    );
+    (left, right)
+}
+
+fn assert_on_markings(name: &str, f: &Yuv420, l: &Line, r: &Line, row: usize) {
+    let (ml, mr) = markings_at(f, row);
+    let y = row as f64;
+    assert!(
+        (l.x_at(y) - ml).abs() < TOLERANCE_PX,
+        "{name}: left line at {:.1}, marking at {ml} (row {row})",
+        l.x_at(y)
+    );
+    assert!(
+        (r.x_at(y) - mr).abs() < TOLERANCE_PX,
+        "{name}: right line at {:.1}, marking at {mr} (row {row})",
+        r.x_at(y)
+    );
+}
+
+#[test]
+fn straight_stills_both_lines_on_the_markings_and_straight() {
+    for name in ["straight_lines1", "straight_lines2"] {
+        let raw = load(&format!("test_images/{name}.jpg"));
+        // As decoded, and undistorted as `run --camera` gives it to the detector.
+        for (what, f) in [("decoded", raw.clone()), ("undistorted", undistorted(&raw))] {
+            let (d, m) = detect_with(&f, &HoughConfig::default());
+            let label = format!("{name} ({what})");
+            assert!(m.detected, "{label}: {:?}", m.rejection);
+            let (l, r) = (m.lines.left.unwrap(), m.lines.right.unwrap());
+            // The bottom row of the region of interest (the bonnet is below it).
+            let bottom = d.roi_rows().1.round() as usize;
+            assert_on_markings(&label, &f, &l, &r, bottom);
+            assert_eq!(
+                d.turn(m.vanishing_point.unwrap()),
+                Turn::Straight,
+                "{label}"
+            );
+        }
+    }
+}
+
+/// Challenge video, frame at 2 s (`assets/test_images/challenge_crack.jpg`): a long crack runs
+/// from the middle of the road down to the right, parallel-ish to the dashed right line, and
+/// the seam between asphalt and concrete runs beside the yellow left line. Both give strong,
+/// long Hough segments at lane-line angles.
+const CRACK_ROW: usize = 650;
+
+#[test]
+fn crack_and_seam_segments_are_rejected_on_a_real_frame() {
+    let f = load("test_images/challenge_crack.jpg");
+    let (_, m) = detect_with(&f, &HoughConfig::default());
+    assert!(m.detected, "{:?}", m.rejection);
+    let (l, r) = (m.lines.left.unwrap(), m.lines.right.unwrap());
+    assert_on_markings("challenge_crack", &f, &l, &r, CRACK_ROW);
+    // Segments at lane-line lean far from both markings (the crack, the seam) were found and
+    // rejected.
+    let (ml, mr) = markings_at(&f, CRACK_ROW);
+    let y = CRACK_ROW as f64;
+    let far_from_paint: Vec<_> = m
+        .lines
+        .segments
+        .iter()
+        .filter(|(s, v)| {
+            let dxdy = (s.x2 - s.x1) / (s.y2 - s.y1);
+            let x = s.x1 + dxdy * (y - s.y1);
+            *v != Verdict::Lean && (x - ml).abs() > 60.0 && (x - mr).abs() > 60.0
+        })
+        .collect();
+    assert!(
+        far_from_paint.len() >= 2,
+        "the crack and the seam should be among the segments: {:?}",
+        m.lines.segments
+    );
+    for (s, v) in &far_from_paint {
+        assert!(
+            matches!(
+                v,
+                Verdict::NotPaint | Verdict::Outlier(_) | Verdict::WrongSide
+            ),
+            "segment {s:?} off the paint was kept: {v:?}"
+        );
+    }
+    // The IQR rule alone (paint test off) rejects the seam on the left, where the yellow line
+    // gives most segments, but on the right the crack gives more segments than the dashes and
+    // outvotes them: the right line is pulled off its marking. So both rules are needed, and
+    // the assertions above are not vacuous.
+    let off = HoughConfig {
+        paint_contrast: 0.0,
+        ..HoughConfig::default()
+    };
+    let (_, m) = detect_with(&f, &off);
+    let (l, r) = (m.lines.left.unwrap(), m.lines.right.unwrap());
+    assert!(
+        (l.x_at(y) - ml).abs() < TOLERANCE_PX,
+        "{:.1} vs {ml}",
+        l.x_at(y)
+    );
+    assert!(
+        m.lines.segments.iter().any(|(s, v)| {
+            let x = s.x1 + (s.x2 - s.x1) / (s.y2 - s.y1) * (y - s.y1);
+            *v == Verdict::Outlier(LaneSide::Left) && (x - ml).abs() > 60.0
+        }),
+        "the seam should be an IQR outlier: {:?}",
+        m.lines.segments
+    );
+    assert!(
+        (r.x_at(y) - mr).abs() > TOLERANCE_PX,
+        "without the paint test the crack should have won: {:.1} vs {mr}",
+        r.x_at(y)
+    );
+}
