@@ -1,5 +1,6 @@
 //! All lane stages on a real 1280x720 frame: warp + masks, search + fit + checks + geometry,
-//! drawing, and the whole chain. Run with `cargo bench --bench lane`.
+//! drawing, and the whole chain; and the straight-lane detector (`--detector hough`) per frame
+//! on the same frame, for the ratio. Run with `cargo bench --bench lane`.
 
 use std::path::Path;
 
@@ -7,6 +8,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 
 use lanetrack::camera::CameraModel;
 use lanetrack::color::{ColorInfo, Matrix};
+use lanetrack::hough::draw::draw_line;
+use lanetrack::hough::{HoughBuffers, HoughConfig, HoughDetector, LinesTracker};
 use lanetrack::lane::still::yuv420_from_rgb;
 use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
 
@@ -54,6 +57,27 @@ fn bench(c: &mut Criterion) {
             let m = finder.measure(&buffers, None);
             finder.draw(&mut out, &m);
             m
+        })
+    });
+    // The straight-lane detector's whole per-frame work: edges, Hough, lines, tracker, drawing.
+    let hough = HoughDetector::new(&HoughConfig::default(), 1280, 720).expect("hough");
+    let mut hb = HoughBuffers::default();
+    assert!(
+        hough.detect(&frame.y, &mut hb).detected,
+        "hough bench frame"
+    );
+    let mut tracker = LinesTracker::new(hough.roi_rows().1, 720, 13.8, 0.5);
+    let mut t = 0.0;
+    let red = frame.color.yuv_from_rgb(lanetrack::color::Rgb(255, 0, 0));
+    g.bench_function("hough all (detect+track+draw)", |b| {
+        b.iter(|| {
+            let m = hough.detect(&frame.y, &mut hb);
+            t += 0.04;
+            let o = tracker.step(t, [m.lines.left, m.lines.right], m.detected);
+            for l in [o.left, o.right].into_iter().flatten() {
+                draw_line(&mut out, &l, 460.0, 670.0, 4.0, red, 200);
+            }
+            o
         })
     });
     g.finish();

@@ -213,3 +213,130 @@ fn crack_and_seam_segments_are_rejected_on_a_real_frame() {
         r.x_at(y)
     );
 }
+
+/// Run the binary with `--detector hough` on `clip` and return the report.
+fn run_hough(clip: &Path, dir: &Path) -> Vec<serde_json::Value> {
+    let report = dir.join("r.jsonl");
+    lanetrack()
+        .arg("run")
+        .arg(clip)
+        .args(["--camera", asset("udacity_camera.toml").to_str().unwrap()])
+        .args(["--detector", "hough", "--no-video", "--quiet"])
+        .arg("--report")
+        .arg(&report)
+        .assert()
+        .success();
+    read_jsonl(&report)
+}
+
+#[test]
+fn sample_clip_is_straight_with_both_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = run_hough(&sample_clip(), dir.path());
+    assert_eq!(r.len(), 125);
+    let detected = r.iter().filter(|l| l["detected"] == true).count();
+    assert!(detected as f64 >= 0.95 * r.len() as f64, "{detected}/125");
+    // After the first few frames (the tracker confirming), every frame has both lines, a
+    // vanishing point above the region of interest, "straight", and TuSimple points.
+    for l in &r[5..] {
+        assert!(l["left_fit"].is_array() && l["right_fit"].is_array(), "{l}");
+        assert_eq!(l["turn"], "straight", "{l}");
+        assert_eq!(l["radius_m"], serde_json::Value::Null);
+        assert_eq!(l["lanes"].as_array().unwrap().len(), 2);
+        let vp = l["vanishing_point"].as_array().unwrap();
+        assert!(vp[1].as_f64().unwrap() < 0.62 * 720.0, "{l}");
+    }
+}
+
+/// Frames of `project_video.mp4` where the road is straight, found with the other detector:
+/// 13 s to 23 s, where the bird's-eye detector's per-second median radius is above 2.8 km (it
+/// is 0.5-0.7 km before, in the left curve, and 0.7-1.1 km after, in the right curves).
+const STRAIGHT_STRETCHES: &[(usize, usize)] = &[(325, 575)];
+
+#[test]
+fn project_video_straight_stretches_are_straight_with_both_lines() {
+    let Some(video) = shared_data(
+        "project_video.mp4",
+        "project_video_straight_stretches_are_straight_with_both_lines",
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let r = run_hough(&video, dir.path());
+    assert_eq!(r.len(), 1260);
+    for &(from, to) in STRAIGHT_STRETCHES {
+        let stretch = &r[from..to];
+        let both = stretch
+            .iter()
+            .filter(|l| l["left_fit"].is_array() && l["right_fit"].is_array())
+            .count();
+        let straight = stretch.iter().filter(|l| l["turn"] == "straight").count();
+        // Not only under the turn threshold: straight ahead, within 3 % of the width.
+        let ahead = stretch
+            .iter()
+            .filter(|l| {
+                l["vanishing_point"][0]
+                    .as_f64()
+                    .is_some_and(|x| (x - 640.0).abs() < 0.03 * 1280.0)
+            })
+            .count();
+        let n = stretch.len() as f64;
+        assert!(
+            both as f64 >= 0.98 * n,
+            "frames {from}..{to}: both lines in {both}"
+        );
+        assert!(
+            straight as f64 >= 0.98 * n,
+            "frames {from}..{to}: straight in {straight}"
+        );
+        assert!(
+            ahead as f64 >= 0.98 * n,
+            "frames {from}..{to}: ahead in {ahead}"
+        );
+    }
+}
+
+#[test]
+fn the_flag_overrides_the_config_and_birdseye_leaves_the_hough_fields_null() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("h.toml");
+    std::fs::write(&cfg, "[hough]\ndetector = \"hough\"\n").unwrap();
+    let clip = from_sample(dir.path(), "short.mp4", &["-frames:v", "10", "-an"]);
+    let report = dir.path().join("b.jsonl");
+    lanetrack()
+        .arg("run")
+        .arg(&clip)
+        .args(["--config", cfg.to_str().unwrap(), "--detector", "birdseye"])
+        .args([
+            "--no-video",
+            "--quiet",
+            "--report",
+            report.to_str().unwrap(),
+        ])
+        .assert()
+        .success();
+    for l in read_jsonl(&report) {
+        assert!(l["vanishing_point"].is_null() && l["turn"].is_null(), "{l}");
+    }
+    // And the config's choice holds without the flag.
+    lanetrack()
+        .arg("run")
+        .arg(&clip)
+        .args(["--config", cfg.to_str().unwrap()])
+        .args([
+            "--no-video",
+            "--quiet",
+            "--report",
+            report.to_str().unwrap(),
+        ])
+        .assert()
+        .success();
+    assert!(read_jsonl(&report).iter().any(|l| l["turn"] == "straight"));
+    // A bad detector name is a usage error naming it.
+    let a = lanetrack()
+        .args(["run", "--detector", "sobel", "--no-video"])
+        .assert()
+        .code(2);
+    let err = String::from_utf8_lossy(&a.get_output().stderr).into_owned();
+    assert!(err.contains("sobel"), "{err}");
+}

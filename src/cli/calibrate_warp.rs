@@ -52,7 +52,7 @@ pub fn run(args: CalibrateWarpArgs) -> anyhow::Result<ExitCode> {
         lanetrack::camera::undistort_remap(&cam).apply(&frame, &mut und);
         frame = und;
     }
-    let est = estimate_warp(&frame, &config.lane.warp)
+    let est = estimate_warp(&frame, &config.lane.warp, &config.hough)
         .with_context(|| format!("{}: cannot find the warp", args.image.display()))?;
     config.lane.warp = est.warp.clone();
     config

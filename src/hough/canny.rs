@@ -25,7 +25,8 @@ pub struct CannyScratch {
 
 /// Edges of the `w x h` plane `src` into `edges` (resized to `w * h`): [`EDGE`] where an edge
 /// is, 0 elsewhere. Thresholds are on the L1 gradient magnitude `|gx| + |gy|` of the 3x3 Sobel
-/// of the blurred plane (a step of `d` levels reads `4·d`); pixels within 2 of the border are
+/// of the blurred plane (a step of `d` levels reads about `2.5·d`: the Sobel's `4·d` on the
+/// blurred step, whose 2-pixel difference is `10/16·d`); pixels within 2 of the border are
 /// never edges (their blur and gradient would need pixels outside the plane).
 pub fn canny(
     src: &[u8],

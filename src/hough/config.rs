@@ -46,13 +46,14 @@ pub struct HoughConfig {
     /// and makes the detector four times cheaper.
     pub downscale: usize,
     /// Canny hysteresis thresholds on the L1 Sobel magnitude (`|gx| + |gy|`) of the blurred
-    /// luma, in 8-bit levels (a clean step of `d` levels reads `4·d`). Defaults 60 and 140.
+    /// luma, in 8-bit levels (a clean step of `d` levels reads about `2.5·d` after the blur).
+    /// Defaults 60 and 140.
     pub canny_low: f64,
     pub canny_high: f64,
-    /// Votes a Hough line needs before it is followed, in working pixels. Default 20.
+    /// Votes a Hough line needs before it is followed, in working pixels. Default 14.
     pub hough_votes: u32,
     /// Shortest segment kept and longest gap bridged along one, as fractions of the frame
-    /// height. Defaults 0.04 and 0.03.
+    /// height. Defaults 0.025 (18 px at 720p: the near half of a short dash) and 0.03.
     pub min_segment: f64,
     pub max_gap: f64,
     /// Segments leaning less than this from the horizontal (degrees) are not lane lines.
@@ -85,8 +86,8 @@ impl Default for HoughConfig {
             downscale: 2,
             canny_low: 60.0,
             canny_high: 140.0,
-            hough_votes: 20,
-            min_segment: 0.04,
+            hough_votes: 14,
+            min_segment: 0.025,
             max_gap: 0.03,
             min_lean_deg: 25.0,
             max_lean_deg: 80.0,
