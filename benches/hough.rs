@@ -73,8 +73,20 @@ fn bench(c: &mut Criterion) {
     let mut pht = PhtScratch::default();
     let mut segs = Vec::new();
     g.bench_function("probabilistic hough (ours)", |bch| {
-        bch.iter(|| segments(&ours, w, h, &params, &mut pht, &mut segs))
+        bch.iter(|| segments(&ours, None, w, h, &params, &mut pht, &mut segs))
     });
+    let mut angles = Vec::new();
+    canny(&gray, w, h, lo, hi, &mut scratch, &mut edges);
+    lanetrack::hough::canny::normal_angles(&edges, w, &scratch, &mut angles);
+    g.bench_function(
+        "probabilistic hough, gradient-restricted votes (ours, as used)",
+        |bch| {
+            bch.iter(|| {
+                lanetrack::hough::canny::normal_angles(&edges, w, &scratch, &mut angles);
+                segments(&edges, Some(&angles), w, h, &params, &mut pht, &mut segs)
+            })
+        },
+    );
     let edge_img = image::GrayImage::from_raw(
         w as u32,
         h as u32,

@@ -59,17 +59,34 @@ fn bench(c: &mut Criterion) {
             m
         })
     });
-    // The straight-lane detector's whole per-frame work: edges, Hough, lines, tracker, drawing.
+    // Both detectors' whole per-frame work on a straight road, where both find the lane (the
+    // straight-lane detector is not meant for test1's curve): the ratio the hough issue asks for.
+    let sp = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/test_images/straight_lines1.jpg");
+    let straight = yuv420_from_rgb(&image::open(&sp).expect("straight").to_rgb8(), color);
+    finder.prepare(&straight, &mut buffers);
+    assert!(
+        finder.measure(&buffers, None).detected,
+        "birdseye on straight_lines1"
+    );
+    g.bench_function("straight: birdseye all (prepare+windows+draw)", |b| {
+        b.iter(|| {
+            finder.prepare(&straight, &mut buffers);
+            let m = finder.measure(&buffers, None);
+            finder.draw(&mut out, &m);
+            m
+        })
+    });
+    let frame = straight;
     let hough = HoughDetector::new(&HoughConfig::default(), 1280, 720).expect("hough");
     let mut hb = HoughBuffers::default();
     assert!(
         hough.detect(&frame.y, &mut hb).detected,
-        "hough bench frame"
+        "hough on straight_lines1"
     );
     let mut tracker = LinesTracker::new(hough.roi_rows().1, 720, 13.8, 0.5);
     let mut t = 0.0;
     let red = frame.color.yuv_from_rgb(lanetrack::color::Rgb(255, 0, 0));
-    g.bench_function("hough all (detect+track+draw)", |b| {
+    g.bench_function("straight: hough all (detect+track+draw)", |b| {
         b.iter(|| {
             let m = hough.detect(&frame.y, &mut hb);
             t += 0.04;

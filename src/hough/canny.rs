@@ -49,6 +49,31 @@ pub fn canny(
     hysteresis(w, h, scratch, edges);
 }
 
+/// No normal known for a pixel (not an edge) in [`normal_angles`].
+pub const NO_ANGLE: u8 = 255;
+
+/// For each edge pixel of the last [`canny`] run (`scratch` as it left it), the direction of
+/// the gradient modulo 180°, in whole degrees (0..=179, y down: the angle of the edge's normal,
+/// which is also the Hough normal of the line through it); [`NO_ANGLE`] elsewhere. Only edge
+/// pixels pay for the `atan2`.
+pub fn normal_angles(edges: &[u8], w: usize, scratch: &CannyScratch, out: &mut Vec<u8>) {
+    out.clear();
+    out.resize(edges.len(), NO_ANGLE);
+    let b = &scratch.blur;
+    if b.len() != edges.len() {
+        return;
+    }
+    for (i, _) in edges.iter().enumerate().filter(|(_, &e)| e == EDGE) {
+        // Edges are at least 2 pixels inside the border, so the 3x3 neighbourhood exists.
+        let p = |d: isize| b[(i as isize + d) as usize] as i32;
+        let wi = w as isize;
+        let gx = p(1 - wi) + 2 * p(1) + p(1 + wi) - p(-1 - wi) - 2 * p(-1) - p(wi - 1);
+        let gy = p(wi - 1) + 2 * p(wi) + p(wi + 1) - p(-wi - 1) - 2 * p(-wi) - p(1 - wi);
+        let deg = (gy as f32).atan2(gx as f32).to_degrees().rem_euclid(180.0);
+        out[i] = (deg.round() as u32 % 180) as u8;
+    }
+}
+
 /// Separable binomial blur `[1 4 6 4 1] / 16` in each direction, borders clamped. The kernel is
 /// a close integer Gaussian with σ ≈ 1, as the classic Canny uses.
 fn blur5(src: &[u8], w: usize, h: usize, s: &mut CannyScratch) {

@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use super::canny::{canny, CannyScratch};
+use super::canny::{canny, normal_angles, CannyScratch};
 use super::config::HoughConfig;
 use super::lines::{fit_sides, Line, SideLines, Verdict};
 use super::pht::{segments, PhtParams, PhtScratch, Segment};
@@ -83,6 +83,8 @@ pub struct HoughBuffers {
     pub gray: Vec<u8>,
     /// Canny's output over `gray` with the outside of the polygon cleared.
     pub edges: Vec<u8>,
+    /// Each edge pixel's gradient direction, degrees, for the Hough transform.
+    angles: Vec<u8>,
     canny: CannyScratch,
     pht: PhtScratch,
     segments: Vec<Segment>,
@@ -198,8 +200,10 @@ impl HoughDetector {
             row[..a].fill(0);
             row[b..].fill(0);
         }
+        normal_angles(&buf.edges, self.work_w, &buf.canny, &mut buf.angles);
         segments(
             &buf.edges,
+            Some(&buf.angles),
             self.work_w,
             self.work_h,
             &self.params,

@@ -11,7 +11,7 @@
 //! The order comes from a fixed-seed generator, so a frame always gives the same segments (the
 //! report must not depend on thread scheduling).
 
-use super::canny::EDGE;
+use super::canny::{EDGE, NO_ANGLE};
 
 /// One detected segment, in the coordinates of the plane it was found in.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,8 +31,12 @@ impl Segment {
 /// Transform parameters, fixed for a video.
 #[derive(Clone, Debug)]
 pub struct PhtParams {
-    /// Normals `(cos θ, sin θ)` of the lines that may be voted for, one per degree.
-    normals: Vec<(f32, f32)>,
+    /// Normals `(cos θ, sin θ)` of the lines that may be voted for, one per degree, in fixed
+    /// point (× 2^`FX`): integer votes are about twice as fast as rounding floats (measured in
+    /// `benches/hough.rs`), and 1/1024 px is far below the 1 px rho bins.
+    normals: Vec<(i32, i32)>,
+    /// Index into `normals` of each whole degree, `usize::MAX` for degrees not voted for.
+    index_of_degree: [usize; 180],
     /// Votes before a line is followed.
     pub votes: u32,
     /// Shortest segment kept (its longer extent, pixels).
@@ -51,17 +55,21 @@ impl PhtParams {
         max_gap: usize,
     ) -> Self {
         let mut normals = Vec::new();
+        let mut index_of_degree = [usize::MAX; 180];
         // θ is the normal's angle; a line at lean φ (direction angle φ or 180° − φ) has its
         // normal at φ + 90° or 90° − φ.
         for deg in 0..180 {
             let lean = (deg as f64 - 90.0).abs(); // lean of the line whose normal is at `deg`
             if (min_lean_deg..=max_lean_deg).contains(&lean) {
                 let t = (deg as f64).to_radians();
-                normals.push((t.cos() as f32, t.sin() as f32));
+                let fx = |v: f64| (v * (1 << FX) as f64).round() as i32;
+                index_of_degree[deg] = normals.len();
+                normals.push((fx(t.cos()), fx(t.sin())));
             }
         }
         PhtParams {
             normals,
+            index_of_degree,
             votes,
             min_length,
             max_gap,
@@ -72,18 +80,28 @@ impl PhtParams {
 /// Scratch reused from frame to frame.
 #[derive(Clone, Debug, Default)]
 pub struct PhtScratch {
-    acc: Vec<u32>,
+    acc: Vec<u16>,
     /// 0: no edge (or taken by a segment), 1: edge not yet voted, 2: edge that voted.
     mask: Vec<u8>,
     points: Vec<(u16, u16)>,
 }
 
+const FX: u32 = 10;
 const UNVOTED: u8 = 1;
 const VOTED: u8 = 2;
 
+/// An edge pixel whose gradient direction is known votes only for lines whose normal is within
+/// this many degrees of it: the gradient of a blurred step is within a few degrees of its true
+/// normal, and the other ~100 angles would only add noise. This cuts the votes about tenfold;
+/// measured in `benches/hough.rs`, it is what makes the transform cheaper than Canny.
+const ANGLE_WINDOW_DEG: i32 = 5;
+
 /// Segments of the `w x h` edge plane `edges` ([`EDGE`] = edge) into `out` (cleared first).
+/// `angles`, when given, is each edge pixel's gradient direction
+/// ([`super::canny::normal_angles`]), which restricts its votes.
 pub fn segments(
     edges: &[u8],
+    angles: Option<&[u8]>,
     w: usize,
     h: usize,
     p: &PhtParams,
@@ -111,8 +129,26 @@ pub fn segments(
         }
     }
     shuffle(&mut s.points);
-    let rho_of = |x: u16, y: u16, (c, sn): (f32, f32)| {
-        ((x as f32 * c + y as f32 * sn).round() as i32 + diag) as usize
+    // Rounded rho, offset to be non-negative (`>>` floors, so adding half a unit rounds).
+    let rho_of = |x: u16, y: u16, (c, sn): (i32, i32)| {
+        (((x as i32 * c + y as i32 * sn + (1 << (FX - 1))) >> FX) + diag) as usize
+    };
+    let angles = angles.filter(|a| a.len() == edges.len());
+    // The normals pixel `i` votes for: all, or those within the window of its gradient.
+    let all: Vec<usize> = (0..n_theta).collect();
+    let mut near: Vec<usize> = Vec::with_capacity(2 * ANGLE_WINDOW_DEG as usize + 1);
+    let thetas_of = |i: usize, near: &mut Vec<usize>| match angles.map(|a| a[i]) {
+        None | Some(NO_ANGLE) => false,
+        Some(a) => {
+            near.clear();
+            for d in -ANGLE_WINDOW_DEG..=ANGLE_WINDOW_DEG {
+                let t = p.index_of_degree[(a as i32 + d).rem_euclid(180) as usize];
+                if t != usize::MAX {
+                    near.push(t);
+                }
+            }
+            true
+        }
     };
     for k in 0..s.points.len() {
         let (x, y) = s.points[k];
@@ -121,16 +157,17 @@ pub fn segments(
             continue; // taken by a segment found since
         }
         s.mask[i] = VOTED;
-        let (mut best, mut best_t) = (0u32, 0usize);
-        for (t, &n) in p.normals.iter().enumerate() {
-            let a = &mut s.acc[t * n_rho + rho_of(x, y, n)];
-            *a += 1;
+        let (mut best, mut best_t) = (0u16, 0usize);
+        let ts = if thetas_of(i, &mut near) { &near } else { &all };
+        for &t in ts {
+            let a = &mut s.acc[t * n_rho + rho_of(x, y, p.normals[t])];
+            *a = a.saturating_add(1);
             if *a > best {
                 best = *a;
                 best_t = t;
             }
         }
-        if best < p.votes {
+        if (best as u32) < p.votes {
             continue;
         }
         let (c, sn) = p.normals[best_t];
@@ -167,8 +204,9 @@ pub fn segments(
                 }
                 let j = py as usize * w + px as usize;
                 if s.mask[j] == VOTED {
-                    for (t, &n) in p.normals.iter().enumerate() {
-                        let a = &mut s.acc[t * n_rho + rho_of(px as u16, py as u16, n)];
+                    let ts = if thetas_of(j, &mut near) { &near } else { &all };
+                    for &t in ts {
+                        let a = &mut s.acc[t * n_rho + rho_of(px as u16, py as u16, p.normals[t])];
                         *a = a.saturating_sub(1);
                     }
                 }
@@ -252,7 +290,7 @@ mod tests {
     fn run(e: &[u8], w: usize, h: usize) -> Vec<Segment> {
         let p = PhtParams::new(20.0, 80.0, 15, 30.0, 3);
         let mut out = Vec::new();
-        segments(e, w, h, &p, &mut PhtScratch::default(), &mut out);
+        segments(e, None, w, h, &p, &mut PhtScratch::default(), &mut out);
         out
     }
 
