@@ -24,6 +24,17 @@ t, p = e["tusimple"], e["pixel"]
 print(f"| {sc} | {f(e['detection_rate'])} | {f(e['offset_rms_m'])} | {f(e['offset_p95_m'])} | {f(e['curvature_rms_per_m'], 5)} | {f(e['radius_rel_err_median'])} | {f(t['accuracy'])} | {f(t['fp'])} | {f(t['fn'])} | {f(p['iou'])} | {f(p['f1'])} |")
 PY
 done
+# The straight-lane detector on the straight scenario (clip and truth from the loop above).
+"$BIN" run "$OUT/straight.mp4" --camera "$OUT/straight.camera.toml" --config "$OUT/straight.config.toml" \
+  --detector hough --no-video --quiet --report "$OUT/straight.hough.jsonl"
+"$BIN" eval --report "$OUT/straight.hough.jsonl" --truth "$OUT/straight.truth.jsonl" --json "$OUT/straight.hough.eval.json" >/dev/null
+python3 - "straight (hough)" "$OUT/straight.hough.eval.json" <<'PY'
+import json, sys
+sc, e = sys.argv[1], json.load(open(sys.argv[2]))
+f = lambda v, d=3: "n/a" if v is None else f"{v:.{d}f}"
+t, p = e["tusimple"], e["pixel"]
+print(f"| {sc} | {f(e['detection_rate'])} | {f(e['offset_rms_m'])} | {f(e['offset_p95_m'])} | {f(e['curvature_rms_per_m'], 5)} | {f(e['radius_rel_err_median'])} | {f(t['accuracy'])} | {f(t['fp'])} | {f(t['fn'])} | {f(p['iou'])} | {f(p['f1'])} |")
+PY
 echo
 echo "| real clip | frames | detected (own measurement) | tracking/acquiring/coasting/lost | offset range (m) | median frame-to-frame offset change (m) |"
 echo "|---|---|---|---|---|---|"

@@ -75,8 +75,9 @@ fn markings_at(f: &Yuv420, row: usize) -> (f64, f64) {
     }
     let mut runs = Vec::new();
     let mut start = None;
-    for c in 0..=w {
-        let bright = c < w && count[c] >= 2;
+    // One past the end closes a run that reaches the last column.
+    for (c, &n) in count.iter().chain(std::iter::once(&0)).enumerate() {
+        let bright = n >= 2;
         match (bright, start) {
             (true, None) => start = Some(c),
             (false, Some(s)) => {

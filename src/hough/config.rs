@@ -50,7 +50,7 @@ pub struct HoughConfig {
     /// Defaults 60 and 140.
     pub canny_low: f64,
     pub canny_high: f64,
-    /// Votes a Hough line needs before it is followed, in working pixels. Default 14.
+    /// Votes a Hough line needs before it is followed, in working pixels. Default 10.
     pub hough_votes: u32,
     /// Shortest segment kept and longest gap bridged along one, as fractions of the frame
     /// height. Defaults 0.025 (18 px at 720p: the near half of a short dash) and 0.03.
@@ -86,7 +86,7 @@ impl Default for HoughConfig {
             downscale: 2,
             canny_low: 60.0,
             canny_high: 140.0,
-            hough_votes: 14,
+            hough_votes: 10,
             min_segment: 0.025,
             max_gap: 0.03,
             min_lean_deg: 25.0,
@@ -159,7 +159,7 @@ impl HoughConfig {
                 ">= 1 and < max_lean_deg",
             );
         }
-        if !(self.max_lean_deg <= 89.0) {
+        if self.max_lean_deg.is_nan() || self.max_lean_deg > 89.0 {
             return bad(
                 "max_lean_deg",
                 self.max_lean_deg.to_string(),

@@ -6,7 +6,10 @@
 //! long enough it becomes a segment and its pixels leave the plane, taking their votes with them.
 //! So a strong line is found after a fraction of its pixels have voted, and its pixels never
 //! vote for anything else: cheaper than a full transform, and it yields end points, which the
-//! standard transform (`imageproc::hough::detect_lines`, measured in `benches/hough.rs`) does not.
+//! standard transform (`imageproc::hough::detect_lines`) does not. Measured in
+//! `benches/hough.rs` on the edges of `straight_lines1.jpg`'s working plane: imageproc's
+//! standard transform 1.76 ms, ours 0.77 ms voting every angle and 0.29 ms with the votes
+//! restricted to each pixel's gradient direction (as the detector runs it).
 //!
 //! The order comes from a fixed-seed generator, so a frame always gives the same segments (the
 //! report must not depend on thread scheduling).
@@ -58,12 +61,12 @@ impl PhtParams {
         let mut index_of_degree = [usize::MAX; 180];
         // θ is the normal's angle; a line at lean φ (direction angle φ or 180° − φ) has its
         // normal at φ + 90° or 90° − φ.
-        for deg in 0..180 {
+        for (deg, index) in index_of_degree.iter_mut().enumerate() {
             let lean = (deg as f64 - 90.0).abs(); // lean of the line whose normal is at `deg`
             if (min_lean_deg..=max_lean_deg).contains(&lean) {
                 let t = (deg as f64).to_radians();
                 let fx = |v: f64| (v * (1 << FX) as f64).round() as i32;
-                index_of_degree[deg] = normals.len();
+                *index = normals.len();
                 normals.push((fx(t.cos()), fx(t.sin())));
             }
         }
