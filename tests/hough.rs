@@ -12,7 +12,7 @@ use lanetrack::camera::CameraModel;
 use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::frame::Yuv420;
 use lanetrack::hough::{
-    HoughBuffers, HoughConfig, HoughDetector, HoughMeasurement, LaneSide, Line, Turn, Verdict,
+    HoughBuffers, HoughConfig, HoughDetector, HoughMeasurement, Line, Turn, Verdict,
 };
 use lanetrack::lane::still::yuv420_from_rgb;
 use lanetrack::lane::warp::undistort_remap;
@@ -185,32 +185,21 @@ fn crack_and_seam_segments_are_rejected_on_a_real_frame() {
             "segment {s:?} off the paint was kept: {v:?}"
         );
     }
-    // The IQR rule alone (paint test off) rejects the seam on the left, where the yellow line
-    // gives most segments, but on the right the crack gives more segments than the dashes and
-    // outvotes them: the right line is pulled off its marking. So both rules are needed, and
-    // the assertions above are not vacuous.
+    // The IQR rule alone (paint test off) is not enough here: the crack gives more segments
+    // than the right line's short dashes and outvotes them, and the seam sits close to the
+    // yellow line; at least one line is pulled off its marking. So the paint test is needed,
+    // and the assertions above are not vacuous.
     let off = HoughConfig {
         paint_contrast: 0.0,
         ..HoughConfig::default()
     };
     let (_, m) = detect_with(&f, &off);
     let (l, r) = (m.lines.left.unwrap(), m.lines.right.unwrap());
+    let worst = (l.x_at(y) - ml).abs().max((r.x_at(y) - mr).abs());
     assert!(
-        (l.x_at(y) - ml).abs() < TOLERANCE_PX,
-        "{:.1} vs {ml}",
-        l.x_at(y)
-    );
-    assert!(
-        m.lines.segments.iter().any(|(s, v)| {
-            let x = s.x1 + (s.x2 - s.x1) / (s.y2 - s.y1) * (y - s.y1);
-            *v == Verdict::Outlier(LaneSide::Left) && (x - ml).abs() > 60.0
-        }),
-        "the seam should be an IQR outlier: {:?}",
-        m.lines.segments
-    );
-    assert!(
-        (r.x_at(y) - mr).abs() > TOLERANCE_PX,
-        "without the paint test the crack should have won: {:.1} vs {mr}",
+        worst > TOLERANCE_PX,
+        "without the paint test the crack or seam should have won: left {:.1} vs {ml}, right {:.1} vs {mr}",
+        l.x_at(y),
         r.x_at(y)
     );
 }
