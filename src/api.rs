@@ -11,6 +11,7 @@ use std::sync::atomic::AtomicBool;
 
 use crate::camera::{CameraError, CameraModel};
 use crate::config::{Config, ConfigFileError};
+use crate::hough::DetectorKind;
 use crate::output::{OutputError, PendingFile};
 use crate::pipeline::{
     self, Fault, NoProgress, PipelineError, Processing, ProcessingError, Progress, RunOptions,
@@ -145,6 +146,7 @@ pub struct Pipeline<'a> {
     decode_threads: usize,
     encode: EncodeSettings,
     debug_view: bool,
+    detector: Option<DetectorKind>,
     sinks: Vec<Box<dyn FrameSink + 'a>>,
     stop: Option<&'a AtomicBool>,
     progress: Option<&'a dyn Progress>,
@@ -165,6 +167,7 @@ impl<'a> Pipeline<'a> {
             decode_threads: 0,
             encode: EncodeSettings::default(),
             debug_view: false,
+            detector: None,
             sinks: Vec::new(),
             stop: None,
             progress: None,
@@ -236,6 +239,12 @@ impl<'a> Pipeline<'a> {
     }
 
     /// Draw thumbnails of the mask and the bird's-eye search into the video.
+    /// Which lane detector runs; `None` (the default) takes the config's `[hough] detector`.
+    pub fn detector(mut self, kind: Option<DetectorKind>) -> Self {
+        self.detector = kind;
+        self
+    }
+
     pub fn debug_view(mut self, on: bool) -> Self {
         self.debug_view = on;
         self
@@ -346,11 +355,19 @@ impl<'a> Pipeline<'a> {
             }
             None => None,
         };
-        let mut processing = Processing::new(&info, camera.as_ref(), &config.lane, &config.tracker)
+        let processing = Processing::new(&info, camera.as_ref(), &config.lane, &config.tracker)
             .map_err(|source| RunError::Processing {
                 input: self.input.clone(),
                 source,
             })?;
+        let detector = self.detector.unwrap_or(config.hough.detector);
+        let mut processing =
+            processing
+                .with_detector(detector, &config.hough)
+                .map_err(|source| RunError::Processing {
+                    input: self.input.clone(),
+                    source,
+                })?;
         processing.debug_view = self.debug_view;
         processing.departure = config.departure;
         let opts = RunOptions {

@@ -1,10 +1,12 @@
 //! The one configuration file (`--config`): lane finding (`[warp]`, `[masks]`, `[search]`,
-//! `[checks]`, `[draw]`), tracking (`[tracker]`) and the lane departure warning (`[departure]`),
-//! every key optional with a documented default. Unknown keys are errors that name the key, so a typo never silently does nothing.
+//! `[checks]`, `[draw]`), tracking (`[tracker]`), the lane departure warning (`[departure]`) and
+//! the straight-lane detector (`[hough]`), every key optional with a documented default. Unknown
+//! keys are errors that name the key, so a typo never silently does nothing.
 
 use std::path::{Path, PathBuf};
 
 use crate::departure::{DepartureConfig, DepartureConfigError};
+use crate::hough::{HoughConfig, HoughConfigError};
 use crate::lane::{LaneConfig, LaneError};
 use crate::track::{ConfigError as TrackerConfigError, TrackerConfig};
 
@@ -14,6 +16,7 @@ pub struct Config {
     pub lane: LaneConfig,
     pub tracker: TrackerConfig,
     pub departure: DepartureConfig,
+    pub hough: HoughConfig,
 }
 
 /// A config file that cannot be used; names the file.
@@ -38,6 +41,11 @@ pub enum ConfigFileError {
         path: PathBuf,
         source: DepartureConfigError,
     },
+    #[error("{}: {source}", path.display())]
+    Hough {
+        path: PathBuf,
+        source: HoughConfigError,
+    },
 }
 
 impl Config {
@@ -49,11 +57,13 @@ impl Config {
             lane: &'a LaneConfig,
             tracker: &'a TrackerConfig,
             departure: &'a DepartureConfig,
+            hough: &'a HoughConfig,
         }
         toml::to_string(&All {
             lane: &self.lane,
             tracker: &self.tracker,
             departure: &self.departure,
+            hough: &self.hough,
         })
         .unwrap_or_else(|e| format!("# cannot serialise the config: {e}\n"))
     }
@@ -102,6 +112,12 @@ impl Config {
                 .map_err(|e: toml::de::Error| parse(format!("[departure]: {e}")))?,
             None => DepartureConfig::default(),
         };
+        let hough: HoughConfig = match table.remove("hough") {
+            Some(v) => v
+                .try_into()
+                .map_err(|e: toml::de::Error| parse(format!("[hough]: {e}")))?,
+            None => HoughConfig::default(),
+        };
         let lane: LaneConfig = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| parse(e.to_string()))?;
@@ -119,10 +135,15 @@ impl Config {
                 path: path.to_path_buf(),
                 source: e,
             })?;
+        hough.validate().map_err(|e| ConfigFileError::Hough {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
         Ok(Config {
             lane,
             tracker,
             departure,
+            hough,
         })
     }
 }
@@ -190,6 +211,18 @@ mod tests {
         assert!(e.contains("my.toml") && e.contains("gate_chi2"), "{e}");
         let e = parse("[warp]\nwidth = 0\n").unwrap_err().to_string();
         assert!(e.contains("my.toml") && e.contains("width"), "{e}");
+        let e = parse("[hough]\ndownscale = 3\n").unwrap_err().to_string();
+        assert!(
+            e.contains("my.toml") && e.contains("hough.downscale"),
+            "{e}"
+        );
+        let e = parse("[hough]\ndetector = \"sobel\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("detector"), "{e}");
+        let c = parse("[hough]\ndetector = \"hough\"\nturn_threshold = 0.1\n").unwrap();
+        assert_eq!(c.hough.detector, crate::hough::DetectorKind::Hough);
+        assert_eq!(c.hough.turn_threshold, 0.1);
         let e = parse("not toml = = 3").unwrap_err().to_string();
         assert!(e.contains("my.toml"), "{e}");
     }

@@ -16,6 +16,7 @@ pub mod config;
 pub mod departure;
 pub mod eval;
 pub mod frame;
+pub mod hough;
 pub mod lane;
 pub mod output;
 pub mod overlay;

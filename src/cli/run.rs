@@ -12,6 +12,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::usage;
 use lanetrack::api::{same_file, MAX_THREADS};
+use lanetrack::hough::DetectorKind;
 use lanetrack::output::PendingFile;
 use lanetrack::pipeline::{Fault, Progress};
 use lanetrack::plot::PlotFormat;
@@ -86,6 +87,11 @@ pub struct RunArgs {
     /// Lane-finding and tracking settings (TOML; see docs/config.md). Default: built-in values.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// Lane detector: `birdseye` (bird's-eye view, curves, radius) or `hough` (Canny + Hough
+    /// straight lines and a turn hint; faster). Default: `[hough] detector` of --config, else
+    /// birdseye.
+    #[arg(long, value_name = "birdseye|hough")]
+    pub detector: Option<DetectorKind>,
     /// Add thumbnails of the binary mask and the bird's-eye view with search windows and fits.
     #[arg(long)]
     pub debug_view: bool,
@@ -337,6 +343,7 @@ pub(crate) fn run_one(
         .decode_threads(job.decode_threads)
         .encode(common.encode.clone())
         .debug_view(args.debug_view)
+        .detector(args.detector)
         .stop_flag(stop)
         .progress(progress)
         .fault(Fault::from_env());

@@ -17,6 +17,7 @@
 
 mod fault;
 mod process;
+mod process_hough;
 mod reorder;
 mod stats;
 
@@ -417,7 +418,7 @@ fn worker_stage(
             break;
         }
         busy.time(|| {
-            processing.prepare(&mut item);
+            processing.prepare(&mut item, &mut scratch);
             // Without a video to write, nobody sees the picture: skip its lens correction.
             if picture {
                 processing.prepare_picture(&mut item, &mut scratch);

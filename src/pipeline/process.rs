@@ -7,11 +7,17 @@
 //! - `sequential` (strictly in order): the lane search seeded by the tracker's prediction, the
 //!   measurement's checks, the Kalman update, and the frame's report record.
 //! - `render`: the filtered lane and its numbers drawn onto the frame.
+//!
+//! With `--detector hough` ([`Processing::with_detector`]) the straight-lane detector replaces
+//! the bird's-eye one in all three (`process_hough.rs`).
 
 use crate::camera::{undistort_remap, CameraModel};
 use crate::color::{Rgb, Yuv};
 use crate::departure::{DepartureConfig, DepartureMonitor, LanePosition, Side};
 use crate::frame::Yuv420;
+use crate::hough::{
+    DetectorKind, HoughBuffers, HoughConfig, HoughError, HoughMeasurement, LinesTracker,
+};
 use crate::lane::search::SearchTrace;
 use crate::lane::{
     draw, BirdsEyeBuffers, LaneConfig, LaneError, LaneFinder, LaneMeasurement, Target,
@@ -26,6 +32,8 @@ use crate::track::{
 };
 use crate::video::{FrameTime, VideoInfo};
 
+use super::process_hough::{HoughFrame, HoughLanes};
+
 /// Radii beyond this are shown as "straight": at highway scale the difference between 3 km and
 /// 30 km is noise in the fit, not information.
 const STRAIGHT_RADIUS_M: f64 = 3000.0;
@@ -37,6 +45,8 @@ pub enum ProcessingError {
     Lane(#[from] LaneError),
     #[error(transparent)]
     Tracker(#[from] TrackerError),
+    #[error(transparent)]
+    Hough(#[from] HoughError),
 }
 
 /// One frame and its scratch buffers, recycled from the encoder back to the decoder.
@@ -48,6 +58,9 @@ pub struct WorkItem {
     /// on, encoded.
     pub frame: Yuv420,
     birdseye: BirdsEyeBuffers,
+    /// `--detector hough`: its buffers, and the frame's measurement from `prepare`.
+    hough: HoughBuffers,
+    hough_meas: HoughMeasurement,
 }
 
 impl WorkItem {
@@ -57,6 +70,8 @@ impl WorkItem {
             time: FrameTime { pts: 0, pts_s: 0.0 },
             frame: Yuv420::new(info.width, info.height, info.color),
             birdseye: BirdsEyeBuffers::default(),
+            hough: HoughBuffers::default(),
+            hough_meas: HoughMeasurement::default(),
         }
     }
 }
@@ -74,6 +89,8 @@ struct Lanes {
 pub struct Processing {
     undistort: Option<Yuv420Remap>,
     lanes: Option<Lanes>,
+    /// Set when the straight-lane detector replaces the bird's-eye one.
+    hough: Option<HoughLanes>,
     text: TextRenderer,
     small_text: TextRenderer,
     /// Draw the frame number and throughput in a corner.
@@ -89,6 +106,7 @@ pub struct Processing {
 pub struct SequentialState {
     tracker: Option<Tracker>,
     departure: DepartureMonitor,
+    lines: Option<LinesTracker>,
 }
 
 /// What the in-order stage hands to the renderer besides the record.
@@ -97,6 +115,7 @@ pub struct FrameLane {
     track: Option<TrackOutput>,
     /// The search windows, kept only for `--debug-view`.
     trace: Option<SearchTrace>,
+    hough: Option<HoughFrame>,
 }
 
 impl Processing {
@@ -144,6 +163,7 @@ impl Processing {
         Ok(Processing {
             undistort,
             lanes,
+            hough: None,
             text: TextRenderer::new(px),
             small_text: TextRenderer::new((px * 0.7).max(10.0)),
             show_stats: true,
@@ -152,19 +172,59 @@ impl Processing {
         })
     }
 
+    /// Choose the detector (the default is [`DetectorKind::Birdseye`], as built by `new`).
+    ///
+    /// # Errors
+    /// [`ProcessingError::Hough`] when the `[hough]` settings cannot work for this video.
+    pub fn with_detector(
+        mut self,
+        kind: DetectorKind,
+        hough: &HoughConfig,
+    ) -> Result<Self, ProcessingError> {
+        self.hough = match (kind, &self.lanes) {
+            (DetectorKind::Hough, Some(l)) => {
+                let w = &l.finder.warp;
+                Some(HoughLanes::new(
+                    hough,
+                    w.frame_width,
+                    w.frame_height,
+                    w,
+                    l.finder.scale,
+                    self.undistort.is_some(),
+                    l.h_samples.clone(),
+                )?)
+            }
+            _ => None,
+        };
+        Ok(self)
+    }
+
     pub(super) fn new_sequential_state(&self) -> SequentialState {
         let tracker = self
             .lanes
             .as_ref()
             .and_then(|l| Tracker::new(l.tracker_config, l.scale).ok());
+        let lines = self.hough.as_ref().map(HoughLanes::new_tracker);
         SequentialState {
             tracker,
             departure: DepartureMonitor::new(self.departure),
+            lines,
         }
     }
 
     /// Stateless per-frame work for the numbers (runs on any worker, in any order).
-    pub fn prepare(&self, item: &mut WorkItem) {
+    ///
+    /// `scratch` belongs to the worker, not the frame: a lens-corrected picture is written there
+    /// and the two buffers swap, so there is one spare frame per worker rather than per frame
+    /// in flight (1.4 MB each at 720p).
+    pub fn prepare(&self, item: &mut WorkItem, scratch: &mut Yuv420) {
+        if let Some(h) = &self.hough {
+            // The lines are found in the picture that is drawn on, so undistort first: the
+            // numbers need it, not only the picture.
+            self.undistort(item, scratch);
+            item.hough_meas = h.detector.detect(&item.frame.y, &mut item.hough);
+            return;
+        }
         if let Some(l) = &self.lanes {
             // From the decoded frame: the bird's-eye table includes the lens correction, so the
             // warp interpolates once instead of twice.
@@ -172,13 +232,16 @@ impl Processing {
         }
     }
 
-    /// Stateless per-frame work for the picture: lens correction of the whole frame. Only a run
-    /// that writes video needs it (no number depends on it), after [`Self::prepare`].
-    ///
-    /// `scratch` belongs to the worker, not the frame: the corrected picture is written there
-    /// and the two buffers swap, so there is one spare frame per worker rather than per frame
-    /// in flight (1.4 MB each at 720p).
+    /// Stateless per-frame work for the picture: lens correction of the whole frame, after
+    /// [`Self::prepare`]. Only a run that writes video needs it (no bird's-eye number depends
+    /// on it; the straight-lane detector corrected the frame in `prepare` already).
     pub fn prepare_picture(&self, item: &mut WorkItem, scratch: &mut Yuv420) {
+        if self.hough.is_none() {
+            self.undistort(item, scratch);
+        }
+    }
+
+    fn undistort(&self, item: &mut WorkItem, scratch: &mut Yuv420) {
         if let Some(map) = &self.undistort {
             map.apply(&item.frame, scratch);
             std::mem::swap(&mut item.frame, scratch);
@@ -192,6 +255,14 @@ impl Processing {
         item: &mut WorkItem,
     ) -> (FrameRecord, FrameLane) {
         let mut record = FrameRecord::new(item.index, item.time.pts_s);
+        if let (Some(h), Some(lines)) = (&self.hough, state.lines.as_mut()) {
+            let f = h.sequential(lines, item.time.pts_s, &item.hough_meas, &mut record);
+            let lane = FrameLane {
+                hough: Some(f),
+                ..FrameLane::default()
+            };
+            return (record, lane);
+        }
         let (Some(l), Some(tracker)) = (&self.lanes, state.tracker.as_mut()) else {
             return (record, FrameLane::default());
         };
@@ -228,6 +299,7 @@ impl Processing {
             FrameLane {
                 track: Some(track),
                 trace,
+                hough: None,
             },
         )
     }
@@ -240,6 +312,13 @@ impl Processing {
         } else {
             Target::Decoded
         };
+        if let (Some(h), Some(l), Some(f)) = (&self.hough, &self.lanes, &lane.hough) {
+            let d = &l.finder.config.draw;
+            let rgb = |v: [u8; 3]| Rgb(v[0], v[1], v[2]);
+            let alpha = (d.line_alpha * 256.0).round() as u32;
+            let text = h.render(frame, f, rgb(d.left_rgb), rgb(d.right_rgb), alpha);
+            self.draw_text_lines(frame, &text);
+        }
         if let (Some(l), Some(t)) = (&self.lanes, &lane.track) {
             if let (Some(lf), Some(rf), false) =
                 (t.left_fit, t.right_fit, t.status == TrackStatus::Lost)
@@ -318,6 +397,11 @@ impl Processing {
             let status = format!("{} · confidence {:.2}", status_word(t.status), t.confidence);
             vec![radius, offset, status]
         };
+        self.draw_text_lines(frame, &lines);
+    }
+
+    /// Lines of white text on a translucent box in the top-left corner.
+    fn draw_text_lines(&self, frame: &mut Yuv420, lines: &[String]) {
         let line = self.text.line_height().ceil() as i64;
         let w = lines
             .iter()
@@ -336,7 +420,7 @@ impl Processing {
             120,
         );
         let white = frame.color.yuv_from_rgb(Rgb(255, 255, 255));
-        for s in &lines {
+        for s in lines {
             self.text.draw(frame, x, y, s, white);
             y += line;
         }

@@ -1,7 +1,8 @@
 //! [`FrameRecord`]s as CSV: one header row, then one row per frame, flat columns.
 //!
 //! The columns are the JSON fields in the same order, with each fit `[a, b, c]` spread over
-//! `<name>_a`, `<name>_b`, `<name>_c`; a null is an empty cell, booleans are `true`/`false`,
+//! `<name>_a`, `<name>_b`, `<name>_c` and the vanishing point `[x, y]` over
+//! `vanishing_point_x`, `vanishing_point_y`; a null is an empty cell, booleans are `true`/`false`,
 //! numbers are written in Rust's shortest round-trip form (so parsing a cell gives back the
 //! exact `f64` the JSON line holds).
 //!
@@ -45,6 +46,9 @@ pub const CSV_COLUMNS: &[&str] = &[
     "innovation",
     "departure",
     "tlc_s",
+    "vanishing_point_x",
+    "vanishing_point_y",
+    "turn",
 ];
 
 /// JSON fields with no CSV column (see the module doc for why).
@@ -105,6 +109,10 @@ impl<W: Write> CsvRecords<W> {
                 .unwrap_or_default(),
         );
         row.push(num(r.tlc_s));
+        for i in 0..2 {
+            row.push(num(r.vanishing_point.map(|p| p[i])));
+        }
+        row.push(r.turn.map(|t| t.name().to_string()).unwrap_or_default());
         debug_assert_eq!(row.len(), CSV_COLUMNS.len());
         self.out.write_record(row.iter())?;
         Ok(())
@@ -149,6 +157,8 @@ mod tests {
         r.confidence = 0.5;
         r.departure = Some(Side::Left);
         r.tlc_s = Some(0.75);
+        r.vanishing_point = Some([640.5, 410.25]);
+        r.turn = Some(crate::hough::Turn::Straight);
         r.h_samples = vec![240, 250];
         r.lanes = vec![vec![1.0, 2.0], vec![3.0, 4.0]];
         r
@@ -159,9 +169,11 @@ mod tests {
         let json = serde_json::to_value(sample()).unwrap();
         for key in json.as_object().unwrap().keys() {
             let fits = ["a", "b", "c"].map(|s| format!("{key}_{s}"));
+            let point = ["x", "y"].map(|s| format!("{key}_{s}"));
             assert!(
                 CSV_COLUMNS.contains(&key.as_str())
                     || fits.iter().all(|f| CSV_COLUMNS.contains(&f.as_str()))
+                    || point.iter().all(|f| CSV_COLUMNS.contains(&f.as_str()))
                     || CSV_OMITTED.contains(&key.as_str()),
                 "JSON field {key} has no CSV column: add it to CSV_COLUMNS and CsvRecords::write"
             );
