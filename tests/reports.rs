@@ -44,13 +44,18 @@ fn blacked_out(dir: &Path) -> PathBuf {
     )
 }
 
-/// The JSON value a CSV cell stands for, by column: `left_fit_b` is `left_fit[1]`.
+/// The JSON value a CSV cell stands for, by column: `left_fit_b` is `left_fit[1]`,
+/// `vanishing_point_y` is `vanishing_point[1]`.
 fn json_for<'a>(line: &'a Value, column: &str) -> &'a Value {
     if let Some(v) = line.get(column) {
         return v;
     }
-    let (base, idx) = column.rsplit_once('_').expect("fit column");
-    let i = ["a", "b", "c"].iter().position(|s| *s == idx).unwrap();
+    let (base, idx) = column.rsplit_once('_').expect("array column");
+    let i = ["a", "b", "c"]
+        .iter()
+        .position(|s| *s == idx)
+        .or_else(|| ["x", "y"].iter().position(|s| *s == idx))
+        .unwrap();
     match &line[base] {
         Value::Null => &Value::Null,
         arr => &arr[i],
