@@ -169,6 +169,8 @@ pub struct MaskScratch {
     yellow_c: Vec<bool>,
     /// 1/n in 1/65536ths for every window length used.
     recip: Vec<u32>,
+    /// Sobel-x of the current row, columns 1..w-1.
+    gx: Vec<i32>,
 }
 
 /// Compute all masks of the bird's-eye `view` into `out`.
@@ -285,10 +287,7 @@ fn chroma_masks(view: &Yuv420, p: &MaskParams, s: &mut MaskScratch) {
             s.yb_row[cx] = e.yb;
         }
         // Yellow paint must also be yellower than the road on both sides of it.
-        s.yb_prefix[0] = 0;
-        for cx in 0..cw {
-            s.yb_prefix[cx + 1] = s.yb_prefix[cx] + s.yb_row[cx] as i32;
-        }
+        prefix_sums(&s.yb_row, &mut s.yb_prefix, |v| v as i32);
         for (cx, yel) in yellow.iter_mut().enumerate() {
             if !*yel {
                 continue;
@@ -321,11 +320,7 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
     let rw = s.recip[p.window];
     for y in 0..h {
         let row = &view.y[y * w..(y + 1) * w];
-        let prefix = &mut s.prefix[..w + 1];
-        prefix[0] = 0;
-        for x in 0..w {
-            prefix[x + 1] = prefix[x] + row[x] as u32;
-        }
+        prefix_sums(row, &mut s.prefix[..w + 1], u32::from);
         let prefix = &s.prefix[..w + 1];
         // Road level and the lightness a paint pixel needs above it, once per column.
         // Interior columns have the full window (a constant length, so no table lookup and the
@@ -350,10 +345,9 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
         let yellow_c = &s.yellow_c[cy * cw..(cy + 1) * cw];
         let white = &mut out.white[y * w..(y + 1) * w];
         let yellow = &mut out.yellow[y * w..(y + 1) * w];
-        for x in 0..w {
-            if yellow_c[x / 2] {
-                yellow[x] = ON;
-            }
+        // Each chroma sample covers two columns; branch-free so it vectorises.
+        for (pair, &c) in yellow.chunks_mut(2).zip(yellow_c) {
+            pair.fill(if c { ON } else { 0 });
         }
         for x in x_lo..x_hi {
             let v = row[x] as u32;
@@ -375,11 +369,13 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
         let up = &view.y[(y - 1) * w..y * w];
         let down = &view.y[(y + 1) * w..(y + 2) * w];
         let grad = &mut out.gradient[y * w..(y + 1) * w];
+        // The whole row's Sobel-x first, over equal-length shifted slices so the compiler
+        // vectorises it (no branch, no index checks); the edge pairing below is branchy and
+        // mostly skips.
+        sobel_x_row(up, row, down, &mut s.gx);
         let mut last_rise: Option<usize> = None;
         for x in 1..w - 1 {
-            let gx = (up[x + 1] as i32 - up[x - 1] as i32)
-                + 2 * (row[x + 1] as i32 - row[x - 1] as i32)
-                + (down[x + 1] as i32 - down[x - 1] as i32);
+            let gx = s.gx[x - 1];
             if gx.unsigned_abs() < p.gradient_min as u32 {
                 continue;
             }
@@ -403,6 +399,35 @@ fn luma_masks(view: &Yuv420, p: &MaskParams, out: &mut Masks, s: &mut MaskScratc
                 }
             }
         }
+    }
+}
+
+/// `out[i] = sum(values[..i])` for `i` in `0..=values.len()`; `out` is one longer than `values`.
+fn prefix_sums<T: Copy, S: Copy + Default + std::ops::Add<Output = S>>(
+    values: &[T],
+    out: &mut [S],
+    to: impl Fn(T) -> S,
+) {
+    let mut acc = S::default();
+    out[0] = acc;
+    for (o, &v) in out[1..].iter_mut().zip(values) {
+        acc = acc + to(v);
+        *o = acc;
+    }
+}
+
+/// Sobel-x of the middle row for columns `1..w-1` into `out[0..w-2]`.
+fn sobel_x_row(up: &[u8], row: &[u8], down: &[u8], out: &mut Vec<i32>) {
+    let n = row.len().saturating_sub(2);
+    out.resize(n, 0);
+    let (ul, ur) = (&up[..n], &up[2..2 + n]);
+    let (rl, rr) = (&row[..n], &row[2..2 + n]);
+    let (dl, dr) = (&down[..n], &down[2..2 + n]);
+    let out = &mut out[..n];
+    for i in 0..n {
+        out[i] = (ur[i] as i32 - ul[i] as i32)
+            + 2 * (rr[i] as i32 - rl[i] as i32)
+            + (dr[i] as i32 - dl[i] as i32);
     }
 }
 
