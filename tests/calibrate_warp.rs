@@ -149,3 +149,65 @@ fn challenge_clip_is_tracked_with_its_own_warp() {
         );
     }
 }
+
+#[test]
+fn dash_spacing_gives_the_length_of_road_in_view() {
+    // A synthetic straight road (3 m dashes, 9 m gaps: a 12 m period) whose truth knows which
+    // road distance each pixel sees: the view length calibrate-warp measures from the dashes
+    // must match the distance between the trapezoid's far and near edges on that road.
+    use lanetrack::synth::{Generator, Scenario, SynthConfig};
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = SynthConfig {
+        frames: 1,
+        ..SynthConfig::new(Scenario::Straight)
+    };
+    let camera = cfg.camera;
+    let gen = Generator::new(cfg).unwrap();
+    let mut frame = lanetrack::frame::Yuv420::new(0, 0, Default::default());
+    gen.render(0, &mut frame);
+    let png = dir.path().join("road.png");
+    lanetrack::lane::still::rgb_from_yuv420(&frame)
+        .save(&png)
+        .unwrap();
+    let cam_file = dir.path().join("camera.toml");
+    lanetrack::camera::CameraFile {
+        version: 1,
+        camera,
+        rms_px: None,
+        board_cols: None,
+        board_rows: None,
+        square_mm: None,
+        images_used: Vec::new(),
+    }
+    .save(&cam_file)
+    .unwrap();
+    let out = dir.path().join("warp.toml");
+    let a = lanetrack()
+        .arg("calibrate-warp")
+        .arg(&png)
+        .arg("--camera")
+        .arg(&cam_file)
+        .arg("-o")
+        .arg(&out)
+        .assert()
+        .success();
+    let stderr = String::from_utf8_lossy(&a.get_output().stderr).into_owned();
+    assert!(stderr.contains("from the dashes"), "{stderr}");
+    let t: toml::Table = toml::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let measured = t["warp"]["view_length_m"].as_float().unwrap();
+    let src = src_points(&out);
+    let (w, h) = (frame.width as f64, frame.height as f64);
+    let road_s = |p: [f64; 2]| {
+        let (u, v) = camera.distort_pixel(p[0] * w, p[1] * h);
+        gen.road_at_pixel(0, u.round() as usize, v.round() as usize)
+            .expect("the trapezoid's corners are on the road")
+            .0
+    };
+    let truth = road_s(src[3]) - road_s(src[0]);
+    let truth = truth.abs();
+    println!("view length: measured {measured:.2} m, truth {truth:.2} m");
+    assert!(
+        (measured - truth).abs() < 0.1 * truth,
+        "measured {measured:.1} m, truth {truth:.1} m"
+    );
+}

@@ -86,6 +86,85 @@ pub fn estimate_warp(
     })
 }
 
+/// The length of road a warp's bird's-eye view covers, measured from a dashed line in it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DashMeasurement {
+    /// Bird's-eye rows from one dash's far end to the next one's.
+    pub period_rows: f64,
+    /// Full dash periods seen (dash starts minus one).
+    pub periods: usize,
+    /// `dash_period_m · height / period_rows`.
+    pub view_length_m: f64,
+}
+
+/// How much brighter than the road beside it a line's band must be to count as paint, levels.
+const DASH_CONTRAST: i32 = 30;
+/// A dashed line is on for at most this fraction of the view (a solid line is on throughout).
+const DASH_MAX_ON: f64 = 0.7;
+
+/// Measure the road length the bird's-eye view `view` covers from the dashes of whichever of
+/// the two lines is dashed: in a bird's-eye view rows are proportional to distance, so the rows
+/// between the far ends of consecutive dashes are one dash period (`dash_period_m`: 12 m for
+/// US highways' 10 ft dash + 30 ft gap and for the 3 m + 9 m of many others). The lines run
+/// down the columns at `line_cols`. `None` when neither line shows two whole dashes.
+pub fn measure_dashes(
+    view: &Yuv420,
+    line_cols: [f64; 2],
+    band_px: usize,
+    dash_period_m: f64,
+) -> Option<DashMeasurement> {
+    let (w, h) = (view.width, view.height);
+    let best = line_cols
+        .iter()
+        .filter_map(|&col| {
+            let c = col.round() as i64;
+            let on: Vec<bool> = (0..h)
+                .map(|y| {
+                    let row = &view.y[y * w..(y + 1) * w];
+                    let at = |x: i64| row.get(x.clamp(0, w as i64 - 1) as usize).copied();
+                    let band = band_px as i64;
+                    let paint = (c - band..=c + band).filter_map(at).max().unwrap_or(0) as i32;
+                    // The road level: the darker of the two sides, three bands away.
+                    let side = |d: i64| at(c + d).unwrap_or(0) as i32;
+                    let road = side(-3 * band).min(side(3 * band));
+                    paint - road > DASH_CONTRAST
+                })
+                .collect();
+            let on_rows = on.iter().filter(|&&b| b).count();
+            if on_rows as f64 > DASH_MAX_ON * h as f64 {
+                return None;
+            }
+            // Far ends of dashes: rows where paint starts after a gap of at least a few rows
+            // (single missing rows inside a dash are noise, not gaps).
+            let min_gap = (h / 40).max(2);
+            let mut starts = Vec::new();
+            let mut gap = 0usize;
+            for (y, &b) in on.iter().enumerate() {
+                if b {
+                    // (A dash already on at the top row has no far end in view: gap is 0.)
+                    if gap >= min_gap {
+                        starts.push(y);
+                    }
+                    gap = 0;
+                } else {
+                    gap += 1;
+                }
+            }
+            (starts.len() >= 2).then(|| {
+                let periods = starts.len() - 1;
+                let period_rows = (starts[periods] - starts[0]) as f64 / periods as f64;
+                (periods, period_rows)
+            })
+        })
+        .max_by_key(|&(periods, _)| periods)?;
+    let (periods, period_rows) = best;
+    Some(DashMeasurement {
+        period_rows,
+        periods,
+        view_length_m: dash_period_m * h as f64 / period_rows,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,6 +209,31 @@ mod tests {
             "{} vs {expect}",
             b[0] * 640.0
         );
+    }
+
+    #[test]
+    fn dashes_give_the_view_length_and_solid_lines_do_not() {
+        // A 100x400 bird's-eye view: solid line at column 20, dashes at column 80 that are on
+        // for 25 rows of every 100 (a 3 m + 9 m pattern at 12 m per 100 rows).
+        let (w, h) = (100, 400);
+        let mut v = Yuv420::new(w, h, ColorInfo::default());
+        v.y.fill(60);
+        for y in 0..h {
+            for x in 18..23 {
+                v.y[y * w + x] = 200;
+            }
+            if (y + 40) % 100 < 25 {
+                for x in 78..83 {
+                    v.y[y * w + x] = 200;
+                }
+            }
+        }
+        let m = measure_dashes(&v, [20.0, 80.0], 3, 12.0).unwrap();
+        assert_eq!(m.period_rows, 100.0);
+        assert!(m.periods >= 3);
+        assert!((m.view_length_m - 48.0).abs() < 1e-9);
+        // Only the solid line: nothing to measure.
+        assert_eq!(measure_dashes(&v, [20.0, 20.0], 3, 12.0), None);
     }
 
     #[test]
