@@ -51,6 +51,22 @@ fn bench(c: &mut Criterion) {
         b.iter(|| finder.measure(&buffers, meas.fits()))
     });
     g.bench_function("draw", |b| b.iter(|| finder.draw(&mut out, &meas)));
+    // Where the masks run: on the bird's-eye view (as the pipeline does) or on the whole
+    // undistorted frame (the other option the lane-finding issue names), same kernels and
+    // thresholds. Only the cost is compared here: the kernels' line-width windows assume the
+    // bird's-eye view's constant scale, so full-frame masks would also need per-row windows.
+    {
+        use lanetrack::lane::masks::{compute_masks, MaskParams, MaskScratch, Masks};
+        let cfg = LaneConfig::default();
+        let params = MaskParams::new(&cfg.masks, cfg.warp.xm_per_px());
+        let (mut m, mut s) = (Masks::default(), MaskScratch::default());
+        g.bench_function("masks on the bird's-eye view (400x480)", |b| {
+            b.iter(|| compute_masks(&buffers.view, &params, &mut m, &mut s))
+        });
+        g.bench_function("masks on the whole frame (1280x720)", |b| {
+            b.iter(|| compute_masks(&frame, &params, &mut m, &mut s))
+        });
+    }
     g.bench_function("all (prepare+windows+draw)", |b| {
         b.iter(|| {
             finder.prepare(&frame, &mut buffers);
