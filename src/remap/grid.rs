@@ -112,7 +112,7 @@ impl GridMap {
         let ty = (y & ((1 << self.shift_y) - 1)) as i64;
         let node = |gx: usize, gy: usize| self.nodes[gy * self.cols + gx];
         let lerp = |a: [i32; 2], b: [i32; 2]| {
-            [0, 1].map(|k| a[k] as i64 + (((b[k] - a[k]) as i64 * ty) >> self.shift_y))
+            [0, 1].map(|k| a[k] as i64 + (((b[k] as i64 - a[k] as i64) * ty) >> self.shift_y))
         };
         let l = lerp(node(gx, gy), node(gx, gy + 1));
         let r = lerp(node(gx + 1, gy), node(gx + 1, gy + 1));

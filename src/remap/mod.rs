@@ -391,6 +391,19 @@ mod tests {
     }
 
     #[test]
+    fn far_outside_maps_fill_without_overflow() {
+        // Node positions tens of thousands of pixels apart (clamped to the grid's limit): the
+        // interpolation must not overflow, and everything is outside.
+        let t = RemapTable::from_fn(64, 64, 16, 16, |x, y| {
+            (x * 2000.0 - 40_001.5, y * 2000.0 - 40_001.5)
+        });
+        let src = texture(16, 16);
+        let mut dst = vec![0; 64 * 64];
+        t.apply(&src, &mut dst, 7);
+        assert!(dst.iter().all(|&p| p == 7));
+    }
+
+    #[test]
     fn affine_maps_on_the_grid_are_exact() {
         let src = texture(100, 60);
         let map = |x: f64, y: f64| (0.9 * x + 0.1 * y + 2.37, 0.95 * y - 0.05 * x + 1.73);
