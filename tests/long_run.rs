@@ -64,12 +64,13 @@ fn ten_runs_in_one_process_keep_memory_flat_and_reports_identical() {
             Some(f) => assert!(f == &bytes, "run {i} report differs from run 0"),
         }
     }
-    // After the allocator has settled (run 2), later runs must not keep growing: a generous
-    // 40 MB of slack for allocator fragmentation, far below one leaked run's frames.
-    let settled = rss[1];
-    let last = *rss.last().unwrap();
+    // A leak grows with every run (one run's tables or frames are 10+ MB); glibc's per-thread
+    // malloc arenas instead fill up over the first few runs, by how threads happened to
+    // interleave, and then stay (seen under load: 76, 94, 104, 120, 128, 128, 137, 137, 137,
+    // 137 MB). So: the last five runs may add at most 20 MB, and the whole series 80 MB.
+    let (settled, last) = (rss[4], *rss.last().unwrap());
     assert!(
-        last <= settled + 40 * 1024,
-        "RSS grew from {settled} kB to {last} kB over 10 runs: {rss:?}"
+        last <= settled + 20 * 1024 && last <= rss[1] + 80 * 1024,
+        "RSS grew from {settled} kB (run 5) to {last} kB (run 10): {rss:?}"
     );
 }
