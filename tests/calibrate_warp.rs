@@ -170,17 +170,9 @@ fn dash_spacing_gives_the_length_of_road_in_view() {
         .save(&png)
         .unwrap();
     let cam_file = dir.path().join("camera.toml");
-    lanetrack::camera::CameraFile {
-        version: 1,
-        camera,
-        rms_px: None,
-        board_cols: None,
-        board_rows: None,
-        square_mm: None,
-        images_used: Vec::new(),
-    }
-    .save(&cam_file)
-    .unwrap();
+    lanetrack::camera::CameraFile::from_model(camera)
+        .save(&cam_file)
+        .unwrap();
     let out = dir.path().join("warp.toml");
     let a = lanetrack()
         .arg("calibrate-warp")

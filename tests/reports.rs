@@ -310,17 +310,9 @@ fn synthetic(dir: &Path, scenario: &str, frames: u32) -> (Vec<Value>, Vec<Value>
             .scaled_to(640, 360)
             .unwrap()
             .0;
-        lanetrack::camera::CameraFile {
-            version: lanetrack::camera::CAMERA_FILE_VERSION,
-            camera,
-            rms_px: None,
-            board_cols: None,
-            board_rows: None,
-            square_mm: None,
-            images_used: Vec::new(),
-        }
-        .save(&cam)
-        .unwrap();
+        lanetrack::camera::CameraFile::from_model(camera)
+            .save(&cam)
+            .unwrap();
     }
     let video = dir.join(format!("{scenario}.mp4"));
     lanetrack()

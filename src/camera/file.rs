@@ -40,6 +40,19 @@ pub struct CameraFile {
 }
 
 impl CameraFile {
+    /// A file holding just `camera` (no calibration provenance), at the current version.
+    pub fn from_model(camera: CameraModel) -> Self {
+        CameraFile {
+            version: CAMERA_FILE_VERSION,
+            camera,
+            rms_px: None,
+            board_cols: None,
+            board_rows: None,
+            square_mm: None,
+            images_used: Vec::new(),
+        }
+    }
+
     /// Serialise to TOML text.
     pub fn to_toml(&self) -> String {
         // Serialising plain numbers, strings and a string array cannot fail.

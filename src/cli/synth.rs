@@ -215,20 +215,8 @@ fn write_config_and_camera(args: &SynthArgs, cfg: &SynthConfig) -> anyhow::Resul
         .with_context(|| format!("write {}", args.config_path().display()))?;
     drop(w);
     pending_cfg.commit()?;
-    camera_file(cfg.camera).save(&args.camera_path())?;
+    lanetrack::camera::CameraFile::from_model(cfg.camera).save(&args.camera_path())?;
     Ok(())
-}
-
-fn camera_file(camera: lanetrack::camera::CameraModel) -> lanetrack::camera::CameraFile {
-    lanetrack::camera::CameraFile {
-        version: lanetrack::camera::CAMERA_FILE_VERSION,
-        camera,
-        rms_px: None,
-        board_cols: None,
-        board_rows: None,
-        square_mm: None,
-        images_used: Vec::new(),
-    }
 }
 
 /// Name of the label file `--tusimple DIR` writes.
@@ -305,7 +293,7 @@ fn run_chessboards(
             .with_context(|| format!("write {}", path.display()))?;
         pending.commit()?;
     }
-    camera_file(cfg.camera).save(&dir.join("truth.camera.toml"))?;
+    lanetrack::camera::CameraFile::from_model(cfg.camera).save(&dir.join("truth.camera.toml"))?;
     eprintln!(
         "lanetrack: {} chessboard views (9x6 inner corners, 25 mm) -> {}",
         poses.len(),
