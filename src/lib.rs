@@ -13,6 +13,7 @@ pub mod calib;
 pub mod camera;
 pub mod color;
 pub mod config;
+pub mod cpu;
 pub mod departure;
 pub mod eval;
 pub mod frame;

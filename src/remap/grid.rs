@@ -60,7 +60,7 @@ impl GridMap {
         // Interpolating positions only pays with the AVX2 kernel: the scalar loop over a grid
         // measured 1.7x slower than over a per-pixel table (4.5 vs 2.6 ms at 720p), whose
         // stream the hardware prefetcher hides well.
-        if !super::simd::have_avx2() {
+        if !crate::cpu::have_avx2() {
             return None;
         }
         if out_w == 0 || out_h == 0 || exact.iter().flatten().any(|v| !v.is_finite()) {
@@ -168,7 +168,7 @@ impl GridMap {
         fill: u8,
     ) {
         #[cfg(target_arch = "x86_64")]
-        if super::simd::have_avx2() {
+        if crate::cpu::have_avx2() {
             // SAFETY: the CPU supports AVX2.
             unsafe { self.apply_avx2(src, src_w, src_h, dst, out_w, fill) };
             return;

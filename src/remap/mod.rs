@@ -341,7 +341,7 @@ mod tests {
         let map = |x, y| cam.distort_pixel(x, y);
         let grid = RemapTable::from_fn(w, h, w, h, map);
         let exact = RemapTable::exact_from_fn(w, h, w, h, map);
-        assert_eq!(grid.is_grid(), simd::have_avx2());
+        assert_eq!(grid.is_grid(), crate::cpu::have_avx2());
         assert!(!exact.is_grid());
         let src = texture(w, h);
         let (mut a, mut b) = (vec![0; w * h], vec![0; w * h]);
@@ -409,7 +409,7 @@ mod tests {
         let map = |x: f64, y: f64| (0.9 * x + 0.1 * y + 2.37, 0.95 * y - 0.05 * x + 1.73);
         let grid = RemapTable::from_fn(90, 50, 100, 60, map);
         let exact = RemapTable::exact_from_fn(90, 50, 100, 60, map);
-        assert_eq!(grid.is_grid(), simd::have_avx2());
+        assert_eq!(grid.is_grid(), crate::cpu::have_avx2());
         let (mut a, mut b) = (vec![0; 90 * 50], vec![0; 90 * 50]);
         grid.apply(&src, &mut a, 0);
         exact.apply(&src, &mut b, 0);

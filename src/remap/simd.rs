@@ -10,24 +10,11 @@
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
-/// Whether [`span_avx2`] may be called on this CPU (checked once; `std` caches the answer).
-#[inline]
-pub(super) fn have_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
 /// Fill `dst` with bilinear samples of `src` (`src_w` wide) along the positions
 /// `start + k·step` (16.16 fixed point, rounding offset included), `k = 0..dst.len()`.
 ///
 /// # Safety
-/// The CPU must support AVX2 ([`have_avx2`]), and for every `k` the position's integer part
+/// The CPU must support AVX2 ([`crate::cpu::have_avx2`]), and for every `k` the position's integer part
 /// `(x0, y0)` must satisfy `x0 + 3 < src_w` or `y0 + 2 < src_h`, plus `x0 + 1 < src_w`,
 /// `y0 + 1 < src_h`: each gather reads four bytes from the top-left of the footprint and four
 /// from the row below, so the bytes up to `(y0 + 1)·src_w + x0 + 3` must exist in `src`.
@@ -117,7 +104,7 @@ mod tests {
 
     #[test]
     fn matches_the_scalar_formula() {
-        if !have_avx2() {
+        if !crate::cpu::have_avx2() {
             eprintln!("no AVX2 on this CPU: nothing to compare");
             return;
         }
