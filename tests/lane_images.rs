@@ -33,9 +33,20 @@ const IMAGES: [&str; 8] = [
 /// How far (px, undistorted frame) the drawn line may be from the painted one.
 const TOLERANCE_PX: f64 = 25.0;
 /// Known deviations beyond [`TOLERANCE_PX`], pinned so they cannot grow: (image, undistorted
-/// row, line, largest allowed error). test4's right line is a sparse dash on a bridge whose
-/// pitch change bends the lane in the flat-road bird's-eye view; the parallel fit puts it 29 px
-/// off on this row (every other row and image is within 25 px).
+/// row, line, largest allowed error). test4, right line, row 635: 27.4 px, from two causes
+/// (measured). (1) The paint found on this row is the
+/// lower-left corner of a horizontal white patch (columns 1006..1038, rows 627..633) about 15 px
+/// left of the worn line itself (about column 1035 here, extrapolated from its faint paint on
+/// rows 640..685). (2) Both drawn lines are 3-4 bird's-eye px (10-12 px here) right of their
+/// pixels near the car: the near half of each line is straight in the bird's-eye view (a fit of
+/// rows >= 300 alone puts them at 113.8 and 321.4 at the bottom, the paint maps to 113.0 and
+/// 319.6), but the far half bends, and one parabola through both bends the near end outward.
+/// The far rows of the yellow line are twice as wide (blur of the upsampling warp), so by pixel
+/// count they outweigh the near rows. Tried and not kept: counting each row once per line moved
+/// test4's left line onto its paint (10 -> 2 px on rows 620..655) but not the right one, and put
+/// test2's right line 33 px off; a stronger near-row weight changed nothing here; a soft
+/// parallel prior or choosing the model on squared residuals fixed test4 but broke test1/test2,
+/// whose dashed right lines show the same pixel statistics against the parallel fit.
 const KNOWN_DEVIATIONS: [(&str, u32, usize, f64); 1] = [("test4", 635, 1, 32.0)];
 
 /// Paint further than this from the drawn line belongs to another line (or the row is in a gap
