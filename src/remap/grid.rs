@@ -214,6 +214,8 @@ impl GridMap {
         let y_end = ((src_h as i64 - 1) << FRAC_BITS) - 1;
         // The AVX2 gathers read two bytes past a footprint: keep them off the last row.
         let y_simd = (src_h as i64 - 2) << FRAC_BITS;
+        // The kernel's offsets are 16-bit word products.
+        let narrow = src_w < 1 << 15 && src_h < 1 << 15;
         let inside = |p: [i64; 2]| (0..=x_end).contains(&p[0]) && (0..=y_end).contains(&p[1]);
         for (y, row) in dst.chunks_exact_mut(out_w).enumerate() {
             for (gx, span) in row.chunks_mut(cell).enumerate() {
@@ -223,7 +225,7 @@ impl GridMap {
                 let end = [start[0] + step[0] * last, start[1] + step[1] * last];
                 // Linear along the span: both ends inside means every pixel is.
                 #[cfg(target_arch = "x86_64")]
-                if simd && inside(start) && inside(end) && start[1].max(end[1]) < y_simd {
+                if simd && narrow && inside(start) && inside(end) && start[1].max(end[1]) < y_simd {
                     // SAFETY: `simd` means AVX2 is present; every position's footprint plus
                     // the two bytes the gathers read beyond it lie inside `src` (y0 <= h-3).
                     unsafe { super::simd::span_avx2(src, src_w, start, step, span) };

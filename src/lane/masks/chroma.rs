@@ -51,7 +51,7 @@ pub(super) fn chroma_masks(view: &Yuv420, p: &MaskParams, s: &mut MaskScratch) {
             }
             let (left, right) = side_windows(cx, cw, gap, window);
             let around = mean(left).zip(mean(right)).map(|(a, b)| a.max(b));
-            if !around.is_some_and(|m| yb[cx] - m >= p.yellow_min_step) {
+            if around.is_none_or(|m| yb[cx] - m < p.yellow_min_step) {
                 *yel = 0;
             }
         }
@@ -88,7 +88,7 @@ fn colour_row(
     }
     if cw > full {
         let x = w - 1;
-        let ym = (rows[0][x] as u32 + rows[1][x] as u32 + 1) / 2;
+        let ym = (rows[0][x] as u32 + rows[1][x] as u32).div_ceil(2);
         let e = ChromaEntry::unpack(table[(u[full] as usize) << 8 | v[full] as usize]);
         (low_sat[full], yellow[full], yb[full]) = sample(luts.luma[ym as usize], e, p);
     }
