@@ -50,6 +50,15 @@ fn ten_runs_in_one_process_keep_memory_flat_and_reports_identical() {
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/udacity_camera.toml"),
     )
     .unwrap();
+    // glibc gives threads their own malloc arenas (up to eight per core), and which runs'
+    // threads land in new ones depends on timing: RSS then creeps up over the first runs for no
+    // fault of ours (76 → 141 MB over ten runs was seen, passing and failing the bound below
+    // by luck). Two arenas take that noise out, so what growth is left is ours.
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only tunes the allocator; called before this test starts any thread.
+    unsafe {
+        libc::mallopt(libc::M_ARENA_MAX, 2);
+    }
     let dir = tempfile::tempdir().unwrap();
     let mut first: Option<Vec<u8>> = None;
     let mut rss = Vec::new();
@@ -64,13 +73,18 @@ fn ten_runs_in_one_process_keep_memory_flat_and_reports_identical() {
             Some(f) => assert!(f == &bytes, "run {i} report differs from run 0"),
         }
     }
-    // A leak grows with every run (one run's tables or frames are 10+ MB); glibc's per-thread
-    // malloc arenas instead fill up over the first few runs, by how threads happened to
-    // interleave, and then stay (seen under load: 76, 94, 104, 120, 128, 128, 137, 137, 137,
-    // 137 MB). So: the last five runs may add at most 20 MB, and the whole series 80 MB.
-    let (settled, last) = (rss[4], *rss.last().unwrap());
+    // A leak grows with every run (one run's tables or frames are 10+ MB, so six runs add 60+
+    // MB); without it RSS wanders by what the last run happened to leave freed but mapped (with
+    // two arenas: 45..78 MB, no trend). So compare the middle of runs 2-4 with that of 8-10.
+    println!("RSS after each run (kB): {rss:?}");
+    let median = |s: &[u64]| {
+        let mut s = s.to_vec();
+        s.sort_unstable();
+        s[s.len() / 2]
+    };
+    let (early, late) = (median(&rss[1..4]), median(&rss[7..10]));
     assert!(
-        last <= settled + 20 * 1024 && last <= rss[1] + 80 * 1024,
-        "RSS grew from {settled} kB (run 5) to {last} kB (run 10): {rss:?}"
+        late <= early + 25 * 1024,
+        "RSS grew from a median {early} kB (runs 2-4) to {late} kB (runs 8-10): {rss:?}"
     );
 }
