@@ -18,15 +18,14 @@
 use std::path::{Path, PathBuf};
 
 use lanetrack::camera::CameraModel;
+use lanetrack::eval::paint::check_rows;
 use lanetrack::eval::stills::read_labels;
 use lanetrack::eval::tusimple::{score_lanes, LaneCounts, LaneSet, TusimpleParams};
 use lanetrack::frame::Yuv420;
 use lanetrack::lane::masks::{compute_masks, MaskParams, MaskScratch, Masks};
 use lanetrack::lane::still::{rgb_from_yuv420, yuv420_from_rgb, STILL_COLOR};
 use lanetrack::lane::warp::undistort_remap;
-use lanetrack::lane::{
-    fit_x, BirdsEyeBuffers, Fit, LaneConfig, LaneFinder, LaneMeasurement, Target,
-};
+use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder, LaneMeasurement, Target};
 
 /// Rows per band of the full frame sharing one set of kernel widths (even: 4:2:0 chroma).
 const BAND: usize = 16;
@@ -144,54 +143,6 @@ fn measure_both(
     (bird, full, und)
 }
 
-/// Column of the fitted line where it crosses undistorted row `v` (as `tests/lane_images.rs`).
-fn line_u_at_row(finder: &LaneFinder, fit: &Fit, v: f64) -> Option<f64> {
-    let pts: Vec<(f64, f64)> = (0..finder.warp.height)
-        .filter_map(|y| {
-            let y = y as f64;
-            finder
-                .warp
-                .undistorted_from_birdseye
-                .apply(fit_x(fit, y), y)
-        })
-        .collect();
-    pts.windows(2).find_map(|p| {
-        let ((u0, v0), (u1, v1)) = (p[0], p[1]);
-        ((v0 - v) * (v1 - v) <= 0.0 && v1 != v0).then(|| u0 + (v - v0) * (u1 - u0) / (v1 - v0))
-    })
-}
-
-/// Paint-coloured column runs around row `v`: the independent reference of
-/// `tests/lane_images.rs` (white: all channels bright, little colour; yellow: R, G well above B).
-fn paint_columns(img: &image::RgbImage, v: u32) -> Vec<f64> {
-    let w = img.width() as usize;
-    let mut count = vec![0u32; w];
-    for y in v.saturating_sub(4)..=(v + 4).min(img.height() - 1) {
-        for (x, c) in count.iter_mut().enumerate() {
-            let p = img.get_pixel(x as u32, y);
-            let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
-            let white = r.min(g).min(b) >= 195 && r.max(g).max(b) - r.min(g).min(b) < 45;
-            let yellow = r >= 150 && g >= 120 && r - b >= 70 && g - b >= 50;
-            *c += (white || yellow) as u32;
-        }
-    }
-    let mut centres = Vec::new();
-    let mut x = 0;
-    while x < w {
-        if count[x] >= 3 {
-            let start = x;
-            while x < w && count[x] >= 3 {
-                x += 1;
-            }
-            if x - start >= 3 {
-                centres.push((start + x - 1) as f64 / 2.0);
-            }
-        }
-        x += 1;
-    }
-    centres
-}
-
 /// Largest distance (px) between each drawn line and the paint near it over rows 500..=685, as
 /// the lane_images test measures it; `None` when not detected.
 fn still_errors(
@@ -201,21 +152,8 @@ fn still_errors(
 ) -> Option<[f64; 2]> {
     let (l, r) = m.fits()?;
     let mut worst = [0.0f64; 2];
-    for v in (500..=685).step_by(5) {
-        let paint = paint_columns(rgb, v);
-        for (i, fit) in [l, r].iter().enumerate() {
-            let Some(u) = line_u_at_row(finder, fit, v as f64) else {
-                continue;
-            };
-            if let Some(d) = paint
-                .iter()
-                .map(|p| (p - u).abs())
-                .filter(|d| *d < 90.0)
-                .min_by(f64::total_cmp)
-            {
-                worst[i] = worst[i].max(d);
-            }
-        }
+    for c in check_rows(finder, [&l, &r], rgb, (500..=685).step_by(5)) {
+        worst[c.line] = worst[c.line].max(c.error());
     }
     Some(worst)
 }

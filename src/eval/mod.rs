@@ -7,6 +7,7 @@
 //! [`tusimple::LaneSet`]s, so a TuSimple label file can be scored through the same functions.
 
 pub mod area;
+pub mod paint;
 pub mod records;
 pub mod stills;
 pub mod tusimple;
