@@ -53,8 +53,8 @@ fn bench(c: &mut Criterion) {
     g.bench_function("draw", |b| b.iter(|| finder.draw(&mut out, &meas)));
     // Where the masks run: on the bird's-eye view (as the pipeline does) or on the whole
     // undistorted frame (the other option the lane-finding issue names), same kernels and
-    // thresholds. Only the cost is compared here: the kernels' line-width windows assume the
-    // bird's-eye view's constant scale, so full-frame masks would also need per-row windows.
+    // thresholds. Only the cost is compared here; `examples/mask_domain.rs` compares the
+    // quality, with windows re-derived per band of rows for the perspective frame.
     {
         use lanetrack::lane::masks::{compute_masks, MaskParams, MaskScratch, Masks};
         let cfg = LaneConfig::default();
