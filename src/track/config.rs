@@ -55,9 +55,10 @@ pub struct MeasurementNoise {
     /// Standard deviation of a fit's column at the far end of the view, px. Default `15`.
     pub sigma_far_px: f64,
     /// A fit from fewer pixels than this has its variance scaled up by `reference_pixels/pixels`.
-    /// Default `2000`.
+    /// Stated for a 400x480 bird's-eye view and scaled with the view's area. Default `2000`.
     pub reference_pixels: f64,
-    /// Fits from fewer pixels than this are not used at all. Default `50`.
+    /// Fits from fewer pixels than this are not used at all (400x480 view, scaled like
+    /// `reference_pixels`). Default `50`.
     pub min_pixels: usize,
 }
 

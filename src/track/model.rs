@@ -200,7 +200,8 @@ pub fn slope_pair_noise(q: f64, v: f64, tau: f64, dt: f64) -> [f64; 3] {
 /// `R` is diagonal: each row's standard deviation grows from `sigma_near_px` at the car to
 /// `sigma_far_px` at the far end (fits are anchored by the dense pixels near the car and
 /// extrapolate far away), the fit's own residual is added in quadrature, and the whole is inflated
-/// when the fit rests on fewer than `reference_pixels` pixels.
+/// when the fit rests on fewer than `reference_pixels` pixels (stated for a 400x480 view and
+/// scaled with the view's area).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LineModel {
     pub side: Side,
@@ -226,7 +227,8 @@ impl LineModel {
         let s = rows.map(|y| scale.s_of_row(y));
         // Noise grows from the near edge of the view to its far edge.
         let (near, reach) = (scale.view_start_m(), scale.look_ahead_m());
-        let starved = (noise.reference_pixels / line.pixels.max(1) as f64).max(1.0);
+        let reference = noise.reference_pixels * scale.pixel_count_scale();
+        let starved = (reference / line.pixels.max(1) as f64).max(1.0);
         let variances = s.map(|si| {
             let f = (si - near) / (reach - near);
             let sigma = noise.sigma_near_px + (noise.sigma_far_px - noise.sigma_near_px) * f * f;
@@ -420,9 +422,22 @@ mod tests {
         assert!(good[0] < good[1] && good[1] < good[2], "{good:?}");
         let rough = LineModel::new(Side::Left, &scale, &noise, &line(5000, 8.0)).variances;
         let sparse = LineModel::new(Side::Left, &scale, &noise, &line(200, 1.0)).variances;
+        // 640x720 is 2.4 times the 400x480 view the pixel counts are stated for.
+        let starved = noise.reference_pixels * 2.4 / 200.0;
         for i in 0..3 {
             assert!(rough[i] > good[i]);
-            assert!((sparse[i] / good[i] - 10.0).abs() < 1e-9);
+            assert!((sparse[i] / good[i] - starved).abs() < 1e-9);
+        }
+        // The same road at half the rows has half the pixels: equally trusted.
+        let half = BirdsEyeScale {
+            height_px: scale.height_px / 2,
+            ym_per_px: scale.ym_per_px * 2.0,
+            ..scale
+        };
+        let sparse_half = LineModel::new(Side::Left, &half, &noise, &line(100, 1.0)).variances;
+        let good_half = LineModel::new(Side::Left, &half, &noise, &line(2500, 1.0)).variances;
+        for i in 0..3 {
+            assert!((sparse_half[i] / good_half[i] - starved).abs() < 1e-9);
         }
     }
 

@@ -94,6 +94,10 @@ pub enum ScaleError {
     },
 }
 
+/// Pixels of the bird's-eye view that the tracker's pixel counts (`reference_pixels`,
+/// `min_pixels`) are stated for: the default 400x480 view.
+pub const REFERENCE_VIEW_PIXELS: f64 = 400.0 * 480.0;
+
 /// Fewer rows than this cannot carry three distinct measurement rows with any lever arm.
 const MIN_BIRDS_EYE_PX: usize = 16;
 /// A millimetre per pixel to a metre per pixel covers any camera that could see a lane.
@@ -101,6 +105,12 @@ const MIN_M_PER_PX: f64 = 1e-3;
 const MAX_M_PER_PX: f64 = 1.0;
 
 impl BirdsEyeScale {
+    /// How many of this view's pixels one pixel of the reference view is worth: a line covers
+    /// the same road in either, so its pixel count grows with the view's area.
+    pub fn pixel_count_scale(&self) -> f64 {
+        (self.width_px * self.height_px) as f64 / REFERENCE_VIEW_PIXELS
+    }
+
     /// The Udacity highway clip warped to 640x720: 3.7 m of lane ≈ 600 px, 30 m ahead in 720 rows.
     pub const UDACITY: BirdsEyeScale = BirdsEyeScale {
         width_px: 640,

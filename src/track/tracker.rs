@@ -519,7 +519,7 @@ impl Tracker {
 
     fn usable(&self, line: &LineObservation) -> bool {
         let m = &self.config.measurement;
-        if line.pixels < m.min_pixels
+        if (line.pixels as f64) < m.min_pixels as f64 * self.scale.pixel_count_scale()
             || !line.residual_px.is_finite()
             || line.residual_px < 0.0
             || !line.fit.iter().all(|c| c.is_finite())
