@@ -144,6 +144,7 @@ pub struct Pipeline<'a> {
     config: ConfigSource,
     threads: Option<usize>,
     decode_threads: usize,
+    cpu_limit: Option<usize>,
     encode: EncodeSettings,
     debug_view: bool,
     detector: Option<DetectorKind>,
@@ -165,6 +166,7 @@ impl<'a> Pipeline<'a> {
             config: ConfigSource::Value(Box::default()),
             threads: None,
             decode_threads: 0,
+            cpu_limit: None,
             encode: EncodeSettings::default(),
             debug_view: false,
             detector: None,
@@ -222,6 +224,15 @@ impl<'a> Pipeline<'a> {
     /// Worker threads for the per-frame stage. Default: available cores.
     pub fn threads(mut self, n: usize) -> Self {
         self.threads = Some(n);
+        self
+    }
+
+    /// Use about `n` cores (`None`, the default: all of them): at most `n` stages compute at
+    /// once, and FFmpeg's decoder and libx264 get `n` threads each unless set otherwise. The
+    /// stages are threads joined by queues, so without a bound even one worker runs beside the
+    /// decoder, the tracker and the encoder.
+    pub fn cpu_limit(mut self, n: Option<usize>) -> Self {
+        self.cpu_limit = n;
         self
     }
 
@@ -313,7 +324,18 @@ impl<'a> Pipeline<'a> {
             ConfigSource::Value(c) => (**c).clone(),
             ConfigSource::File(p) => Config::load(p)?,
         };
-        let reader = VideoReader::open_with_threads(&self.input, self.decode_threads)?;
+        let cpu_limit = match self.cpu_limit {
+            Some(n) if n == 0 || n > MAX_THREADS => return Err(RunError::Threads(n)),
+            limit => limit,
+        };
+        let decode_threads = match (self.decode_threads, cpu_limit) {
+            (0, Some(n)) => n,
+            (t, _) => t,
+        };
+        if let (0, Some(n)) = (self.encode.threads, cpu_limit) {
+            self.encode.threads = n;
+        }
+        let reader = VideoReader::open_with_threads(&self.input, decode_threads)?;
         let info = reader.info().clone();
 
         // Outputs are created before the first frame, so a bad path fails at once, and written
@@ -372,6 +394,7 @@ impl<'a> Pipeline<'a> {
         processing.departure = config.departure;
         let opts = RunOptions {
             threads,
+            cpu_limit,
             stop: self.stop,
             fault: self.fault.take(),
         };

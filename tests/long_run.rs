@@ -31,6 +31,7 @@ fn one_run(input: &Path, camera: &CameraModel, report: &Path) -> u64 {
     let mut jl = JsonLines::new(file);
     let opts = RunOptions {
         threads: 2,
+        cpu_limit: None,
         stop: None,
         fault: None,
     };

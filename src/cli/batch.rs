@@ -144,13 +144,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     }
     .min(inputs.len());
     let threads_per_file = (common.threads / jobs).max(1);
-    // Files decoded side by side share the cores, so each decoder is bounded then (or when
-    // --threads says so); one file at a time decodes as a single run does.
-    let decode_threads = if jobs > 1 || args.threads.is_some() {
-        threads_per_file
-    } else {
-        0
-    };
+    // Files processed side by side share the cores, so each is bounded then (or when
+    // --threads says so); one file at a time runs as a single run does.
+    let cpu_limit = (jobs > 1 || args.threads.is_some()).then_some(threads_per_file);
 
     let outdir = args.output.clone().unwrap_or_else(|| PathBuf::from("."));
     if outdir.is_file() {
@@ -196,7 +192,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
             summary: Some(summary.path(name)),
             camera: args.camera.clone(),
             threads: threads_per_file,
-            decode_threads,
+            cpu_limit,
         })
         .collect();
     check_distinct(&planned, &batch_summary)?;

@@ -75,8 +75,9 @@ pub struct RunArgs {
     /// x264 constant rate factor (0 = lossless, 51 = worst).
     #[arg(long, default_value_t = 20.0, value_name = "N")]
     pub crf: f32,
-    /// Threads for decoding and for the per-frame work (each; in a batch: shared among the
-    /// files running at once). Default: available cores.
+    /// Cores to use: N workers for the per-frame work, at most N stages computing at once, and
+    /// N threads each for the decoder and libx264 (in a batch: shared among the files running
+    /// at once). Default: all cores, unbounded.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
     /// Camera calibration (lanetrack TOML, OpenCV YAML/XML or ROS camera_info): frames are
@@ -116,8 +117,8 @@ pub(crate) struct Job {
     pub summary: Option<PathBuf>,
     pub camera: Option<PathBuf>,
     pub threads: usize,
-    /// FFmpeg's decoding threads (0: one per core).
-    pub decode_threads: usize,
+    /// Bound on the cores the run uses (`Pipeline::cpu_limit`); `None`: all of them.
+    pub cpu_limit: Option<usize>,
 }
 
 pub(crate) fn common(args: &RunArgs) -> anyhow::Result<Common> {
@@ -145,6 +146,7 @@ pub(crate) fn common(args: &RunArgs) -> anyhow::Result<Common> {
         preset: args.preset.clone(),
         crf: args.crf,
         copy_audio: !args.no_audio,
+        threads: 0,
     };
     Ok(Common { threads, encode })
 }
@@ -191,8 +193,8 @@ fn single_job(args: &RunArgs, threads: usize) -> anyhow::Result<Job> {
         summary: args.summary.clone(),
         camera,
         threads,
-        // An explicit --threads bounds the decoder too; by default it uses every core.
-        decode_threads: args.threads.unwrap_or(0),
+        // An explicit --threads bounds the whole run: the stages, the decoder and libx264.
+        cpu_limit: args.threads,
     })
 }
 
@@ -340,7 +342,7 @@ pub(crate) fn run_one(
 ) -> anyhow::Result<RunSummary> {
     let mut pipeline = Pipeline::new(&job.input)
         .threads(job.threads)
-        .decode_threads(job.decode_threads)
+        .cpu_limit(job.cpu_limit)
         .encode(common.encode.clone())
         .debug_view(args.debug_view)
         .detector(args.detector)

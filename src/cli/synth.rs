@@ -173,6 +173,7 @@ pub fn run(args: SynthArgs) -> anyhow::Result<std::process::ExitCode> {
         preset: "veryfast".into(),
         crf: 18.0,
         copy_audio: false,
+        threads: 0,
     };
     let mut writer = VideoWriter::create(
         pending.temp_path(),

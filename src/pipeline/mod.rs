@@ -15,6 +15,7 @@
 //! died. The first real error wins over the "channel closed"/"aborted" that follow it.
 //! Docs: `docs/ARCHITECTURE.md`.
 
+mod budget;
 mod fault;
 mod process;
 mod process_hough;
@@ -34,6 +35,7 @@ pub use stats::{StageStat, Stats};
 use crate::frame::Yuv420;
 use crate::report::{FrameRecord, FrameSink};
 use crate::video::{AudioPacket, InputDamage, VideoError, VideoReader, VideoWriter};
+use budget::CpuBudget;
 use reorder::Reorder;
 use stats::Busy;
 
@@ -81,6 +83,9 @@ impl PipelineError {
 pub struct RunOptions<'a> {
     /// Workers for the stateless per-frame stage (at least 1).
     pub threads: usize,
+    /// At most this many stages compute at once (`budget`); `None`: no bound. `lanetrack run
+    /// --threads N` sets it to N, so the run uses about N cores.
+    pub cpu_limit: Option<usize>,
     /// Set from a signal handler: stop reading, finish what was read, keep a valid output.
     pub stop: Option<&'a AtomicBool>,
     pub fault: Option<Fault>,
@@ -118,6 +123,7 @@ struct Shared<'a> {
     abort: AtomicBool,
     error: Mutex<Option<PipelineError>>,
     stats: Stats,
+    budget: CpuBudget,
     opts: &'a RunOptions<'a>,
     started: Instant,
 }
@@ -130,6 +136,15 @@ impl Shared<'_> {
                 *slot = Some(e);
             }
         }
+    }
+
+    /// Whether FFmpeg decodes and encodes on the calling stage's thread, so those calls are
+    /// computation that needs a permit. With a bound of one core the API runs the decoder and
+    /// libx264 single-threaded; with more, FFmpeg works on its own threads (bounded by their
+    /// count) and the calling stage mostly waits for them, which must not tie up a permit
+    /// (measured: holding one cost `--threads 2` 5 %).
+    fn ffmpeg_inline(&self) -> bool {
+        self.opts.cpu_limit == Some(1)
     }
 
     fn aborted(&self) -> bool {
@@ -218,6 +233,7 @@ pub fn run(
         abort: AtomicBool::new(false),
         error: Mutex::new(None),
         stats: Stats::default(),
+        budget: CpuBudget::new(opts.cpu_limit),
         opts,
         started: Instant::now(),
     };
@@ -361,6 +377,7 @@ fn decode_stage(
     let info = reader.info().clone();
     let mut index = 0u64;
     let mut audio_gone = false;
+    let mut audio = Vec::new();
     let result = loop {
         if shared.aborted() {
             break Err(PipelineError::Aborted);
@@ -372,12 +389,17 @@ fn decode_stage(
         let mut item = recycle_rx
             .try_recv()
             .unwrap_or_else(|_| Box::new(WorkItem::new(&info)));
-        let mut on_audio = |p: AudioPacket| {
+        // Audio met while demuxing waits here and is sent after decoding: a send may block,
+        // and no stage waits on a channel while it holds a compute permit.
+        let decoded = shared
+            .budget
+            .run(|| busy.time_extra(|| reader.next_frame(&mut item.frame, &mut |p| audio.push(p))));
+        for p in audio.drain(..) {
             if let (Some(tx), false) = (audio_tx, audio_gone) {
                 audio_gone = !shared.send(tx, p);
             }
-        };
-        let time = match busy.time_extra(|| reader.next_frame(&mut item.frame, &mut on_audio)) {
+        }
+        let time = match decoded {
             Ok(Some(t)) => {
                 busy.frames += 1;
                 t
@@ -417,12 +439,14 @@ fn worker_stage(
             result = Err(e);
             break;
         }
-        busy.time(|| {
-            processing.prepare(&mut item, &mut scratch);
-            // Without a video to write, nobody sees the picture: skip its lens correction.
-            if picture {
-                processing.prepare_picture(&mut item, &mut scratch);
-            }
+        shared.budget.run(|| {
+            busy.time(|| {
+                processing.prepare(&mut item, &mut scratch);
+                // Without a video to write, nobody sees the picture: skip its lens correction.
+                if picture {
+                    processing.prepare_picture(&mut item, &mut scratch);
+                }
+            })
         });
         if !shared.send(done_tx, item) {
             break;
@@ -450,7 +474,9 @@ fn track_stage(
             // The frame has left the fan-out: give its in-flight token back.
             let _ = token_rx.try_recv();
             fault::check(&shared.opts.fault, "track", item.index)?;
-            let (record, lane) = busy.time(|| processing.sequential(&mut state, &mut item));
+            let (record, lane) = shared
+                .budget
+                .run(|| busy.time(|| processing.sequential(&mut state, &mut item)));
             if let Some(r) = report.as_deref_mut() {
                 r.frame(&record).map_err(PipelineError::Report)?;
             }
@@ -486,7 +512,9 @@ fn render_stage(
         rendered += 1;
         let fps = rendered as f64 / shared.started.elapsed().as_secs_f64().max(1e-3);
         if picture {
-            busy.time(|| processing.render(&mut t.item, &t.record, &t.lane, fps));
+            shared
+                .budget
+                .run(|| busy.time(|| processing.render(&mut t.item, &t.record, &t.lane, fps)));
         }
         if !shared.send(render_tx, t) {
             break;
@@ -510,7 +538,12 @@ fn encode_stage(
     let mut encode = |t: Tracked, writer: &mut Option<VideoWriter>| -> Result<(), PipelineError> {
         fault::check(&shared.opts.fault, "encode", t.item.index)?;
         if let Some(w) = writer.as_mut() {
-            busy.time(|| w.write_frame(&t.item.frame, t.item.time.pts))?;
+            let mut write = || busy.time(|| w.write_frame(&t.item.frame, t.item.time.pts));
+            if shared.ffmpeg_inline() {
+                shared.budget.run(write)?;
+            } else {
+                write()?;
+            }
         }
         frames += 1;
         frames_total.store(frames, Ordering::SeqCst);
@@ -560,7 +593,12 @@ fn encode_stage(
     }
     if let Some(w) = writer.take() {
         // Flushing x264's look-ahead is encoding work too; it belongs to no single frame.
-        busy.time_extra(|| w.finish())?;
+        let finish = || busy.time_extra(|| w.finish());
+        if shared.ffmpeg_inline() {
+            shared.budget.run(finish)?;
+        } else {
+            finish()?;
+        }
     }
     busy.report(&shared.stats, "encode");
     Ok(())

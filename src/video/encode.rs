@@ -24,6 +24,8 @@ pub struct EncodeSettings {
     pub crf: f32,
     /// Copy the input's audio streams unchanged.
     pub copy_audio: bool,
+    /// libx264's threads; 0: one per core (its `auto`).
+    pub threads: usize,
 }
 
 impl Default for EncodeSettings {
@@ -32,6 +34,7 @@ impl Default for EncodeSettings {
             preset: "veryfast".into(),
             crf: 20.0,
             copy_audio: true,
+            threads: 0,
         }
     }
 }
@@ -135,7 +138,10 @@ impl VideoWriter {
         opts.set("preset", &settings.preset);
         opts.set("crf", &format!("{}", settings.crf));
         // The library API defaults libx264 to one thread; the CLI's default is one per core.
-        opts.set("threads", "auto");
+        match settings.threads {
+            0 => opts.set("threads", "auto"),
+            n => opts.set("threads", &n.to_string()),
+        }
         let encoder = enc
             .open_with(opts)
             .map_err(|e| VideoError::ffmpeg(path, "open libx264 encoder", e))?;
