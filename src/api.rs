@@ -23,6 +23,18 @@ use crate::video::{EncodeSettings, InputDamage, VideoError, VideoReader, VideoWr
 /// Most worker threads one run accepts: more only costs memory (each holds frames in flight).
 pub const MAX_THREADS: usize = 256;
 
+/// FFmpeg's decoder and libx264 threads for a run bounded to `cores`: what their automatic
+/// settings pick on a machine with that many cores (the decoder `cores + 1` frame threads,
+/// libx264 1.5 per core: both pipeline frames, so a thread more than cores keeps them busy;
+/// x264 at two threads on two cores measured 15 % slower than at its automatic three). One core
+/// means one thread each, and then FFmpeg runs on the calling stage's thread, inside its permit.
+fn ffmpeg_threads(cores: usize) -> (usize, usize) {
+    match cores {
+        0 | 1 => (1, 1),
+        n => (n + 1, n * 3 / 2),
+    }
+}
+
 /// Why a run could not start or did not finish. Each variant names the file concerned.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -228,7 +240,8 @@ impl<'a> Pipeline<'a> {
     }
 
     /// Use about `n` cores (`None`, the default: all of them): at most `n` stages compute at
-    /// once, and FFmpeg's decoder and libx264 get `n` threads each unless set otherwise. The
+    /// once, and FFmpeg's decoder and libx264 get the threads their automatic settings would
+    /// pick for `n` cores (one each for one core), unless set otherwise. The
     /// stages are threads joined by queues, so without a bound even one worker runs beside the
     /// decoder, the tracker and the encoder.
     pub fn cpu_limit(mut self, n: Option<usize>) -> Self {
@@ -328,13 +341,16 @@ impl<'a> Pipeline<'a> {
             Some(n) if n == 0 || n > MAX_THREADS => return Err(RunError::Threads(n)),
             limit => limit,
         };
-        let decode_threads = match (self.decode_threads, cpu_limit) {
-            (0, Some(n)) => n,
-            (t, _) => t,
-        };
-        if let (0, Some(n)) = (self.encode.threads, cpu_limit) {
-            self.encode.threads = n;
+        if let Some(n) = cpu_limit {
+            let (decode, encode) = ffmpeg_threads(n);
+            if self.decode_threads == 0 {
+                self.decode_threads = decode;
+            }
+            if self.encode.threads == 0 {
+                self.encode.threads = encode;
+            }
         }
+        let decode_threads = self.decode_threads;
         let reader = VideoReader::open_with_threads(&self.input, decode_threads)?;
         let info = reader.info().clone();
 

@@ -76,8 +76,8 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 20.0, value_name = "N")]
     pub crf: f32,
     /// Cores to use: N workers for the per-frame work, at most N stages computing at once, and
-    /// N threads each for the decoder and libx264 (in a batch: shared among the files running
-    /// at once). Default: all cores, unbounded.
+    /// FFmpeg's automatic thread counts for N cores in the decoder and libx264 (in a batch:
+    /// shared among the files running at once). Default: all cores, unbounded.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
     /// Camera calibration (lanetrack TOML, OpenCV YAML/XML or ROS camera_info): frames are
