@@ -1,10 +1,11 @@
 //! All lane stages on a real 1280x720 frame: warp + masks, search + fit + checks + geometry,
-//! drawing, and the whole chain; and the straight-lane detector (`--detector hough`) per frame
-//! on the same frame, for the ratio. Run with `cargo bench --bench lane`.
+//! drawing, and the whole chain; the straight-lane detector (`--detector hough`) per frame on the
+//! same frame, for the ratio; the stages at 1920x1080; and the RGB round trip the YUV-domain
+//! design avoids. Run with `cargo bench --bench lane`.
 
 use std::path::Path;
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 use lanetrack::camera::CameraModel;
 use lanetrack::color::{ColorInfo, Matrix};
@@ -38,6 +39,8 @@ fn bench(c: &mut Criterion) {
     let mut out = frame.clone();
 
     let mut g = c.benchmark_group("lane_1280x720");
+    // Pixels of the input frame per second (criterion prints it beside the time).
+    g.throughput(Throughput::Elements(1280 * 720));
     g.bench_function("warp", |b| {
         b.iter(|| finder.warp.remap.apply(&frame, &mut buffers.view))
     });
@@ -112,6 +115,48 @@ fn bench(c: &mut Criterion) {
             }
             o
         })
+    });
+    g.finish();
+    full_hd(c, &img, color);
+    colour_conversion(c, &img, color);
+}
+
+/// The same lane stages on a 1920x1080 frame (test1 scaled up; no lens model, since the bundled
+/// calibration is for 1280x720): the bird's-eye view keeps its size, so only the warp's reads
+/// grow with the input.
+fn full_hd(c: &mut Criterion, img: &image::RgbImage, color: ColorInfo) {
+    let big = image::imageops::resize(img, 1920, 1080, image::imageops::FilterType::Triangle);
+    let frame = yuv420_from_rgb(&big, color);
+    let finder = LaneFinder::new(&LaneConfig::default(), 1920, 1080, None).expect("finder");
+    let mut buffers = BirdsEyeBuffers::default();
+    let mut out = frame.clone();
+    let mut g = c.benchmark_group("lane_1920x1080");
+    g.throughput(Throughput::Elements(1920 * 1080));
+    g.bench_function("warp", |b| {
+        b.iter(|| finder.warp.remap.apply(&frame, &mut buffers.view))
+    });
+    g.bench_function("all (prepare+windows+draw)", |b| {
+        b.iter(|| {
+            finder.prepare(&frame, &mut buffers);
+            let m = finder.measure(&buffers, None);
+            finder.draw(&mut out, &m);
+            m
+        })
+    });
+    g.finish();
+}
+
+/// What working in YUV saves: the RGB round trip an RGB/HLS pipeline pays on every frame
+/// (lanetrack converts only stills and drawing colours; the masks read U and V through a table).
+fn colour_conversion(c: &mut Criterion, img: &image::RgbImage, color: ColorInfo) {
+    let frame = yuv420_from_rgb(img, color);
+    let mut g = c.benchmark_group("colour_1280x720");
+    g.throughput(Throughput::Elements(1280 * 720));
+    g.bench_function("rgb_from_yuv420", |b| {
+        b.iter(|| lanetrack::lane::still::rgb_from_yuv420(&frame))
+    });
+    g.bench_function("yuv420_from_rgb", |b| {
+        b.iter(|| yuv420_from_rgb(img, color))
     });
     g.finish();
 }
