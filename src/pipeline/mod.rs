@@ -138,15 +138,6 @@ impl Shared<'_> {
         }
     }
 
-    /// Whether FFmpeg decodes and encodes on the calling stage's thread, so those calls are
-    /// computation that needs a permit. With a bound of one core the API runs the decoder and
-    /// libx264 single-threaded; with more, FFmpeg works on its own threads (bounded by their
-    /// count) and the calling stage mostly waits for them, which must not tie up a permit
-    /// (measured: holding one cost `--threads 2` 5 %).
-    fn ffmpeg_inline(&self) -> bool {
-        self.opts.cpu_limit == Some(1)
-    }
-
     fn aborted(&self) -> bool {
         self.abort.load(Ordering::Relaxed)
     }
@@ -378,6 +369,7 @@ fn decode_stage(
     let mut index = 0u64;
     let mut audio_gone = false;
     let mut audio = Vec::new();
+    let on_caller = reader.decodes_on_caller();
     let result = loop {
         if shared.aborted() {
             break Err(PipelineError::Aborted);
@@ -391,9 +383,16 @@ fn decode_stage(
             .unwrap_or_else(|_| Box::new(WorkItem::new(&info)));
         // Audio met while demuxing waits here and is sent after decoding: a send may block,
         // and no stage waits on a channel while it holds a compute permit.
-        let decoded = shared
-            .budget
-            .run(|| busy.time_extra(|| reader.next_frame(&mut item.frame, &mut |p| audio.push(p))));
+        let mut decode =
+            || busy.time_extra(|| reader.next_frame(&mut item.frame, &mut |p| audio.push(p)));
+        // With frame threads FFmpeg decodes on its own threads (bounded by their count) and this
+        // call mostly waits for them, which must not tie up a permit (holding one cost
+        // `--threads 2` 5 %); with one thread the call is the decoding.
+        let decoded = if on_caller {
+            shared.budget.run(decode)
+        } else {
+            decode()
+        };
         for p in audio.drain(..) {
             if let (Some(tx), false) = (audio_tx, audio_gone) {
                 audio_gone = !shared.send(tx, p);
@@ -538,8 +537,10 @@ fn encode_stage(
     let mut encode = |t: Tracked, writer: &mut Option<VideoWriter>| -> Result<(), PipelineError> {
         fault::check(&shared.opts.fault, "encode", t.item.index)?;
         if let Some(w) = writer.as_mut() {
+            // As for decoding: a permit only when x264 encodes on this thread.
+            let on_caller = w.encodes_on_caller();
             let mut write = || busy.time(|| w.write_frame(&t.item.frame, t.item.time.pts));
-            if shared.ffmpeg_inline() {
+            if on_caller {
                 shared.budget.run(write)?;
             } else {
                 write()?;
@@ -593,8 +594,9 @@ fn encode_stage(
     }
     if let Some(w) = writer.take() {
         // Flushing x264's look-ahead is encoding work too; it belongs to no single frame.
+        let on_caller = w.encodes_on_caller();
         let finish = || busy.time_extra(|| w.finish());
-        if shared.ffmpeg_inline() {
+        if on_caller {
             shared.budget.run(finish)?;
         } else {
             finish()?;

@@ -110,6 +110,8 @@ pub struct VideoReader {
     last_pts: Option<i64>,
     damage: Vec<InputDamage>,
     consecutive_read_errors: usize,
+    /// Decoding threads asked for (0: automatic).
+    threads: usize,
 }
 
 impl VideoReader {
@@ -120,6 +122,12 @@ impl VideoReader {
     /// video stream: each a [`VideoError`] naming the file.
     pub fn open(path: &Path) -> Result<Self, VideoError> {
         Self::open_with_threads(path, 0)
+    }
+
+    /// Whether FFmpeg decodes on the calling thread (one decoding thread), so a call to
+    /// [`Self::next_frame`] is all computation rather than mostly waiting for its frame threads.
+    pub fn decodes_on_caller(&self) -> bool {
+        self.threads == 1
     }
 
     /// Like [`Self::open`] with `threads` decoding threads (0: one per core). A caller that
@@ -230,6 +238,7 @@ impl VideoReader {
             last_pts: None,
             damage: Vec::new(),
             consecutive_read_errors: 0,
+            threads,
         })
     }
 

@@ -76,9 +76,17 @@ pub struct VideoWriter {
     last_pts: Option<i64>,
     audio: Vec<AudioMap>,
     frames: u64,
+    /// libx264 threads asked for (0: automatic).
+    threads: usize,
 }
 
 impl VideoWriter {
+    /// Whether libx264 encodes on the calling thread (one thread), so writing a frame is all
+    /// computation rather than mostly handing it to x264's own threads.
+    pub fn encodes_on_caller(&self) -> bool {
+        self.threads == 1
+    }
+
     /// Create `path` (its extension picks the container) for frames shaped like `info`, copying
     /// the audio streams of `input` when `settings.copy_audio`. Errors name `shown_as` (the final
     /// target when `path` is a temporary file).
@@ -204,6 +212,7 @@ impl VideoWriter {
             last_pts: None,
             audio,
             frames: 0,
+            threads: settings.threads,
         })
     }
 
