@@ -18,7 +18,7 @@
 use std::path::{Path, PathBuf};
 
 use lanetrack::camera::CameraModel;
-use lanetrack::eval::paint::check_rows;
+use lanetrack::eval::paint::{check_rows, UDACITY_STILLS};
 use lanetrack::eval::stills::read_labels;
 use lanetrack::eval::tusimple::{score_lanes, LaneCounts, LaneSet, TusimpleParams};
 use lanetrack::frame::Yuv420;
@@ -174,16 +174,7 @@ fn udacity_stills(root: &Path) {
     println!("| image | bird's-eye masks | whole-frame masks |");
     println!("|---|---|---|");
     let mut worst = [0.0f64; 2];
-    for name in [
-        "straight_lines1",
-        "straight_lines2",
-        "test1",
-        "test2",
-        "test3",
-        "test4",
-        "test5",
-        "test6",
-    ] {
+    for name in UDACITY_STILLS {
         let p = root.join(format!("assets/test_images/{name}.jpg"));
         let img = image::open(&p).expect("still").to_rgb8();
         let frame = yuv420_from_rgb(&img, STILL_COLOR);

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use lanetrack::camera::CameraModel;
 use lanetrack::color::{ColorInfo, Matrix};
-use lanetrack::eval::paint::check_rows;
+use lanetrack::eval::paint::{check_rows, UDACITY_STILLS};
 use lanetrack::frame::Yuv420;
 use lanetrack::lane::still::{rgb_from_yuv420, yuv420_from_rgb};
 use lanetrack::lane::warp::undistort_remap;
@@ -19,17 +19,6 @@ const FULL: ColorInfo = ColorInfo {
     matrix: Matrix::Bt601,
     full_range: true,
 };
-
-const IMAGES: [&str; 8] = [
-    "straight_lines1",
-    "straight_lines2",
-    "test1",
-    "test2",
-    "test3",
-    "test4",
-    "test5",
-    "test6",
-];
 
 /// How far (px, undistorted frame) the drawn line may be from the painted one.
 const TOLERANCE_PX: f64 = 25.0;
@@ -51,7 +40,7 @@ fn drawn_lane_lies_on_the_painted_lines() {
     let finder = LaneFinder::new(&LaneConfig::default(), 1280, 720, Some(&*UDACITY)).unwrap();
     let undistort = undistort_remap(Some(&*UDACITY), 1280, 720).unwrap();
     let mut failures = Vec::new();
-    for name in IMAGES {
+    for name in UDACITY_STILLS {
         let frame = load(name);
         let m = measure(&finder, &frame);
         let bottom = (finder.warp.height - 1) as f64;

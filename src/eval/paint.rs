@@ -8,6 +8,19 @@
 
 use crate::lane::{fit_x, Fit, LaneFinder};
 
+/// Udacity's eight road stills (`assets/test_images/NAME.jpg`, 1280x720, their camera), the set
+/// the drawn lines are checked on.
+pub const UDACITY_STILLS: [&str; 8] = [
+    "straight_lines1",
+    "straight_lines2",
+    "test1",
+    "test2",
+    "test3",
+    "test4",
+    "test5",
+    "test6",
+];
+
 /// Rows above and below a checked row that make its band.
 const BAND_HALF: u32 = 4;
 /// Band rows that must be paint-coloured for a column to count, with at least one of them above
