@@ -35,6 +35,20 @@ fn ffmpeg_threads(cores: usize) -> (usize, usize) {
     }
 }
 
+/// FFmpeg's frame threads for a run that writes no video and is not bounded: decoding is then
+/// most of the work, and with FFmpeg's automatic `cores + 1` its threads often all wait on each
+/// other's rows while the lane stages have nothing queued, leaving a core idle (a plain
+/// `ffmpeg -f null` decode uses 1.6 of 2 cores). More frames in flight fill those gaps: on
+/// 2 cores, 6 threads made `--no-video` 4 % faster than 3 (alternating runs, docs/benchmarks.md)
+/// for about 20 MB. A run that writes video keeps the automatic count: x264 needs the cores.
+fn numbers_only_decode_threads(cores: usize) -> usize {
+    match cores {
+        0 | 1 => 0,
+        // FFmpeg's own ceiling for automatic frame threads.
+        n => (2 * n + 2).min(16),
+    }
+}
+
 /// Why a run could not start or did not finish. Each variant names the file concerned.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -249,8 +263,9 @@ impl<'a> Pipeline<'a> {
         self
     }
 
-    /// FFmpeg's decoding threads (0, the default: one per core). Bound them when several
-    /// pipelines share the cores.
+    /// FFmpeg's decoding threads (0, the default: FFmpeg's automatic count, about one per core;
+    /// a run that writes no video and has no [`Self::cpu_limit`] gets more, since decoding is
+    /// then its critical path). Bound them when several pipelines share the cores.
     pub fn decode_threads(mut self, n: usize) -> Self {
         self.decode_threads = n;
         self
@@ -349,6 +364,10 @@ impl<'a> Pipeline<'a> {
             if self.encode.threads == 0 {
                 self.encode.threads = encode;
             }
+        }
+        if self.decode_threads == 0 && cpu_limit.is_none() && self.output.is_none() {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            self.decode_threads = numbers_only_decode_threads(cores);
         }
         let decode_threads = self.decode_threads;
         let reader = VideoReader::open_with_threads(&self.input, decode_threads)?;

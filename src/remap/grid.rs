@@ -144,11 +144,16 @@ impl GridMap {
                     if !(near(ex, ey) || near(gxp, gyp)) {
                         continue;
                     }
+                    let err = (gxp - ex).abs().max((gyp - ey).abs());
                     // In output pixels: where one output pixel spans several source pixels (a
                     // bird's-eye view's near rows), a shift of a fraction of a source pixel
-                    // moves the picture by less than that fraction of its own pixels.
-                    let limit = MAX_ERROR_PX * source_pixels_per_output(exact, out_w, out_h, x, y);
-                    if (gxp - ex).abs() > limit || (gyp - ey).abs() > limit {
+                    // moves the picture by less than that fraction of its own pixels. The
+                    // local scale is at least 1, so it is only worked out for the few
+                    // positions off by more than the bare limit (per pixel it was most of
+                    // the cost of building a table).
+                    if err > MAX_ERROR_PX
+                        && err > MAX_ERROR_PX * source_pixels_per_output(exact, out_w, out_h, x, y)
+                    {
                         return false;
                     }
                 }
