@@ -30,22 +30,28 @@ measure() { # name cmd...
 median() { tr ' ' '\n' | grep -v '^$' | sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
 maxof() { tr ' ' '\n' | grep -v '^$' | sort -g | tail -1; }
 
+DEC_THREADS=$(( 2 * $(nproc) + 2 )); [ "$DEC_THREADS" -gt 16 ] && DEC_THREADS=16
+[ "$(nproc)" -lt 2 ] && DEC_THREADS=1
 echo "bench: $IN, $RUNS alternating runs, $(nproc) cores, $(date -u +%Y-%m-%dT%H:%MZ)"
 for i in $(seq "$RUNS"); do
   measure ffmpeg_transcode ffmpeg -nostdin -y -v error -i "$IN" -c:v libx264 -preset veryfast -crf 20 -an "$TMP/ff.mp4"
   measure lanetrack_run "$BIN" run "$IN" "${CAMERA[@]}" -o "$TMP/lt.mp4" --no-audio --quiet --summary "$TMP/run.json"
   measure ffmpeg_decode ffmpeg -nostdin -v error -i "$IN" -f null -
   measure lanetrack_no_video "$BIN" run "$IN" "${CAMERA[@]}" --no-video --quiet --summary "$TMP/novideo.json"
+  # Not one of the four: ffmpeg given as many frame threads as lanetrack's decoder takes without
+  # video (src/api.rs), so the decode ratio can also be read like for like.
+  measure ffmpeg_decode_threads ffmpeg -nostdin -v error -threads "$DEC_THREADS" -i "$IN" -f null -
 done
 
 printf '%-20s %10s %12s %12s\n' command median_s median_cpu_s peak_rss_MB
-for n in ffmpeg_transcode lanetrack_run ffmpeg_decode lanetrack_no_video; do
+for n in ffmpeg_transcode lanetrack_run ffmpeg_decode lanetrack_no_video ffmpeg_decode_threads; do
   printf '%-20s %10s %12s %12.1f\n' "$n" "$(echo "${TIMES[$n]}" | median)" "$(echo "${CPU[$n]}" | median)" "$(echo "$(echo "${RSS[$n]}" | maxof) / 1024" | bc -l)"
 done
 ratio() { echo "scale=3; $(echo "${TIMES[$1]}" | median) / $(echo "${TIMES[$2]}" | median)" | bc -l; }
 cpu_ratio() { echo "scale=3; $(echo "${CPU[$1]}" | median) / $(echo "${CPU[$2]}" | median)" | bc -l; }
 echo "speed ratio lanetrack run / ffmpeg transcode (2/1): $(ratio ffmpeg_transcode lanetrack_run) (CPU time: $(cpu_ratio ffmpeg_transcode lanetrack_run))"
 echo "speed ratio lanetrack --no-video / ffmpeg decode (4/3): $(ratio ffmpeg_decode lanetrack_no_video) (CPU time: $(cpu_ratio ffmpeg_decode lanetrack_no_video))"
+echo "  the same against ffmpeg -threads $DEC_THREADS (lanetrack's decoder threads without video): $(ratio ffmpeg_decode_threads lanetrack_no_video)"
 for f in run novideo; do
   echo "per-stage ms/frame ($f, last run):"
   python3 -c "import json,sys; s=json.load(open(sys.argv[1])); [print(f'  {k:10s} {v[\"ms_per_frame\"]:8.2f}') for k,v in s['stages'].items()]; print(f'  fps        {s[\"fps\"]:8.1f}')" "$TMP/$f.json" 2>/dev/null || grep -o '"[a-z-]*": {[^}]*ms_per_frame[^,]*' "$TMP/$f.json"
