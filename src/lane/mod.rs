@@ -25,7 +25,7 @@ use std::fmt;
 
 use crate::camera::CameraModel;
 use crate::color::ColorInfo;
-use crate::frame::Yuv420;
+use crate::frame::{Planes, Yuv420};
 
 pub use config::LaneConfig;
 pub use fit::{fit_x, Fit};
@@ -341,9 +341,10 @@ impl LaneFinder {
         })
     }
 
-    /// Stateless per-frame part: warp `frame` to the bird's-eye view and compute the masks into
-    /// `buffers`. Allocation-free after the first frame.
-    pub fn prepare(&self, frame: &Yuv420, buffers: &mut BirdsEyeBuffers) {
+    /// Stateless per-frame part: warp `frame` (a [`Yuv420`], or a decoded frame's [`Planes`]) to
+    /// the bird's-eye view and compute the masks into `buffers`. Allocation-free after the first
+    /// frame.
+    pub fn prepare<'a>(&self, frame: impl Into<Planes<'a>>, buffers: &mut BirdsEyeBuffers) {
         self.warp.remap.apply(frame, &mut buffers.view);
         masks::compute_masks(
             &buffers.view,

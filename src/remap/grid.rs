@@ -12,7 +12,7 @@
 //! where the grid would be off by more than [`MAX_ERROR_PX`] (a fisheye's rim, a warp that
 //! reaches the horizon).
 
-use super::{blend, entry_for, OUTSIDE};
+use super::{blend, sample_at};
 
 /// Largest interpolation error accepted, in output pixels (source pixels where the map does not
 /// shrink the picture): a twentieth of a pixel moves an edge by less than one code value in all
@@ -157,12 +157,13 @@ impl GridMap {
         true
     }
 
-    /// Sample `src` (`src_w x src_h`) into `dst` (`out_w` wide), like the exact table would.
+    /// Sample `src` (`src_w x src_h` at row pitch `stride`) into `dst` (`out_w` wide), like the
+    /// exact table would. The caller checked `stride >= src_w` and that `src` holds `src_h` rows.
     pub(super) fn apply(
         &self,
         src: &[u8],
-        src_w: usize,
-        src_h: usize,
+        stride: usize,
+        src_size: (usize, usize),
         dst: &mut [u8],
         out_w: usize,
         fill: u8,
@@ -170,10 +171,10 @@ impl GridMap {
         #[cfg(target_arch = "x86_64")]
         if crate::cpu::have_avx2() {
             // SAFETY: the CPU supports AVX2.
-            unsafe { self.apply_avx2(src, src_w, src_h, dst, out_w, fill) };
+            unsafe { self.apply_avx2(src, stride, src_size, dst, out_w, fill) };
             return;
         }
-        self.walk(src, src_w, src_h, dst, out_w, fill, false);
+        self.walk(src, stride, src_size, dst, out_w, fill, false);
     }
 
     /// [`Self::walk`] compiled with AVX2, so the span kernel and the loop around it inline
@@ -186,13 +187,13 @@ impl GridMap {
     unsafe fn apply_avx2(
         &self,
         src: &[u8],
-        src_w: usize,
-        src_h: usize,
+        stride: usize,
+        src_size: (usize, usize),
         dst: &mut [u8],
         out_w: usize,
         fill: u8,
     ) {
-        self.walk(src, src_w, src_h, dst, out_w, fill, true);
+        self.walk(src, stride, src_size, dst, out_w, fill, true);
     }
 
     /// The row and span loop; `simd` only when the caller checked for AVX2.
@@ -201,8 +202,8 @@ impl GridMap {
     fn walk(
         &self,
         src: &[u8],
-        src_w: usize,
-        src_h: usize,
+        stride: usize,
+        (src_w, src_h): (usize, usize),
         dst: &mut [u8],
         out_w: usize,
         fill: u8,
@@ -212,10 +213,12 @@ impl GridMap {
         // The fast path needs the whole 2x2 footprint inside: x0 <= w-2, y0 <= h-2.
         let x_end = ((src_w as i64 - 1) << FRAC_BITS) - 1;
         let y_end = ((src_h as i64 - 1) << FRAC_BITS) - 1;
-        // The AVX2 gathers read two bytes past a footprint: keep them off the last row.
+        // The AVX2 gathers read two bytes past a footprint: keep them off the last row. Then
+        // the furthest byte read, (y0 + 1)·stride + x0 + 3 with y0 <= h-3 and x0 <= w-2, is
+        // before (h-1)·stride + w whenever stride >= w (checked by the caller), so inside `src`.
         let y_simd = (src_h as i64 - 2) << FRAC_BITS;
-        // The kernel's offsets are 16-bit word products.
-        let narrow = src_w < 1 << 15 && src_h < 1 << 15;
+        // The kernel's offsets are 16-bit word products of the row and the stride.
+        let narrow = stride < 1 << 15 && src_h < 1 << 15;
         let inside = |p: [i64; 2]| (0..=x_end).contains(&p[0]) && (0..=y_end).contains(&p[1]);
         for (y, row) in dst.chunks_exact_mut(out_w).enumerate() {
             for (gx, span) in row.chunks_mut(cell).enumerate() {
@@ -227,8 +230,9 @@ impl GridMap {
                 #[cfg(target_arch = "x86_64")]
                 if simd && narrow && inside(start) && inside(end) && start[1].max(end[1]) < y_simd {
                     // SAFETY: `simd` means AVX2 is present; every position's footprint plus
-                    // the two bytes the gathers read beyond it lie inside `src` (y0 <= h-3).
-                    unsafe { super::simd::span_avx2(src, src_w, start, step, span) };
+                    // the two bytes the gathers read beyond it lie inside `src` (y0 <= h-3,
+                    // stride >= w, see `y_simd`), and `narrow` bounds the stride.
+                    unsafe { super::simd::span_avx2(src, stride, start, step, span) };
                     continue;
                 }
                 if inside(start) && inside(end) {
@@ -237,25 +241,66 @@ impl GridMap {
                         let (x0, y0) = ((sx >> FRAC_BITS) as usize, (sy >> FRAC_BITS) as usize);
                         let fx = ((sx >> (FRAC_BITS - 8)) & 0xff) as u32;
                         let fy = ((sy >> (FRAC_BITS - 8)) & 0xff) as u32;
-                        *d = blend(src, src_w, y0 * src_w + x0, fx, fy);
+                        *d = blend(src, stride, y0 * stride + x0, fx, fy);
                         sx += step[0];
                         sy += step[1];
                     }
                 } else {
-                    // Near or beyond the border: the exact table's clamping rules, per pixel.
-                    for (i, d) in span.iter_mut().enumerate() {
-                        let sx = (l[0] + step[0] * i as i64) as f64 / FIXED_ONE;
-                        let sy = (l[1] + step[1] * i as i64) as f64 / FIXED_ONE;
-                        let e = entry_for(sx, sy, src_w, src_h);
-                        *d = if e.idx == OUTSIDE {
-                            fill
-                        } else {
-                            blend(src, src_w, e.idx as usize, e.fx as u32, e.fy as u32)
-                        };
+                    let (size, line) = ((src_w, src_h), (l, step));
+                    #[cfg(target_arch = "x86_64")]
+                    if simd {
+                        // SAFETY: `simd` means AVX2 is present.
+                        unsafe { border_span_avx2(src, stride, size, line, span, fill) };
+                        continue;
                     }
+                    border_span(src, stride, size, line, span, fill);
                 }
             }
         }
+    }
+}
+
+/// [`border_span`] compiled with AVX2, out of line. Out of line so that its float maths do not
+/// crowd the registers of the interior loop in `walk` (inlined, the 720p lens correction
+/// measured 1.5 % slower); with AVX2 (so SSE4.1) so that `floor` and `round` are instructions,
+/// not libm calls (which cost the 1080p bird's-eye view, whose corners lie outside the frame, 3 %).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+unsafe fn border_span_avx2(
+    src: &[u8],
+    stride: usize,
+    size: (usize, usize),
+    line: ([i64; 2], [i64; 2]),
+    span: &mut [u8],
+    fill: u8,
+) {
+    border_span(src, stride, size, line, span, fill);
+}
+
+/// A span near or beyond the source's border: the exact table's clamping rules, per pixel.
+#[inline(always)]
+fn border_span(
+    src: &[u8],
+    stride: usize,
+    (src_w, src_h): (usize, usize),
+    (l, step): ([i64; 2], [i64; 2]),
+    span: &mut [u8],
+    fill: u8,
+) {
+    for (i, d) in span.iter_mut().enumerate() {
+        let sx = (l[0] + step[0] * i as i64) as f64 / FIXED_ONE;
+        let sy = (l[1] + step[1] * i as i64) as f64 / FIXED_ONE;
+        *d = match sample_at(sx, sy, src_w, src_h) {
+            Some(s) => {
+                let i = s.y0 as usize * stride + s.x0 as usize;
+                blend(src, stride, i, s.fx.into(), s.fy.into())
+            }
+            None => fill,
+        };
     }
 }
 

@@ -11,11 +11,16 @@
 //! A table is stored one of two ways, chosen when it is built: smooth maps (lens correction,
 //! perspective) as source positions on a coarse grid ([`grid`]), which is exact to a few
 //! hundredths of a pixel and far cheaper to apply, and anything else per pixel.
+//!
+//! Neither representation depends on the source's row stride, so one table reads a packed
+//! [`Yuv420`] and a decoder's padded frame ([`Planes`]) alike.
 
 mod grid;
 mod simd;
 
-use crate::frame::Yuv420;
+use std::sync::OnceLock;
+
+use crate::frame::{plane_len, Planes, Yuv420};
 use grid::GridMap;
 
 /// Weights are in 1/256ths: enough precision for 8-bit samples, and `u16` keeps an entry at 8 bytes.
@@ -23,13 +28,23 @@ const ONE: u32 = 256;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Entry {
-    /// Index of the top-left source sample, or `OUTSIDE`.
+    /// Index of the top-left source sample (at the row stride the entries were made for), or
+    /// `OUTSIDE`.
     idx: u32,
     fx: u16,
     fy: u16,
 }
 
 const OUTSIDE: u32 = u32::MAX;
+
+/// A source position resolved to its 2x2 footprint: top-left sample and weights in 1/256ths.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Sample {
+    x0: u32,
+    y0: u32,
+    fx: u16,
+    fy: u16,
+}
 
 /// A tabulated map from an `out_w x out_h` grid into a `src_w x src_h` plane.
 #[derive(Clone, Debug)]
@@ -50,15 +65,61 @@ enum Storage {
 #[derive(Clone, Debug)]
 enum Repr {
     /// One entry per output pixel.
-    Exact(Vec<Entry>),
+    Exact(PerPixel),
     /// Positions on a coarse grid, verified against the exact ones when built.
     Grid(GridMap),
+}
+
+/// One entry per output pixel, as flat source indices: for a packed source, and re-indexed for
+/// the first other row stride met (a decoder's padded rows; a video's stride does not change).
+///
+/// Why flat indices per stride rather than a row and a column combined when applied: the loop is
+/// bound by its instructions, and combining them per pixel measured slower at 720p
+/// (`benches/undistort.rs`, per-pixel table: 25 % with a multiply, 3 % with a row lookup), which
+/// the bird's-eye view's chroma would pay on every frame.
+#[derive(Clone, Debug)]
+struct PerPixel {
+    packed: Vec<Entry>,
+    /// `(stride, entries)`, made on first use; `None` entries when the indices would not fit.
+    strided: OnceLock<(usize, Option<Vec<Entry>>)>,
+}
+
+impl PerPixel {
+    /// The entries for sources `src_w` wide at row pitch `stride`, when cached (or cacheable).
+    fn for_stride(&self, stride: usize, src_w: usize, src_h: usize) -> Option<&[Entry]> {
+        if stride == src_w {
+            return Some(&self.packed);
+        }
+        let (cached, entries) = self
+            .strided
+            .get_or_init(|| (stride, reindex(&self.packed, src_w, src_h, stride)));
+        (*cached == stride).then_some(entries.as_deref()).flatten()
+    }
+}
+
+/// `entries` (for a packed source) re-indexed for rows `stride` apart; `None` when the last row
+/// would not fit a `u32` index.
+fn reindex(entries: &[Entry], src_w: usize, src_h: usize, stride: usize) -> Option<Vec<Entry>> {
+    if plane_len(stride, src_w, src_h) >= OUTSIDE as usize {
+        return None;
+    }
+    let moved = |e: &Entry| match e.idx {
+        OUTSIDE => *e,
+        i => Entry {
+            idx: ((i as usize / src_w) * stride + i as usize % src_w) as u32,
+            ..*e
+        },
+    };
+    Some(entries.iter().map(moved).collect())
 }
 
 impl RemapTable {
     /// Tabulate `map(x, y) -> (sx, sy)` (pixel-centre coordinates: sample `(0, 0)` is the centre of
     /// the first pixel) for every output pixel. Positions more than half a pixel outside the source
     /// are marked outside and filled with the fill value when applied; non-finite ones likewise.
+    ///
+    /// # Panics
+    /// For a source of 2^32 pixels or more (FFmpeg refuses frames far smaller).
     pub fn from_fn(
         out_w: usize,
         out_h: usize,
@@ -95,7 +156,10 @@ impl RemapTable {
         };
         let repr = match grid {
             Some(grid) => Repr::Grid(grid),
-            None => Repr::Exact(exact_entries(&exact, src_w, src_h)),
+            None => Repr::Exact(PerPixel {
+                packed: exact_entries(&exact, src_w, src_h),
+                strided: OnceLock::new(),
+            }),
         };
         RemapTable {
             out_w,
@@ -155,19 +219,51 @@ impl RemapTable {
     /// If the buffer lengths do not match the table's sizes (a programming error, not input).
     pub fn apply(&self, src: &[u8], dst: &mut [u8], fill: u8) {
         assert_eq!(src.len(), self.src_w * self.src_h, "remap source size");
+        self.apply_strided(src, self.src_w, dst, fill);
+    }
+
+    /// Like [`Self::apply`] for a source whose row `r` starts at `src[r * stride]` (a decoded
+    /// frame's padded plane); the last row need not be padded.
+    ///
+    /// # Panics
+    /// If `stride < src_w`, `src` is shorter than `src_h` rows at that stride, or `dst` does not
+    /// hold `out_w x out_h` samples.
+    pub fn apply_strided(&self, src: &[u8], stride: usize, dst: &mut [u8], fill: u8) {
+        assert!(stride >= self.src_w, "remap source stride");
+        assert!(
+            src.len() >= plane_len(stride, self.src_w, self.src_h),
+            "remap source size"
+        );
         assert_eq!(dst.len(), self.out_w * self.out_h, "remap destination size");
         match &self.repr {
-            Repr::Grid(g) => g.apply(src, self.src_w, self.src_h, dst, self.out_w, fill),
-            Repr::Exact(entries) => {
-                for (d, e) in dst.iter_mut().zip(entries) {
-                    *d = if e.idx == OUTSIDE {
-                        fill
-                    } else {
-                        blend(src, self.src_w, e.idx as usize, e.fx as u32, e.fy as u32)
-                    };
+            Repr::Grid(g) => g.apply(src, stride, (self.src_w, self.src_h), dst, self.out_w, fill),
+            Repr::Exact(t) => match t.for_stride(stride, self.src_w, self.src_h) {
+                Some(entries) => apply_entries(entries, src, stride, dst, fill),
+                // A second stride in one video (or one too wide for u32 indices): correct, slower.
+                None => {
+                    for (d, e) in dst.iter_mut().zip(&t.packed) {
+                        *d = match e.idx {
+                            OUTSIDE => fill,
+                            i => {
+                                let (row, col) = (i as usize / self.src_w, i as usize % self.src_w);
+                                blend(src, stride, row * stride + col, e.fx as u32, e.fy as u32)
+                            }
+                        };
+                    }
                 }
-            }
+            },
         }
+    }
+}
+
+/// The per-pixel loop, for entries indexed at `stride`.
+fn apply_entries(entries: &[Entry], src: &[u8], stride: usize, dst: &mut [u8], fill: u8) {
+    for (d, e) in dst.iter_mut().zip(entries) {
+        *d = if e.idx == OUTSIDE {
+            fill
+        } else {
+            blend(src, stride, e.idx as usize, e.fx as u32, e.fy as u32)
+        };
     }
 }
 
@@ -188,35 +284,51 @@ fn exact_positions(
 }
 
 fn exact_entries(positions: &[[f32; 2]], src_w: usize, src_h: usize) -> Vec<Entry> {
+    // Every index is below `OUTSIDE` (FFmpeg's own limit on a frame is far below this).
+    assert!(
+        src_w * src_h < OUTSIDE as usize,
+        "remap source {src_w}x{src_h} too large for a per-pixel table"
+    );
     positions
         .iter()
-        .map(|&[sx, sy]| entry_for(sx as f64, sy as f64, src_w, src_h))
+        .map(
+            |&[sx, sy]| match sample_at(sx as f64, sy as f64, src_w, src_h) {
+                Some(s) => Entry {
+                    idx: (s.y0 as usize * src_w + s.x0 as usize) as u32,
+                    fx: s.fx,
+                    fy: s.fy,
+                },
+                None => Entry {
+                    idx: OUTSIDE,
+                    fx: 0,
+                    fy: 0,
+                },
+            },
+        )
         .collect()
 }
 
-/// Bilinear sample of the 2x2 block whose top-left is `src[i]`, weights in 1/256ths.
+/// Bilinear sample of the 2x2 block whose top-left is `src[i]` (the row below at
+/// `src[i + stride]`), weights in 1/256ths.
 #[inline(always)]
-fn blend(src: &[u8], w: usize, i: usize, fx: u32, fy: u32) -> u8 {
-    // Callers guarantee i + w + 1 is in bounds (`entry_for`, or the grid's inside test), so
-    // these index checks never fire; slicing once lets the compiler drop three of the four.
-    let top = &src[i..i + 2];
-    let bot = &src[i + w..i + w + 2];
-    let t = top[0] as u32 * (ONE - fx) + top[1] as u32 * fx;
-    let b = bot[0] as u32 * (ONE - fx) + bot[1] as u32 * fx;
+fn blend(src: &[u8], stride: usize, i: usize, fx: u32, fy: u32) -> u8 {
+    // Callers guarantee i + stride + 1 is in bounds (`sample_at`, or the grid's inside test), so
+    // the index check never fires; slicing the whole footprint once lets the compiler drop the
+    // four per-sample checks.
+    let s = &src[i..i + stride + 2];
+    let (t0, t1, b0, b1) = (s[0], s[1], s[stride], s[stride + 1]);
+    let t = t0 as u32 * (ONE - fx) + t1 as u32 * fx;
+    let b = b0 as u32 * (ONE - fx) + b1 as u32 * fx;
     ((t * (ONE - fy) + b * fy + ONE * ONE / 2) >> 16) as u8
 }
 
-fn entry_for(sx: f64, sy: f64, w: usize, h: usize) -> Entry {
-    let outside = Entry {
-        idx: OUTSIDE,
-        fx: 0,
-        fy: 0,
-    };
+/// Where `(sx, sy)` samples a `w x h` plane, or `None` outside it.
+fn sample_at(sx: f64, sy: f64, w: usize, h: usize) -> Option<Sample> {
     if !(sx.is_finite() && sy.is_finite()) || w < 2 || h < 2 {
-        return outside;
+        return None;
     }
     if sx < -0.5 || sy < -0.5 || sx > w as f64 - 0.5 || sy > h as f64 - 0.5 {
-        return outside;
+        return None;
     }
     // Clamp into [0, n-1] and keep the 2x2 footprint inside: the last column/row is reached
     // with weight ONE on the right/bottom neighbour.
@@ -233,11 +345,12 @@ fn entry_for(sx: f64, sy: f64, w: usize, h: usize) -> Entry {
         y0 = h - 2;
         fy = ONE;
     }
-    Entry {
-        idx: (y0 * w + x0) as u32,
+    Some(Sample {
+        x0: x0 as u32,
+        y0: y0 as u32,
         fx: fx as u16,
         fy: fy as u16,
-    }
+    })
 }
 
 /// Luma and chroma tables for one geometric map over [`Yuv420`] frames.
@@ -274,15 +387,26 @@ impl Yuv420Remap {
         Yuv420Remap { luma, chroma }
     }
 
-    /// Remap `src` into `dst`, reshaping `dst` to the table's output size. Outside pixels are black.
-    pub fn apply(&self, src: &Yuv420, dst: &mut Yuv420) {
+    /// Remap `src` (a [`Yuv420`], or [`Planes`] with padded rows) into `dst`, reshaping `dst` to
+    /// the table's output size. Outside pixels are black.
+    ///
+    /// # Panics
+    /// If `src` is not the size the tables were built for.
+    pub fn apply<'a>(&self, src: impl Into<Planes<'a>>, dst: &mut Yuv420) {
+        let src = src.into();
+        assert_eq!(
+            (src.width(), src.height()),
+            self.luma.src_size(),
+            "remap source size"
+        );
         let (w, h) = self.luma.out_size();
         dst.reshape(w, h);
-        dst.color = src.color;
-        let black = if src.color.full_range { 0 } else { 16 };
-        self.luma.apply(&src.y, &mut dst.y, black);
-        self.chroma.apply(&src.u, &mut dst.u, 128);
-        self.chroma.apply(&src.v, &mut dst.v, 128);
+        dst.color = src.color();
+        let black = if src.color().full_range { 0 } else { 16 };
+        let ((y, ys), (u, us), (v, vs)) = (src.y(), src.u(), src.v());
+        self.luma.apply_strided(y, ys, &mut dst.y, black);
+        self.chroma.apply_strided(u, us, &mut dst.u, 128);
+        self.chroma.apply_strided(v, vs, &mut dst.v, 128);
     }
 }
 
@@ -401,6 +525,82 @@ mod tests {
         let mut dst = vec![0; 64 * 64];
         t.apply(&src, &mut dst, 7);
         assert!(dst.iter().all(|&p| p == 7));
+    }
+
+    /// `f` laid out with padded rows, as FFmpeg does: each luma row `pad_y` bytes longer, each
+    /// chroma row `pad_c` longer, padding (and nothing after the last row) filled with 0xee.
+    fn padded(f: &Yuv420, pad_y: usize, pad_c: usize) -> [(Vec<u8>, usize); 3] {
+        let (cw, ch) = (f.chroma_width(), f.chroma_height());
+        let lay = |p: &[u8], w: usize, h: usize, pad: usize| {
+            let stride = w + pad;
+            let mut out = vec![0xee; crate::frame::plane_len(stride, w, h)];
+            for (r, row) in p.chunks_exact(w).enumerate() {
+                out[r * stride..r * stride + w].copy_from_slice(row);
+            }
+            (out, stride)
+        };
+        [
+            lay(&f.y, f.width, f.height, pad_y),
+            lay(&f.u, cw, ch, pad_c),
+            lay(&f.v, cw, ch, pad_c),
+        ]
+    }
+
+    #[test]
+    fn strided_sources_give_the_packed_result() {
+        // Odd sizes (odd chroma too), a smooth map that stays inside (the grid's AVX2 spans),
+        // one that reaches past the borders (fill and clamping), both table kinds; one stride
+        // past the AVX2 kernel's 16-bit limit.
+        let barrel = |w: usize, h: usize| {
+            let (cx, cy) = (w as f64 / 2.0, h as f64 / 2.0);
+            move |x: f64, y: f64| {
+                let (dx, dy) = ((x - cx) / cx, (y - cy) / cy);
+                let k = 1.0 - 0.02 * (dx * dx + dy * dy);
+                (cx + (x - cx) * k, cy + (y - cy) * k)
+            }
+        };
+        let beyond = |x: f64, y: f64| (1.1 * x - 0.05 * y - 6.3, 1.05 * y + 0.02 * x - 3.7);
+        let cases: [(usize, usize, usize, usize); 3] =
+            [(131, 77, 13, 7), (96, 57, 32, 16), (37, 21, 40_000 - 37, 1)];
+        for (w, h, pad_y, pad_c) in cases {
+            let color = crate::color::ColorInfo::default();
+            let mut src = Yuv420::new(w, h, color);
+            src.y = texture(w, h);
+            src.u = texture(src.chroma_width(), src.chroma_height());
+            src.v = src.u.iter().map(|&p| 255 - p).collect();
+            // Two layouts: a per-pixel table re-indexes itself for the first stride it meets
+            // and takes a slower path for any other; both must give the packed result.
+            let layouts = [
+                padded(&src, pad_y, pad_c),
+                padded(&src, pad_y + 5, pad_c + 3),
+            ];
+            let views: Vec<Planes> = layouts
+                .iter()
+                .map(|[y, u, v]| Planes::new(w, h, color, (&y.0, y.1), (&u.0, u.1), (&v.0, v.1)))
+                .collect();
+            let (ow, oh) = (w - 6, h + 3);
+            let tables = [
+                Yuv420Remap::from_fn(ow, oh, w, h, barrel(w, h)),
+                Yuv420Remap::exact_from_fn(ow, oh, w, h, barrel(w, h)),
+                Yuv420Remap::from_fn(ow, oh, w, h, beyond),
+                Yuv420Remap::exact_from_fn(ow, oh, w, h, beyond),
+            ];
+            assert_eq!(tables[0].luma.is_grid(), crate::cpu::have_avx2(), "{w}x{h}");
+            assert!(!tables[1].luma.is_grid() && !tables[1].chroma.is_grid());
+            for (k, t) in tables.iter().enumerate() {
+                let mut want = Yuv420::new(0, 0, color);
+                let mut got = Yuv420::new(0, 0, color);
+                t.apply(&src, &mut want);
+                for (view, again) in views.iter().chain(&views).zip([0, 0, 1, 1]) {
+                    t.apply(*view, &mut got);
+                    let strides = (view.y().1, view.u().1);
+                    assert_eq!(
+                        got, want,
+                        "{w}x{h} strides {strides:?} ({again}), table {k}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

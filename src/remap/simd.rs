@@ -10,21 +10,22 @@
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
-/// Fill `dst` with bilinear samples of `src` (`src_w` wide) along the positions
+/// Fill `dst` with bilinear samples of `src` (rows `stride` bytes apart) along the positions
 /// `start + k·step` (16.16 fixed point, rounding offset included), `k = 0..dst.len()`.
 ///
 /// # Safety
-/// The CPU must support AVX2 ([`crate::cpu::have_avx2`]), `src_w` must be below 32768, and for
-/// every `k` the position's integer part
-/// `(x0, y0)` must satisfy `x0 + 3 < src_w` or `y0 + 2 < src_h`, plus `x0 + 1 < src_w`,
-/// `y0 + 1 < src_h`: each gather reads four bytes from the top-left of the footprint and four
-/// from the row below, so the bytes up to `(y0 + 1)·src_w + x0 + 3` must exist in `src`.
+/// The CPU must support AVX2 ([`crate::cpu::have_avx2`]), `stride` must be below 32768, and for
+/// every `k` the position's integer part `(x0, y0)` must lie inside the plane's `src_w x src_h`
+/// with its 2x2 footprint (`x0 + 1 < src_w <= stride`, `y0 + 1 < src_h`): each gather reads four
+/// bytes from the top-left of the footprint and four from the row below, so the bytes up to
+/// `(y0 + 1)·stride + x0 + 3` must exist in `src` (true when `y0 + 2 < src_h`, or when
+/// `x0 + 3 < src_w` on a plane whose last row is complete).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
 pub(super) unsafe fn span_avx2(
     src: &[u8],
-    src_w: usize,
+    stride: usize,
     start: [i64; 2],
     step: [i64; 2],
     dst: &mut [u8],
@@ -34,11 +35,11 @@ pub(super) unsafe fn span_avx2(
     let byte = _mm256_set1_epi32(0xff);
     let half = _mm256_set1_epi32(1 << 15);
     let high_word = _mm256_set1_epi32(0xffff_0000_u32 as i32);
-    // (1, w) word pairs: `madd` of (x0, y0) pairs with it is the byte offset y0·w + x0 (both
-    // below 32768: the caller's positions lie inside the source, and `apply` only takes this
-    // path for sources narrower than that).
-    let one_w = _mm256_set1_epi32(1 | (src_w as i32) << 16);
-    let w = _mm256_set1_epi32(src_w as i32);
+    // (1, stride) word pairs: `madd` of (x0, y0) pairs with it is the byte offset
+    // y0·stride + x0 (all below 32768: the caller's positions lie inside the source, and
+    // `apply` only takes this path for strides and heights below that).
+    let one_w = _mm256_set1_epi32(1 | (stride as i32) << 16);
+    let w = _mm256_set1_epi32(stride as i32);
     // The two low bytes of each 32-bit lane (a footprint's left and right pixel) as two 16-bit
     // words, so one `madd` per row does the horizontal lerp.
     let spread = _mm256_setr_epi8(
@@ -101,7 +102,7 @@ pub(super) unsafe fn span_avx2(
         let sy = start[1] + step[1] * j as i64;
         let (x0, y0) = ((sx >> 16) as usize, (sy >> 16) as usize);
         let (fx, fy) = (((sx >> 8) & 0xff) as u32, ((sy >> 8) & 0xff) as u32);
-        *d = super::blend(src, src_w, y0 * src_w + x0, fx, fy);
+        *d = super::blend(src, stride, y0 * stride + x0, fx, fy);
     }
 }
 
