@@ -1,4 +1,5 @@
-//! Demux and decode the best video stream into [`Yuv420`] frames.
+//! Demux and decode the best video stream into [`DecodedFrame`]s (FFmpeg's own reference-counted
+//! pictures, read in place through [`Planes`]) or, copied, into [`Yuv420`] frames.
 //!
 //! Packets are read one at a time (not with `Input::packets()`, whose iterator ends silently on
 //! I/O errors) so that the end of file, damaged data and real read errors are told apart. Audio
@@ -14,7 +15,7 @@ use ffmpeg_next as ffmpeg;
 
 use super::{log, VideoError};
 use crate::color::{ColorInfo, Matrix};
-use crate::frame::Yuv420;
+use crate::frame::{Planes, Yuv420};
 
 /// Consecutive unreadable packets after which we stop reading instead of hoping for more.
 const MAX_CONSECUTIVE_READ_ERRORS: usize = 64;
@@ -95,6 +96,69 @@ struct Scaler {
 // time (the reader is owned by the decode thread), which is all FFmpeg requires.
 unsafe impl Send for Scaler {}
 
+/// A decoded picture as FFmpeg returned it: reference-counted, rows padded to FFmpeg's strides,
+/// always 8-bit 4:2:0 at the stream's size (the reader converts other formats). Stages read it
+/// where it lies ([`Self::planes`]) instead of a packed copy (1.4 MB per 720p frame), and give
+/// it back ([`Self::release`]) as soon as they are done, so FFmpeg's buffer pool stays small.
+pub struct DecodedFrame {
+    frame: ffmpeg::frame::Video,
+    color: ColorInfo,
+}
+
+impl DecodedFrame {
+    /// A frame with no picture yet, to decode into.
+    pub fn new() -> Self {
+        DecodedFrame {
+            frame: ffmpeg::frame::Video::empty(),
+            color: ColorInfo::default(),
+        }
+    }
+
+    /// The picture, or `None` before a decode and after [`Self::release`].
+    pub fn planes(&self) -> Option<Planes<'_>> {
+        let f = &self.frame;
+        if !matches!(f.format(), Pixel::YUV420P | Pixel::YUVJ420P) || f.planes() < 3 {
+            return None;
+        }
+        let (w, h) = (f.width() as usize, f.height() as usize);
+        // ffmpeg-next sizes `data(i)` as stride × plane height, which `Planes::new` checks
+        // covers every row (and that no stride is narrower than its plane).
+        Some(Planes::new(
+            w,
+            h,
+            self.color,
+            (f.data(0), f.stride(0)),
+            (f.data(1), f.stride(1)),
+            (f.data(2), f.stride(2)),
+        ))
+    }
+
+    /// Drop the reference to the picture's buffer (back to FFmpeg's pool); the frame stays
+    /// ready for the next decode.
+    pub fn release(&mut self) {
+        // A fresh AVFrame rather than `av_frame_unref` through the FFI: ffmpeg-next has no safe
+        // unref, and the allocation of a few hundred bytes is nothing next to a frame's work.
+        self.frame = ffmpeg::frame::Video::empty();
+    }
+}
+
+impl Default for DecodedFrame {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl std::fmt::Debug for DecodedFrame {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DecodedFrame")
+            .field("format", &self.frame.format())
+            .field("width", &self.frame.width())
+            .field("height", &self.frame.height())
+            .field("color", &self.color)
+            .finish()
+    }
+}
+
 /// An open input file with its video decoder.
 pub struct VideoReader {
     path: PathBuf,
@@ -102,8 +166,8 @@ pub struct VideoReader {
     decoder: ffmpeg::decoder::Video,
     stream_index: usize,
     info: VideoInfo,
-    raw: ffmpeg::frame::Video,
-    converted: ffmpeg::frame::Video,
+    /// Where [`Self::next_frame`] decodes before copying.
+    spare: DecodedFrame,
     scaler: Option<Scaler>,
     eof_sent: bool,
     frames_out: u64,
@@ -230,8 +294,7 @@ impl VideoReader {
             decoder,
             stream_index,
             info,
-            raw: ffmpeg::frame::Video::empty(),
-            converted: ffmpeg::frame::Video::empty(),
+            spare: DecodedFrame::new(),
             scaler: None,
             eof_sent: false,
             frames_out: 0,
@@ -260,22 +323,46 @@ impl VideoReader {
         &self.damage
     }
 
-    /// Decode the next frame into `out` (reshaped to the stream's size). Audio packets read on the
-    /// way go to `on_audio`. Returns `None` at the end of the stream, after draining the decoder.
+    /// Decode the next frame into `out` (reshaped to the stream's size), a packed copy of
+    /// [`Self::next_decoded`]'s picture. Audio packets read on the way go to `on_audio`. Returns
+    /// `None` at the end of the stream, after draining the decoder.
     ///
     /// # Errors
-    /// Only failures that make further decoding impossible; damaged data is recorded in
-    /// [`damage`](Self::damage) and decoding goes on.
+    /// As [`Self::next_decoded`].
     pub fn next_frame(
         &mut self,
         out: &mut Yuv420,
         on_audio: &mut dyn FnMut(ffmpeg::Packet),
     ) -> Result<Option<FrameTime>, VideoError> {
+        let mut spare = std::mem::take(&mut self.spare);
+        let decoded = self.next_decoded(&mut spare, on_audio);
+        if let (Ok(Some(_)), Some(p)) = (&decoded, spare.planes()) {
+            out.copy_from(&p);
+        }
+        spare.release();
+        self.spare = spare;
+        decoded
+    }
+
+    /// Decode the next frame into `out` without copying it: `out` holds FFmpeg's picture (4:2:0
+    /// at the stream's size; other formats and mid-stream size changes are converted) until it
+    /// is released or decoded into again. Audio packets read on the way go to `on_audio`.
+    /// Returns `None` at the end of the stream, after draining the decoder.
+    ///
+    /// # Errors
+    /// Only failures that make further decoding impossible; damaged data is recorded in
+    /// [`damage`](Self::damage) and decoding goes on.
+    pub fn next_decoded(
+        &mut self,
+        out: &mut DecodedFrame,
+        on_audio: &mut dyn FnMut(ffmpeg::Packet),
+    ) -> Result<Option<FrameTime>, VideoError> {
         loop {
-            match self.decoder.receive_frame(&mut self.raw) {
+            // `avcodec_receive_frame` drops whatever `out` held first.
+            match self.decoder.receive_frame(&mut out.frame) {
                 Ok(()) => {
-                    let time = self.frame_time();
-                    self.convert_into(out)?;
+                    let time = self.frame_time(&out.frame);
+                    self.conform(out)?;
                     self.frames_out += 1;
                     return Ok(Some(time));
                 }
@@ -386,11 +473,11 @@ impl VideoReader {
         }
     }
 
-    fn frame_time(&mut self) -> FrameTime {
+    fn frame_time(&mut self, frame: &ffmpeg::frame::Video) -> FrameTime {
         let tb = f64::from(self.info.time_base);
         // Best-effort timestamp; when it is missing or goes backwards, step one nominal frame.
         let step = nominal_step(&self.info);
-        let pts = match (self.raw.timestamp(), self.last_pts) {
+        let pts = match (frame.timestamp(), self.last_pts) {
             (Some(p), Some(last)) if p <= last => last + step,
             (Some(p), _) => p,
             (None, Some(last)) => last + step,
@@ -403,46 +490,44 @@ impl VideoReader {
         }
     }
 
-    /// Copy (or convert, for other formats and mid-stream size changes) the decoded frame.
-    fn convert_into(&mut self, out: &mut Yuv420) -> Result<(), VideoError> {
-        let (w, h) = (self.info.width, self.info.height);
-        out.reshape(w, h);
+    /// Leave `out` 4:2:0 at the stream's size: as decoded when it is (no copy), else converted
+    /// (other pixel formats, mid-stream size changes) into a picture of its own.
+    fn conform(&mut self, out: &mut DecodedFrame) -> Result<(), VideoError> {
         out.color = self.info.color;
-        let fmt = self.raw.format();
-        let same_size = self.raw.width() as usize == w && self.raw.height() as usize == h;
-        let src = if same_size && matches!(fmt, Pixel::YUV420P | Pixel::YUVJ420P) {
-            &self.raw
+        let (w, h) = (self.info.width, self.info.height);
+        let raw = &out.frame;
+        let fmt = raw.format();
+        let same_size = raw.width() as usize == w && raw.height() as usize == h;
+        if same_size && matches!(fmt, Pixel::YUV420P | Pixel::YUVJ420P) {
+            return Ok(());
+        }
+        let target = if self.info.color.full_range {
+            Pixel::YUVJ420P
         } else {
-            let target = if self.info.color.full_range {
-                Pixel::YUVJ420P
-            } else {
-                Pixel::YUV420P
-            };
-            let key = (fmt, self.raw.width(), self.raw.height());
-            if self.scaler.as_ref().is_none_or(|s| s.key != key) {
-                let ctx = scaling::Context::get(
-                    fmt,
-                    key.1,
-                    key.2,
-                    target,
-                    w as u32,
-                    h as u32,
-                    scaling::Flags::BILINEAR,
-                )
-                .map_err(|e| VideoError::ffmpeg(&self.path, "set up pixel format conversion", e))?;
-                self.scaler = Some(Scaler { ctx, key });
-            }
-            if let Some(s) = self.scaler.as_mut() {
-                s.ctx
-                    .run(&self.raw, &mut self.converted)
-                    .map_err(|e| VideoError::ffmpeg(&self.path, "convert pixel format", e))?;
-            }
-            &self.converted
+            Pixel::YUV420P
         };
-        let (cw, ch) = (out.chroma_width(), out.chroma_height());
-        copy_plane(src.data(0), src.stride(0), w, h, &mut out.y);
-        copy_plane(src.data(1), src.stride(1), cw, ch, &mut out.u);
-        copy_plane(src.data(2), src.stride(2), cw, ch, &mut out.v);
+        let key = (fmt, raw.width(), raw.height());
+        if self.scaler.as_ref().is_none_or(|s| s.key != key) {
+            let ctx = scaling::Context::get(
+                fmt,
+                key.1,
+                key.2,
+                target,
+                w as u32,
+                h as u32,
+                scaling::Flags::BILINEAR,
+            )
+            .map_err(|e| VideoError::ffmpeg(&self.path, "set up pixel format conversion", e))?;
+            self.scaler = Some(Scaler { ctx, key });
+        }
+        // The decoded picture is the source; `out` gets a new one, allocated by the scaler
+        // (rare formats only: the common case above returns before this).
+        let raw = std::mem::replace(&mut out.frame, ffmpeg::frame::Video::empty());
+        if let Some(s) = self.scaler.as_mut() {
+            s.ctx
+                .run(&raw, &mut out.frame)
+                .map_err(|e| VideoError::ffmpeg(&self.path, "convert pixel format", e))?;
+        }
         Ok(())
     }
 }
@@ -459,13 +544,6 @@ fn nominal_step(info: &VideoInfo) -> i64 {
     // One frame in stream time-base units, at least 1.
     let step = f64::from(rate.invert()) / f64::from(info.time_base);
     (step.round() as i64).max(1)
-}
-
-/// Copy `h` rows of `w` bytes out of a plane with padded `stride`.
-fn copy_plane(src: &[u8], stride: usize, w: usize, h: usize, dst: &mut [u8]) {
-    for (row, d) in dst.chunks_exact_mut(w).take(h).enumerate() {
-        d.copy_from_slice(&src[row * stride..row * stride + w]);
-    }
 }
 
 fn check_readable_file(path: &Path) -> Result<(), VideoError> {

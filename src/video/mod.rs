@@ -1,5 +1,6 @@
-//! Video in and out through FFmpeg (`ffmpeg-next`): decoding into [`Yuv420`](crate::frame::Yuv420)
-//! frames, encoding them with libx264 into MP4, and copying audio unchanged.
+//! Video in and out through FFmpeg (`ffmpeg-next`): decoding into FFmpeg's own pictures, read in
+//! place as [`Planes`](crate::frame::Planes) (or copied into [`Yuv420`](crate::frame::Yuv420)
+//! frames), encoding them with libx264 into MP4, and copying audio unchanged.
 //!
 //! Everything FFmpeg-specific stays in this module; the rest of the crate sees our own frame type
 //! and plain numbers.
@@ -12,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use ffmpeg_next as ffmpeg;
 
-pub use decode::{FrameTime, InputDamage, VideoInfo, VideoReader};
+pub use decode::{DecodedFrame, FrameTime, InputDamage, VideoInfo, VideoReader};
 pub use encode::{EncodeSettings, VideoWriter, X264_PRESETS};
 pub use log::init;
 

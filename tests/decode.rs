@@ -1,0 +1,103 @@
+//! The decoder's two ways out: FFmpeg's own picture read in place (`next_decoded`, what the
+//! pipeline uses) and the packed copy (`next_frame`) must be the same frames at the same times,
+//! and both the frames the ffmpeg CLI decodes.
+
+mod common;
+
+use common::*;
+use lanetrack::frame::{Planes, Yuv420};
+use lanetrack::video::{DecodedFrame, VideoReader};
+
+/// Every row of `p` equals the packed frame's.
+fn assert_same(p: &Planes<'_>, f: &Yuv420, what: &str) {
+    assert_eq!((p.width(), p.height()), (f.width, f.height), "{what}: size");
+    assert_eq!(p.color(), f.color, "{what}: colour");
+    let (cw, ch) = (f.chroma_width(), f.chroma_height());
+    for ((plane, stride), packed, w, h) in [
+        (p.y(), &f.y, f.width, f.height),
+        (p.u(), &f.u, cw, ch),
+        (p.v(), &f.v, cw, ch),
+    ] {
+        for r in 0..h {
+            assert_eq!(
+                &plane[r * stride..r * stride + w],
+                &packed[r * w..(r + 1) * w],
+                "{what}: row {r}"
+            );
+        }
+    }
+}
+
+/// The ffmpeg CLI's decoding of a 4:2:0 `path`, one packed frame per chunk.
+fn cli_frames(path: &std::path::Path, dir: &std::path::Path) -> Vec<u8> {
+    let raw = dir.join("raw.yuv");
+    let (p, r) = (path.to_str().unwrap(), raw.to_str().unwrap());
+    ffmpeg(&["-i", p, "-fps_mode", "passthrough", "-f", "rawvideo", r]);
+    std::fs::read(&raw).unwrap()
+}
+
+/// Decode `path` both ways; returns the frame count and the widest luma padding seen. With
+/// `cli`, the frames are also checked against the ffmpeg CLI's.
+fn compare(path: &std::path::Path, cli: Option<&[u8]>) -> (usize, usize) {
+    let mut copying = VideoReader::open(path).unwrap();
+    let mut in_place = VideoReader::open(path).unwrap();
+    let mut packed = Yuv420::new(0, 0, Default::default());
+    let mut decoded = DecodedFrame::new();
+    let (mut frames, mut padding) = (0, 0);
+    loop {
+        let a = copying.next_frame(&mut packed, &mut |_| {}).unwrap();
+        let b = in_place.next_decoded(&mut decoded, &mut |_| {}).unwrap();
+        assert_eq!(a, b, "{}: frame {frames} time", path.display());
+        if a.is_none() {
+            break;
+        }
+        let p = decoded.planes().expect("a decoded picture");
+        let what = format!("{} frame {frames}", path.display());
+        assert_same(&p, &packed, &what);
+        if let Some(raw) = cli {
+            let n = packed.y.len() + 2 * packed.u.len();
+            let want = raw
+                .chunks_exact(n)
+                .nth(frames)
+                .expect("as many frames as the CLI");
+            assert!(
+                want == [&packed.y[..], &packed.u, &packed.v].concat(),
+                "{what} vs CLI"
+            );
+        }
+        padding = padding.max(p.y().1 - p.width());
+        frames += 1;
+    }
+    decoded.release();
+    assert!(
+        decoded.planes().is_none(),
+        "released frames hold no picture"
+    );
+    (frames, padding)
+}
+
+#[test]
+fn decoding_in_place_gives_the_planes_the_copy_gives() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // The sample as it is (4:2:0, 1280 wide: FFmpeg's rows need no padding).
+    let sample = sample_clip();
+    assert_eq!(compare(&sample, Some(&cli_frames(&sample, d))).0, 125);
+    let one_s = ["-t", "1", "-an", "-c:v", "libx264", "-preset", "ultrafast"];
+    // 998 wide: FFmpeg pads the rows, the in-place view must skip the padding.
+    let padded = from_sample(
+        d,
+        "padded.mp4",
+        &[&["-vf", "scale=998:562"], &one_s[..]].concat(),
+    );
+    let (frames, padding) = compare(&padded, Some(&cli_frames(&padded, d)));
+    assert_eq!(frames, 25);
+    assert!(padding > 0, "expected padded rows at 998 px");
+    // 4:4:4: converted to 4:2:0 by the reader, the same way on both paths.
+    let yuv444 = from_sample(
+        d,
+        "yuv444.mp4",
+        &[&["-pix_fmt", "yuv444p"], &one_s[..]].concat(),
+    );
+    assert_eq!(compare(&yuv444, None).0, 25);
+}
