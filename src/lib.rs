@@ -1,8 +1,10 @@
 //! lanetrack: dashcam video in, annotated lane-tracking video out.
 //!
 //! The library owns every stage; the `lanetrack` binary only parses flags, shows progress and
-//! maps errors to exit codes. Frames are planar YUV 4:2:0 ([`frame::Yuv420`]) from decoding to
-//! encoding, so the lane maths and the overlay build and test without FFmpeg.
+//! maps errors to exit codes. Frames are planar YUV 4:2:0 from decoding to encoding: the workers
+//! read FFmpeg's decoded picture in place through [`frame::Planes`], everything after them works
+//! on packed [`frame::Yuv420`] frames, so the lane maths and the overlay build and test without
+//! FFmpeg.
 //!
 //! To process a video from Rust, start with [`Pipeline`]: it does what `lanetrack run` does, and
 //! can hand every frame's numbers to a closure as they are produced.

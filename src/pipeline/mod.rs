@@ -32,7 +32,6 @@ pub use fault::{Fault, FAULT_ENV};
 pub use process::{FrameLane, Processing, ProcessingError, WorkItem};
 pub use stats::{StageStat, Stats};
 
-use crate::frame::Yuv420;
 use crate::report::{FrameRecord, FrameSink};
 use crate::video::{AudioPacket, InputDamage, VideoError, VideoReader, VideoWriter};
 use budget::CpuBudget;
@@ -384,7 +383,7 @@ fn decode_stage(
         // Audio met while demuxing waits here and is sent after decoding: a send may block,
         // and no stage waits on a channel while it holds a compute permit.
         let mut decode =
-            || busy.time_extra(|| reader.next_frame(&mut item.frame, &mut |p| audio.push(p)));
+            || busy.time_extra(|| reader.next_decoded(&mut item.decoded, &mut |p| audio.push(p)));
         // With frame threads FFmpeg decodes on its own threads (bounded by their count) and this
         // call mostly waits for them, which must not tie up a permit (holding one cost
         // `--threads 2` 5 %); with one thread the call is the decoding.
@@ -431,22 +430,14 @@ fn worker_stage(
 ) -> Result<(), PipelineError> {
     let mut busy = Busy::new();
     let mut result = Ok(());
-    // Sized by the first undistortion; afterwards it is whichever frame buffer was swapped out.
-    let mut scratch = Yuv420::new(0, 0, Default::default());
     while let Some(mut item) = shared.recv(work_rx) {
         if let Err(e) = fault::check(&shared.opts.fault, "worker", item.index) {
             result = Err(e);
             break;
         }
-        shared.budget.run(|| {
-            busy.time(|| {
-                processing.prepare(&mut item, &mut scratch);
-                // Without a video to write, nobody sees the picture: skip its lens correction.
-                if picture {
-                    processing.prepare_picture(&mut item, &mut scratch);
-                }
-            })
-        });
+        shared
+            .budget
+            .run(|| busy.time(|| processing.prepare(&mut item, picture)));
         if !shared.send(done_tx, item) {
             break;
         }

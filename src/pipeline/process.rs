@@ -3,7 +3,9 @@
 //! The pipeline only moves [`WorkItem`]s between threads; this module decides what is done to
 //! them:
 //! - `prepare` (any worker, any order): bird's-eye warp + masks from the decoded frame (the warp
-//!   table already includes the lens correction), then undistortion of the frame itself.
+//!   table already includes the lens correction), then, for a video to write, the picture:
+//!   the decoded frame undistorted (or copied) into the item's own frame. Both read FFmpeg's
+//!   picture in place, which is then released.
 //! - `sequential` (strictly in order): the lane search seeded by the tracker's prediction, the
 //!   measurement's checks, the Kalman update, and the frame's report record.
 //! - `render`: the filtered lane and its numbers drawn onto the frame.
@@ -14,7 +16,7 @@
 use crate::camera::{undistort_remap, CameraModel};
 use crate::color::{Rgb, Yuv};
 use crate::departure::{DepartureConfig, DepartureMonitor, LanePosition, Side};
-use crate::frame::Yuv420;
+use crate::frame::{Planes, Yuv420};
 use crate::hough::{
     DetectorKind, HoughBuffers, HoughConfig, HoughError, HoughMeasurement, LinesTracker,
 };
@@ -30,7 +32,7 @@ use crate::track::{
     BirdsEyeScale, LaneObservation, LineObservation, TrackOutput, TrackStatus, Tracker,
     TrackerConfig, TrackerError,
 };
-use crate::video::{FrameTime, VideoInfo};
+use crate::video::{DecodedFrame, FrameTime, VideoInfo};
 
 use super::process_hough::{HoughFrame, HoughLanes};
 
@@ -54,8 +56,11 @@ pub enum ProcessingError {
 pub struct WorkItem {
     pub index: u64,
     pub time: FrameTime,
-    /// The picture: decoded into, undistorted (swapped with the worker's scratch frame), drawn
-    /// on, encoded.
+    /// FFmpeg's picture, decoded into by the decoder and read in place by the worker, which
+    /// releases it (the empty frame stays for the next decode).
+    pub(super) decoded: DecodedFrame,
+    /// The picture that is drawn on and encoded: the decoded frame undistorted (or copied) by
+    /// the worker. Only written when a video is, or for the straight-lane detector.
     pub frame: Yuv420,
     birdseye: BirdsEyeBuffers,
     /// `--detector hough`: its buffers, and the frame's measurement from `prepare`.
@@ -63,12 +68,22 @@ pub struct WorkItem {
     hough_meas: HoughMeasurement,
 }
 
+/// `Send` is required: items, FFmpeg's picture inside, go from the decoder to the workers and on
+/// through the channels.
+const _: fn() = || {
+    fn assert_send<T: Send>() {}
+    assert_send::<DecodedFrame>();
+    assert_send::<Box<WorkItem>>();
+};
+
 impl WorkItem {
     pub fn new(info: &VideoInfo) -> Self {
         WorkItem {
             index: 0,
             time: FrameTime { pts: 0, pts_s: 0.0 },
-            frame: Yuv420::new(info.width, info.height, info.color),
+            decoded: DecodedFrame::new(),
+            // Sized when first written: a run without video never touches it.
+            frame: Yuv420::new(0, 0, info.color),
             birdseye: BirdsEyeBuffers::default(),
             hough: HoughBuffers::default(),
             hough_meas: HoughMeasurement::default(),
@@ -212,39 +227,45 @@ impl Processing {
         }
     }
 
-    /// Stateless per-frame work for the numbers (runs on any worker, in any order).
+    /// Stateless per-frame work (runs on any worker, in any order) on the item's decoded frame:
+    /// the numbers, then, with `picture` (a run that writes video), the picture to draw on.
+    /// Releases the decoded frame.
     ///
-    /// `scratch` belongs to the worker, not the frame: a lens-corrected picture is written there
-    /// and the two buffers swap, so there is one spare frame per worker rather than per frame
-    /// in flight (1.4 MB each at 720p).
-    pub fn prepare(&self, item: &mut WorkItem, scratch: &mut Yuv420) {
+    /// # Panics
+    /// If the item holds no decoded frame (the decoder always fills it).
+    pub fn prepare(&self, item: &mut WorkItem, picture: bool) {
+        let Some(decoded) = item.decoded.planes() else {
+            panic!(
+                "work item {} reached a worker without a decoded frame",
+                item.index
+            );
+        };
         if let Some(h) = &self.hough {
-            // The lines are found in the picture that is drawn on, so undistort first: the
-            // numbers need it, not only the picture.
-            self.undistort(item, scratch);
+            // The lines are found in the picture that is drawn on, so it is made first: the
+            // numbers need it, not only the video.
+            self.picture(decoded, &mut item.frame);
             item.hough_meas = h.detector.detect(&item.frame.y, &mut item.hough);
-            return;
+        } else {
+            if let Some(l) = &self.lanes {
+                // From the decoded frame: the bird's-eye table includes the lens correction, so
+                // the warp interpolates once instead of twice.
+                l.finder.prepare(decoded, &mut item.birdseye);
+            }
+            // Without a video to write nobody sees the picture (no bird's-eye number depends on
+            // it): skip it.
+            if picture {
+                self.picture(decoded, &mut item.frame);
+            }
         }
-        if let Some(l) = &self.lanes {
-            // From the decoded frame: the bird's-eye table includes the lens correction, so the
-            // warp interpolates once instead of twice.
-            l.finder.prepare(&item.frame, &mut item.birdseye);
-        }
+        // Done with FFmpeg's buffer: back to its pool now, not when the item is recycled.
+        item.decoded.release();
     }
 
-    /// Stateless per-frame work for the picture: lens correction of the whole frame, after
-    /// [`Self::prepare`]. Only a run that writes video needs it (no bird's-eye number depends
-    /// on it; the straight-lane detector corrected the frame in `prepare` already).
-    pub fn prepare_picture(&self, item: &mut WorkItem, scratch: &mut Yuv420) {
-        if self.hough.is_none() {
-            self.undistort(item, scratch);
-        }
-    }
-
-    fn undistort(&self, item: &mut WorkItem, scratch: &mut Yuv420) {
-        if let Some(map) = &self.undistort {
-            map.apply(&item.frame, scratch);
-            std::mem::swap(&mut item.frame, scratch);
+    /// The picture that is drawn on: `decoded` with the lens corrected, or as it is.
+    fn picture(&self, decoded: Planes<'_>, out: &mut Yuv420) {
+        match &self.undistort {
+            Some(map) => map.apply(decoded, out),
+            None => out.copy_from(&decoded),
         }
     }
 
