@@ -13,6 +13,8 @@
 //! With `--detector hough` ([`Processing::with_detector`]) the straight-lane detector replaces
 //! the bird's-eye one in all three (`process_hough.rs`).
 
+use std::sync::OnceLock;
+
 use crate::camera::{undistort_remap, CameraModel};
 use crate::color::{Rgb, Yuv};
 use crate::departure::{DepartureConfig, DepartureMonitor, LanePosition, Side};
@@ -100,9 +102,31 @@ struct Lanes {
     h_samples: Vec<u32>,
 }
 
+/// The whole frame's lens correction, tabulated on first use: only the picture needs it (the
+/// bird's-eye table corrects the lens itself), so a run that writes no video never builds it,
+/// and building it was over half of a 720p run's set-up (29 of 50 ms, `perf`).
+struct LazyUndistort {
+    camera: CameraModel,
+    map: OnceLock<Yuv420Remap>,
+}
+
+impl LazyUndistort {
+    fn new(camera: CameraModel) -> Self {
+        LazyUndistort {
+            camera,
+            map: OnceLock::new(),
+        }
+    }
+
+    /// The table; the first worker to ask builds it while any other waits.
+    fn get(&self) -> &Yuv420Remap {
+        self.map.get_or_init(|| undistort_remap(&self.camera))
+    }
+}
+
 /// The processing chosen for a run, built once before the first frame and shared read-only.
 pub struct Processing {
-    undistort: Option<Yuv420Remap>,
+    undistort: Option<LazyUndistort>,
     lanes: Option<Lanes>,
     /// Set when the straight-lane detector replaces the bird's-eye one.
     hough: Option<HoughLanes>,
@@ -170,7 +194,7 @@ impl Processing {
             Err(e) => return Err(e.into()),
         };
         let undistort = match (&lanes, camera) {
-            (Some(l), Some(_)) => l.finder.warp.camera.as_ref().map(undistort_remap),
+            (Some(l), Some(_)) => l.finder.warp.camera.clone().map(LazyUndistort::new),
             _ => None,
         };
         // Text about 1/24 of the frame height: readable at 480p, not huge at 1080p.
@@ -264,7 +288,7 @@ impl Processing {
     /// The picture that is drawn on: `decoded` with the lens corrected, or as it is.
     fn picture(&self, decoded: Planes<'_>, out: &mut Yuv420) {
         match &self.undistort {
-            Some(map) => map.apply(decoded, out),
+            Some(map) => map.get().apply(decoded, out),
             None => out.copy_from(&decoded),
         }
     }
