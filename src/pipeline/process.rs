@@ -194,7 +194,7 @@ impl Processing {
             Err(e) => return Err(e.into()),
         };
         let undistort = match (&lanes, camera) {
-            (Some(l), Some(_)) => l.finder.warp.camera.clone().map(LazyUndistort::new),
+            (Some(l), Some(_)) => l.finder.warp.camera.map(LazyUndistort::new),
             _ => None,
         };
         // Text about 1/24 of the frame height: readable at 480p, not huge at 1080p.
