@@ -238,27 +238,18 @@ pub fn run(
     // two, which keeps the decoder and one worker busy.
     let item_bytes = reader.info().width * reader.info().height * 3 / 2;
     let by_memory = (FRAME_MEMORY_BUDGET / item_bytes.max(1)).max(2);
-    // Writing video, x264 sets the pace and every stage before it waits on it, so frames queued
-    // ahead of it only cost memory (2.2 MB a frame at 720p with its bird's-eye buffers): a
-    // frame per worker plus two. Without video the decoder and the workers need the slack.
-    let has_writer = writer.is_some();
-    let lead = if has_writer {
-        threads + 2
-    } else {
-        2 * threads + 2
-    };
-    let in_flight = lead.min(by_memory);
+    let in_flight = (2 * threads + 2).min(by_memory);
     let (token_tx, token_rx) = bounded::<()>(in_flight);
-    // Frames between the sequential stages absorb their jitter; with video the encoder's own
-    // look-ahead already does, so one is enough.
-    let between = if has_writer { 1 } else { 2 };
-    let (tracked_tx, tracked_rx) = bounded::<Tracked>(between);
-    let (render_tx, render_rx) = bounded::<Tracked>(between);
+    // Two frames absorb jitter between the sequential stages; the encoder sets the pace (one,
+    // and fewer frames in flight when writing video, saved 11 MB at 720p but cost 1 % speed).
+    let (tracked_tx, tracked_rx) = bounded::<Tracked>(2);
+    let (render_tx, render_rx) = bounded::<Tracked>(2);
     // About 1.5 s of AAC: the encoder drains audio whenever it arrives, so this never fills
     // for long; it only decouples the decoder from the muxer.
     let (audio_tx, audio_rx) = bounded::<AudioPacket>(64);
     // Spent frame buffers flow back to the decoder so steady state allocates nothing.
     let (recycle_tx, recycle_rx) = bounded::<Box<WorkItem>>((4 * threads + 8).min(by_memory));
+    let has_writer = writer.is_some();
     let frames_total = std::sync::atomic::AtomicU64::new(0);
     let interrupted = AtomicBool::new(false);
 

@@ -150,11 +150,6 @@ impl VideoWriter {
             0 => opts.set("threads", "auto"),
             n => opts.set("threads", &n.to_string()),
         }
-        // x264's threaded look-ahead keeps a buffer of extra frames (`sync-lookahead`, by default
-        // about one per thread) only to decouple its look-ahead thread: without it the
-        // stream is bit-identical (checked with ffmpeg on the project video) and a 720p run
-        // peaks 12 MB lower, at no measured cost in speed.
-        opts.set("x264-params", "sync-lookahead=0");
         let encoder = enc
             .open_with(opts)
             .map_err(|e| VideoError::ffmpeg(path, "open libx264 encoder", e))?;
