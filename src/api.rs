@@ -38,9 +38,9 @@ fn ffmpeg_threads(cores: usize) -> (usize, usize) {
 /// FFmpeg's frame threads for a run that writes no video and is not bounded: decoding is then
 /// most of the work, and with FFmpeg's automatic `cores + 1` its threads often all wait on each
 /// other's rows while the lane stages have nothing queued, leaving a core idle (a plain
-/// `ffmpeg -f null` decode uses 1.6 of 2 cores). More frames in flight fill those gaps: on
+/// `ffmpeg -f null` decode uses 1.7 of 2 cores). More frames in flight fill those gaps: on
 /// 2 cores, 6 threads made `--no-video` 4 % faster than 3 (alternating runs, docs/benchmarks.md)
-/// for about 20 MB. A run that writes video keeps the automatic count: x264 needs the cores.
+/// for about 12 MB. A run that writes video keeps the automatic count: x264 needs the cores.
 fn numbers_only_decode_threads(cores: usize) -> usize {
     match cores {
         0 | 1 => 0,
