@@ -4,8 +4,10 @@
 # Prints the median wall time and peak RSS of each command, the ratios
 #   transcode: lanetrack run --no-audio   vs  ffmpeg -c:v libx264 -preset veryfast -crf 20 -an
 #   decode:    lanetrack run --no-video   vs  ffmpeg -f null -
-# (as speed ratios: >1 means lanetrack is faster), the same ratios of CPU time (user + sys; far
-# less disturbed than wall time when the machine is shared), and lanetrack's per-stage ms/frame.
+# (as speed ratios: >1 means lanetrack is faster), the decode ratio also against ffmpeg given as
+# many frame threads as lanetrack's decoder takes without video (like for like), the same ratios
+# of CPU time (user + sys; far less disturbed than wall time when the machine is shared), and
+# lanetrack's per-stage ms/frame.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 IN=${1:-../shared/data/udacity/project_video.mp4}
