@@ -485,6 +485,14 @@ fn track_stage(
     Ok(())
 }
 
+/// Test hook: `LANETRACK_FIXED_FPS=25` draws that figure instead of the measured throughput, so
+/// two runs' videos can be compared frame for frame (the measured figure differs every run).
+pub const FIXED_FPS_ENV: &str = "LANETRACK_FIXED_FPS";
+
+fn fixed_fps_from_env() -> Option<f64> {
+    std::env::var(FIXED_FPS_ENV).ok()?.parse().ok()
+}
+
 fn render_stage(
     shared: &Shared,
     processing: &Processing,
@@ -495,13 +503,15 @@ fn render_stage(
     let mut busy = Busy::new();
     let mut rendered = 0u64;
     let mut result = Ok(());
+    let fixed_fps = fixed_fps_from_env();
     while let Some(mut t) = shared.recv(tracked_rx) {
         if let Err(e) = fault::check(&shared.opts.fault, "render", t.item.index) {
             result = Err(e);
             break;
         }
         rendered += 1;
-        let fps = rendered as f64 / shared.started.elapsed().as_secs_f64().max(1e-3);
+        let fps = fixed_fps
+            .unwrap_or_else(|| rendered as f64 / shared.started.elapsed().as_secs_f64().max(1e-3));
         if picture {
             shared
                 .budget
