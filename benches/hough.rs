@@ -10,9 +10,9 @@ use std::path::Path;
 use criterion::{criterion_group, criterion_main, Criterion};
 
 use lanetrack::color::{ColorInfo, Matrix};
-use lanetrack::hough::canny::{canny, CannyScratch, EDGE};
-use lanetrack::hough::pht::{segments, PhtParams, PhtScratch};
 use lanetrack::hough::{HoughBuffers, HoughConfig, HoughDetector};
+use lanetrack::internals::{canny, CannyScratch, EDGE};
+use lanetrack::internals::{segments, PhtParams, PhtScratch};
 use lanetrack::lane::still::yuv420_from_rgb;
 
 fn bench(c: &mut Criterion) {
@@ -77,12 +77,12 @@ fn bench(c: &mut Criterion) {
     });
     let mut angles = Vec::new();
     canny(&gray, w, h, lo, hi, &mut scratch, &mut edges);
-    lanetrack::hough::canny::normal_angles(&edges, w, &scratch, &mut angles);
+    lanetrack::internals::normal_angles(&edges, w, &scratch, &mut angles);
     g.bench_function(
         "probabilistic hough, gradient-restricted votes (ours, as used)",
         |bch| {
             bch.iter(|| {
-                lanetrack::hough::canny::normal_angles(&edges, w, &scratch, &mut angles);
+                lanetrack::internals::normal_angles(&edges, w, &scratch, &mut angles);
                 segments(&edges, Some(&angles), w, h, &params, &mut pht, &mut segs)
             })
         },

@@ -9,10 +9,10 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 use lanetrack::camera::CameraModel;
 use lanetrack::color::{ColorInfo, Matrix};
-use lanetrack::hough::draw::draw_line;
 use lanetrack::hough::{HoughBuffers, HoughConfig, HoughDetector, LinesTracker};
 use lanetrack::lane::still::yuv420_from_rgb;
 use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
+use lanetrack::overlay::draw_line;
 
 /// The Udacity camera's published OpenCV calibration (the synthetic generator's default too).
 static UDACITY: std::sync::LazyLock<CameraModel> =
@@ -53,7 +53,9 @@ fn bench(c: &mut Criterion) {
     g.bench_function("measure (prior)", |b| {
         b.iter(|| finder.measure(&buffers, meas.fits()))
     });
-    g.bench_function("draw", |b| b.iter(|| finder.draw(&mut out, &meas)));
+    g.bench_function("draw", |b| {
+        b.iter(|| lanetrack::overlay::draw_measurement(&mut out, &finder, &meas))
+    });
     // Where the masks run: on the bird's-eye view (as the pipeline does) or on the whole
     // undistorted frame (the other option the lane-finding issue names), same kernels and
     // thresholds. Only the cost is compared here; `examples/mask_domain.rs` compares the
@@ -74,7 +76,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             finder.prepare(&frame, &mut buffers);
             let m = finder.measure(&buffers, None);
-            finder.draw(&mut out, &m);
+            lanetrack::overlay::draw_measurement(&mut out, &finder, &m);
             m
         })
     });
@@ -91,7 +93,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             finder.prepare(&straight, &mut buffers);
             let m = finder.measure(&buffers, None);
-            finder.draw(&mut out, &m);
+            lanetrack::overlay::draw_measurement(&mut out, &finder, &m);
             m
         })
     });
@@ -139,7 +141,7 @@ fn full_hd(c: &mut Criterion, img: &image::RgbImage, color: ColorInfo) {
         b.iter(|| {
             finder.prepare(&frame, &mut buffers);
             let m = finder.measure(&buffers, None);
-            finder.draw(&mut out, &m);
+            lanetrack::overlay::draw_measurement(&mut out, &finder, &m);
             m
         })
     });

@@ -14,7 +14,7 @@ use lanetrack::camera::{udacity_reference, CameraModel};
 use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::frame::Yuv420;
 use lanetrack::lane::still::yuv420_from_rgb;
-use lanetrack::remap::Yuv420Remap;
+use lanetrack::Yuv420Remap;
 
 fn real_frame(w: u32, h: u32) -> Yuv420 {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/test_images/test1.jpg");

@@ -52,12 +52,12 @@ fn main() -> anyhow::Result<()> {
         std::hint::black_box(finder.measure(&buffers, meas.fits()));
     };
     let mut out2 = frame.clone();
-    let mut draw = || finder.draw(&mut out2, &meas);
+    let mut draw = || lanetrack::overlay::draw_measurement(&mut out2, &finder, &meas);
     let mut b3 = buffers.clone();
     let mut all = || {
         finder.prepare(&frame, &mut b3);
         let m = finder.measure(&b3, None);
-        finder.draw(&mut out, &m);
+        lanetrack::overlay::draw_measurement(&mut out, &finder, &m);
     };
     let stages: [(&str, &mut dyn FnMut()); 5] = [
         ("prepare (warp + masks)", &mut prepare),

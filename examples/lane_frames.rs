@@ -8,10 +8,10 @@ use std::path::PathBuf;
 
 use lanetrack::camera::CameraModel;
 use lanetrack::color::{ColorInfo, Matrix};
-use lanetrack::lane::draw::draw_debug_pip;
 use lanetrack::lane::search::SearchTrace;
 use lanetrack::lane::still::{rgb_from_yuv420, yuv420_from_rgb};
 use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
+use lanetrack::overlay::draw_debug_pip;
 
 /// The Udacity camera's published OpenCV calibration (the synthetic generator's default too).
 static UDACITY: std::sync::LazyLock<CameraModel> =
@@ -81,8 +81,8 @@ fn main() -> anyhow::Result<()> {
         );
         if let Some(o) = &out {
             std::fs::create_dir_all(o)?;
-            lf.draw(&mut frame, &m);
-            let style = lf.overlay_style(color);
+            lanetrack::overlay::draw_measurement(&mut frame, lf, &m);
+            let style = lanetrack::overlay::OverlayStyle::of_finder(lf, color);
             let fits = m.left_fit[0]
                 .is_finite()
                 .then_some((&m.left_fit, &m.right_fit));

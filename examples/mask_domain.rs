@@ -130,7 +130,7 @@ fn crop_rows(f: &Yuv420, r0: usize, r1: usize) -> Yuv420 {
 /// Both measurements of one frame: bird's-eye masks, then whole-frame masks.
 fn measure_both(
     finder: &LaneFinder,
-    undistort: &lanetrack::remap::Yuv420Remap,
+    undistort: &lanetrack::Yuv420Remap,
     frame: &Yuv420,
 ) -> (LaneMeasurement, LaneMeasurement, Yuv420) {
     let mut b = BirdsEyeBuffers::default();
@@ -201,7 +201,7 @@ fn tusimple_dir(dir: &Path) {
         .lane;
     let cam = CameraModel::load(&dir.join("camera.toml")).expect("camera");
     let params = TusimpleParams::default();
-    let mut setup: Option<(LaneFinder, lanetrack::remap::Yuv420Remap)> = None;
+    let mut setup: Option<(LaneFinder, lanetrack::Yuv420Remap)> = None;
     let mut totals = [LaneCounts::default(); 2];
     let mut detected = [0usize; 2];
     for label in &labels {

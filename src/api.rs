@@ -1,8 +1,8 @@
 //! The library's front door: [`Pipeline`] does to one video what `lanetrack run` does.
 //!
 //! It opens the input, creates the outputs as [`PendingFile`]s (so a failed run leaves nothing
-//! behind), loads the camera and the config, sets up the [`Processing`], runs the threaded
-//! [`pipeline::run`] and moves the finished files into place. Each frame's [`FrameRecord`] can be
+//! behind), loads the camera and the config, sets up the processing (the run's
+//! [`crate::detector`]), runs the threaded pipeline and moves the finished files into place. Each frame's [`FrameRecord`] can be
 //! handed to a closure or any [`FrameSink`] as it is produced, in frame order. The binary is a
 //! thin layer over this: flags, signals, progress bars and exit codes stay there.
 
@@ -11,11 +11,10 @@ use std::sync::atomic::AtomicBool;
 
 use crate::camera::{CameraError, CameraModel};
 use crate::config::{Config, ConfigFileError};
+use crate::detector::DetectorError;
 use crate::hough::DetectorKind;
 use crate::output::{OutputError, PendingFile};
-use crate::pipeline::{
-    self, Fault, NoProgress, PipelineError, Processing, ProcessingError, Progress, RunOptions,
-};
+use crate::pipeline::{self, Fault, NoProgress, PipelineError, Processing, Progress, RunOptions};
 use crate::plot::{self, PlotError, PlotFormat, PlotSeries};
 use crate::report::{FrameRecord, FrameSink, LaneStats, ReportError, ReportFile, Summary, Tee};
 use crate::video::{EncodeSettings, InputDamage, VideoError, VideoReader, VideoWriter};
@@ -75,7 +74,7 @@ pub enum RunError {
     Processing {
         input: PathBuf,
         #[source]
-        source: ProcessingError,
+        source: DetectorError,
     },
     #[error("processing {}: {source}", input.display())]
     Pipeline {
@@ -412,21 +411,15 @@ impl<'a> Pipeline<'a> {
             }
             None => None,
         };
-        let processing = Processing::new(&info, camera.as_ref(), &config.lane, &config.tracker)
-            .map_err(|source| RunError::Processing {
-                input: self.input.clone(),
-                source,
-            })?;
         let detector = self.detector.unwrap_or(config.hough.detector);
         let mut processing =
-            processing
-                .with_detector(detector, &config.hough)
-                .map_err(|source| RunError::Processing {
+            Processing::new(&info, camera.as_ref(), &config, detector).map_err(|source| {
+                RunError::Processing {
                     input: self.input.clone(),
                     source,
-                })?;
+                }
+            })?;
         processing.debug_view = self.debug_view;
-        processing.departure = config.departure;
         let opts = RunOptions {
             threads,
             cpu_limit,

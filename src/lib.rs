@@ -15,20 +15,34 @@ pub mod calib;
 pub mod camera;
 pub mod color;
 pub mod config;
-pub mod cpu;
+pub(crate) mod cpu;
 pub mod departure;
+pub(crate) mod detector;
 pub mod eval;
 pub mod frame;
 pub mod hough;
 pub mod lane;
+/// Writing outputs so that a failed run leaves nothing behind (public because the binary's
+/// subcommands write their files through it too).
 pub mod output;
 pub mod overlay;
-pub mod pipeline;
+pub(crate) mod pipeline;
 pub mod plot;
-pub mod remap;
+pub(crate) mod remap;
 pub mod report;
 pub mod synth;
 pub mod track;
 pub mod video;
+pub mod view;
 
 pub use api::{Pipeline, RunError, RunSummary};
+pub use pipeline::{Fault, NoProgress, PipelineError, Progress, FAULT_ENV, FIXED_FPS_ENV};
+pub use remap::Yuv420Remap;
+
+/// Kernels re-exported for the criterion benches and the integration tests, which are separate
+/// crates. Not part of the API: they change without notice.
+#[doc(hidden)]
+pub mod internals {
+    pub use crate::hough::canny::{canny, normal_angles, CannyScratch, EDGE};
+    pub use crate::hough::pht::{segments, PhtParams, PhtScratch};
+}

@@ -20,7 +20,6 @@ pub use stats::{Departures, Distribution, LaneStats, LaneSummary, LostStretch, S
 use crate::departure::{DepartureStatus, Side};
 use crate::hough::Turn;
 use crate::lane::LaneMeasurement;
-use crate::pipeline::StageStat;
 use crate::track::{TrackOutput, TrackStatus};
 
 /// One frame's results, written as one JSON line, in frame order. Field meanings and units are
@@ -223,6 +222,25 @@ impl FrameSink for Tee<'_> {
     fn frame(&mut self, record: &FrameRecord) -> std::io::Result<()> {
         self.sinks.iter_mut().try_for_each(|s| s.frame(record))
     }
+}
+
+/// The rows at which ego lines are sampled: every 10 px from just below where the horizon sits
+/// (62.5% of the height, y = 450 of 720) down to the last row that is a multiple of 10: the
+/// report's TuSimple-style `h_samples`. `lanetrack synth` writes its truth at the same rows.
+pub fn h_samples(height: u32) -> Vec<u32> {
+    let start = (height * 5 / 8).div_ceil(10) * 10;
+    (start..height).step_by(10).collect()
+}
+
+/// Time one stage spent working (not waiting on its channels), summed over its threads.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct StageStat {
+    /// Busy milliseconds per frame handled (for a fanned-out stage: CPU time across workers).
+    pub ms_per_frame: f64,
+    /// Frames the stage handled.
+    pub frames: u64,
+    /// Total busy seconds.
+    pub busy_s: f64,
 }
 
 /// The whole run in numbers (`--summary`).

@@ -154,7 +154,7 @@ fn bad_frames_are_not_detected() {
         assert!(!finder.measure(&b, prior).detected, "{name} with prior");
         // Drawing a rejected measurement is a no-op, not a panic.
         let mut out = f.clone();
-        finder.draw(&mut out, &m);
+        lanetrack::overlay::draw_measurement(&mut out, &finder, &m);
         assert_eq!(&out, f);
     }
 }

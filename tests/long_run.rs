@@ -4,11 +4,7 @@ mod common;
 
 use std::path::Path;
 
-use lanetrack::camera::CameraModel;
-use lanetrack::config::Config;
-use lanetrack::pipeline::{self, NoProgress, Processing, RunOptions};
-use lanetrack::report::JsonLines;
-use lanetrack::video::VideoReader;
+use lanetrack::Pipeline;
 
 /// Resident set size of this process, kB (Linux).
 fn rss_kb() -> u64 {
@@ -20,24 +16,14 @@ fn rss_kb() -> u64 {
         .unwrap()
 }
 
-fn one_run(input: &Path, camera: &CameraModel, report: &Path) -> u64 {
-    let reader = VideoReader::open(input).unwrap();
-    let info = reader.info().clone();
-    let cfg = Config::default();
-    let processing = Processing::new(&info, Some(camera), &cfg.lane, &cfg.tracker).unwrap();
-    let file: Box<dyn std::io::Write + Send> = Box::new(std::io::BufWriter::new(
-        std::fs::File::create(report).unwrap(),
-    ));
-    let mut jl = JsonLines::new(file);
-    let opts = RunOptions {
-        threads: 2,
-        cpu_limit: None,
-        stop: None,
-        fault: None,
-    };
-    let r = pipeline::run(reader, None, &processing, Some(&mut jl), &opts, &NoProgress).unwrap();
-    jl.into_inner().unwrap();
-    r.frames
+fn one_run(input: &Path, camera: &Path, report: &Path) -> u64 {
+    let done = Pipeline::new(input)
+        .camera_file(camera)
+        .threads(2)
+        .report(report)
+        .run()
+        .unwrap();
+    done.summary.frames
 }
 
 #[test]
@@ -47,10 +33,7 @@ fn ten_runs_in_one_process_keep_memory_flat_and_reports_identical() {
         "ten_runs (full clip; using the bundled sample instead)",
     )
     .unwrap_or_else(common::sample_clip);
-    let camera = CameraModel::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/udacity_camera.toml"),
-    )
-    .unwrap();
+    let camera = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/udacity_camera.toml");
     // glibc gives threads their own malloc arenas (up to eight per core), and which runs'
     // threads land in new ones depends on timing: RSS then creeps up over the first runs for no
     // fault of ours (76 → 141 MB over ten runs was seen, passing and failing the bound below

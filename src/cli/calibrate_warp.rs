@@ -8,10 +8,10 @@ use anyhow::Context;
 use clap::Args;
 use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::config::Config;
-use lanetrack::lane::autowarp::{estimate_warp, measure_dashes};
 use lanetrack::lane::still::yuv420_from_rgb;
 use lanetrack::lane::BirdsEyeWarp;
 use lanetrack::output::PendingFile;
+use lanetrack::view::{estimate_warp, measure_dashes};
 
 #[derive(Args, Debug)]
 #[command(

@@ -7,11 +7,11 @@ use anyhow::Context;
 use clap::Args;
 
 use lanetrack::frame::Yuv420;
-use lanetrack::lane::draw::draw_debug_pip;
 use lanetrack::lane::search::SearchTrace;
 use lanetrack::lane::still::{gray_image, rgb_from_yuv420, yuv420_from_rgb, STILL_COLOR};
 use lanetrack::lane::warp::undistort_remap;
 use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
+use lanetrack::overlay::draw_debug_pip;
 
 #[derive(Args, Debug)]
 #[command(
@@ -77,7 +77,7 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
                 .with_context(|| format!("write {}", p.display()))?;
         }
         // The debug PiP at 1:1 (thumbnail height = view height) on a canvas just wide enough.
-        let style = finder.overlay_style(STILL_COLOR);
+        let style = lanetrack::overlay::OverlayStyle::of_finder(&finder, STILL_COLOR);
         let view = &buffers.view;
         let mut wide = Yuv420::new(2 * view.width + 24, view.height + 16, STILL_COLOR);
         let fits = meas.left_fit[0]
@@ -87,7 +87,7 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
         save_rgb(&rgb_from_yuv420(&wide), &dir.join("7-windows-fits.png"))?;
     }
 
-    finder.draw(&mut frame, &meas);
+    lanetrack::overlay::draw_measurement(&mut frame, &finder, &meas);
     save_rgb(&rgb_from_yuv420(&frame), &args.output)?;
     if meas.detected {
         println!(

@@ -1,6 +1,5 @@
 //! Subcommands of the binary: each turns raw flags into library calls.
 
-pub mod batch;
 pub mod calibrate;
 pub mod calibrate_warp;
 pub mod completions;

@@ -12,16 +12,14 @@
 //! | `lines` | segments → two lines (lean, side, IQR rule, weighted mean) |
 //! | `detector` | one video's region of interest and working plane; one frame's measurement |
 //! | `tracker` | the two lines over time (random-walk Kalman filter per line) |
-//! | `draw` | the lines on a frame |
 //!
 //! Everything works on the Y plane of [`crate::frame::Yuv420`]: no colour conversion.
 
-pub mod canny;
+pub(crate) mod canny;
 pub mod config;
 pub mod detector;
-pub mod draw;
 pub mod lines;
-pub mod pht;
+pub(crate) mod pht;
 pub mod tracker;
 
 pub use config::{DetectorKind, HoughConfig, HoughConfigError};

@@ -5,6 +5,79 @@
 //! car; the car's own row (below the view) is where offset and curvature are read.
 
 use super::fit::{fit_slope, fit_x, Fit};
+use super::{BirdsEyeWarp, LaneConfig, LaneError};
+use crate::camera::CameraModel;
+
+/// A camera further than this behind the start of the view is not a dashcam looking at the road
+/// ahead; the warp is then taken to be a hand-drawn trapezoid with no metric meaning beyond the
+/// view, and measurements stay at the view's bottom row.
+const MAX_CAMERA_BEHIND_VIEW_M: f64 = 20.0;
+/// Largest tilt, across the view, of the bird's-eye line through the camera's ground point (the
+/// camera's sideways direction): beyond it the camera looks well off the road's direction, or the
+/// trapezoid is not a rectangle on the road.
+const MAX_CAMERA_LINE_TILT: f64 = 0.1;
+
+/// Bird's-eye row of the road point under the camera, or `y_bottom` when the warp does not place
+/// it plausibly behind the view (see [`BirdsEyeWarp::camera_ground_point`]).
+fn camera_row(warp: &BirdsEyeWarp, car_col: f64, y_bottom: f64, ym: f64) -> f64 {
+    let m = &warp.undistorted_from_birdseye.m;
+    // The camera's sideways line in bird's-eye coordinates: m20·x + m21·y + m22 = 0.
+    let level = m[(2, 1)].abs() > 1e-12 && (m[(2, 0)] / m[(2, 1)]).abs() < MAX_CAMERA_LINE_TILT;
+    match warp.camera_ground_point(car_col) {
+        Some((_, y))
+            if level && y >= y_bottom && (y - y_bottom) * ym <= MAX_CAMERA_BEHIND_VIEW_M =>
+        {
+            y
+        }
+        _ => y_bottom,
+    }
+}
+
+/// The bird's-eye view of `frame_w x frame_h` frames that `config` describes: the warp and the
+/// view's scale in metres, with the vehicle's column and the camera's row in it. Both detectors
+/// measure in it.
+///
+/// # Errors
+/// Whatever [`LaneConfig::validate`] and [`BirdsEyeWarp::new`] report, and
+/// [`LaneError::FrameSize`] for frames smaller than 16x16.
+pub fn birdseye_view(
+    config: &LaneConfig,
+    frame_w: usize,
+    frame_h: usize,
+    camera: Option<&CameraModel>,
+) -> Result<(BirdsEyeWarp, ViewScale), LaneError> {
+    config.validate()?;
+    if frame_w < 16 || frame_h < 16 {
+        return Err(LaneError::FrameSize {
+            width: frame_w,
+            height: frame_h,
+        });
+    }
+    let warp = BirdsEyeWarp::new(&config.warp, frame_w, frame_h, camera)?;
+    let xm = config.warp.xm_per_px();
+    let ym = config.warp.ym_per_px();
+    // The vehicle is on the camera's optical axis: the principal point's column when the
+    // camera is calibrated (a forward-looking camera on the car's centre line), else the
+    // frame's middle column.
+    let car_col = warp
+        .camera
+        .map(|c| c.cx)
+        .unwrap_or(frame_w as f64 / 2.0 - 0.5);
+    let vehicle_x = warp
+        .birdseye_from_undistorted(car_col, frame_h as f64 - 1.0)
+        .map(|p| p.0)
+        .unwrap_or(config.warp.width as f64 / 2.0);
+    let y_bottom = (config.warp.height - 1) as f64;
+    let y_camera = camera_row(&warp, car_col, y_bottom, ym);
+    let scale = ViewScale {
+        xm,
+        ym,
+        y_car: y_bottom,
+        y_camera,
+        vehicle_x,
+    };
+    Ok((warp, scale))
+}
 
 /// Scale and reference points of one bird's-eye view.
 #[derive(Clone, Copy, Debug, PartialEq)]

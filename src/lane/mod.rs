@@ -1,5 +1,5 @@
-//! Lane finding: bird's-eye warp, paint masks, line search and fit, sanity checks, geometry in
-//! metres, and the overlay.
+//! Lane finding: bird's-eye warp, paint masks, line search and fit, sanity checks and geometry
+//! in metres (drawing is [`crate::overlay`]'s; estimating the warp is [`crate::view`]'s).
 //!
 //! [`LaneFinder`] is the entry point, split for a multi-threaded pipeline:
 //! - [`LaneFinder::prepare`] is stateless (warp + masks into caller-owned [`BirdsEyeBuffers`]) and
@@ -11,9 +11,7 @@
 //! frame ─▶ remap (bird's-eye, undistortion folded in) ─▶ masks ─▶ search ─▶ fit ─▶ checks ─▶ metres
 //! ```
 
-pub mod autowarp;
 pub mod config;
-pub mod draw;
 pub mod fit;
 pub mod geometry;
 pub mod masks;
@@ -30,6 +28,7 @@ use crate::frame::{Planes, Yuv420};
 pub use config::LaneConfig;
 pub use fit::{fit_x, Fit};
 use fit::{FitAccumulator, LineFit};
+pub use geometry::birdseye_view;
 use geometry::ViewScale;
 use masks::{MaskParams, MaskScratch, Masks};
 use search::{SearchParams, SearchTrace};
@@ -227,31 +226,6 @@ struct CheckParams {
     cfg: config::CheckConfig,
 }
 
-/// A camera further than this behind the start of the view is not a dashcam looking at the road
-/// ahead; the warp is then taken to be a hand-drawn trapezoid with no metric meaning beyond the
-/// view, and measurements stay at the view's bottom row.
-const MAX_CAMERA_BEHIND_VIEW_M: f64 = 20.0;
-/// Largest tilt, across the view, of the bird's-eye line through the camera's ground point (the
-/// camera's sideways direction): beyond it the camera looks well off the road's direction, or the
-/// trapezoid is not a rectangle on the road.
-const MAX_CAMERA_LINE_TILT: f64 = 0.1;
-
-/// Bird's-eye row of the road point under the camera, or `y_bottom` when the warp does not place
-/// it plausibly behind the view (see [`BirdsEyeWarp::camera_ground_point`]).
-fn camera_row(warp: &BirdsEyeWarp, car_col: f64, y_bottom: f64, ym: f64) -> f64 {
-    let m = &warp.undistorted_from_birdseye.m;
-    // The camera's sideways line in bird's-eye coordinates: m20·x + m21·y + m22 = 0.
-    let level = m[(2, 1)].abs() > 1e-12 && (m[(2, 0)] / m[(2, 1)]).abs() < MAX_CAMERA_LINE_TILT;
-    match warp.camera_ground_point(car_col) {
-        Some((_, y))
-            if level && y >= y_bottom && (y - y_bottom) * ym <= MAX_CAMERA_BEHIND_VIEW_M =>
-        {
-            y
-        }
-        _ => y_bottom,
-    }
-}
-
 /// The lane finder for one video: geometry and thresholds fixed at construction.
 #[derive(Clone, Debug)]
 pub struct LaneFinder {
@@ -283,36 +257,8 @@ impl LaneFinder {
         frame_h: usize,
         camera: Option<&CameraModel>,
     ) -> Result<Self, LaneError> {
-        config.validate()?;
-        if frame_w < 16 || frame_h < 16 {
-            return Err(LaneError::FrameSize {
-                width: frame_w,
-                height: frame_h,
-            });
-        }
-        let warp = BirdsEyeWarp::new(&config.warp, frame_w, frame_h, camera)?;
-        let xm = config.warp.xm_per_px();
-        let ym = config.warp.ym_per_px();
-        // The vehicle is on the camera's optical axis: the principal point's column when the
-        // camera is calibrated (a forward-looking camera on the car's centre line), else the
-        // frame's middle column.
-        let car_col = warp
-            .camera
-            .map(|c| c.cx)
-            .unwrap_or(frame_w as f64 / 2.0 - 0.5);
-        let vehicle_x = warp
-            .birdseye_from_undistorted(car_col, frame_h as f64 - 1.0)
-            .map(|p| p.0)
-            .unwrap_or(config.warp.width as f64 / 2.0);
-        let y_bottom = (config.warp.height - 1) as f64;
-        let y_camera = camera_row(&warp, car_col, y_bottom, ym);
-        let scale = ViewScale {
-            xm,
-            ym,
-            y_car: y_bottom,
-            y_camera,
-            vehicle_x,
-        };
+        let (warp, scale) = birdseye_view(config, frame_w, frame_h, camera)?;
+        let (xm, vehicle_x) = (scale.xm, scale.vehicle_x);
         let px = |m: f64| (m / xm).round().max(1.0) as usize;
         let s = &config.search;
         let search = SearchParams {
@@ -585,98 +531,7 @@ impl LaneFinder {
         }
         None
     }
-
-    /// The overlay style for frames of colour space `color`.
-    pub fn overlay_style(&self, color: ColorInfo) -> draw::OverlayStyle {
-        draw::OverlayStyle::new(&self.config.draw, color, self.scale.xm)
-    }
-
-    /// Draw a detected measurement's lane onto `frame` (nothing when not detected).
-    pub fn draw(&self, frame: &mut Yuv420, meas: &LaneMeasurement) {
-        if let Some((l, r)) = meas.fits() {
-            let style = self.overlay_style(frame.color);
-            draw::draw_lane(frame, &self.warp, Target::Decoded, &l, &r, &style);
-        }
-    }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::color::Matrix;
-
-    const FULL: ColorInfo = ColorInfo {
-        matrix: Matrix::Bt601,
-        full_range: true,
-    };
-
-    fn finder() -> LaneFinder {
-        LaneFinder::new(&LaneConfig::default(), 320, 180, None).unwrap()
-    }
-
-    #[test]
-    fn the_car_row_is_where_the_warp_puts_the_road_under_the_camera() {
-        // A level camera 1.35 m up: the view's near edge (95 % of the height) is
-        // fy·1.35 / (0.95·h − cy) metres ahead, so the car is that far below the bottom row.
-        let cam = crate::synth::udacity_camera();
-        let mount = crate::synth::Mount {
-            height_m: 1.35,
-            pitch_rad: 0.0,
-        };
-        let mut cfg = LaneConfig::default();
-        cfg.warp.src = crate::synth::view::Projector::new(&cam, &mount)
-            .warp_source(cfg.warp.lane_width_m, cfg.warp.view_length_m)
-            .unwrap();
-        let (w, h) = (cam.image_width as usize, cam.image_height as usize);
-        let f = LaneFinder::new(&cfg, w, h, Some(&cam)).unwrap();
-        let near_m = cam.fy * 1.35 / (0.95 * h as f64 - cam.cy);
-        let got_m = (f.scale.y_camera - f.scale.y_car) * f.scale.ym;
-        // 0.5 %: the warp maps the view length onto rows 0..=h-1 but `ym` divides it by h rows
-        // (a 0.2 % difference at 480 rows, shared by every distance along the view).
-        assert!(
-            (got_m - near_m).abs() < 0.005 * near_m,
-            "{got_m} m vs {near_m} m"
-        );
-        // Lines that diverge towards the horizon are no view of the road from above it: the
-        // measurements stay at the bottom row.
-        let mut odd = LaneConfig::default();
-        odd.warp.src = [[0.3, 0.6], [0.7, 0.6], [0.55, 0.95], [0.45, 0.95]];
-        let f = LaneFinder::new(&odd, w, h, None).unwrap();
-        assert_eq!(f.scale.y_camera, f.scale.y_car);
-    }
-
-    fn uniform(y: u8) -> Yuv420 {
-        let mut f = Yuv420::new(320, 180, FULL);
-        f.y.fill(y);
-        f
-    }
-
-    #[test]
-    fn blank_frames_are_not_detected() {
-        let lf = finder();
-        let mut b = BirdsEyeBuffers::default();
-        for y in [0, 128, 255] {
-            lf.prepare(&uniform(y), &mut b);
-            let m = lf.measure(&b, None);
-            assert!(!m.detected);
-            assert!(m.reason.is_some());
-            let m = lf.measure(&b, Some(([0.0, 0.0, 100.0], [0.0, 0.0, 300.0])));
-            assert!(!m.detected);
-        }
-    }
-
-    #[test]
-    fn tiny_frames_are_an_error() {
-        assert!(LaneFinder::new(&LaneConfig::default(), 8, 8, None).is_err());
-    }
-
-    #[test]
-    fn rejection_messages_carry_values() {
-        let r = Rejection::LaneWidth {
-            width_m: 1.234,
-            min: 2.6,
-            max: 4.8,
-        };
-        assert_eq!(r.to_string(), "lane width 1.23 m (expected 2.6 ..= 4.8)");
-    }
-}
+mod tests;

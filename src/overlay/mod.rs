@@ -1,10 +1,20 @@
-//! Drawing on [`Yuv420`](crate::frame::Yuv420) frames in place: text and translucent boxes.
+//! Everything drawn on [`Yuv420`](crate::frame::Yuv420) frames, in place: translucent boxes
+//! (here), polygons (`polygon`), the bird's-eye lane and the debug thumbnails (`lane`), straight
+//! lines (`line`), text (`text`) and the on-screen numbers (`hud`). Stages call these; they do
+//! not draw for themselves.
 //!
 //! We draw in YUV rather than converting each frame to RGB and back: the round trip costs more
-//! than all of the drawing (measured: RGB24→YUV420P alone ≈ 2.2 ms per 720p frame).
+//! than all of the drawing (docs/benchmarks.md).
 
+mod hud;
+pub mod lane;
+mod line;
+pub mod polygon;
 mod text;
 
+pub use hud::{offset_line, track_lines, Hud, LANE_LOST};
+pub use lane::{draw_debug_pip, draw_lane, draw_measurement, status_rgb, OverlayStyle};
+pub use line::draw_line;
 pub use text::TextRenderer;
 pub(crate) use text::FONT_BYTES;
 

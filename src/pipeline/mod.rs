@@ -18,29 +18,29 @@
 mod budget;
 mod fault;
 mod process;
-mod process_hough;
 mod reorder;
+mod shared;
 mod stats;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, SendTimeoutError, Sender};
+use crossbeam_channel::{bounded, Receiver, Sender};
 
+use crate::detector::FrameLane;
+use crate::report::StageStat;
 pub use fault::{Fault, FAULT_ENV};
-pub use process::{FrameLane, Processing, ProcessingError, WorkItem};
-pub use stats::{StageStat, Stats};
+pub(crate) use process::Processing;
+use process::WorkItem;
+use stats::Stats;
 
 use crate::report::{FrameRecord, FrameSink};
 use crate::video::{AudioPacket, InputDamage, VideoError, VideoReader, VideoWriter};
 use budget::CpuBudget;
 use reorder::Reorder;
+use shared::{Shared, POLL};
 use stats::Busy;
-
-/// How often a blocked send/receive wakes to look at the abort flag. Short enough that an abort
-/// is felt at once, long enough to cost nothing.
-const POLL: Duration = Duration::from_millis(20);
 
 /// Bytes of frame buffers the in-flight and recycled work items may hold, roughly (720p frames
 /// never reach it; it only limits very large frames).
@@ -115,86 +115,6 @@ pub struct RunResult {
     pub stages: std::collections::BTreeMap<String, StageStat>,
     pub interrupted: bool,
     pub damage: Vec<InputDamage>,
-}
-
-/// Shared state of one run: the abort flag and the best error seen.
-struct Shared<'a> {
-    abort: AtomicBool,
-    error: Mutex<Option<PipelineError>>,
-    stats: Stats,
-    budget: CpuBudget,
-    opts: &'a RunOptions<'a>,
-    started: Instant,
-}
-
-impl Shared<'_> {
-    fn fail(&self, e: PipelineError) {
-        self.abort.store(true, Ordering::SeqCst);
-        if let Ok(mut slot) = self.error.lock() {
-            if slot.as_ref().is_none_or(|old| e.rank() > old.rank()) {
-                *slot = Some(e);
-            }
-        }
-    }
-
-    fn aborted(&self) -> bool {
-        self.abort.load(Ordering::Relaxed)
-    }
-
-    fn stopping(&self) -> bool {
-        self.opts.stop.is_some_and(|s| s.load(Ordering::Relaxed))
-    }
-
-    /// Send, waking to check the abort flag. `false`: the receiver is gone or the run aborted.
-    fn send<T>(&self, tx: &Sender<T>, mut msg: T) -> bool {
-        loop {
-            match tx.send_timeout(msg, POLL) {
-                Ok(()) => return true,
-                Err(SendTimeoutError::Timeout(m)) => {
-                    if self.aborted() {
-                        return false;
-                    }
-                    msg = m;
-                }
-                Err(SendTimeoutError::Disconnected(_)) => return false,
-            }
-        }
-    }
-
-    /// Receive, waking to check the abort flag. `None`: end of input or abort.
-    fn recv<T>(&self, rx: &Receiver<T>) -> Option<T> {
-        loop {
-            match rx.recv_timeout(POLL) {
-                Ok(m) => return Some(m),
-                Err(RecvTimeoutError::Timeout) => {
-                    if self.aborted() {
-                        return None;
-                    }
-                }
-                Err(RecvTimeoutError::Disconnected) => return None,
-            }
-        }
-    }
-
-    /// Run one stage body, turning a panic into a reported error.
-    fn stage(&self, name: &'static str, body: impl FnOnce() -> Result<(), PipelineError>) {
-        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(body));
-        match r {
-            Ok(Ok(())) => {}
-            Ok(Err(e)) => self.fail(e),
-            Err(payload) => {
-                let message = payload
-                    .downcast_ref::<&str>()
-                    .map(|s| s.to_string())
-                    .or_else(|| payload.downcast_ref::<String>().cloned())
-                    .unwrap_or_else(|| "unknown panic".into());
-                self.fail(PipelineError::Panic {
-                    stage: name,
-                    message,
-                });
-            }
-        }
-    }
 }
 
 /// A frame between `track` and the end: its buffers plus the record the tracker made.
@@ -467,7 +387,7 @@ fn track_stage(
             fault::check(&shared.opts.fault, "track", item.index)?;
             let (record, lane) = shared
                 .budget
-                .run(|| busy.time(|| processing.sequential(&mut state, &mut item)));
+                .run(|| busy.time(|| processing.sequential(state.as_mut(), &mut item)));
             if let Some(r) = report.as_deref_mut() {
                 r.frame(&record).map_err(PipelineError::Report)?;
             }

@@ -4,18 +4,7 @@ use std::collections::BTreeMap;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use serde::Serialize;
-
-/// Time one stage spent working (not waiting on its channels), summed over its threads.
-#[derive(Clone, Copy, Debug, Default, Serialize)]
-pub struct StageStat {
-    /// Busy milliseconds per frame handled (for a fanned-out stage: CPU time across workers).
-    pub ms_per_frame: f64,
-    /// Frames the stage handled.
-    pub frames: u64,
-    /// Total busy seconds.
-    pub busy_s: f64,
-}
+use crate::report::StageStat;
 
 /// Shared collector; each stage adds its totals once, when it ends.
 #[derive(Debug, Default)]

@@ -24,7 +24,7 @@ use crate::color::{ColorInfo, Matrix};
 use crate::frame::Yuv420;
 
 pub use scenario::Scenario;
-pub use truth::{h_samples, TruthRecord, NO_POINT};
+pub use truth::{TruthRecord, NO_POINT};
 pub use view::Mount;
 
 use scenario::{VehicleState, World};

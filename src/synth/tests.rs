@@ -3,6 +3,7 @@
 use super::road::{Paint, DASH_LEN, GAP_LEN, LINE_WIDTH};
 use super::*;
 use crate::camera::CameraModel;
+use crate::report::h_samples;
 
 /// The Udacity camera at `1/factor` of its resolution: same field of view and distortion (the
 /// coefficients act on normalised coordinates), so geometry scales and tests stay fast.

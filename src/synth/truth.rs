@@ -6,17 +6,10 @@ use serde::{Deserialize, Serialize};
 use super::road::Marking;
 use super::scenario::{VehicleState, World};
 use super::view::{hood_top, Projector};
+use crate::report::h_samples;
 
 /// Value of a TuSimple lane point where the line is not visible.
 pub const NO_POINT: f64 = -2.0;
-
-/// The rows at which ego lines are sampled: every 10 px from just below where the horizon sits
-/// (62.5% of the height, y = 450 of 720) down to the last row that is a multiple of 10. The
-/// pipeline's report samples its lanes at the same rows by calling this function.
-pub fn h_samples(height: u32) -> Vec<u32> {
-    let start = (height * 5 / 8).div_ceil(10) * 10;
-    (start..height).step_by(10).collect()
-}
 
 /// What was true in one frame. Written one JSON object per line.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -1,6 +1,9 @@
 //! Scenario tests: synthetic drives with known truth through the whole tracker.
 //!
 //! Run with `--nocapture` to see the measured figures.
+//!
+//! Over 600 lines: one scenario per test, each a few dozen lines of set-up and assertions that
+//! read best side by side.
 
 use proptest::prelude::*;
 

@@ -1,5 +1,8 @@
 //! The per-frame tracker: validation of the lane finder's fits, gating, the EKF step, lane-change
 //! relabelling and the `acquiring → tracking → coasting → lost` state machine.
+//!
+//! Over 600 lines: the gate, the relabelling and the state machine are steps of one
+//! [`Tracker::step`] that share its private state; apart, each would need the others' internals.
 
 #![allow(non_snake_case)] // P as in the formulas.
 

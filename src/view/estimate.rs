@@ -3,9 +3,9 @@
 //! ([`crate::hough`]: Canny, probabilistic Hough, paint test, IQR rule, mean line per side),
 //! their vanishing point, and the trapezoid between them.
 
-use super::config::WarpConfig;
 use crate::frame::Yuv420;
 use crate::hough::{HoughBuffers, HoughConfig, HoughDetector, HoughRejection, Line};
+use crate::lane::config::WarpConfig;
 
 /// The trapezoid's near edge, as a fraction of the frame height (just above a typical bonnet).
 const NEAR_EDGE: f64 = 0.95;

@@ -1,4 +1,4 @@
-//! What `--detector hough` does to each frame, called from [`super::process`]:
+//! The straight-lane detector (`--detector hough`) in the pipeline:
 //! - `prepare` (any worker): Canny + Hough + the two lines on the luma of the picture that is
 //!   drawn on (the undistorted frame when a camera is given), stateless.
 //! - `sequential` (in order): the two-line Kalman tracker, the turn hint and the report record.
@@ -10,56 +10,83 @@
 
 use crate::camera::CameraModel;
 use crate::color::Rgb;
+use crate::config::Config;
 use crate::frame::Yuv420;
-use crate::hough::draw::draw_line;
 use crate::hough::{
-    HoughConfig, HoughDetector, HoughError, HoughMeasurement, Line, LinesOutput, LinesTracker,
-    Turn, Verdict,
+    HoughBuffers, HoughDetector, HoughMeasurement, Line, LinesOutput, LinesTracker, Turn, Verdict,
 };
 use crate::lane::geometry::ViewScale;
-use crate::lane::BirdsEyeWarp;
-use crate::report::FrameRecord;
+use crate::lane::{birdseye_view, BirdsEyeWarp, LaneError};
+use crate::overlay::{self, Hud, LANE_LOST};
+use crate::report::{h_samples, FrameRecord};
 use crate::track::TrackStatus;
 
+use super::DetectorError;
+
 /// The straight-lane machinery of one video.
-pub(super) struct HoughLanes {
-    pub detector: HoughDetector,
+pub(crate) struct Hough {
+    detector: HoughDetector,
     /// The lens model at the frame's size, when frames are undistorted before detection.
     camera: Option<CameraModel>,
     /// The bird's-eye calibration (a ground-plane homography): lines → metres for the offset.
-    warp: BirdsEyeWarp,
+    pub(super) warp: BirdsEyeWarp,
     scale: ViewScale,
     h_samples: Vec<u32>,
+    /// `[draw]`: the two lines' colours and opacity (1/256ths).
+    left_rgb: Rgb,
+    right_rgb: Rgb,
+    line_alpha: u32,
+}
+
+/// A work item's buffers, and the measurement the worker made in them.
+#[derive(Debug, Default)]
+pub(crate) struct Scratch {
+    buffers: HoughBuffers,
+    meas: HoughMeasurement,
 }
 
 /// What the in-order stage hands to the renderer.
 #[derive(Clone, Debug, Default)]
-pub struct HoughFrame {
-    pub(super) lines: Option<LinesOutput>,
-    pub(super) turn: Option<Turn>,
-    pub(super) offset_m: Option<f64>,
+pub(crate) struct Frame {
+    lines: Option<LinesOutput>,
+    turn: Option<Turn>,
+    offset_m: Option<f64>,
 }
 
-impl HoughLanes {
+impl Hough {
+    /// `Ok(None)`: frames too small for the bird's-eye calibration that gives the metres.
     pub(super) fn new(
-        config: &HoughConfig,
         width: usize,
         height: usize,
-        warp: &BirdsEyeWarp,
-        scale: ViewScale,
-        undistorts: bool,
-        h_samples: Vec<u32>,
-    ) -> Result<Self, HoughError> {
-        Ok(HoughLanes {
-            detector: HoughDetector::new(config, width, height)?,
-            camera: if undistorts { warp.camera } else { None },
-            warp: warp.clone(),
+        camera: Option<&CameraModel>,
+        config: &Config,
+    ) -> Result<Option<Self>, DetectorError> {
+        let (warp, scale) = match birdseye_view(&config.lane, width, height, camera) {
+            Ok(v) => v,
+            Err(LaneError::FrameSize { .. }) => return Ok(None),
+            Err(e) => return Err(e.into()),
+        };
+        let d = &config.lane.draw;
+        let rgb = |v: [u8; 3]| Rgb(v[0], v[1], v[2]);
+        Ok(Some(Hough {
+            detector: HoughDetector::new(&config.hough, width, height)?,
+            camera: warp.camera,
+            warp,
             scale,
-            h_samples,
-        })
+            h_samples: h_samples(height as u32),
+            left_rgb: rgb(d.left_rgb),
+            right_rgb: rgb(d.right_rgb),
+            line_alpha: (d.line_alpha * 256.0).round() as u32,
+        }))
     }
 
-    pub(super) fn new_tracker(&self) -> LinesTracker {
+    /// Stateless: the lines of `picture` (the frame that is drawn on, undistorted when a camera
+    /// is given: lines are straight there).
+    pub(super) fn prepare(&self, picture: &Yuv420, scratch: &mut Scratch) {
+        scratch.meas = self.detector.detect(&picture.y, &mut scratch.buffers);
+    }
+
+    pub(super) fn new_state(&self) -> LinesTracker {
         let c = &self.detector.config;
         LinesTracker::new(
             self.detector.roi_rows().1,
@@ -73,11 +100,15 @@ impl HoughLanes {
     pub(super) fn sequential(
         &self,
         tracker: &mut LinesTracker,
-        pts_s: f64,
-        meas: &HoughMeasurement,
+        scratch: &Scratch,
         record: &mut FrameRecord,
-    ) -> HoughFrame {
-        let out = tracker.step(pts_s, [meas.lines.left, meas.lines.right], meas.detected);
+    ) -> Frame {
+        let meas = &scratch.meas;
+        let out = tracker.step(
+            record.pts_s,
+            [meas.lines.left, meas.lines.right],
+            meas.detected,
+        );
         record.detected = meas.detected;
         record.rejection = meas.rejection.map(|r| r.to_string());
         let kept = |side| {
@@ -97,9 +128,9 @@ impl HoughLanes {
         record.confidence = out.confidence;
         record.measurement_accepted = out.accepted;
         record.innovation = out.innovation;
-        let mut frame = HoughFrame {
+        let mut frame = Frame {
             lines: Some(out),
-            ..HoughFrame::default()
+            ..Frame::default()
         };
         if out.status == TrackStatus::Lost {
             return frame;
@@ -130,40 +161,29 @@ impl HoughLanes {
         frame
     }
 
-    /// Draw the tracked lines and the hint.
-    pub(super) fn render(
-        &self,
-        frame: &mut Yuv420,
-        f: &HoughFrame,
-        left: Rgb,
-        right: Rgb,
-        alpha: u32,
-    ) -> Vec<String> {
+    /// The tracked lines and the hint.
+    pub(super) fn render(&self, frame: &mut Yuv420, f: &Frame, hud: &Hud) {
+        let text = self.draw_lines(frame, f);
+        hud.draw_text_lines(frame, &text);
+    }
+
+    /// Draw the tracked lines; the text to show.
+    fn draw_lines(&self, frame: &mut Yuv420, f: &Frame) -> Vec<String> {
         let Some(out) = f.lines.filter(|o| o.status != TrackStatus::Lost) else {
-            return vec!["Lane lost: searching".to_string()];
+            return vec![LANE_LOST.to_string()];
         };
         let (Some(l), Some(r)) = (out.left, out.right) else {
-            return vec!["Lane lost: searching".to_string()];
+            return vec![LANE_LOST.to_string()];
         };
         let vp_y = l.intersection(&r).map_or(0.0, |p| p.1);
         let (top, bottom) = (self.top_row(vp_y), self.detector.roi_rows().1);
         let half = (frame.height as f64 * 0.006).max(1.5);
-        for (line, c) in [(l, left), (r, right)] {
+        for (line, c) in [(l, self.left_rgb), (r, self.right_rgb)] {
             let c = frame.color.yuv_from_rgb(c);
-            draw_line(frame, &line, top, bottom, half, c, alpha);
+            overlay::draw_line(frame, &line, top, bottom, half, c, self.line_alpha);
         }
         let mut text = vec![f.turn.map_or("Turn: unknown", Turn::label).to_string()];
-        if let Some(o) = f.offset_m {
-            text.push(if o.abs() < 0.005 {
-                "Vehicle at lane centre".to_string()
-            } else {
-                format!(
-                    "Vehicle {:.2} m {} of centre",
-                    o.abs(),
-                    if o > 0.0 { "right" } else { "left" }
-                )
-            });
-        }
+        text.extend(f.offset_m.map(overlay::offset_line));
         text
     }
 

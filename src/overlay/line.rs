@@ -1,10 +1,10 @@
-//! Drawing the two straight lines onto a frame: each a thin quadrilateral blended on all three
-//! planes with [`crate::lane::draw::fill_polygon`].
+//! Drawing a straight line (the straight-lane detector's) onto a frame: a thin quadrilateral
+//! blended on all three planes.
 
-use super::lines::Line;
+use super::polygon::fill_yuv;
 use crate::color::Yuv;
 use crate::frame::Yuv420;
-use crate::lane::draw::fill_polygon;
+use crate::hough::Line;
 
 /// Blend `line` between rows `y_top` and `y_bottom`, `half_width` pixels each side, in `c` at
 /// opacity `alpha` (1/256ths).
@@ -26,13 +26,7 @@ pub fn draw_line(
     if quad.iter().any(|p| !(p.0.is_finite() && p.1.is_finite())) {
         return;
     }
-    let (w, h) = (frame.width, frame.height);
-    let (cw, ch) = (frame.chroma_width(), frame.chroma_height());
-    fill_polygon(&mut frame.y, w, h, &quad, c.y, alpha);
-    // Chroma sample (x, y) sits at luma (2x + 0.5, 2y + 0.5).
-    let half = quad.map(|(x, y)| ((x - 0.5) / 2.0, (y - 0.5) / 2.0));
-    fill_polygon(&mut frame.u, cw, ch, &half, c.u, alpha);
-    fill_polygon(&mut frame.v, cw, ch, &half, c.v, alpha);
+    fill_yuv(frame, &quad, c, alpha);
 }
 
 #[cfg(test)]

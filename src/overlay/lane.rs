@@ -1,25 +1,22 @@
-//! Lane overlay drawn directly into YUV 4:2:0 frames, and a debug picture-in-picture.
+//! The bird's-eye lane drawn directly into YUV 4:2:0 frames, and a debug picture-in-picture.
 //!
 //! The lane area and the lines are curved polygons defined in the bird's-eye view. Only their
 //! vertices are mapped back to the frame (inverse homography, then lens distortion), and the
 //! polygons are scan-filled with alpha blending on the full-resolution Y plane and, with halved
 //! coordinates, on the U/V planes: no full-frame inverse warp and no RGB round trip.
 
+use super::polygon::{fill_yuv, MAX_VERTICES};
 use crate::color::{ColorInfo, Rgb, Yuv};
 use crate::frame::Yuv420;
-
-use super::fit::{fit_x, Fit};
-use super::masks::Masks;
-use super::search::SearchTrace;
-use super::warp::{BirdsEyeWarp, Target};
+use crate::lane::config::DrawConfig;
+use crate::lane::masks::Masks;
+use crate::lane::search::SearchTrace;
+use crate::lane::{fit_x, BirdsEyeWarp, Fit, LaneFinder, LaneMeasurement, Target};
+use crate::track::TrackStatus;
 
 /// Vertices per polygon side: bird's-eye rows sampled along each fitted line. 24 keeps the
 /// chord error of a tight highway curve below a pixel in the frame.
 pub const SAMPLES: usize = 24;
-/// Largest polygon we fill (two sides).
-const MAX_VERTICES: usize = 2 * SAMPLES;
-/// Intersections one scanline can have with a polygon of `MAX_VERTICES` edges.
-const MAX_CROSSINGS: usize = MAX_VERTICES;
 
 /// Overlay colours in one frame's colour space, with opacities in 1/256ths.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -35,7 +32,7 @@ pub struct OverlayStyle {
 
 impl OverlayStyle {
     /// Colours from RGB for frames in colour space `color`.
-    pub fn new(cfg: &super::config::DrawConfig, color: ColorInfo, xm_per_px: f64) -> Self {
+    pub fn new(cfg: &DrawConfig, color: ColorInfo, xm_per_px: f64) -> Self {
         let c = |v: [u8; 3]| color.yuv_from_rgb(Rgb(v[0], v[1], v[2]));
         let q = |a: f64| (a * 256.0).round() as u32;
         OverlayStyle {
@@ -46,6 +43,21 @@ impl OverlayStyle {
             line_alpha: q(cfg.line_alpha),
             line_half_width: cfg.line_width_m / xm_per_px / 2.0,
         }
+    }
+
+    /// The style `finder`'s `[draw]` settings give frames of colour space `color`.
+    pub fn of_finder(finder: &LaneFinder, color: ColorInfo) -> Self {
+        OverlayStyle::new(&finder.config.draw, color, finder.scale.xm)
+    }
+}
+
+/// Lane colour by track state: green when measurements are accepted, amber when predicting.
+pub fn status_rgb(s: TrackStatus) -> Rgb {
+    match s {
+        TrackStatus::Tracking => Rgb(0, 200, 0),
+        TrackStatus::Acquiring => Rgb(120, 200, 60),
+        TrackStatus::Coasting => Rgb(230, 160, 0),
+        TrackStatus::Lost => Rgb(200, 0, 0),
     }
 }
 
@@ -61,6 +73,10 @@ impl Polygon {
             pts: [(0.0, 0.0); MAX_VERTICES],
             n: 0,
         }
+    }
+
+    fn points(&self) -> &[(f64, f64)] {
+        &self.pts[..self.n]
     }
 
     fn push(&mut self, p: Option<(f64, f64)>) {
@@ -94,73 +110,6 @@ impl Polygon {
     }
 }
 
-/// Blend `value` into `plane` (`w x h`) inside the polygon `pts` (even-odd rule; a pixel is in
-/// when its centre is), with opacity `alpha` in 1/256ths.
-pub fn fill_polygon(
-    plane: &mut [u8],
-    w: usize,
-    h: usize,
-    pts: &[(f64, f64)],
-    value: u8,
-    alpha: u32,
-) {
-    if pts.len() < 3 || w == 0 || h == 0 {
-        return;
-    }
-    let alpha = alpha.min(256) as i32;
-    let (mut ymin, mut ymax) = (f64::INFINITY, f64::NEG_INFINITY);
-    for p in pts {
-        ymin = ymin.min(p.1);
-        ymax = ymax.max(p.1);
-    }
-    let r0 = ymin.ceil().max(0.0) as usize;
-    let r1 = (ymax.floor().min(h as f64 - 1.0)).max(-1.0);
-    if r1 < 0.0 {
-        return;
-    }
-    let r1 = r1 as usize;
-    let mut xs = [0f64; MAX_CROSSINGS];
-    for r in r0..=r1 {
-        let yc = r as f64;
-        let mut n = 0;
-        for i in 0..pts.len() {
-            let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
-            if (a.1 <= yc) != (b.1 <= yc) && n < MAX_CROSSINGS {
-                xs[n] = a.0 + (yc - a.1) * (b.0 - a.0) / (b.1 - a.1);
-                n += 1;
-            }
-        }
-        let xs = &mut xs[..n];
-        xs.sort_unstable_by(|a, b| a.total_cmp(b));
-        let row = &mut plane[r * w..(r + 1) * w];
-        for pair in xs.chunks_exact(2) {
-            let c0 = pair[0].ceil().max(0.0);
-            let c1 = pair[1].floor().min(w as f64 - 1.0);
-            if c1 < c0 {
-                continue;
-            }
-            for px in &mut row[c0 as usize..=c1 as usize] {
-                let p = *px as i32;
-                *px = (p + (((value as i32 - p) * alpha) >> 8)) as u8;
-            }
-        }
-    }
-}
-
-/// Fill a frame-space polygon on all three planes of `frame`.
-fn fill_yuv(frame: &mut Yuv420, poly: &Polygon, c: Yuv, alpha: u32) {
-    let (w, h) = (frame.width, frame.height);
-    let (cw, ch) = (frame.chroma_width(), frame.chroma_height());
-    fill_polygon(&mut frame.y, w, h, &poly.pts[..poly.n], c.y, alpha);
-    // Chroma sample (x, y) sits at luma (2x + 0.5, 2y + 0.5).
-    let mut half = Polygon::new();
-    for &(x, y) in &poly.pts[..poly.n] {
-        half.push(Some(((x - 0.5) / 2.0, (y - 0.5) / 2.0)));
-    }
-    fill_polygon(&mut frame.u, cw, ch, &half.pts[..half.n], c.u, alpha);
-    fill_polygon(&mut frame.v, cw, ch, &half.pts[..half.n], c.v, alpha);
-}
-
 /// Draw the translucent lane area between the fits and the two lines onto `frame`, which is the
 /// decoded picture or its undistorted version as `onto` says.
 pub fn draw_lane(
@@ -172,11 +121,20 @@ pub fn draw_lane(
     style: &OverlayStyle,
 ) {
     let lane = Polygon::band(warp, onto, |y| fit_x(left, y), |y| fit_x(right, y));
-    fill_yuv(frame, &lane, style.lane, style.lane_alpha);
+    fill_yuv(frame, lane.points(), style.lane, style.lane_alpha);
     let hw = style.line_half_width;
     for (f, c) in [(left, style.left), (right, style.right)] {
         let line = Polygon::band(warp, onto, |y| fit_x(f, y) - hw, |y| fit_x(f, y) + hw);
-        fill_yuv(frame, &line, c, style.line_alpha);
+        fill_yuv(frame, line.points(), c, style.line_alpha);
+    }
+}
+
+/// Draw a detected measurement's lane onto `frame`, a decoded picture (nothing when not
+/// detected): what `lanetrack frame` shows for a still.
+pub fn draw_measurement(frame: &mut Yuv420, finder: &LaneFinder, meas: &LaneMeasurement) {
+    if let Some((l, r)) = meas.fits() {
+        let style = OverlayStyle::of_finder(finder, frame.color);
+        draw_lane(frame, &finder.warp, Target::Decoded, &l, &r, &style);
     }
 }
 
@@ -266,69 +224,5 @@ pub fn draw_debug_pip(
                 put(frame, x + 1, ty, c);
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn fills_a_square_by_pixel_centres() {
-        let mut p = vec![0u8; 36];
-        fill_polygon(
-            &mut p,
-            6,
-            6,
-            &[(0.5, 0.5), (3.5, 0.5), (3.5, 3.5), (0.5, 3.5)],
-            200,
-            256,
-        );
-        let rows: Vec<String> = p
-            .chunks(6)
-            .map(|r| {
-                r.iter()
-                    .map(|&v| if v == 200 { '#' } else { '.' })
-                    .collect()
-            })
-            .collect();
-        assert_eq!(
-            rows,
-            ["......", ".###..", ".###..", ".###..", "......", "......"]
-        );
-    }
-
-    #[test]
-    fn half_alpha_blends_halfway() {
-        let mut p = vec![100u8; 16];
-        fill_polygon(
-            &mut p,
-            4,
-            4,
-            &[(-1.0, -1.0), (5.0, -1.0), (5.0, 5.0), (-1.0, 5.0)],
-            200,
-            128,
-        );
-        assert!(p.iter().all(|&v| v == 150));
-    }
-
-    #[test]
-    fn triangle_and_offscreen_polygon_do_not_panic() {
-        let mut p = vec![0u8; 25];
-        fill_polygon(&mut p, 5, 5, &[(2.0, 0.0), (4.0, 4.0), (0.0, 4.0)], 9, 256);
-        assert_eq!(p[2], 9);
-        assert_eq!(p[3 * 5 + 2], 9);
-        assert_eq!(p[0], 0);
-        let mut q = vec![0u8; 25];
-        fill_polygon(
-            &mut q,
-            5,
-            5,
-            &[(-50.0, -50.0), (-40.0, 90.0), (-30.0, -9.0)],
-            9,
-            256,
-        );
-        fill_polygon(&mut q, 5, 5, &[(1e9, 1.0), (2e9, 3.0), (1e9, 4.0)], 9, 256);
-        assert!(q.iter().all(|&v| v == 0));
     }
 }

@@ -1,0 +1,85 @@
+//! `lanetrack run`'s flags as clap parses them: the low layer, which only parses. Everything
+//! that checks or combines them is [`super::plan`]'s.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use lanetrack::hough::DetectorKind;
+
+#[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  lanetrack run                      # the bundled sample clip\n  \
+    lanetrack run drive.mp4 -o drive.lanes.mp4 --report drive.jsonl\n  \
+    lanetrack run drive.mp4 --report drive.csv --plot drive.png --summary drive.json\n  \
+    lanetrack run drive.mp4 --no-video --summary speed.json   # throughput only\n  \
+    lanetrack run clips/ -o out/ --camera camera.toml          # batch: every video in clips/\n  \
+    lanetrack run a.mp4 b.mov -o out/ --report 'reports/{name}.jsonl' --jobs 2"
+)]
+pub struct RunArgs {
+    /// Input videos or directories of videos (any format FFmpeg reads). Default: the bundled
+    /// sample clip.
+    #[arg(value_name = "INPUT")]
+    pub inputs: Vec<PathBuf>,
+    /// Output video. Default: <input-stem>.lanes.mp4 in the current directory. In a batch: the
+    /// output directory (created if missing; default: the current directory).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Write one record per frame to this file: JSON Lines (.jsonl) or CSV (.csv). In a batch:
+    /// a directory, or a path with {name} in it (default: OUTDIR/{name}.jsonl).
+    #[arg(long, value_name = "FRAMES.jsonl|.csv")]
+    pub report: Option<PathBuf>,
+    /// Plot offset, radius and confidence over time, lost stretches shaded (.png or .svg). In a
+    /// batch: a directory (one NAME.png each), or a path with {name} in it.
+    #[arg(long, value_name = "PLOT.png|.svg")]
+    pub plot: Option<PathBuf>,
+    /// Write the run summary (frames, fps, per-stage times, lane statistics) as JSON to this
+    /// file. In a batch: a
+    /// directory, or a path with {name} in it (default: OUTDIR/{name}.summary.json).
+    #[arg(long, value_name = "SUMMARY.json")]
+    pub summary: Option<PathBuf>,
+    /// Batch only: the overall summary (each file's status, frames, fps, error; totals).
+    /// Default: OUTDIR/batch.json.
+    #[arg(long, value_name = "FILE")]
+    pub batch_summary: Option<PathBuf>,
+    /// Batch only: files processed at the same time; --threads is shared among them.
+    /// Default: one per two cores.
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Compute every number (report, summary) but write no video: skips encoding and the
+    /// picture-only work (lens correction of the whole frame, drawing).
+    #[arg(long)]
+    pub no_video: bool,
+    /// Drop the audio streams instead of copying them.
+    #[arg(long)]
+    pub no_audio: bool,
+    /// x264 preset.
+    #[arg(long, default_value = "veryfast", value_name = "P")]
+    pub preset: String,
+    /// x264 constant rate factor (0 = lossless, 51 = worst).
+    #[arg(long, default_value_t = 20.0, value_name = "N")]
+    pub crf: f32,
+    /// Cores to use: N workers for the per-frame work, at most N stages computing at once, and
+    /// FFmpeg's automatic thread counts for N cores in the decoder and libx264 (in a batch:
+    /// shared among the files running at once). Default: all cores, unbounded.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Camera calibration (lanetrack TOML, OpenCV YAML/XML or ROS camera_info): frames are
+    /// undistorted and distances measured with it. Default: none, except for the bundled sample,
+    /// which uses the bundled Udacity calibration.
+    #[arg(long, value_name = "FILE")]
+    pub camera: Option<PathBuf>,
+    /// Lane-finding and tracking settings (TOML; see docs/config.md). Default: built-in values.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Lane detector: `birdseye` (bird's-eye view, curves, radius) or `hough` (Canny + Hough
+    /// straight lines and a turn hint; faster). Default: `[hough] detector` of --config, else
+    /// birdseye.
+    #[arg(long, value_name = "birdseye|hough")]
+    pub detector: Option<DetectorKind>,
+    /// Add thumbnails of the binary mask and the bird's-eye view with search windows and fits.
+    #[arg(long)]
+    pub debug_view: bool,
+    /// No progress bars and no final report lines (errors are still printed).
+    #[arg(short, long)]
+    pub quiet: bool,
+}

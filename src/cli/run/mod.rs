@@ -1,0 +1,27 @@
+//! `lanetrack run`, in two layers as ripgrep does it: [`args`] parses the flags, [`plan`] checks
+//! and combines them into one [`plan::Plan`] before anything is opened; [`single`] and
+//! [`batch`] run the plan (one input, or several), both through [`job::run_one`].
+//!
+//! ```text
+//! args ─▶ plan ─┬─▶ single ─┐
+//!               └─▶ batch ──┴─▶ job (one input through lanetrack::Pipeline)
+//! ```
+
+mod args;
+mod batch;
+mod job;
+mod plan;
+mod signals;
+mod single;
+
+use std::process::ExitCode;
+
+pub use args::RunArgs;
+
+pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
+    let plan = plan::Plan::new(args)?;
+    match &plan.work {
+        plan::Work::Single(job) => single::run(&plan.settings, job),
+        plan::Work::Batch(b) => batch::run(&plan.settings, b),
+    }
+}

@@ -1,0 +1,9 @@
+//! The camera's view of the road: estimating the bird's-eye warp of a camera from its pictures
+//! (`estimate`), for `calibrate-warp` today and for every detector that needs a view it was not
+//! given. The warp itself ([`crate::lane::BirdsEyeWarp`]) and its `[warp]` settings stay with the
+//! lane finder, which is built on them; this module only depends on them and on the
+//! straight-line finder ([`crate::hough`]), never the other way.
+
+pub mod estimate;
+
+pub use estimate::{estimate_warp, measure_dashes, AutoWarpError, DashMeasurement, WarpEstimate};
