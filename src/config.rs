@@ -5,10 +5,11 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::departure::{DepartureConfig, DepartureConfigError};
-use crate::hough::{HoughConfig, HoughConfigError};
-use crate::lane::{LaneConfig, LaneError};
-use crate::track::{ConfigError as TrackerConfigError, TrackerConfig};
+use crate::departure::DepartureConfig;
+use crate::hough::HoughConfig;
+use crate::lane::LaneConfig;
+use crate::range::RangeError;
+use crate::track::TrackerConfig;
 
 /// Everything `--config` can set.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -29,23 +30,9 @@ pub enum ConfigFileError {
     },
     #[error("{}: {message}", path.display())]
     Parse { path: PathBuf, message: String },
+    /// A value out of its range, in any section (the error names the section).
     #[error("{}: {source}", path.display())]
-    Lane { path: PathBuf, source: LaneError },
-    #[error("{}: tracker.{source}", path.display())]
-    Tracker {
-        path: PathBuf,
-        source: TrackerConfigError,
-    },
-    #[error("{}: {source}", path.display())]
-    Departure {
-        path: PathBuf,
-        source: DepartureConfigError,
-    },
-    #[error("{}: {source}", path.display())]
-    Hough {
-        path: PathBuf,
-        source: HoughConfigError,
-    },
+    OutOfRange { path: PathBuf, source: RangeError },
 }
 
 impl Config {
@@ -121,24 +108,14 @@ impl Config {
         let lane: LaneConfig = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| parse(e.to_string()))?;
-        lane.validate().map_err(|e| ConfigFileError::Lane {
+        let invalid = |source| ConfigFileError::OutOfRange {
             path: path.to_path_buf(),
-            source: e,
-        })?;
-        tracker.validate().map_err(|e| ConfigFileError::Tracker {
-            path: path.to_path_buf(),
-            source: e,
-        })?;
-        departure
-            .validate()
-            .map_err(|e| ConfigFileError::Departure {
-                path: path.to_path_buf(),
-                source: e,
-            })?;
-        hough.validate().map_err(|e| ConfigFileError::Hough {
-            path: path.to_path_buf(),
-            source: e,
-        })?;
+            source,
+        };
+        lane.validate().map_err(invalid)?;
+        tracker.validate().map_err(invalid)?;
+        departure.validate().map_err(invalid)?;
+        hough.validate().map_err(invalid)?;
         Ok(Config {
             lane,
             tracker,
@@ -185,7 +162,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("my.toml") && e.contains("departure.min_hold_s"),
+            e.contains("my.toml") && e.contains("[departure] min_hold_s = -1"),
             "{e}"
         );
     }
@@ -209,11 +186,19 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("my.toml") && e.contains("gate_chi2"), "{e}");
+        // Issue 19: this once read "tracker.invalid coast_timeout_s".
+        let e = parse("[tracker]\ncoast_timeout_s = -1.0\n")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "my.toml: [tracker] coast_timeout_s = -1 is out of range (expected 0 <= x <= 60)"
+        );
         let e = parse("[warp]\nwidth = 0\n").unwrap_err().to_string();
         assert!(e.contains("my.toml") && e.contains("width"), "{e}");
         let e = parse("[hough]\ndownscale = 3\n").unwrap_err().to_string();
         assert!(
-            e.contains("my.toml") && e.contains("hough.downscale"),
+            e.contains("my.toml") && e.contains("[hough] downscale = 3"),
             "{e}"
         );
         let e = parse("[hough]\ndetector = \"sobel\"\n")

@@ -40,6 +40,8 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
+use crate::range::{Expected, RangeError, Section};
+
 /// Which line the vehicle is about to cross.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -95,27 +97,12 @@ impl Default for DepartureConfig {
     }
 }
 
-/// A `[departure]` value the warning cannot work with.
-#[derive(Clone, Debug, thiserror::Error, PartialEq)]
-pub enum DepartureConfigError {
-    #[error("invalid departure.{field} {value} (expected {min} ..= {max})")]
-    OutOfRange {
-        field: &'static str,
-        value: f64,
-        min: f64,
-        max: f64,
-    },
-    #[error(
-        "invalid departure.clear_tlc_s {clear} (expected >= warn_tlc_s {warn}, or the warning \
-         would clear the moment it is raised)"
-    )]
-    ClearBelowWarn { warn: f64, clear: f64 },
-}
-
 impl DepartureConfig {
     /// # Errors
-    /// The first value out of its range, named with the range.
-    pub fn validate(&self) -> Result<(), DepartureConfigError> {
+    /// [`RangeError`] naming `[departure]`, the first key out of its range, the value and the
+    /// range.
+    pub fn validate(&self) -> Result<(), RangeError> {
+        let d = Section("departure");
         let checks: [(&'static str, f64, f64, f64); 6] = [
             ("vehicle_width_m", self.vehicle_width_m, 0.5, 4.0),
             ("warn_tlc_s", self.warn_tlc_s, 0.05, 10.0),
@@ -124,22 +111,16 @@ impl DepartureConfig {
             ("fit_window_s", self.fit_window_s, 0.1, 5.0),
             ("min_rate_mps", self.min_rate_mps, 0.0, 5.0),
         ];
-        for (field, value, min, max) in checks {
-            if !(min..=max).contains(&value) {
-                return Err(DepartureConfigError::OutOfRange {
-                    field,
-                    value,
-                    min,
-                    max,
-                });
-            }
+        for (key, value, min, max) in checks {
+            d.check(key, value, Expected::closed(min, max))?;
         }
-        if self.clear_tlc_s < self.warn_tlc_s {
-            return Err(DepartureConfigError::ClearBelowWarn {
-                warn: self.warn_tlc_s,
-                clear: self.clear_tlc_s,
-            });
-        }
+        // A clear threshold below the warn threshold would clear the warning the moment it is
+        // raised.
+        d.check(
+            "clear_tlc_s",
+            self.clear_tlc_s,
+            Expected::closed(self.warn_tlc_s, 20.0).low_from("warn_tlc_s"),
+        )?;
         Ok(())
     }
 }
@@ -522,15 +503,15 @@ mod tests {
             clear_tlc_s: 1.0,
             ..DepartureConfig::default()
         };
-        assert!(matches!(
-            c.validate(),
-            Err(DepartureConfigError::ClearBelowWarn { .. })
-        ));
+        assert_eq!(
+            c.validate().unwrap_err().to_string(),
+            "[departure] clear_tlc_s = 1 is out of range (expected warn_tlc_s (2) <= x <= 20)"
+        );
         let c = DepartureConfig {
             vehicle_width_m: f64::NAN,
             ..DepartureConfig::default()
         };
         let e = c.validate().unwrap_err().to_string();
-        assert!(e.contains("departure.vehicle_width_m NaN"), "{e}");
+        assert!(e.contains("[departure] vehicle_width_m = NaN"), "{e}");
     }
 }

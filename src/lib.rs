@@ -25,6 +25,7 @@ pub mod output;
 pub mod overlay;
 pub mod pipeline;
 pub mod plot;
+pub mod range;
 pub mod remap;
 pub mod report;
 pub mod synth;

@@ -52,7 +52,7 @@ fn frame_rejects_a_bad_config_with_the_key_and_range() {
         .code(1);
     let stderr = String::from_utf8_lossy(&assert.get_output().stderr).to_string();
     assert!(
-        stderr.contains("masks.white_contrast") && stderr.contains("-1"),
+        stderr.contains("[masks] white_contrast = -1 is out of range (expected 0 <= x <= 5)"),
         "{stderr}"
     );
 }

@@ -7,6 +7,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::range::{Bound, Expected, RangeError, Section};
+
 /// Which detector `lanetrack run` uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -100,99 +102,57 @@ impl Default for HoughConfig {
     }
 }
 
-/// A `[hough]` value out of its range; the message names the key and the range.
-#[derive(Clone, Debug, thiserror::Error, PartialEq)]
-#[error("hough.{key} = {value} is invalid (expected {expected})")]
-pub struct HoughConfigError {
-    pub key: &'static str,
-    pub value: String,
-    pub expected: &'static str,
-}
-
 impl HoughConfig {
     /// # Errors
-    /// The first key whose value is out of range.
-    pub fn validate(&self) -> Result<(), HoughConfigError> {
-        let bad = |key, value: String, expected| {
-            Err(HoughConfigError {
-                key,
-                value,
-                expected,
-            })
-        };
+    /// [`RangeError`] naming `[hough]`, the first key whose value is out of range, the value and
+    /// the range.
+    pub fn validate(&self) -> Result<(), RangeError> {
+        let h = Section("hough");
         let r = &self.roi;
         if r.iter().flatten().any(|v| !(0.0..=1.0).contains(v))
             || !(r[0][1] < r[3][1] && r[1][1] < r[2][1] && r[0][0] < r[1][0] && r[3][0] < r[2][0])
         {
-            return bad(
+            return Err(RangeError::rule(
+                "hough",
                 "roi",
-                format!("{r:?}"),
+                r,
                 "4 corners in 0..=1, top-left, top-right, bottom-right, bottom-left, tops above bottoms",
-            );
+            ));
         }
-        if ![1, 2, 4].contains(&self.downscale) {
-            return bad("downscale", self.downscale.to_string(), "1, 2 or 4");
-        }
-        if !(self.canny_low > 0.0 && self.canny_low <= 4080.0) {
-            return bad("canny_low", self.canny_low.to_string(), "> 0 and <= 4080");
-        }
-        if !(self.canny_high >= self.canny_low && self.canny_high <= 4080.0) {
-            return bad(
-                "canny_high",
-                self.canny_high.to_string(),
-                "canny_low ..= 4080",
-            );
-        }
-        if !(2..=10_000).contains(&self.hough_votes) {
-            return bad("hough_votes", self.hough_votes.to_string(), "2 ..= 10000");
-        }
-        if !(self.min_segment > 0.0 && self.min_segment <= 1.0) {
-            return bad("min_segment", self.min_segment.to_string(), "> 0 and <= 1");
-        }
-        if !(0.0..=0.5).contains(&self.max_gap) {
-            return bad("max_gap", self.max_gap.to_string(), "0 ..= 0.5");
-        }
-        if !(self.min_lean_deg >= 1.0 && self.min_lean_deg < self.max_lean_deg) {
-            return bad(
-                "min_lean_deg",
-                self.min_lean_deg.to_string(),
-                ">= 1 and < max_lean_deg",
-            );
-        }
-        if self.max_lean_deg.is_nan() || self.max_lean_deg > 89.0 {
-            return bad(
-                "max_lean_deg",
-                self.max_lean_deg.to_string(),
-                "min_lean_deg < value <= 89",
-            );
-        }
-        if !(self.paint_contrast >= 0.0 && self.paint_contrast <= 255.0) {
-            return bad(
-                "paint_contrast",
-                self.paint_contrast.to_string(),
-                "0 ..= 255",
-            );
-        }
-        if !(self.iqr_k >= 0.0 && self.iqr_k <= 10.0) {
-            return bad("iqr_k", self.iqr_k.to_string(), "0 ..= 10");
-        }
-        if !(self.turn_threshold > 0.0 && self.turn_threshold < 0.5) {
-            return bad(
-                "turn_threshold",
-                self.turn_threshold.to_string(),
-                "> 0 and < 0.5",
-            );
-        }
-        if !(self.gate_chi2 > 0.0 && self.gate_chi2.is_finite()) {
-            return bad("gate_chi2", self.gate_chi2.to_string(), "> 0");
-        }
-        if !(self.coast_timeout_s >= 0.0 && self.coast_timeout_s <= 60.0) {
-            return bad(
-                "coast_timeout_s",
-                self.coast_timeout_s.to_string(),
-                "0 ..= 60",
-            );
-        }
+        h.check(
+            "downscale",
+            self.downscale as f64,
+            Expected::OneOf(&[1.0, 2.0, 4.0]),
+        )?;
+        h.check("canny_low", self.canny_low, Expected::left_open(0.0, 4080.0))?;
+        h.check(
+            "canny_high",
+            self.canny_high,
+            Expected::closed(self.canny_low, 4080.0).low_from("canny_low"),
+        )?;
+        h.check(
+            "hough_votes",
+            self.hough_votes as f64,
+            Expected::closed(2.0, 10_000.0),
+        )?;
+        h.check("min_segment", self.min_segment, Expected::left_open(0.0, 1.0))?;
+        h.check("max_gap", self.max_gap, Expected::closed(0.0, 0.5))?;
+        h.check(
+            "min_lean_deg",
+            self.min_lean_deg,
+            Expected::between(Bound::Inclusive(1.0), Bound::Exclusive(self.max_lean_deg))
+                .high_from("max_lean_deg"),
+        )?;
+        h.check(
+            "max_lean_deg",
+            self.max_lean_deg,
+            Expected::left_open(self.min_lean_deg, 89.0).low_from("min_lean_deg"),
+        )?;
+        h.check("paint_contrast", self.paint_contrast, Expected::closed(0.0, 255.0))?;
+        h.check("iqr_k", self.iqr_k, Expected::closed(0.0, 10.0))?;
+        h.check("turn_threshold", self.turn_threshold, Expected::open(0.0, 0.5))?;
+        h.check("gate_chi2", self.gate_chi2, Expected::above(0.0))?;
+        h.check("coast_timeout_s", self.coast_timeout_s, Expected::closed(0.0, 60.0))?;
         Ok(())
     }
 }
@@ -216,6 +176,11 @@ mod tests {
             canny_high: 10.0,
             ..HoughConfig::default()
         };
-        assert_eq!(c.validate().unwrap_err().key, "canny_high");
+        let e = c.validate().unwrap_err();
+        assert_eq!(e.key, "canny_high");
+        assert_eq!(
+            e.to_string(),
+            "[hough] canny_high = 10 is out of range (expected canny_low (60) <= x <= 4080)"
+        );
     }
 }

@@ -24,7 +24,7 @@ pub mod lines;
 pub mod pht;
 pub mod tracker;
 
-pub use config::{DetectorKind, HoughConfig, HoughConfigError};
+pub use config::{DetectorKind, HoughConfig};
 pub use detector::{HoughBuffers, HoughDetector, HoughMeasurement, HoughRejection, Turn};
 pub use lines::{LaneSide, Line, Verdict};
 pub use tracker::{LinesOutput, LinesTracker};
@@ -33,7 +33,7 @@ pub use tracker::{LinesOutput, LinesTracker};
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum HoughError {
     #[error(transparent)]
-    Config(#[from] HoughConfigError),
+    Config(#[from] crate::range::RangeError),
     #[error(
         "frame {width}x{height} is too small for the region of interest \
          (working plane {work_w}x{work_h}, expected at least 16x16)"

@@ -7,6 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::LaneError;
+use crate::range::{Expected, RangeError, Section};
 
 /// All lane-finding parameters. `LaneConfig::default()` is tuned on the Udacity footage but
 /// deliberately relies on relative measures (local contrast, saturation) rather than absolute
@@ -239,18 +240,6 @@ impl Default for DrawConfig {
     }
 }
 
-fn check(name: &'static str, value: f64, min: f64, max: f64) -> Result<(), LaneError> {
-    if value.is_finite() && value >= min && value <= max {
-        Ok(())
-    } else {
-        Err(LaneError::InvalidConfig {
-            name,
-            value: value.to_string(),
-            expected: format!("{min} ..= {max}"),
-        })
-    }
-}
-
 impl LaneConfig {
     /// Parse a TOML document; unknown keys are errors (a typo must not silently keep a default).
     ///
@@ -267,101 +256,101 @@ impl LaneConfig {
     /// Check every value against its allowed range.
     ///
     /// # Errors
-    /// [`LaneError::InvalidConfig`] naming the first bad value and its allowed range.
-    pub fn validate(&self) -> Result<(), LaneError> {
+    /// [`RangeError`] naming the section, the first bad key, its value and its allowed range.
+    pub fn validate(&self) -> Result<(), RangeError> {
         let w = &self.warp;
-        for (i, p) in w.src.iter().enumerate() {
-            const NAMES: [&str; 4] = [
-                "warp.src[0] (top-left)",
-                "warp.src[1] (top-right)",
-                "warp.src[2] (bottom-right)",
-                "warp.src[3] (bottom-left)",
-            ];
-            check(NAMES[i], p[0], 0.0, 1.0)?;
-            check(NAMES[i], p[1], 0.0, 1.0)?;
+        let warp = Section("warp");
+        const NAMES: [&str; 4] = [
+            "src[0] (top-left)",
+            "src[1] (top-right)",
+            "src[2] (bottom-right)",
+            "src[3] (bottom-left)",
+        ];
+        for (name, p) in NAMES.into_iter().zip(w.src) {
+            warp.check(name, p[0], Expected::closed(0.0, 1.0))?;
+            warp.check(name, p[1], Expected::closed(0.0, 1.0))?;
         }
         let [tl, tr, br, bl] = w.src;
         if !(tl[0] < tr[0] && bl[0] < br[0] && tl[1] < bl[1] && tr[1] < br[1]) {
-            return Err(LaneError::InvalidConfig {
-                name: "warp.src",
-                value: format!("{:?}", w.src),
-                expected: "top-left, top-right, bottom-right, bottom-left with left < right and top above bottom".into(),
-            });
+            return Err(RangeError::rule(
+                "warp",
+                "src",
+                w.src,
+                "top-left, top-right, bottom-right, bottom-left with left < right and top above bottom",
+            ));
         }
-        check("warp.dst_margin", w.dst_margin, 0.0, 0.45)?;
-        check("warp.width", w.width as f64, 32.0, 4096.0)?;
-        check("warp.height", w.height as f64, 32.0, 4096.0)?;
-        check("warp.lane_width_m", w.lane_width_m, 1.0, 10.0)?;
-        check("warp.view_length_m", w.view_length_m, 2.0, 500.0)?;
+        warp.check("dst_margin", w.dst_margin, Expected::closed(0.0, 0.45))?;
+        warp.check_count("width", w.width, Expected::closed(32.0, 4096.0))?;
+        warp.check_count("height", w.height, Expected::closed(32.0, 4096.0))?;
+        warp.check("lane_width_m", w.lane_width_m, Expected::closed(1.0, 10.0))?;
+        warp.check("view_length_m", w.view_length_m, Expected::closed(2.0, 500.0))?;
 
         let m = &self.masks;
-        check("masks.line_width_max_m", m.line_width_max_m, 0.02, 2.0)?;
-        check("masks.side_window_m", m.side_window_m, 0.02, 3.0)?;
-        check("masks.road_window_m", m.road_window_m, 0.1, 20.0)?;
-        check("masks.white_contrast", m.white_contrast, 0.0, 5.0)?;
-        check("masks.white_min_step", m.white_min_step, 0.0, 255.0)?;
-        check(
-            "masks.white_max_saturation",
+        let masks = Section("masks");
+        masks.check("line_width_max_m", m.line_width_max_m, Expected::closed(0.02, 2.0))?;
+        masks.check("side_window_m", m.side_window_m, Expected::closed(0.02, 3.0))?;
+        masks.check("road_window_m", m.road_window_m, Expected::closed(0.1, 20.0))?;
+        masks.check("white_contrast", m.white_contrast, Expected::closed(0.0, 5.0))?;
+        masks.check("white_min_step", m.white_min_step, Expected::closed(0.0, 255.0))?;
+        masks.check(
+            "white_max_saturation",
             m.white_max_saturation,
-            0.0,
-            1.0,
+            Expected::closed(0.0, 1.0),
         )?;
-        check("masks.yellow_hue_min", m.yellow_hue_min, 0.0, 360.0)?;
-        check(
-            "masks.yellow_hue_max",
+        masks.check("yellow_hue_min", m.yellow_hue_min, Expected::closed(0.0, 360.0))?;
+        masks.check(
+            "yellow_hue_max",
             m.yellow_hue_max,
-            m.yellow_hue_min,
-            360.0,
+            Expected::closed(m.yellow_hue_min, 360.0).low_from("yellow_hue_min"),
         )?;
-        check(
-            "masks.yellow_min_saturation",
+        masks.check(
+            "yellow_min_saturation",
             m.yellow_min_saturation,
-            0.0,
-            1.0,
+            Expected::closed(0.0, 1.0),
         )?;
-        check("masks.yellow_min_step", m.yellow_min_step, 0.0, 255.0)?;
-        check("masks.gradient_contrast", m.gradient_contrast, 0.0, 8.0)?;
-        check("masks.gradient_min", m.gradient_min, 0.0, 2040.0)?;
+        masks.check("yellow_min_step", m.yellow_min_step, Expected::closed(0.0, 255.0))?;
+        masks.check("gradient_contrast", m.gradient_contrast, Expected::closed(0.0, 8.0))?;
+        masks.check("gradient_min", m.gradient_min, Expected::closed(0.0, 2040.0))?;
 
         let s = &self.search;
-        check("search.windows", s.windows as f64, 1.0, 64.0)?;
-        check("search.window_margin_m", s.window_margin_m, 0.05, 5.0)?;
-        check("search.window_min_fill", s.window_min_fill, 0.0, 1.0)?;
-        check("search.prior_margin_m", s.prior_margin_m, 0.05, 5.0)?;
-        check("search.refine_margin_m", s.refine_margin_m, 0.02, 5.0)?;
-        check("search.parallel_slack_m", s.parallel_slack_m, 0.0, 5.0)?;
-        check("search.base_min_width_m", s.base_min_width_m, 0.5, 20.0)?;
-        check(
-            "search.base_max_width_m",
+        let search = Section("search");
+        search.check_count("windows", s.windows, Expected::closed(1.0, 64.0))?;
+        search.check("window_margin_m", s.window_margin_m, Expected::closed(0.05, 5.0))?;
+        search.check("window_min_fill", s.window_min_fill, Expected::closed(0.0, 1.0))?;
+        search.check("prior_margin_m", s.prior_margin_m, Expected::closed(0.05, 5.0))?;
+        search.check("refine_margin_m", s.refine_margin_m, Expected::closed(0.02, 5.0))?;
+        search.check("parallel_slack_m", s.parallel_slack_m, Expected::closed(0.0, 5.0))?;
+        search.check("base_min_width_m", s.base_min_width_m, Expected::closed(0.5, 20.0))?;
+        search.check(
+            "base_max_width_m",
             s.base_max_width_m,
-            s.base_min_width_m,
-            20.0,
+            Expected::closed(s.base_min_width_m, 20.0).low_from("base_min_width_m"),
         )?;
-        check("search.base_max_offset_m", s.base_max_offset_m, 0.0, 20.0)?;
+        search.check("base_max_offset_m", s.base_max_offset_m, Expected::closed(0.0, 20.0))?;
 
         let c = &self.checks;
-        check(
-            "checks.min_line_pixel_fraction",
+        let checks = Section("checks");
+        checks.check(
+            "min_line_pixel_fraction",
             c.min_line_pixel_fraction,
-            0.0,
-            0.5,
+            Expected::closed(0.0, 0.5),
         )?;
-        check("checks.min_line_span", c.min_line_span, 0.0, 1.0)?;
-        check("checks.min_lane_width_m", c.min_lane_width_m, 0.5, 20.0)?;
-        check(
-            "checks.max_lane_width_m",
+        checks.check("min_line_span", c.min_line_span, Expected::closed(0.0, 1.0))?;
+        checks.check("min_lane_width_m", c.min_lane_width_m, Expected::closed(0.5, 20.0))?;
+        checks.check(
+            "max_lane_width_m",
             c.max_lane_width_m,
-            c.min_lane_width_m,
-            20.0,
+            Expected::closed(c.min_lane_width_m, 20.0).low_from("min_lane_width_m"),
         )?;
-        check("checks.max_width_spread_m", c.max_width_spread_m, 0.0, 20.0)?;
-        check("checks.min_radius_m", c.min_radius_m, 0.0, 1e6)?;
-        check("checks.max_residual_m", c.max_residual_m, 0.0, 10.0)?;
+        checks.check("max_width_spread_m", c.max_width_spread_m, Expected::closed(0.0, 20.0))?;
+        checks.check("min_radius_m", c.min_radius_m, Expected::closed(0.0, 1e6))?;
+        checks.check("max_residual_m", c.max_residual_m, Expected::closed(0.0, 10.0))?;
 
         let d = &self.draw;
-        check("draw.lane_alpha", d.lane_alpha, 0.0, 1.0)?;
-        check("draw.line_alpha", d.line_alpha, 0.0, 1.0)?;
-        check("draw.line_width_m", d.line_width_m, 0.0, 5.0)?;
+        let draw = Section("draw");
+        draw.check("lane_alpha", d.lane_alpha, Expected::closed(0.0, 1.0))?;
+        draw.check("line_alpha", d.line_alpha, Expected::closed(0.0, 1.0))?;
+        draw.check("line_width_m", d.line_width_m, Expected::closed(0.0, 5.0))?;
         Ok(())
     }
 }
@@ -370,6 +359,12 @@ impl LaneConfig {
 mod tests {
     use super::*;
 
+    fn parse(s: &str) -> Result<LaneConfig, String> {
+        let c: LaneConfig = toml::from_str(s).map_err(|e| e.to_string())?;
+        c.validate().map_err(|e| e.to_string())?;
+        Ok(c)
+    }
+
     #[test]
     fn defaults_are_valid() {
         LaneConfig::default().validate().unwrap();
@@ -377,32 +372,34 @@ mod tests {
 
     #[test]
     fn empty_toml_gives_defaults() {
-        assert_eq!(
-            LaneConfig::from_toml_str("").unwrap(),
-            LaneConfig::default()
-        );
+        assert_eq!(parse("").unwrap(), LaneConfig::default());
     }
 
     #[test]
     fn partial_toml_overrides_one_value() {
-        let c = LaneConfig::from_toml_str("[search]\nwindows = 12\n").unwrap();
+        let c = parse("[search]\nwindows = 12\n").unwrap();
         assert_eq!(c.search.windows, 12);
         assert_eq!(c.masks, MaskConfig::default());
     }
 
     #[test]
     fn unknown_key_is_an_error() {
-        let e = LaneConfig::from_toml_str("[search]\nwindow = 12\n").unwrap_err();
-        assert!(e.to_string().contains("window"), "{e}");
+        let e = parse("[search]\nwindow = 12\n").unwrap_err();
+        assert!(e.contains("window"), "{e}");
     }
 
     #[test]
-    fn bad_value_names_the_key_and_range() {
-        let e = LaneConfig::from_toml_str("[draw]\nlane_alpha = 1.5\n").unwrap_err();
-        let s = e.to_string();
-        assert!(
-            s.contains("draw.lane_alpha") && s.contains("1.5") && s.contains("0 ..= 1"),
-            "{s}"
+    fn bad_value_names_the_section_key_and_range() {
+        let e = parse("[draw]\nlane_alpha = 1.5\n").unwrap_err();
+        assert_eq!(
+            e,
+            "[draw] lane_alpha = 1.5 is out of range (expected 0 <= x <= 1)"
+        );
+        let e = parse("[checks]\nmin_lane_width_m = 3.0\nmax_lane_width_m = 2.0\n").unwrap_err();
+        assert_eq!(
+            e,
+            "[checks] max_lane_width_m = 2 is out of range \
+             (expected min_lane_width_m (3) <= x <= 20)"
         );
     }
 
@@ -410,6 +407,7 @@ mod tests {
     fn crossed_trapezoid_is_rejected() {
         let mut c = LaneConfig::default();
         c.warp.src.swap(0, 1);
-        assert!(c.validate().is_err());
+        let e = c.validate().unwrap_err();
+        assert_eq!((e.section, e.key), ("warp", "src"));
     }
 }

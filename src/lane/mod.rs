@@ -26,6 +26,7 @@ use std::fmt;
 use crate::camera::CameraModel;
 use crate::color::ColorInfo;
 use crate::frame::{Planes, Yuv420};
+use crate::range::RangeError;
 
 pub use config::LaneConfig;
 pub use fit::{fit_x, Fit};
@@ -39,12 +40,8 @@ pub use warp::{BirdsEyeWarp, Target};
 /// with `detected = false`, not errors).
 #[derive(Debug, thiserror::Error)]
 pub enum LaneError {
-    #[error("invalid {name} {value} (expected {expected})")]
-    InvalidConfig {
-        name: &'static str,
-        value: String,
-        expected: String,
-    },
+    #[error(transparent)]
+    InvalidConfig(#[from] RangeError),
     #[error("parse lane config: {0}")]
     ConfigParse(String),
     #[error("the warp source points do not define a plane-to-plane map (collinear or repeated)")]

@@ -5,7 +5,7 @@
 //! an error so that a misspelt name is not silently ignored.
 
 use serde::{Deserialize, Serialize};
-use thiserror::Error;
+use crate::range::{Bound, Expected, RangeError, Section};
 
 /// Spectral densities of the white noise driving each random-walk state variable (see
 /// [`super::model::LaneTransition`]). Over `dt` seconds a variable with density `q` gains
@@ -144,35 +144,16 @@ impl Default for TrackerConfig {
     }
 }
 
-/// A configuration value outside what the tracker can work with.
-#[derive(Clone, Debug, Error, PartialEq)]
-pub enum ConfigError {
-    #[error("invalid {field} {value} (expected a finite value in {min}..={max})")]
-    OutOfRange {
-        field: &'static str,
-        value: f64,
-        min: f64,
-        max: f64,
-    },
-    #[error(
-        "invalid lane width range {min}..{max} m (expected min_lane_width_m < max_lane_width_m)"
-    )]
-    WidthRange { min: f64, max: f64 },
-    #[error("invalid confirm_frames {0} (expected 1..=1000)")]
-    ConfirmFrames(u32),
-    #[error("invalid measurement.min_pixels {0} (expected >= 1)")]
-    MinPixels(usize),
-}
-
 impl TrackerConfig {
     /// Check every value against the range the filter can work with.
     ///
     /// # Errors
-    /// The first bad value, with its name and allowed range.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    /// [`RangeError`] naming `[tracker]`, the first bad key, its value and its allowed range.
+    pub fn validate(&self) -> Result<(), RangeError> {
         let p = &self.process;
         let m = &self.measurement;
         let i = &self.initial;
+        let t = Section("tracker");
         // Ranges are generous: they exclude what breaks the maths (zero or negative variances,
         // overflow when squared), not what is merely unusual.
         let checks: [(&'static str, f64, f64, f64); 20] = [
@@ -217,28 +198,17 @@ impl TrackerConfig {
                 60.0,
             ),
         ];
-        for (field, value, min, max) in checks {
-            if !(min..=max).contains(&value) {
-                return Err(ConfigError::OutOfRange {
-                    field,
-                    value,
-                    min,
-                    max,
-                });
-            }
+        for (key, value, min, max) in checks {
+            t.check(key, value, Expected::closed(min, max))?;
         }
-        if self.min_lane_width_m >= self.max_lane_width_m {
-            return Err(ConfigError::WidthRange {
-                min: self.min_lane_width_m,
-                max: self.max_lane_width_m,
-            });
-        }
-        if !(1..=1000).contains(&self.confirm_frames) {
-            return Err(ConfigError::ConfirmFrames(self.confirm_frames));
-        }
-        if m.min_pixels == 0 {
-            return Err(ConfigError::MinPixels(m.min_pixels));
-        }
+        t.check(
+            "max_lane_width_m",
+            self.max_lane_width_m,
+            Expected::between(Bound::Exclusive(self.min_lane_width_m), Bound::Inclusive(20.0))
+                .low_from("min_lane_width_m"),
+        )?;
+        t.check("confirm_frames", self.confirm_frames, Expected::closed(1.0, 1000.0))?;
+        t.check_count("measurement.min_pixels", m.min_pixels, Expected::at_least(1.0))?;
         Ok(())
     }
 }
@@ -259,7 +229,8 @@ mod tests {
         let msg = c.validate().unwrap_err().to_string();
         assert_eq!(
             msg,
-            "invalid process.slope_psd -1 (expected a finite value in 0.00000000000001..=1)"
+            "[tracker] process.slope_psd = -1 is out of range \
+             (expected 0.00000000000001 <= x <= 1)"
         );
         c = TrackerConfig::default();
         c.gate_chi2 = f64::NAN;
@@ -267,10 +238,18 @@ mod tests {
             .validate()
             .unwrap_err()
             .to_string()
-            .contains("gate_chi2 NaN"));
+            .contains("gate_chi2 = NaN"));
         c = TrackerConfig::default();
         c.max_lane_width_m = 2.0;
-        assert!(matches!(c.validate(), Err(ConfigError::WidthRange { .. })));
+        let e = c.validate().unwrap_err();
+        assert_eq!(e.key, "max_lane_width_m");
+        assert!(e.to_string().contains("min_lane_width_m (2.5) < x"), "{e}");
+        c = TrackerConfig::default();
+        c.coast_timeout_s = -1.0;
+        assert_eq!(
+            c.validate().unwrap_err().to_string(),
+            "[tracker] coast_timeout_s = -1 is out of range (expected 0 <= x <= 60)"
+        );
     }
 
     #[test]

@@ -93,7 +93,7 @@ pub mod observation;
 pub mod sim;
 mod tracker;
 
-pub use config::{ConfigError, InitialSigma, MeasurementNoise, ProcessNoise, TrackerConfig};
+pub use config::{InitialSigma, MeasurementNoise, ProcessNoise, TrackerConfig};
 pub use observation::{BirdsEyeScale, LaneObservation, LineObservation, RawGeometry, ScaleError};
 pub use tracker::{
     LaneChange, LineReport, LineVerdict, TrackOutput, TrackStatus, Tracker, TrackerError,

@@ -5,7 +5,8 @@
 
 use serde::Serialize;
 
-use super::config::{ConfigError, TrackerConfig};
+use super::config::TrackerConfig;
+use crate::range::RangeError;
 use super::ekf::{self, Gaussian, Innovation};
 use super::model::{
     self, curvature_at_car, fits_of, shifted_to_neighbour, LaneTransition, LineModel, PairModel,
@@ -19,7 +20,7 @@ use super::observation::{
 #[derive(Clone, Debug, thiserror::Error, PartialEq)]
 pub enum TrackerError {
     #[error("tracker configuration")]
-    Config(#[from] ConfigError),
+    Config(#[from] RangeError),
     #[error("bird's-eye scale")]
     Scale(#[from] ScaleError),
 }
