@@ -111,9 +111,7 @@ impl RunSummary {
     /// The input was cut off or could not be read to its end: what could be read was processed
     /// and kept, but the run is not a success.
     pub fn input_cut_short(&self) -> bool {
-        self.damage
-            .iter()
-            .any(|d| d.message.contains("ends early") || d.message.starts_with("read error"))
+        self.damage.iter().any(|d| d.kind.cuts_input_short())
     }
 }
 

@@ -77,9 +77,35 @@ pub struct FrameTime {
     pub pts_s: f64,
 }
 
+/// What kind of damage was met; callers decide on this, never on the message's wording.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DamageKind {
+    /// A video packet the decoder refused as invalid data; it was skipped.
+    CorruptPacket,
+    /// A video packet the decoder refused for another reason; it was skipped.
+    RejectedPacket,
+    /// A frame the decoder could not finish.
+    DecodeFailed,
+    /// Invalid data met while flushing the decoder at the end of the stream.
+    CorruptAtEnd,
+    /// The container could not be read at some point (an I/O or demuxer error).
+    ReadError,
+    /// The container promised more frames than it delivered: the file was cut off.
+    EndsEarly,
+}
+
+impl DamageKind {
+    /// The input could not be read to its end: what was read was processed and kept, but the
+    /// run is not a success. Skipped packets in the middle are not this.
+    pub fn cuts_input_short(self) -> bool {
+        matches!(self, DamageKind::ReadError | DamageKind::EndsEarly)
+    }
+}
+
 /// Something wrong with the input that did not stop decoding.
 #[derive(Clone, Debug)]
 pub struct InputDamage {
+    pub kind: DamageKind,
     /// Index of the next frame to be returned when the damage was met.
     pub at_frame: u64,
     /// Byte position of the packet in the file, when known.
@@ -373,7 +399,7 @@ impl VideoReader {
                 Err(ffmpeg::Error::Other { errno }) if errno == ffi::EAGAIN => {}
                 Err(e) => {
                     // A frame the decoder could not finish: note it and keep going.
-                    self.note_damage(None, format!("decoding failed: {e}"));
+                    self.note_damage(DamageKind::DecodeFailed, None, format!("decoding failed: {e}"));
                     if self.eof_sent {
                         self.check_complete();
                         return Ok(None);
@@ -404,12 +430,17 @@ impl VideoReader {
                                 let why =
                                     log::take_recent().unwrap_or_else(|| "invalid data".into());
                                 self.note_damage(
+                                    DamageKind::CorruptPacket,
                                     pos,
                                     format!("corrupt video packet skipped: {why}"),
                                 );
                             }
                             Err(e) => {
-                                self.note_damage(pos, format!("video packet rejected: {e}"));
+                                self.note_damage(
+                                    DamageKind::RejectedPacket,
+                                    pos,
+                                    format!("video packet rejected: {e}"),
+                                );
                             }
                         }
                     } else if self.info.audio_streams.contains(&packet.stream()) {
@@ -422,7 +453,7 @@ impl VideoReader {
                     let why = log::take_recent()
                         .map(|d| format!(" ({d})"))
                         .unwrap_or_default();
-                    self.note_damage(None, format!("read error: {e}{why}"));
+                    self.note_damage(DamageKind::ReadError, None, format!("read error: {e}{why}"));
                     if self.consecutive_read_errors >= MAX_CONSECUTIVE_READ_ERRORS {
                         return self.send_eof();
                     }
@@ -440,16 +471,21 @@ impl VideoReader {
             // still inside drain as usual. Damage, not a failure.
             Err(ffmpeg::Error::InvalidData) => {
                 let why = log::take_recent().unwrap_or_else(|| "invalid data".into());
-                self.note_damage(None, format!("corrupt video data at the end: {why}"));
+                self.note_damage(
+                    DamageKind::CorruptAtEnd,
+                    None,
+                    format!("corrupt video data at the end: {why}"),
+                );
                 Ok(())
             }
             Err(e) => Err(VideoError::ffmpeg(&self.path, "flush video decoder", e)),
         }
     }
 
-    fn note_damage(&mut self, byte_pos: Option<u64>, message: String) {
+    fn note_damage(&mut self, kind: DamageKind, byte_pos: Option<u64>, message: String) {
         if self.damage.len() < MAX_DAMAGE_RECORDS {
             self.damage.push(InputDamage {
+                kind,
                 at_frame: self.frames_out,
                 byte_pos,
                 message,
@@ -462,13 +498,13 @@ impl VideoReader {
         if let Some(expected) = self.info.frames_hint {
             // A frame or two of slack: edit lists and B-frame delay can hide the last frames.
             if self.frames_out + 2 < expected
-                && !self.damage.iter().any(|d| d.message.contains("ends early"))
+                && !self.damage.iter().any(|d| d.kind == DamageKind::EndsEarly)
             {
                 let msg = format!(
                     "input ends early: decoded {} of {} frames (file truncated?)",
                     self.frames_out, expected
                 );
-                self.note_damage(None, msg);
+                self.note_damage(DamageKind::EndsEarly, None, msg);
             }
         }
     }
