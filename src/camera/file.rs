@@ -8,12 +8,13 @@
 //! pre-processing, and the subset is small enough to parse with exact line numbers in errors.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use super::error::CameraError;
 use super::model::CameraModel;
+use crate::output::PendingFile;
 
 /// The version of the TOML layout written by [`CameraFile::save`].
 pub const CAMERA_FILE_VERSION: u32 = 1;
@@ -70,7 +71,10 @@ impl CameraFile {
     }
 }
 
-/// Write `bytes` to `path` via a temporary sibling and a rename.
+/// Write `bytes` to `path` through a [`PendingFile`] (a hidden sibling, renamed into place), so
+/// a failed write never leaves a half-written file at `path`. The data is synced before the
+/// rename: a camera file is small, and one that survives a crash as empty would be worse than a
+/// slower save.
 ///
 /// # Errors
 /// [`CameraError::Write`] naming `path`.
@@ -79,25 +83,13 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CameraError> {
         path: path.to_path_buf(),
         source,
     };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(err)
+    let (pending, mut writer) = PendingFile::create_writer(path).map_err(|e| err(e.source))?;
+    writer.write_all(bytes).map_err(err)?;
+    let file = writer.into_inner().map_err(|e| err(e.into_error()))?;
+    file.sync_all().map_err(err)?;
+    drop(file);
+    pending.commit().map_err(|e| err(e.source))?;
+    Ok(())
 }
 
 impl CameraModel {
@@ -744,5 +736,23 @@ rectification_matrix:
             .unwrap_err()
             .to_string();
         assert!(e.contains("c.toml") && e.contains("missing field"), "{e}");
+    }
+
+    #[test]
+    fn write_atomically_leaves_only_the_target_and_nothing_on_failure() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("cam.toml");
+        write_atomically(&target, b"one").unwrap();
+        write_atomically(&target, b"two").unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"two");
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["cam.toml"], "temporary files left behind");
+        let missing = dir.path().join("no-such-dir").join("cam.toml");
+        let e = write_atomically(&missing, b"x").unwrap_err();
+        assert!(matches!(e, CameraError::Write { ref path, .. } if *path == missing), "{e}");
+        assert!(!missing.exists());
     }
 }
