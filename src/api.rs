@@ -26,7 +26,7 @@ pub const MAX_THREADS: usize = 256;
 /// FFmpeg's decoder and libx264 threads for a run bounded to `cores`: what their automatic
 /// settings pick on a machine with that many cores (the decoder `cores + 1` frame threads,
 /// libx264 1.5 per core: both pipeline frames, so a thread more than cores keeps them busy;
-/// x264 at two threads on two cores measured 15 % slower than at its automatic three). One core
+/// exactly `cores` threads made x264 measurably slower, see docs/benchmarks.md). One core
 /// means one thread each, and then FFmpeg runs on the calling stage's thread, inside its permit.
 fn ffmpeg_threads(cores: usize) -> (usize, usize) {
     match cores {
@@ -37,10 +37,10 @@ fn ffmpeg_threads(cores: usize) -> (usize, usize) {
 
 /// FFmpeg's frame threads for a run that writes no video and is not bounded: decoding is then
 /// most of the work, and with FFmpeg's automatic `cores + 1` its threads often all wait on each
-/// other's rows while the lane stages have nothing queued, leaving a core idle (a plain
-/// `ffmpeg -f null` decode uses 1.7 of 2 cores). More frames in flight fill those gaps: on
-/// 2 cores, 6 threads made `--no-video` 4 % faster than 3 (alternating runs, docs/benchmarks.md)
-/// for about 12 MB. A run that writes video keeps the automatic count: x264 needs the cores.
+/// other's rows while the lane stages have nothing queued, leaving a core idle (even a plain
+/// `ffmpeg -f null` decode leaves part of a core idle). More frames in flight fill those gaps,
+/// for a few more decoded frames held (docs/benchmarks.md has the measured gain and cost). A
+/// run that writes video keeps the automatic count: x264 needs the cores.
 fn numbers_only_decode_threads(cores: usize) -> usize {
     match cores {
         0 | 1 => 0,

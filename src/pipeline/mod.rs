@@ -241,7 +241,8 @@ pub fn run(
     let in_flight = (2 * threads + 2).min(by_memory);
     let (token_tx, token_rx) = bounded::<()>(in_flight);
     // Two frames absorb jitter between the sequential stages; the encoder sets the pace (one,
-    // and fewer frames in flight when writing video, saved 11 MB at 720p but cost 1 % speed).
+    // and fewer frames in flight, saved a little memory but cost speed: docs/benchmarks.md,
+    // "Tried and rejected").
     let (tracked_tx, tracked_rx) = bounded::<Tracked>(2);
     let (render_tx, render_rx) = bounded::<Tracked>(2);
     // About 1.5 s of AAC: the encoder drains audio whenever it arrives, so this never fills
@@ -386,8 +387,8 @@ fn decode_stage(
         let mut decode =
             || busy.time_extra(|| reader.next_decoded(&mut item.decoded, &mut |p| audio.push(p)));
         // With frame threads FFmpeg decodes on its own threads (bounded by their count) and this
-        // call mostly waits for them, which must not tie up a permit (holding one cost
-        // `--threads 2` 5 %); with one thread the call is the decoding.
+        // call mostly waits for them, which must not tie up a permit (holding one made
+        // `--threads 2` slower: docs/benchmarks.md); with one thread the call is the decoding.
         let decoded = if on_caller {
             shared.budget.run(decode)
         } else {

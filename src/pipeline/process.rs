@@ -104,7 +104,7 @@ struct Lanes {
 
 /// The whole frame's lens correction, tabulated on first use: only the picture needs it (the
 /// bird's-eye table corrects the lens itself), so a run that writes no video never builds it,
-/// and building it was over half of a 720p run's set-up (29 of 50 ms, `perf`).
+/// and building it is the largest part of a run's set-up (docs/benchmarks.md, "Set-up cost").
 struct LazyUndistort {
     camera: CameraModel,
     map: OnceLock<Yuv420Remap>,
