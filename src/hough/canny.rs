@@ -4,11 +4,9 @@
 //! Integer arithmetic throughout (the blur in `u16`, gradients in `i32`) over caller-owned
 //! buffers, so a frame allocates nothing once the scratch has grown to the frame's size. Written
 //! here rather than taken from `imageproc::edges::canny` because that one works in `f32` on a
-//! whole `GrayImage` it allocates per call. Measured side by side in `benches/hough.rs` on the
-//! same 544x118 working plane of `straight_lines1.jpg` (medians, one run): ours 0.27 ms,
-//! imageproc's 6.3 ms (about 23x); 77 % of our edge pixels have one of imageproc's within 1 px
-//! and 93 % of imageproc's have one of ours (its thresholds are on a different, L2 magnitude),
-//! and both outline the same lane paint. See `docs/benchmarks.md`.
+//! whole `GrayImage` it allocates per call. `benches/hough.rs` compares the two side by side on
+//! the same working plane, for speed and for how many edge pixels agree (its thresholds are on a
+//! different, L2 magnitude); both outline the same lane paint. Figures: `docs/benchmarks.md`.
 
 /// Marks in the edge plane written by [`canny`]: an edge pixel is `EDGE`, everything else 0.
 pub const EDGE: u8 = 255;

@@ -6,10 +6,9 @@
 //! long enough it becomes a segment and its pixels leave the plane, taking their votes with them.
 //! So a strong line is found after a fraction of its pixels have voted, and its pixels never
 //! vote for anything else: cheaper than a full transform, and it yields end points, which the
-//! standard transform (`imageproc::hough::detect_lines`) does not. Measured in
-//! `benches/hough.rs` on the edges of `straight_lines1.jpg`'s working plane: imageproc's
-//! standard transform 1.76 ms, ours 0.77 ms voting every angle and 0.29 ms with the votes
-//! restricted to each pixel's gradient direction (as the detector runs it).
+//! standard transform (`imageproc::hough::detect_lines`) does not. Restricting each pixel's
+//! votes to its gradient direction (as the detector runs it) is faster again; `benches/hough.rs`
+//! compares all three, with the figures in `docs/benchmarks.md`.
 //!
 //! The order comes from a fixed-seed generator, so a frame always gives the same segments (the
 //! report must not depend on thread scheduling).

@@ -1,7 +1,8 @@
 //! Drawing on [`Yuv420`](crate::frame::Yuv420) frames in place: text and translucent boxes.
 //!
 //! We draw in YUV rather than converting each frame to RGB and back: the round trip costs more
-//! than all of the drawing (measured: RGB24→YUV420P alone ≈ 2.2 ms per 720p frame).
+//! than all of the drawing (one direction alone, even with swscale, costs more than the whole
+//! overlay; `docs/benchmarks.md`).
 
 mod text;
 

@@ -4,7 +4,8 @@
 //! pixel of a row, on every 32nd (down to every) row, interpolated linearly in between, are
 //! within a few hundredths of a pixel of the exact ones. The grid is a few kilobytes instead of an 8-byte entry per pixel, and positions that
 //! advance by a constant step along a span let eight samples be computed at once with AVX2
-//! gathers (`simd`): 1.7 ms instead of 2.6 ms for a 1280x720 frame, measured side by side.
+//! gathers (`simd`), clearly faster than the per-pixel table (`benches/undistort.rs` measures
+//! both; figures in `docs/benchmarks.md`).
 //! Without AVX2 the scalar loop over a grid is slower than the per-pixel table (whose stream the
 //! hardware prefetcher hides), so the grid is only used with AVX2.
 //!
@@ -58,8 +59,8 @@ impl GridMap {
         map: &mut impl FnMut(f64, f64) -> (f64, f64),
     ) -> Option<Self> {
         // Interpolating positions only pays with the AVX2 kernel: the scalar loop over a grid
-        // measured 1.7x slower than over a per-pixel table (4.5 vs 2.6 ms at 720p), whose
-        // stream the hardware prefetcher hides well.
+        // measured slower than over a per-pixel table, whose stream the hardware prefetcher
+        // hides well.
         if !crate::cpu::have_avx2() {
             return None;
         }
@@ -267,8 +268,8 @@ impl GridMap {
 
 /// [`border_span`] compiled with AVX2, out of line. Out of line so that its float maths do not
 /// crowd the registers of the interior loop in `walk` (inlined, the 720p lens correction
-/// measured 1.5 % slower); with AVX2 (so SSE4.1) so that `floor` and `round` are instructions,
-/// not libm calls (which cost the 1080p bird's-eye view, whose corners lie outside the frame, 3 %).
+/// measured slower); with AVX2 (so SSE4.1) so that `floor` and `round` are instructions, not
+/// libm calls (which slowed the 1080p bird's-eye view, whose corners lie outside the frame).
 ///
 /// # Safety
 /// The CPU must support AVX2.

@@ -74,9 +74,9 @@ enum Repr {
 /// the first other row stride met (a decoder's padded rows; a video's stride does not change).
 ///
 /// Why flat indices per stride rather than a row and a column combined when applied: the loop is
-/// bound by its instructions, and combining them per pixel measured slower at 720p
-/// (`benches/undistort.rs`, per-pixel table: 25 % with a multiply, 3 % with a row lookup), which
-/// the bird's-eye view's chroma would pay on every frame.
+/// bound by its instructions, and combining them per pixel, with a multiply or with a row
+/// lookup, measured slower at 720p (`benches/undistort.rs`; docs/benchmarks.md, "Tried and
+/// rejected"), which the bird's-eye view's chroma would pay on every frame.
 #[derive(Clone, Debug)]
 struct PerPixel {
     packed: Vec<Entry>,
