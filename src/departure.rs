@@ -43,21 +43,7 @@ use serde::{Deserialize, Serialize};
 use crate::range::{Expected, RangeError, Section};
 
 /// Which line the vehicle is about to cross.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Side {
-    Left,
-    Right,
-}
-
-impl Side {
-    pub fn name(self) -> &'static str {
-        match self {
-            Side::Left => "left",
-            Side::Right => "right",
-        }
-    }
-}
+pub use crate::track::Side;
 
 /// The `[departure]` section of the config file. Ranges in [`DepartureConfig::validate`] and
 /// `docs/config.md`.

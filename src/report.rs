@@ -140,15 +140,6 @@ impl FrameRecord {
     }
 }
 
-/// The status as the report spells it (as serde writes it in the JSON).
-pub(crate) fn status_name(s: TrackStatus) -> &'static str {
-    match s {
-        TrackStatus::Acquiring => "acquiring",
-        TrackStatus::Tracking => "tracking",
-        TrackStatus::Coasting => "coasting",
-        TrackStatus::Lost => "lost",
-    }
-}
 
 /// Where the pipeline hands each frame's record, in frame order, from its tracking thread.
 ///

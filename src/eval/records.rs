@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::tusimple::LaneSet;
 use super::EvalError;
 use crate::synth::TruthRecord;
+use crate::track::TrackStatus;
 
 /// One line of the pipeline's report. Only `frame` is required: a report that leaves out a
 /// measurement simply scores as not having made it.
@@ -35,7 +36,7 @@ pub struct ReportRecord {
     pub lanes: Vec<Vec<f64>>,
     /// The tracker's state (`acquiring`, `tracking`, `coasting`, `lost`), if the report has one.
     #[serde(default)]
-    pub status: Option<String>,
+    pub status: Option<TrackStatus>,
 }
 
 /// What eval needs of one truth frame; a [`TruthRecord`] line parses into it, and so could any
@@ -71,8 +72,8 @@ impl ReportRecord {
     /// track is not lost (the tracker carries the lane through frames whose own measurement
     /// failed its checks, and that is what the user sees); without one, only detected frames'.
     pub fn lane_set(&self) -> LaneSet {
-        let shown = match self.status.as_deref() {
-            Some(s) => s != "lost",
+        let shown = match self.status {
+            Some(s) => s != TrackStatus::Lost,
             None => self.detected,
         };
         LaneSet {
@@ -170,12 +171,12 @@ mod tests {
         // A tracker holding the lane through the frame: its drawn lane is scored; a lost
         // track's is not.
         let held = ReportRecord {
-            status: Some("coasting".into()),
+            status: Some(TrackStatus::Coasting),
             ..r.clone()
         };
         assert_eq!(held.lane_set().lanes, vec![vec![5.0]]);
         let lost = ReportRecord {
-            status: Some("lost".into()),
+            status: Some(TrackStatus::Lost),
             detected: true,
             ..r
         };

@@ -6,6 +6,7 @@
 
 use super::pht::Segment;
 use serde::Serialize;
+use crate::track::Side;
 
 /// One straight line `x = x0 + dxdy · y` in frame pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -35,20 +36,12 @@ impl Line {
     }
 }
 
-/// Which side of the lane a segment was taken for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum LaneSide {
-    Left,
-    Right,
-}
-
 /// What became of one segment.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Verdict {
     /// Averaged into its side's line.
-    Kept(LaneSide),
+    Kept(Side),
     /// Too flat or too steep for a lane line (shadows across the road, poles, car sides).
     Lean,
     /// Leans the wrong way for the side of the picture it is on (a left line on the right half).
@@ -57,7 +50,7 @@ pub enum Verdict {
     /// edge): see the detector's paint test.
     NotPaint,
     /// Outside its side's interquartile fences in slope or in where it crosses the bottom row.
-    Outlier(LaneSide),
+    Outlier(Side),
 }
 
 /// The result of [`fit_sides`].
@@ -95,18 +88,18 @@ pub fn fit_sides(
             let dxdy = dx / dy;
             let mid = (s.x1 + s.x2) / 2.0;
             match (dxdy < 0.0, mid < centre_x) {
-                (true, true) => Verdict::Kept(LaneSide::Left),
-                (false, false) => Verdict::Kept(LaneSide::Right),
+                (true, true) => Verdict::Kept(Side::Left),
+                (false, false) => Verdict::Kept(Side::Right),
                 _ => Verdict::WrongSide,
             }
         };
         out.segments.push((*s, verdict));
     }
-    for side in [LaneSide::Left, LaneSide::Right] {
+    for side in [Side::Left, Side::Right] {
         let line = side_line(&mut out.segments, side, y_ref, iqr_k);
         match side {
-            LaneSide::Left => out.left = line,
-            LaneSide::Right => out.right = line,
+            Side::Left => out.left = line,
+            Side::Right => out.right = line,
         }
     }
     out
@@ -115,7 +108,7 @@ pub fn fit_sides(
 /// Apply the IQR rule to the segments kept for `side` (marking outliers) and average the rest.
 fn side_line(
     segs: &mut [(Segment, Verdict)],
-    side: LaneSide,
+    side: Side,
     y_ref: f64,
     iqr_k: f64,
 ) -> Option<Line> {
@@ -227,8 +220,8 @@ mod tests {
             (l.dxdy + 0.8).abs() < 1e-9 && (l.x_at(400.0) - 600.0).abs() < 1e-6,
             "{l:?}"
         );
-        assert_eq!(s.segments[4].1, Verdict::Outlier(LaneSide::Left));
-        assert_eq!(s.segments[5].1, Verdict::Kept(LaneSide::Right));
+        assert_eq!(s.segments[4].1, Verdict::Outlier(Side::Left));
+        assert_eq!(s.segments[5].1, Verdict::Kept(Side::Right));
         assert_eq!(s.segments[6].1, Verdict::Lean);
         let r = s.right.unwrap();
         let (vx, vy) = l.intersection(&r).unwrap();

@@ -26,7 +26,7 @@ pub mod tracker;
 
 pub use config::{DetectorKind, HoughConfig};
 pub use detector::{HoughBuffers, HoughDetector, HoughMeasurement, HoughRejection, Turn};
-pub use lines::{LaneSide, Line, Verdict};
+pub use lines::{Line, Verdict};
 pub use tracker::{LinesOutput, LinesTracker};
 
 /// Why the detector cannot be set up.

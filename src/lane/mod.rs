@@ -56,20 +56,7 @@ pub enum LaneError {
 }
 
 /// Which line a check refers to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Side {
-    Left,
-    Right,
-}
-
-impl fmt::Display for Side {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Side::Left => "left",
-            Side::Right => "right",
-        })
-    }
-}
+pub use crate::track::Side;
 
 /// Why a frame's measurement is not `detected`.
 #[derive(Clone, Copy, Debug, PartialEq)]

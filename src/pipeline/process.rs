@@ -439,7 +439,7 @@ impl Processing {
                 ),
                 None => String::new(),
             };
-            let status = format!("{} · confidence {:.2}", status_word(t.status), t.confidence);
+            let status = format!("{} · confidence {:.2}", t.status.name(), t.confidence);
             vec![radius, offset, status]
         };
         self.draw_text_lines(frame, &lines);
@@ -505,15 +505,6 @@ fn status_rgb(s: TrackStatus) -> Rgb {
         TrackStatus::Acquiring => Rgb(120, 200, 60),
         TrackStatus::Coasting => Rgb(230, 160, 0),
         TrackStatus::Lost => Rgb(200, 0, 0),
-    }
-}
-
-fn status_word(s: TrackStatus) -> &'static str {
-    match s {
-        TrackStatus::Tracking => "tracking",
-        TrackStatus::Acquiring => "acquiring",
-        TrackStatus::Coasting => "coasting",
-        TrackStatus::Lost => "lost",
     }
 }
 

@@ -88,8 +88,8 @@ impl HoughLanes {
                 .map(|(s, _)| s.length().round() as usize)
                 .sum()
         };
-        record.left_pixels = kept(crate::hough::LaneSide::Left);
-        record.right_pixels = kept(crate::hough::LaneSide::Right);
+        record.left_pixels = kept(crate::track::Side::Left);
+        record.right_pixels = kept(crate::track::Side::Right);
         if let (true, Some(l), Some(r)) = (meas.detected, meas.lines.left, meas.lines.right) {
             record.measured_offset_m = self.offset_and_width(&l, &r).map(|o| o.0);
         }

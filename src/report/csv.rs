@@ -18,7 +18,7 @@
 
 use std::io::Write;
 
-use super::{status_name, FrameRecord, FrameSink};
+use super::{FrameRecord, FrameSink};
 
 /// The header row.
 pub const CSV_COLUMNS: &[&str] = &[
@@ -97,7 +97,7 @@ impl<W: Write> CsvRecords<W> {
         row.push(num(r.measured_offset_m));
         row.push(
             r.status
-                .map(|s| status_name(s).to_string())
+                .map(|s| s.name().to_string())
                 .unwrap_or_default(),
         );
         row.push(num(Some(r.confidence)));

@@ -1,5 +1,5 @@
-//! Deterministic randomness: a SplitMix64 generator for scenario parameters and hashed value
-//! noise for textures.
+//! Deterministic randomness: the crate's one seeded generator (SplitMix64: scenario parameters,
+//! chessboard views, the tracker's simulated drives) and hashed value noise for textures.
 //!
 //! Written here rather than taken from `rand`: the video must be byte-identical for a seed across
 //! platforms and dependency upgrades, and texture lookups need a stateless hash of a lattice
@@ -29,6 +29,14 @@ impl SplitMix64 {
     /// Uniform in `[lo, hi)`.
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.next_f64()
+    }
+
+    /// Standard normal (Box–Muller, one of the pair): for test noise, not for statistics that
+    /// need both halves.
+    pub fn normal(&mut self) -> f64 {
+        let u1 = 1.0 - self.next_f64(); // (0, 1]: keeps ln finite
+        let u2 = self.next_f64();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     }
 }
 

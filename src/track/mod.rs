@@ -89,10 +89,12 @@
 pub mod config;
 pub mod ekf;
 pub mod model;
+mod side;
 pub mod observation;
 pub mod sim;
 mod tracker;
 
+pub use side::Side;
 pub use config::{InitialSigma, MeasurementNoise, ProcessNoise, TrackerConfig};
 pub use observation::{BirdsEyeScale, LaneObservation, LineObservation, RawGeometry, ScaleError};
 pub use tracker::{

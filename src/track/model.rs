@@ -38,21 +38,7 @@ pub fn measurement_rows(scale: &BirdsEyeScale) -> [f64; 3] {
 }
 
 /// Which boundary of the lane a line is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Side {
-    Left,
-    Right,
-}
-
-impl Side {
-    /// −1 for left, +1 for right: the side of the centre line the boundary lies on.
-    pub fn sign(self) -> f64 {
-        match self {
-            Side::Left => -1.0,
-            Side::Right => 1.0,
-        }
-    }
-}
+pub use super::side::Side;
 
 /// Lateral position `x_c(s)` of the lane centre and its slope `x_c'(s)`, `s` metres ahead.
 pub fn centre_at(x: &State, s: f64) -> (f64, f64) {

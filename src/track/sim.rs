@@ -9,6 +9,7 @@
 //! The random numbers come from a small seeded generator so that every run is the same.
 
 use std::ops::Range;
+use crate::synth::noise::SplitMix64;
 
 use super::model::{centre_at, State, CENTRE, CURVATURE, CURVATURE_RATE, SLOPE, WIDTH};
 use super::observation::{
@@ -83,7 +84,7 @@ pub struct SimFrame {
 
 /// Generate every frame of `scenario` as seen through `scale`.
 pub fn generate(scenario: &Scenario, scale: &BirdsEyeScale) -> Vec<SimFrame> {
-    let mut rng = Rng::new(scenario.seed);
+    let mut rng = SplitMix64::new(scenario.seed);
     (0..scenario.frames)
         .map(|index| {
             let t = index as f64 / scenario.fps;
@@ -98,8 +99,8 @@ pub fn generate(scenario: &Scenario, scale: &BirdsEyeScale) -> Vec<SimFrame> {
             } else {
                 let mut left = Some(noisy_line(&mut rng, scale, &truth.fits.0, scenario));
                 let mut right = Some(noisy_line(&mut rng, scale, &truth.fits.1, scenario));
-                if rng.uniform() < scenario.single_line_loss {
-                    if rng.uniform() < 0.5 {
+                if rng.next_f64() < scenario.single_line_loss {
+                    if rng.next_f64() < 0.5 {
                         left = None;
                     } else {
                         right = None;
@@ -211,7 +212,7 @@ fn true_fit(x: &State, scale: &BirdsEyeScale, sign: f64) -> [f64; 3] {
 }
 
 fn noisy_line(
-    rng: &mut Rng,
+    rng: &mut SplitMix64,
     scale: &BirdsEyeScale,
     fit: &[f64; 3],
     sc: &Scenario,
@@ -223,54 +224,24 @@ fn noisy_line(
     });
     LineObservation {
         fit: fit_through(ys, xs),
-        pixels: 2000 + (rng.uniform() * 6000.0) as usize,
-        residual_px: 1.0 + 3.0 * rng.uniform(),
+        pixels: 2000 + (rng.next_f64() * 6000.0) as usize,
+        residual_px: 1.0 + 3.0 * rng.next_f64(),
     }
 }
 
 /// A fit that a lane finder confused by shadows or a crossing car might return.
-fn garbage_line(rng: &mut Rng, scale: &BirdsEyeScale) -> LineObservation {
+fn garbage_line(rng: &mut SplitMix64, scale: &BirdsEyeScale) -> LineObservation {
     let w = scale.width_px as f64;
     let h = scale.bottom_row();
     let xs = [
-        rng.uniform() * w,
-        rng.uniform() * w,
-        (rng.uniform() * 2.0 - 0.5) * w,
+        rng.next_f64() * w,
+        rng.next_f64() * w,
+        (rng.next_f64() * 2.0 - 0.5) * w,
     ];
     LineObservation {
         fit: fit_through([h, 0.5 * h, 0.0], xs),
-        pixels: 500 + (rng.uniform() * 4000.0) as usize,
-        residual_px: 5.0 + 20.0 * rng.uniform(),
-    }
-}
-
-/// SplitMix64 with Box–Muller normals: tiny, seeded, and good enough for test noise.
-#[derive(Clone, Debug)]
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Rng {
-        Rng(seed)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)`.
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Standard normal.
-    pub fn normal(&mut self) -> f64 {
-        let u1 = 1.0 - self.uniform(); // (0, 1]: keeps ln finite
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        pixels: 500 + (rng.next_f64() * 4000.0) as usize,
+        residual_px: 5.0 + 20.0 * rng.next_f64(),
     }
 }
 

@@ -5,7 +5,8 @@
 use proptest::prelude::*;
 
 use super::model::{CENTRE, N};
-use super::sim::{generate, Rng, Scenario, SimFrame};
+use super::sim::{generate, Scenario, SimFrame};
+use crate::synth::noise::SplitMix64;
 use super::*;
 
 fn tracker() -> Tracker {
@@ -402,8 +403,8 @@ fn assert_spd(P: &nalgebra::SMatrix<f64, N, N>, step: usize) {
 }
 
 /// A random observation: mostly near the truth, sometimes garbage, missing, or absurd.
-fn random_line(rng: &mut Rng, truth: &[f64; 3]) -> Option<LineObservation> {
-    let p = rng.uniform();
+fn random_line(rng: &mut SplitMix64, truth: &[f64; 3]) -> Option<LineObservation> {
+    let p = rng.next_f64();
     let mut fit = *truth;
     if p < 0.1 {
         return None;
@@ -412,22 +413,22 @@ fn random_line(rng: &mut Rng, truth: &[f64; 3]) -> Option<LineObservation> {
         fit[1] += 0.01 * rng.normal();
         fit[0] += 1e-5 * rng.normal();
     } else if p < 0.9 {
-        fit = [1e-3 * rng.normal(), rng.normal(), 640.0 * rng.uniform()];
+        fit = [1e-3 * rng.normal(), rng.normal(), 640.0 * rng.next_f64()];
     } else {
-        let magnitude = 10f64.powf(rng.uniform() * 40.0 - 20.0);
+        let magnitude = 10f64.powf(rng.next_f64() * 40.0 - 20.0);
         fit[(rng.next_u64() % 3) as usize] = magnitude * rng.normal();
     }
     Some(LineObservation {
         fit,
         pixels: (rng.next_u64() % 10_000) as usize,
-        residual_px: 10.0 * rng.uniform(),
+        residual_px: 10.0 * rng.next_f64(),
     })
 }
 
 #[test]
 fn covariance_stays_symmetric_positive_definite_over_100k_random_steps() {
     let frames = generate(&Scenario::default(), &BirdsEyeScale::UDACITY);
-    let mut rng = Rng::new(42);
+    let mut rng = SplitMix64::new(42);
     let mut t = tracker();
     let mut pts = 0.0;
     let mut with_belief = 0;
@@ -437,8 +438,8 @@ fn covariance_stays_symmetric_positive_definite_over_100k_random_steps() {
         pts += match rng.next_u64() % 50 {
             0 => 0.0,
             1 => -0.2,
-            2 => 0.5 + 3.0 * rng.uniform(),
-            _ => 0.02 + 0.04 * rng.uniform(),
+            2 => 0.5 + 3.0 * rng.next_f64(),
+            _ => 0.02 + 0.04 * rng.next_f64(),
         };
         let obs = LaneObservation {
             left: random_line(&mut rng, &f.truth.fits.0),
@@ -614,8 +615,8 @@ fn an_unconfirmed_track_that_is_contradicted_restarts_from_the_new_pair() {
 fn variable_frame_rate_still_filters() {
     // Drop frames at random so intervals vary from 40 ms to a few hundred: dt comes from pts.
     let frames = generate(&Scenario::default(), &BirdsEyeScale::UDACITY);
-    let mut rng = Rng::new(7);
-    let kept: Vec<SimFrame> = frames.into_iter().filter(|_| rng.uniform() > 0.4).collect();
+    let mut rng = SplitMix64::new(7);
+    let kept: Vec<SimFrame> = frames.into_iter().filter(|_| rng.next_f64() > 0.4).collect();
     let (_, out) = run(&kept);
     let e = errors(&kept, &out, 25);
     eprintln!(

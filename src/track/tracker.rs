@@ -3,7 +3,7 @@
 
 #![allow(non_snake_case)] // P as in the formulas.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::config::TrackerConfig;
 use crate::range::RangeError;
@@ -25,8 +25,9 @@ pub enum TrackerError {
     Scale(#[from] ScaleError),
 }
 
-/// Where the track is in its life.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+/// Where the track is in its life. The one spelling of each state: the report's `status`, the
+/// CSV column and the overlay text all use [`TrackStatus::name`] (or serde, which agrees).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum TrackStatus {
     /// No confirmed lane yet: waiting for a plausible pair, or confirming one.
@@ -37,6 +38,24 @@ pub enum TrackStatus {
     Coasting,
     /// The track was given up; the caller should search the whole image.
     Lost,
+}
+
+impl TrackStatus {
+    /// `acquiring`, `tracking`, `coasting` or `lost`, as the report spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrackStatus::Acquiring => "acquiring",
+            TrackStatus::Tracking => "tracking",
+            TrackStatus::Coasting => "coasting",
+            TrackStatus::Lost => "lost",
+        }
+    }
+}
+
+impl std::fmt::Display for TrackStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// What became of one line's fit this frame.
