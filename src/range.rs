@@ -174,7 +174,8 @@ pub struct RangeError {
     pub key: &'static str,
     /// The value as read, written as TOML-ish text.
     pub value: String,
-    pub expected: Expected,
+    /// Boxed so the error stays small: it travels inside every config and lane error.
+    pub expected: Box<Expected>,
 }
 
 impl RangeError {
@@ -189,7 +190,7 @@ impl RangeError {
             section,
             key,
             value: format!("{value:?}"),
-            expected: Expected::Rule(rule),
+            expected: Box::new(Expected::Rule(rule)),
         }
     }
 }
@@ -217,7 +218,7 @@ impl Section {
                 section: self.0,
                 key,
                 value: v.to_string(),
-                expected,
+                expected: Box::new(expected),
             })
         }
     }

@@ -140,7 +140,6 @@ impl FrameRecord {
     }
 }
 
-
 /// Where the pipeline hands each frame's record, in frame order, from its tracking thread.
 ///
 /// Report writers ([`JsonLines`]) implement it, and so does any `FnMut(&FrameRecord)` closure

@@ -124,7 +124,11 @@ impl HoughConfig {
             self.downscale as f64,
             Expected::OneOf(&[1.0, 2.0, 4.0]),
         )?;
-        h.check("canny_low", self.canny_low, Expected::left_open(0.0, 4080.0))?;
+        h.check(
+            "canny_low",
+            self.canny_low,
+            Expected::left_open(0.0, 4080.0),
+        )?;
         h.check(
             "canny_high",
             self.canny_high,
@@ -135,7 +139,11 @@ impl HoughConfig {
             self.hough_votes as f64,
             Expected::closed(2.0, 10_000.0),
         )?;
-        h.check("min_segment", self.min_segment, Expected::left_open(0.0, 1.0))?;
+        h.check(
+            "min_segment",
+            self.min_segment,
+            Expected::left_open(0.0, 1.0),
+        )?;
         h.check("max_gap", self.max_gap, Expected::closed(0.0, 0.5))?;
         h.check(
             "min_lean_deg",
@@ -148,11 +156,23 @@ impl HoughConfig {
             self.max_lean_deg,
             Expected::left_open(self.min_lean_deg, 89.0).low_from("min_lean_deg"),
         )?;
-        h.check("paint_contrast", self.paint_contrast, Expected::closed(0.0, 255.0))?;
+        h.check(
+            "paint_contrast",
+            self.paint_contrast,
+            Expected::closed(0.0, 255.0),
+        )?;
         h.check("iqr_k", self.iqr_k, Expected::closed(0.0, 10.0))?;
-        h.check("turn_threshold", self.turn_threshold, Expected::open(0.0, 0.5))?;
+        h.check(
+            "turn_threshold",
+            self.turn_threshold,
+            Expected::open(0.0, 0.5),
+        )?;
         h.check("gate_chi2", self.gate_chi2, Expected::above(0.0))?;
-        h.check("coast_timeout_s", self.coast_timeout_s, Expected::closed(0.0, 60.0))?;
+        h.check(
+            "coast_timeout_s",
+            self.coast_timeout_s,
+            Expected::closed(0.0, 60.0),
+        )?;
         Ok(())
     }
 }

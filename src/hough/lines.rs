@@ -5,8 +5,8 @@
 //! the near-vertical lines a dashcam sees, where `y = m·x + b` would not.
 
 use super::pht::Segment;
-use serde::Serialize;
 use crate::track::Side;
+use serde::Serialize;
 
 /// One straight line `x = x0 + dxdy · y` in frame pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -106,12 +106,7 @@ pub fn fit_sides(
 }
 
 /// Apply the IQR rule to the segments kept for `side` (marking outliers) and average the rest.
-fn side_line(
-    segs: &mut [(Segment, Verdict)],
-    side: Side,
-    y_ref: f64,
-    iqr_k: f64,
-) -> Option<Line> {
+fn side_line(segs: &mut [(Segment, Verdict)], side: Side, y_ref: f64, iqr_k: f64) -> Option<Line> {
     let params = |s: &Segment| {
         let dxdy = (s.x2 - s.x1) / (s.y2 - s.y1);
         let x_ref = s.x1 + dxdy * (y_ref - s.y1);

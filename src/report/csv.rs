@@ -95,11 +95,7 @@ impl<W: Write> CsvRecords<W> {
         row.push(r.right_pixels.to_string());
         row.push(num(r.measured_radius_m));
         row.push(num(r.measured_offset_m));
-        row.push(
-            r.status
-                .map(|s| s.name().to_string())
-                .unwrap_or_default(),
-        );
+        row.push(r.status.map(|s| s.name().to_string()).unwrap_or_default());
         row.push(num(Some(r.confidence)));
         row.push(r.measurement_accepted.to_string());
         row.push(num(r.innovation));

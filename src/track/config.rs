@@ -4,8 +4,8 @@
 //! Every field has a default, so a config file only names what it changes, and unknown fields are
 //! an error so that a misspelt name is not silently ignored.
 
-use serde::{Deserialize, Serialize};
 use crate::range::{Bound, Expected, RangeError, Section};
+use serde::{Deserialize, Serialize};
 
 /// Spectral densities of the white noise driving each random-walk state variable (see
 /// [`super::model::LaneTransition`]). Over `dt` seconds a variable with density `q` gains
@@ -204,11 +204,22 @@ impl TrackerConfig {
         t.check(
             "max_lane_width_m",
             self.max_lane_width_m,
-            Expected::between(Bound::Exclusive(self.min_lane_width_m), Bound::Inclusive(20.0))
-                .low_from("min_lane_width_m"),
+            Expected::between(
+                Bound::Exclusive(self.min_lane_width_m),
+                Bound::Inclusive(20.0),
+            )
+            .low_from("min_lane_width_m"),
         )?;
-        t.check("confirm_frames", self.confirm_frames, Expected::closed(1.0, 1000.0))?;
-        t.check_count("measurement.min_pixels", m.min_pixels, Expected::at_least(1.0))?;
+        t.check(
+            "confirm_frames",
+            self.confirm_frames,
+            Expected::closed(1.0, 1000.0),
+        )?;
+        t.check_count(
+            "measurement.min_pixels",
+            m.min_pixels,
+            Expected::at_least(1.0),
+        )?;
         Ok(())
     }
 }

@@ -89,14 +89,14 @@
 pub mod config;
 pub mod ekf;
 pub mod model;
-mod side;
 pub mod observation;
+mod side;
 pub mod sim;
 mod tracker;
 
-pub use side::Side;
 pub use config::{InitialSigma, MeasurementNoise, ProcessNoise, TrackerConfig};
 pub use observation::{BirdsEyeScale, LaneObservation, LineObservation, RawGeometry, ScaleError};
+pub use side::Side;
 pub use tracker::{
     LaneChange, LineReport, LineVerdict, TrackOutput, TrackStatus, Tracker, TrackerError,
     MAX_RADIUS_M,

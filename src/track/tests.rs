@@ -6,8 +6,8 @@ use proptest::prelude::*;
 
 use super::model::{CENTRE, N};
 use super::sim::{generate, Scenario, SimFrame};
-use crate::synth::noise::SplitMix64;
 use super::*;
+use crate::synth::noise::SplitMix64;
 
 fn tracker() -> Tracker {
     Tracker::new(TrackerConfig::default(), BirdsEyeScale::UDACITY).unwrap()
@@ -616,7 +616,10 @@ fn variable_frame_rate_still_filters() {
     // Drop frames at random so intervals vary from 40 ms to a few hundred: dt comes from pts.
     let frames = generate(&Scenario::default(), &BirdsEyeScale::UDACITY);
     let mut rng = SplitMix64::new(7);
-    let kept: Vec<SimFrame> = frames.into_iter().filter(|_| rng.next_f64() > 0.4).collect();
+    let kept: Vec<SimFrame> = frames
+        .into_iter()
+        .filter(|_| rng.next_f64() > 0.4)
+        .collect();
     let (_, out) = run(&kept);
     let e = errors(&kept, &out, 25);
     eprintln!(

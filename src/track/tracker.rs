@@ -6,7 +6,6 @@
 use serde::{Deserialize, Serialize};
 
 use super::config::TrackerConfig;
-use crate::range::RangeError;
 use super::ekf::{self, Gaussian, Innovation};
 use super::model::{
     self, curvature_at_car, fits_of, shifted_to_neighbour, LaneTransition, LineModel, PairModel,
@@ -15,6 +14,7 @@ use super::model::{
 use super::observation::{
     BirdsEyeScale, LaneObservation, LineObservation, RawGeometry, ScaleError,
 };
+use crate::range::RangeError;
 
 /// Why a [`Tracker`] cannot be built.
 #[derive(Clone, Debug, thiserror::Error, PartialEq)]

@@ -399,7 +399,11 @@ impl VideoReader {
                 Err(ffmpeg::Error::Other { errno }) if errno == ffi::EAGAIN => {}
                 Err(e) => {
                     // A frame the decoder could not finish: note it and keep going.
-                    self.note_damage(DamageKind::DecodeFailed, None, format!("decoding failed: {e}"));
+                    self.note_damage(
+                        DamageKind::DecodeFailed,
+                        None,
+                        format!("decoding failed: {e}"),
+                    );
                     if self.eof_sent {
                         self.check_complete();
                         return Ok(None);
