@@ -10,7 +10,12 @@ use super::error::{CameraError, Warning};
 pub const MAX_ABS_DISTORTION: f64 = 1.0e3;
 
 /// Relative aspect-ratio difference still treated as "the same shape" when scaling a
-/// calibration to another resolution: 1281x721 vs 1280x720 differs by ~0.06 %.
+/// calibration to another resolution. Encoders round sizes to even numbers or to the nearest
+/// pixel (1281x721 against 1280x720 is ~0.06 %; 854x480 against 16:9 is 0.08 %; the worst at
+/// small sizes, 100x56, 0.4 %), so half a percent admits every resample; a sensor crop or
+/// padding to a multiple of 16 (1920x1088 against 1920x1080 is 0.7 %) moves the principal point
+/// and must not pass as one. The one tolerance for this: `lane::warp::camera_for_frame` (which
+/// allowed 1 %) calls [`CameraModel::scaled_to`].
 const ASPECT_TOLERANCE: f64 = 0.005;
 
 /// Iterations of the fixed-point inverse in [`CameraModel::undistort_normalized`]; it converges
@@ -208,7 +213,7 @@ impl CameraModel {
         if width == self.image_width && height == self.image_height {
             return Ok((*self, None));
         }
-        if width == 0 || height == 0 {
+        if width == 0 || height == 0 || self.image_width == 0 || self.image_height == 0 {
             return Err(CameraError::AspectMismatch {
                 from: (self.image_width, self.image_height),
                 to: (width, height),

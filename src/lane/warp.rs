@@ -323,38 +323,25 @@ fn frame_from_birdseye(
     })
 }
 
-/// Largest relative aspect-ratio difference between calibration and video that we still treat
-/// as the same sensor area scaled (encoders round sizes to even numbers).
-const MAX_ASPECT_MISMATCH: f64 = 0.01;
-
-/// The camera model for a video of `w x h`: calibrations made at another resolution of the same
-/// sensor scale linearly (the distortion coefficients are in normalised coordinates).
+/// The camera model for a video of `w x h`: [`CameraModel::scaled_to`] (the one rule, and the
+/// one tolerance, for using a calibration at another resolution of the same sensor), without
+/// its warning; callers that should tell the user scale with `scaled_to` first, as the CLI and
+/// [`crate::Pipeline`] do, and then this is the identity.
 ///
 /// # Errors
 /// [`LaneError::CameraSize`] when the aspect ratios differ.
 pub fn camera_for_frame(c: &CameraModel, w: usize, h: usize) -> Result<CameraModel, LaneError> {
-    let (cw, ch) = (c.image_width as f64, c.image_height as f64);
-    if cw <= 0.0 || ch <= 0.0 {
-        return Err(LaneError::CameraSize {
-            camera: (c.image_width, c.image_height),
-            frame: (w, h),
-        });
-    }
-    let (sx, sy) = (w as f64 / cw, h as f64 / ch);
-    if ((sx - sy) / sx).abs() > MAX_ASPECT_MISMATCH {
-        return Err(LaneError::CameraSize {
-            camera: (c.image_width, c.image_height),
-            frame: (w, h),
-        });
-    }
-    let mut out = *c;
-    out.fx *= sx;
-    out.cx = (c.cx + 0.5) * sx - 0.5;
-    out.fy *= sy;
-    out.cy = (c.cy + 0.5) * sy - 0.5;
-    out.image_width = w as u32;
-    out.image_height = h as u32;
-    Ok(out)
+    let size_error = || LaneError::CameraSize {
+        camera: (c.image_width, c.image_height),
+        frame: (w, h),
+    };
+    let (w32, h32) = (
+        u32::try_from(w).map_err(|_| size_error())?,
+        u32::try_from(h).map_err(|_| size_error())?,
+    );
+    c.scaled_to(w32, h32)
+        .map(|(scaled, _warning)| scaled)
+        .map_err(|_| size_error())
 }
 
 /// A remap from the decoded frame to the undistorted frame (same size); for `--stages` pictures
@@ -428,6 +415,17 @@ mod tests {
         let h = camera_for_frame(&c, 640, 360).unwrap();
         assert_eq!((h.fx, h.cx, h.cy), (500.0, 319.5, 179.5));
         assert!(camera_for_frame(&c, 640, 640).is_err());
+        // One tolerance with CameraModel::scaled_to: 0.4 % off is a resample, 0.7 % a crop.
+        for (w, h) in [(1280, 723), (1280, 725), (1920, 1088)] {
+            assert_eq!(
+                camera_for_frame(&c, w, h).is_ok(),
+                c.scaled_to(w as u32, h as u32).is_ok(),
+                "{w}x{h}"
+            );
+        }
+        assert!(camera_for_frame(&c, 1280, 723).is_ok());
+        assert!(camera_for_frame(&c, 1280, 725).is_err());
+        assert_eq!(camera_for_frame(&c, 1280, 720).unwrap(), c);
     }
 
     #[test]
