@@ -1,11 +1,12 @@
 //! Camera files: lanetrack's own versioned TOML, OpenCV FileStorage (YAML and XML) and ROS
 //! `camera_info` YAML.
 //!
-//! The OpenCV and ROS files are read by small hand-written parsers of the subset those tools
-//! write (top-level `key: value`, one level of nested mapping, flow sequences that may span
-//! lines; for XML, elements with text or child elements). A general YAML crate does not help:
-//! OpenCV's `%YAML:1.0` directive and its `!!opencv-matrix` local tag are rejected or need
-//! pre-processing, and the subset is small enough to parse with exact line numbers in errors.
+//! XML is read with `roxmltree` into the same small tree the YAML files become. The YAML files
+//! are read by a small hand-written parser of the subset those tools write (top-level
+//! `key: value`, one level of nested mapping, flow sequences that may span lines). A general
+//! YAML crate does not help: OpenCV's `%YAML:1.0` directive and its `!!opencv-matrix` local tag
+//! are rejected or need pre-processing, and the subset is small enough to parse with exact line
+//! numbers in errors.
 
 use std::io::Write;
 use std::path::Path;
@@ -477,123 +478,49 @@ mod yaml {
 
 mod xml {
     //! The XML OpenCV's FileStorage writes: `<opencv_storage>` holding elements whose content
-    //! is text or child elements. Attributes (`type_id`) are skipped; comments and the
-    //! declaration are ignored. No entities or CDATA occur in camera files.
+    //! is text or child elements. Parsed by `roxmltree` (well-formedness, entities, comments,
+    //! CDATA); attributes (`type_id`) are skipped. Syntax errors give roxmltree's message, which
+    //! names the tags at fault, and its line.
 
     use super::{CameraError, Node};
     use std::path::Path;
 
     pub(super) fn parse(path: &Path, text: &str) -> Result<Node, CameraError> {
-        let mut p = Parser { text, pos: 0, path };
-        p.skip_misc()?;
-        let (name, node) = p.element()?;
+        let syntax = |line: u32, problem: String| CameraError::Syntax {
+            path: path.to_path_buf(),
+            line: line as usize,
+            problem,
+        };
+        // A byte-order mark before the declaration is common in files saved on Windows.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let doc =
+            roxmltree::Document::parse(text).map_err(|e| syntax(e.pos().row, e.to_string()))?;
+        let root = doc.root_element();
+        let name = root.tag_name().name();
         if name != "opencv_storage" {
-            return Err(p.err(format!(
-                "root element is <{name}>, expected <opencv_storage>"
-            )));
-        }
-        Ok(node)
-    }
-
-    struct Parser<'a> {
-        text: &'a str,
-        pos: usize,
-        path: &'a Path,
-    }
-
-    impl<'a> Parser<'a> {
-        fn err(&self, problem: String) -> CameraError {
-            let line = self.text[..self.pos.min(self.text.len())]
-                .matches('\n')
-                .count()
-                + 1;
-            CameraError::Syntax {
-                path: self.path.to_path_buf(),
+            let line = doc.text_pos_at(root.range().start).row;
+            return Err(syntax(
                 line,
-                problem,
-            }
+                format!("root element is <{name}>, expected <opencv_storage>"),
+            ));
         }
+        Ok(node_of(root))
+    }
 
-        fn rest(&self) -> &'a str {
-            &self.text[self.pos..]
+    /// An element with child elements is a map of them (in order, text between them ignored);
+    /// any other is the scalar of its text, pieces joined by a space (so a comment inside a
+    /// matrix's numbers does not glue two of them together).
+    fn node_of(e: roxmltree::Node<'_, '_>) -> Node {
+        let children: Vec<(String, Node)> = e
+            .children()
+            .filter(roxmltree::Node::is_element)
+            .map(|c| (c.tag_name().name().to_string(), node_of(c)))
+            .collect();
+        if !children.is_empty() {
+            return Node::Map(children);
         }
-
-        /// Skip whitespace, the XML declaration and comments.
-        fn skip_misc(&mut self) -> Result<(), CameraError> {
-            loop {
-                let trimmed = self.rest().trim_start();
-                self.pos = self.text.len() - trimmed.len();
-                let close = if trimmed.starts_with("<?") {
-                    "?>"
-                } else if trimmed.starts_with("<!--") {
-                    "-->"
-                } else {
-                    return Ok(());
-                };
-                match trimmed.find(close) {
-                    Some(i) => self.pos += i + close.len(),
-                    None => return Err(self.err(format!("missing `{close}`"))),
-                }
-            }
-        }
-
-        fn element(&mut self) -> Result<(String, Node), CameraError> {
-            if !self.rest().starts_with('<') {
-                return Err(self.err("expected an element".into()));
-            }
-            let Some(end) = self.rest().find('>') else {
-                return Err(self.err("unterminated tag".into()));
-            };
-            let tag = &self.rest()[1..end];
-            let self_closing = tag.ends_with('/');
-            let name = tag
-                .trim_end_matches('/')
-                .split_whitespace()
-                .next()
-                .unwrap_or("")
-                .to_string();
-            if name.is_empty() || name.starts_with('/') {
-                return Err(self.err(format!("unexpected `<{tag}>`")));
-            }
-            self.pos += end + 1;
-            if self_closing {
-                return Ok((name, Node::Scalar(String::new())));
-            }
-            let mut children = Vec::new();
-            let mut text = String::new();
-            loop {
-                self.skip_misc()?;
-                let rest = self.rest();
-                if rest.is_empty() {
-                    return Err(self.err(format!("missing </{name}>")));
-                }
-                if let Some(after) = rest.strip_prefix("</") {
-                    let Some(end) = after.find('>') else {
-                        return Err(self.err("unterminated closing tag".into()));
-                    };
-                    let closing = after[..end].trim();
-                    if closing != name {
-                        return Err(self.err(format!("</{closing}> closes <{name}>")));
-                    }
-                    self.pos += 2 + end + 1;
-                    break;
-                }
-                if rest.starts_with('<') {
-                    children.push(self.element()?);
-                } else {
-                    let end = rest.find('<').unwrap_or(rest.len());
-                    text.push_str(&rest[..end]);
-                    text.push(' ');
-                    self.pos += end;
-                }
-            }
-            let node = if children.is_empty() {
-                Node::Scalar(text.trim().to_string())
-            } else {
-                Node::Map(children)
-            };
-            Ok((name, node))
-        }
+        let text: Vec<&str> = e.children().filter_map(|c| c.text()).collect();
+        Node::Scalar(text.join(" ").trim().to_string())
     }
 }
 
@@ -728,6 +655,21 @@ rectification_matrix:
             .unwrap_err()
             .to_string();
         assert!(e.contains("c.xml") && e.contains("line"), "{e}");
+        // The message names the element left open.
+        assert!(e.contains("camera_matrix"), "{e}");
+        let e = parse_camera_text(Path::new("c.xml"), "<?xml version=\"1.0\"?>\n<storage/>\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 2") && e.contains("<storage>") && e.contains("<opencv_storage>"),
+            "{e}"
+        );
+        // Comments and entities are XML, not errors.
+        let commented = OPENCV_XML.replace(
+            "<image_width>",
+            "<!-- from calibrateCamera &amp; co --><image_width>",
+        );
+        check(parse_camera_text(Path::new("c.xml"), &commented).unwrap());
         let e = parse_camera_text(Path::new("c.toml"), "version = 2\n")
             .unwrap_err()
             .to_string();
@@ -752,7 +694,10 @@ rectification_matrix:
         assert_eq!(names, ["cam.toml"], "temporary files left behind");
         let missing = dir.path().join("no-such-dir").join("cam.toml");
         let e = write_atomically(&missing, b"x").unwrap_err();
-        assert!(matches!(e, CameraError::Write { ref path, .. } if *path == missing), "{e}");
+        assert!(
+            matches!(e, CameraError::Write { ref path, .. } if *path == missing),
+            "{e}"
+        );
         assert!(!missing.exists());
     }
 }
