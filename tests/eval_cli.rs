@@ -20,7 +20,21 @@ fn eval_scores_a_report_and_writes_json() {
     cfg.camera = udacity_camera().scaled_to(320, 180).unwrap().0;
     let g = Generator::new(cfg).unwrap();
     let truth: Vec<_> = (0..20).map(|f| g.truth(f)).collect();
-    let mut report: Vec<ReportRecord> = truth.iter().map(ReportRecord::from_truth).collect();
+    // The report a perfect pipeline would write, then perturbed.
+    let mut report: Vec<ReportRecord> = truth
+        .iter()
+        .map(|t| ReportRecord {
+            frame: t.frame,
+            pts_s: Some(t.pts_s),
+            detected: true,
+            radius_m: t.radius_m,
+            offset_m: Some(t.offset_m),
+            lane_width_m: Some(t.lane_width_m),
+            h_samples: t.h_samples.clone(),
+            lanes: t.lanes.clone(),
+            status: None,
+        })
+        .collect();
     for r in &mut report {
         r.offset_m = r.offset_m.map(|o| o - 0.25);
     }

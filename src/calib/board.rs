@@ -42,10 +42,6 @@ impl BoardSpec {
             square_mm,
         })
     }
-
-    pub fn corner_count(&self) -> usize {
-        (self.cols * self.rows) as usize
-    }
 }
 
 /// Inner-corner count `"COLSxROWS"`, e.g. `"9x6"`.

@@ -85,21 +85,6 @@ impl ReportRecord {
             },
         }
     }
-
-    /// The report a perfect pipeline would write for this truth frame.
-    pub fn from_truth(t: &TruthRecord) -> Self {
-        ReportRecord {
-            frame: t.frame,
-            pts_s: Some(t.pts_s),
-            detected: true,
-            radius_m: t.radius_m,
-            offset_m: Some(t.offset_m),
-            lane_width_m: Some(t.lane_width_m),
-            h_samples: t.h_samples.clone(),
-            lanes: t.lanes.clone(),
-            status: None,
-        }
-    }
 }
 
 impl From<&TruthRecord> for TruthFrame {

@@ -18,8 +18,22 @@ fn score(report: &[ReportRecord], truth: &[TruthRecord]) -> EvalSummary {
     evaluate(report, &t)
 }
 
+/// The report a perfect pipeline would write for this truth.
 fn perfect(truth: &[TruthRecord]) -> Vec<ReportRecord> {
-    truth.iter().map(ReportRecord::from_truth).collect()
+    truth
+        .iter()
+        .map(|t| ReportRecord {
+            frame: t.frame,
+            pts_s: Some(t.pts_s),
+            detected: true,
+            radius_m: t.radius_m,
+            offset_m: Some(t.offset_m),
+            lane_width_m: Some(t.lane_width_m),
+            h_samples: t.h_samples.clone(),
+            lanes: t.lanes.clone(),
+            status: None,
+        })
+        .collect()
 }
 
 #[test]

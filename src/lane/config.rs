@@ -6,7 +6,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::LaneError;
 use crate::range::{Expected, RangeError, Section};
 
 /// All lane-finding parameters. `LaneConfig::default()` is tuned on the Udacity footage but
@@ -241,18 +240,6 @@ impl Default for DrawConfig {
 }
 
 impl LaneConfig {
-    /// Parse a TOML document; unknown keys are errors (a typo must not silently keep a default).
-    ///
-    /// # Errors
-    /// [`LaneError::ConfigParse`] on malformed TOML or unknown keys, and whatever
-    /// [`LaneConfig::validate`] reports.
-    pub fn from_toml_str(s: &str) -> Result<Self, LaneError> {
-        let cfg: LaneConfig =
-            toml::from_str(s).map_err(|e| LaneError::ConfigParse(e.to_string()))?;
-        cfg.validate()?;
-        Ok(cfg)
-    }
-
     /// Check every value against its allowed range.
     ///
     /// # Errors
@@ -283,21 +270,49 @@ impl LaneConfig {
         warp.check_count("width", w.width, Expected::closed(32.0, 4096.0))?;
         warp.check_count("height", w.height, Expected::closed(32.0, 4096.0))?;
         warp.check("lane_width_m", w.lane_width_m, Expected::closed(1.0, 10.0))?;
-        warp.check("view_length_m", w.view_length_m, Expected::closed(2.0, 500.0))?;
+        warp.check(
+            "view_length_m",
+            w.view_length_m,
+            Expected::closed(2.0, 500.0),
+        )?;
 
         let m = &self.masks;
         let masks = Section("masks");
-        masks.check("line_width_max_m", m.line_width_max_m, Expected::closed(0.02, 2.0))?;
-        masks.check("side_window_m", m.side_window_m, Expected::closed(0.02, 3.0))?;
-        masks.check("road_window_m", m.road_window_m, Expected::closed(0.1, 20.0))?;
-        masks.check("white_contrast", m.white_contrast, Expected::closed(0.0, 5.0))?;
-        masks.check("white_min_step", m.white_min_step, Expected::closed(0.0, 255.0))?;
+        masks.check(
+            "line_width_max_m",
+            m.line_width_max_m,
+            Expected::closed(0.02, 2.0),
+        )?;
+        masks.check(
+            "side_window_m",
+            m.side_window_m,
+            Expected::closed(0.02, 3.0),
+        )?;
+        masks.check(
+            "road_window_m",
+            m.road_window_m,
+            Expected::closed(0.1, 20.0),
+        )?;
+        masks.check(
+            "white_contrast",
+            m.white_contrast,
+            Expected::closed(0.0, 5.0),
+        )?;
+        masks.check(
+            "white_min_step",
+            m.white_min_step,
+            Expected::closed(0.0, 255.0),
+        )?;
         masks.check(
             "white_max_saturation",
             m.white_max_saturation,
             Expected::closed(0.0, 1.0),
         )?;
-        masks.check("yellow_hue_min", m.yellow_hue_min, Expected::closed(0.0, 360.0))?;
+        masks.check(
+            "yellow_hue_min",
+            m.yellow_hue_min,
+            Expected::closed(0.0, 360.0),
+        )?;
         masks.check(
             "yellow_hue_max",
             m.yellow_hue_max,
@@ -308,25 +323,65 @@ impl LaneConfig {
             m.yellow_min_saturation,
             Expected::closed(0.0, 1.0),
         )?;
-        masks.check("yellow_min_step", m.yellow_min_step, Expected::closed(0.0, 255.0))?;
-        masks.check("gradient_contrast", m.gradient_contrast, Expected::closed(0.0, 8.0))?;
-        masks.check("gradient_min", m.gradient_min, Expected::closed(0.0, 2040.0))?;
+        masks.check(
+            "yellow_min_step",
+            m.yellow_min_step,
+            Expected::closed(0.0, 255.0),
+        )?;
+        masks.check(
+            "gradient_contrast",
+            m.gradient_contrast,
+            Expected::closed(0.0, 8.0),
+        )?;
+        masks.check(
+            "gradient_min",
+            m.gradient_min,
+            Expected::closed(0.0, 2040.0),
+        )?;
 
         let s = &self.search;
         let search = Section("search");
         search.check_count("windows", s.windows, Expected::closed(1.0, 64.0))?;
-        search.check("window_margin_m", s.window_margin_m, Expected::closed(0.05, 5.0))?;
-        search.check("window_min_fill", s.window_min_fill, Expected::closed(0.0, 1.0))?;
-        search.check("prior_margin_m", s.prior_margin_m, Expected::closed(0.05, 5.0))?;
-        search.check("refine_margin_m", s.refine_margin_m, Expected::closed(0.02, 5.0))?;
-        search.check("parallel_slack_m", s.parallel_slack_m, Expected::closed(0.0, 5.0))?;
-        search.check("base_min_width_m", s.base_min_width_m, Expected::closed(0.5, 20.0))?;
+        search.check(
+            "window_margin_m",
+            s.window_margin_m,
+            Expected::closed(0.05, 5.0),
+        )?;
+        search.check(
+            "window_min_fill",
+            s.window_min_fill,
+            Expected::closed(0.0, 1.0),
+        )?;
+        search.check(
+            "prior_margin_m",
+            s.prior_margin_m,
+            Expected::closed(0.05, 5.0),
+        )?;
+        search.check(
+            "refine_margin_m",
+            s.refine_margin_m,
+            Expected::closed(0.02, 5.0),
+        )?;
+        search.check(
+            "parallel_slack_m",
+            s.parallel_slack_m,
+            Expected::closed(0.0, 5.0),
+        )?;
+        search.check(
+            "base_min_width_m",
+            s.base_min_width_m,
+            Expected::closed(0.5, 20.0),
+        )?;
         search.check(
             "base_max_width_m",
             s.base_max_width_m,
             Expected::closed(s.base_min_width_m, 20.0).low_from("base_min_width_m"),
         )?;
-        search.check("base_max_offset_m", s.base_max_offset_m, Expected::closed(0.0, 20.0))?;
+        search.check(
+            "base_max_offset_m",
+            s.base_max_offset_m,
+            Expected::closed(0.0, 20.0),
+        )?;
 
         let c = &self.checks;
         let checks = Section("checks");
@@ -336,15 +391,27 @@ impl LaneConfig {
             Expected::closed(0.0, 0.5),
         )?;
         checks.check("min_line_span", c.min_line_span, Expected::closed(0.0, 1.0))?;
-        checks.check("min_lane_width_m", c.min_lane_width_m, Expected::closed(0.5, 20.0))?;
+        checks.check(
+            "min_lane_width_m",
+            c.min_lane_width_m,
+            Expected::closed(0.5, 20.0),
+        )?;
         checks.check(
             "max_lane_width_m",
             c.max_lane_width_m,
             Expected::closed(c.min_lane_width_m, 20.0).low_from("min_lane_width_m"),
         )?;
-        checks.check("max_width_spread_m", c.max_width_spread_m, Expected::closed(0.0, 20.0))?;
+        checks.check(
+            "max_width_spread_m",
+            c.max_width_spread_m,
+            Expected::closed(0.0, 20.0),
+        )?;
         checks.check("min_radius_m", c.min_radius_m, Expected::closed(0.0, 1e6))?;
-        checks.check("max_residual_m", c.max_residual_m, Expected::closed(0.0, 10.0))?;
+        checks.check(
+            "max_residual_m",
+            c.max_residual_m,
+            Expected::closed(0.0, 10.0),
+        )?;
 
         let d = &self.draw;
         let draw = Section("draw");

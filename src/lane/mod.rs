@@ -42,8 +42,6 @@ pub use warp::{BirdsEyeWarp, Target};
 pub enum LaneError {
     #[error(transparent)]
     InvalidConfig(#[from] RangeError),
-    #[error("parse lane config: {0}")]
-    ConfigParse(String),
     #[error("the warp source points do not define a plane-to-plane map (collinear or repeated)")]
     DegenerateWarp,
     #[error("camera calibrated at {}x{} cannot be used for {}x{} video (different aspect ratio)", camera.0, camera.1, frame.0, frame.1)]

@@ -115,13 +115,6 @@ impl TextRenderer {
             pen += g.advance;
         }
     }
-
-    /// Draw `text` with a one-pixel dark shadow, readable on any background.
-    pub fn draw_with_shadow(&self, frame: &mut Yuv420, x: i64, y: i64, text: &str, color: Yuv) {
-        let black = frame.color.yuv_from_rgb(crate::color::Rgb(0, 0, 0));
-        self.draw(frame, x + 2, y + 2, text, black);
-        self.draw(frame, x, y, text, color);
-    }
 }
 
 fn blit(frame: &mut Yuv420, g: &Glyph, gx: i64, gy: i64, color: Yuv) {
