@@ -2,9 +2,8 @@
 //! (target: ≤ 2 ms on one core) and 1920x1080, for both table representations side by side:
 //! the coarse grid the pipeline uses for smooth maps and the per-pixel table it falls back to.
 //!
-//! History (per-pixel table only, 2.5–2.6 ms at 720p): six variants of its inner loop were tried
-//! and none was faster — 6-byte entries, one multiply per lerp, SWAR, unchecked reads, a
-//! gather-then-weight split — because the loop was bound by streaming the 11 MB table, not by
+//! Variants of the per-pixel table's inner loop did not pay (docs/benchmarks.md, "Tried and
+//! rejected"): the loop is bound by streaming the table (an 8-byte entry per pixel), not by
 //! arithmetic. The grid removes that stream (a few KB of nodes, interpolated per pixel).
 
 use std::path::Path;
