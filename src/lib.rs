@@ -28,6 +28,7 @@ pub mod output;
 pub mod overlay;
 pub(crate) mod pipeline;
 pub mod plot;
+pub mod range;
 pub(crate) mod remap;
 pub mod report;
 pub mod synth;

@@ -22,16 +22,16 @@ pub mod lines;
 pub(crate) mod pht;
 pub mod tracker;
 
-pub use config::{DetectorKind, HoughConfig, HoughConfigError};
+pub use config::{DetectorKind, HoughConfig};
 pub use detector::{HoughBuffers, HoughDetector, HoughMeasurement, HoughRejection, Turn};
-pub use lines::{LaneSide, Line, Verdict};
+pub use lines::{Line, Verdict};
 pub use tracker::{LinesOutput, LinesTracker};
 
 /// Why the detector cannot be set up.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum HoughError {
     #[error(transparent)]
-    Config(#[from] HoughConfigError),
+    Config(#[from] crate::range::RangeError),
     #[error(
         "frame {width}x{height} is too small for the region of interest \
          (working plane {work_w}x{work_h}, expected at least 16x16)"

@@ -24,6 +24,7 @@ use std::fmt;
 use crate::camera::CameraModel;
 use crate::color::ColorInfo;
 use crate::frame::{Planes, Yuv420};
+use crate::range::RangeError;
 
 pub use config::LaneConfig;
 pub use fit::{fit_x, Fit};
@@ -38,14 +39,8 @@ pub use warp::{BirdsEyeWarp, Target};
 /// with `detected = false`, not errors).
 #[derive(Debug, thiserror::Error)]
 pub enum LaneError {
-    #[error("invalid {name} {value} (expected {expected})")]
-    InvalidConfig {
-        name: &'static str,
-        value: String,
-        expected: String,
-    },
-    #[error("parse lane config: {0}")]
-    ConfigParse(String),
+    #[error(transparent)]
+    InvalidConfig(#[from] RangeError),
     #[error("the warp source points do not define a plane-to-plane map (collinear or repeated)")]
     DegenerateWarp,
     #[error("camera calibrated at {}x{} cannot be used for {}x{} video (different aspect ratio)", camera.0, camera.1, frame.0, frame.1)]
@@ -58,20 +53,7 @@ pub enum LaneError {
 }
 
 /// Which line a check refers to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Side {
-    Left,
-    Right,
-}
-
-impl fmt::Display for Side {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Side::Left => "left",
-            Side::Right => "right",
-        })
-    }
-}
+pub use crate::track::Side;
 
 /// Why a frame's measurement is not `detected`.
 #[derive(Clone, Copy, Debug, PartialEq)]

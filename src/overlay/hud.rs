@@ -3,8 +3,8 @@
 
 use super::{fill_rect, TextRenderer};
 use crate::color::{Rgb, Yuv};
-use crate::departure::Side;
 use crate::frame::Yuv420;
+use crate::track::Side;
 use crate::track::{TrackOutput, TrackStatus};
 
 /// Radii beyond this are shown as "straight": at highway scale the difference between 3 km and
@@ -114,17 +114,8 @@ pub fn track_lines(t: &TrackOutput) -> Vec<String> {
         _ => "Radius of curvature: straight".to_string(),
     };
     let offset = t.offset_m.map(offset_line).unwrap_or_default();
-    let status = format!("{} · confidence {:.2}", status_word(t.status), t.confidence);
+    let status = format!("{} · confidence {:.2}", t.status.name(), t.confidence);
     vec![radius, offset, status]
-}
-
-fn status_word(s: TrackStatus) -> &'static str {
-    match s {
-        TrackStatus::Tracking => "tracking",
-        TrackStatus::Acquiring => "acquiring",
-        TrackStatus::Coasting => "coasting",
-        TrackStatus::Lost => "lost",
-    }
 }
 
 #[cfg(test)]

@@ -4,7 +4,8 @@
 //! not draw for themselves.
 //!
 //! We draw in YUV rather than converting each frame to RGB and back: the round trip costs more
-//! than all of the drawing (docs/benchmarks.md).
+//! than all of the drawing (one direction alone, even with swscale, costs more than the whole
+//! overlay; `docs/benchmarks.md`).
 
 mod hud;
 pub mod lane;

@@ -59,7 +59,7 @@ impl WorkItem {
 
 /// The whole frame's lens correction, tabulated on first use: only the picture needs it (the
 /// bird's-eye table corrects the lens itself), so a run that writes no video never builds it,
-/// and building it was most of a run's set-up.
+/// and building it is the largest part of a run's set-up (docs/benchmarks.md, "Set-up cost").
 struct LazyUndistort {
     camera: CameraModel,
     map: OnceLock<Yuv420Remap>,
