@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release --example offsets -- [CLIP] [CAMERA.toml]`
 //! (default: the bundled sample clip with its camera). No video is encoded: only the numbers.
-//! `tests/library.rs` runs this file's [`print_offsets`] on the sample clip.
+//! `tests/it/library.rs` runs this file's [`print_offsets`] on the sample clip.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -2,7 +2,8 @@
 # One entry point for people and CI: installs what is missing, then runs, tests or benchmarks.
 #   scripts/dev.sh setup   install Debian packages (FFmpeg libraries, clang, pkg-config) if missing
 #   scripts/dev.sh run     setup, build, process the bundled sample clip, print the output's path
-#   scripts/dev.sh test    setup, build, run the whole test suite
+#   scripts/dev.sh test    setup, check formatting and lints (rustfmt, clippy), build, run the whole
+#                          test suite
 #   scripts/dev.sh bench   setup, build, end-to-end benchmark against ffmpeg (scripts/bench.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -35,6 +36,22 @@ setup() {
   fi
 }
 
+# rustfmt and clippy for `test`: rustup's components, added when the toolchain lacks them.
+lint_tools() {
+  local c
+  for c in rustfmt clippy; do
+    if ! cargo "${c/rustfmt/fmt}" --version >/dev/null 2>&1; then
+      if command -v rustup >/dev/null 2>&1; then
+        echo "setup: adding the $c component" >&2
+        rustup component add "$c"
+      else
+        echo "setup: cargo has no $c and there is no rustup to add it; install $c" >&2
+        exit 1
+      fi
+    fi
+  done
+}
+
 case "${1:-}" in
   setup) setup ;;
   run)
@@ -46,6 +63,12 @@ case "${1:-}" in
     ;;
   test)
     setup
+    lint_tools
+    # Formatting and lints first: they take seconds to fail, the suite takes minutes.
+    cargo fmt --all -- --check
+    # Release, as the tests below: the dependencies' build scripts (bindgen over FFmpeg's headers)
+    # then run once for both.
+    cargo clippy --release --all-targets --locked -- -D warnings
     # Release mode: the tests push real video through the pipeline, which is slow unoptimised.
     cargo test --release --locked
     ;;

@@ -1,11 +1,10 @@
 //! `lanetrack run` end to end: the real binary on real footage and on variants made with ffmpeg.
 
-mod common;
 
 use std::path::Path;
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 fn run_ok(input: &Path, output: &Path, extra: &[&str]) -> assert_cmd::assert::Assert {
     lanetrack()
@@ -350,7 +349,7 @@ fn bad_inputs_fail_with_one_clear_line() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     assert_clean_failure(&d.join("missing.mp4"), "no such file");
-    // A directory is a batch of its videos (tests/batch.rs); one with none is a usage error.
+    // A directory is a batch of its videos (tests/it/batch.rs); one with none is a usage error.
     std::fs::create_dir(d.join("folder.mp4")).unwrap();
     let assert = lanetrack()
         .arg("run")

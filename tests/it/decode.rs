@@ -2,9 +2,8 @@
 //! pipeline uses) and the packed copy (`next_frame`) must be the same frames at the same times,
 //! and both the frames the ffmpeg CLI decodes.
 
-mod common;
 
-use common::*;
+use crate::common::*;
 use lanetrack::frame::{Planes, Yuv420};
 use lanetrack::video::{DecodedFrame, VideoReader};
 

@@ -1,12 +1,11 @@
 //! Reports, summary statistics, plots and the lane departure warning, end to end through the real
 //! binary on the bundled sample, a blacked-out copy of it, and synthetic drives with truth.
 
-mod common;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use predicates::str::contains;
 use serde_json::Value;
 

@@ -1,12 +1,11 @@
 //! `lanetrack run` with several inputs or a directory: outputs per file, the overall summary,
 //! bad files skipped, names that clash, Ctrl-C.
 
-mod common;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 
 fn read_json(path: &Path) -> Value {

@@ -1,11 +1,10 @@
 //! Lane finding and tracking end to end on real footage: the report's numbers.
 
-mod common;
 
 use std::path::Path;
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 fn camera() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/udacity_camera.toml")

@@ -3,11 +3,10 @@
 //! straight stretches of the real video. The painted markings are located here independently of
 //! the detector: runs of bright columns on a few rows, brighter than the row's median.
 
-mod common;
 
 use std::path::Path;
 
-use common::*;
+use crate::common::*;
 use lanetrack::camera::CameraModel;
 use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::frame::Yuv420;

@@ -1,6 +1,6 @@
 //! Many runs in one process: memory stays flat and every run's report is identical.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 
@@ -40,8 +40,35 @@ fn one_run(input: &Path, camera: &CameraModel, report: &Path) -> u64 {
     r.frames
 }
 
+/// Set in the child process that does the measuring (see below).
+const ALONE_ENV: &str = "LANETRACK_TEST_LONG_RUN_ALONE";
+
 #[test]
 fn ten_runs_in_one_process_keep_memory_flat_and_reports_identical() {
+    // This binary holds every integration test, and the harness runs them on threads of one
+    // process: their allocations would show in this process's RSS, and `mallopt` below must come
+    // before any other thread exists. So the measurement runs in a fresh copy of this binary that
+    // runs only this test; here we start it and check that it ran and passed.
+    if std::env::var_os(ALONE_ENV).is_none() {
+        let name = format!(
+            "{}::ten_runs_in_one_process_keep_memory_flat_and_reports_identical",
+            module_path!().split_once("::").map_or("", |(_, m)| m)
+        );
+        let out = std::process::Command::new(std::env::current_exe().unwrap())
+            .args([name.as_str(), "--exact", "--nocapture", "--test-threads=1"])
+            .env(ALONE_ENV, "1")
+            // A skip notice from the child must be seen, as it would be from this process.
+            .stderr(std::process::Stdio::inherit())
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success() && stdout.contains("1 passed"),
+            "the test run alone failed ({}):\n{stdout}",
+            out.status
+        );
+        return;
+    }
     let input = common::shared_data(
         "project_video.mp4",
         "ten_runs (full clip; using the bundled sample instead)",
@@ -56,7 +83,8 @@ fn ten_runs_in_one_process_keep_memory_flat_and_reports_identical() {
     // fault of ours (76 → 141 MB over ten runs was seen, passing and failing the bound below
     // by luck). Two arenas take that noise out, so what growth is left is ours.
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only tunes the allocator; called before this test starts any thread.
+    // SAFETY: mallopt only tunes the allocator; called before this test starts any thread, in a
+    // process that runs no other test (see above).
     unsafe {
         libc::mallopt(libc::M_ARENA_MAX, 2);
     }

@@ -6,8 +6,9 @@ use std::path::Path;
 use lanetrack::camera::parse_camera_text;
 use lanetrack::config::Config;
 use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
 
-const CAMERA_TOML: &str = include_str!("../assets/udacity_camera.toml");
+const CAMERA_TOML: &str = include_str!("../../assets/udacity_camera.toml");
 
 /// A valid file with one random edit: a byte replaced, a range cut out, or text inserted.
 fn mutate(base: &str, pos: usize, len: usize, insert: &str, kind: u8) -> String {
@@ -31,6 +32,10 @@ proptest! {
     // 512 cases per run by default; PROPTEST_CASES=N for a longer hunt.
     #![proptest_config(ProptestConfig {
         cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(512),
+        // Saved failing cases live beside this file (fuzz_parsers.proptest-regressions). Named
+        // here because the default, a tree parallel to the nearest main.rs, would move them to
+        // tests/proptest-regressions/ now that this file is a module of tests/it/main.rs.
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("proptest-regressions"))),
         .. ProptestConfig::default()
     })]
 

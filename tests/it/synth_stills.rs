@@ -1,7 +1,7 @@
 //! `lanetrack synth --tusimple` / `eval --tusimple` round trip, and `synth --chessboards`
 //! feeding `lanetrack calibrate` (driving the real binary).
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

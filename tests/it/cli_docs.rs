@@ -1,8 +1,7 @@
 //! Help, shell completions and man pages: generated from the clap definitions, with real content.
 
-mod common;
 
-use common::*;
+use crate::common::*;
 
 /// Every subcommand, as `lanetrack --help` lists them.
 fn subcommands() -> Vec<String> {

@@ -1,12 +1,11 @@
 //! The crate used from Rust: the `offsets` example (compiled into this test and run on the sample
 //! clip) and the `Pipeline` builder's outputs matching the binary's.
 
-mod common;
 
-#[path = "../examples/offsets.rs"]
+#[path = "../../examples/offsets.rs"]
 mod offsets;
 
-use common::*;
+use crate::common::*;
 use lanetrack::report::FrameRecord;
 use lanetrack::Pipeline;
 

@@ -1,8 +1,7 @@
 //! `lanetrack synth` end to end: a playable video plus a truth line per frame, deterministic.
 
-mod common;
 
-use common::*;
+use crate::common::*;
 
 #[test]
 fn same_seed_gives_byte_identical_video_and_truth() {

@@ -1,12 +1,11 @@
 //! Bad input, odd formats and hostile outputs: each processes correctly or fails with one clear
 //! line naming the file, exit 1, no panic, nothing half-written at the target.
 
-mod common;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 fn run(input: &Path, output: &Path) -> (Option<i32>, String) {
     run_with(input, output, &[])

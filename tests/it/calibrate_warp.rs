@@ -1,11 +1,10 @@
 //! `lanetrack calibrate-warp`: the warp found from one straight-road picture.
 
-mod common;
 
 use std::path::Path;
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 fn asset(p: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join(p)

@@ -1,0 +1,26 @@
+//! The integration tests: one binary with a module per area, as ripgrep does, so the library and
+//! FFmpeg are linked once instead of once per file. `cargo test --release --test it MODULE::`
+//! runs one area (`it` is this binary; the module path is the former file name).
+
+mod common;
+
+mod batch;
+mod calibrate;
+mod calibrate_warp;
+mod cli_docs;
+mod cli_frame;
+mod decode;
+mod golden_frame;
+mod eval_cli;
+mod fuzz_parsers;
+mod hough;
+mod identity;
+mod lane_images;
+mod lanes;
+mod library;
+mod long_run;
+mod reliability;
+mod reports;
+mod run;
+mod synth;
+mod synth_stills;
