@@ -1,7 +1,6 @@
 //! `lanetrack run` with several inputs or a directory: outputs per file, the overall summary,
 //! bad files skipped, names that clash, Ctrl-C.
 
-
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

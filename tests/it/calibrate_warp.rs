@@ -1,6 +1,5 @@
 //! `lanetrack calibrate-warp`: the warp found from one straight-road picture.
 
-
 use std::path::Path;
 use std::time::Duration;
 

@@ -1,6 +1,5 @@
 //! Help, shell completions and man pages: generated from the clap definitions, with real content.
 
-
 use crate::common::*;
 
 /// Every subcommand, as `lanetrack --help` lists them.

@@ -2,7 +2,6 @@
 //! pipeline uses) and the packed copy (`next_frame`) must be the same frames at the same times,
 //! and both the frames the ffmpeg CLI decodes.
 
-
 use crate::common::*;
 use lanetrack::frame::{Planes, Yuv420};
 use lanetrack::video::{DecodedFrame, VideoReader};

@@ -3,7 +3,6 @@
 //! straight stretches of the real video. The painted markings are located here independently of
 //! the detector: runs of bright columns on a few rows, brighter than the row's median.
 
-
 use std::path::Path;
 
 use crate::common::*;

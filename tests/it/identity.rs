@@ -172,17 +172,16 @@ impl Case {
 }
 
 fn read(path: &Path) -> String {
-    std::fs::read_to_string(path).unwrap_or_else(|e| {
-        panic!(
-            "{}: {e} (REGENERATE=1 writes the fixtures)",
-            path.display()
-        )
-    })
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e} (REGENERATE=1 writes the fixtures)", path.display()))
 }
 
 /// SHA-256 of a file, hex, from coreutils' `sha256sum` (no hashing crate needed for a test).
 fn sha256(path: &Path) -> String {
-    let out = Command::new("sha256sum").arg(path).output().expect("sha256sum");
+    let out = Command::new("sha256sum")
+        .arg(path)
+        .output()
+        .expect("sha256sum");
     assert!(out.status.success(), "sha256sum {}", path.display());
     String::from_utf8_lossy(&out.stdout)
         .split_whitespace()
@@ -223,7 +222,9 @@ fn summary_without_timings(path: &Path) -> Value {
     top.remove("fps").expect("summary has fps");
     for stage in top["stages"].as_object_mut().expect("stages").values_mut() {
         let stage = stage.as_object_mut().expect("a stage is an object");
-        stage.remove("ms_per_frame").expect("stage has ms_per_frame");
+        stage
+            .remove("ms_per_frame")
+            .expect("stage has ms_per_frame");
         stage.remove("busy_s").expect("stage has busy_s");
     }
     for key in ["input", "output"] {
@@ -261,8 +262,10 @@ fn project_video_with_camera() {
 
 #[test]
 fn project_video_without_camera() {
-    let Some(input) = shared_data("project_video.mp4", "identity::project_video_without_camera")
-    else {
+    let Some(input) = shared_data(
+        "project_video.mp4",
+        "identity::project_video_without_camera",
+    ) else {
         return;
     };
     Case::project("project-nocamera", input, false).check();

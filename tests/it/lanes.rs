@@ -1,6 +1,5 @@
 //! Lane finding and tracking end to end on real footage: the report's numbers.
 
-
 use std::path::Path;
 use std::time::Duration;
 

@@ -1,7 +1,6 @@
 //! The crate used from Rust: the `offsets` example (compiled into this test and run on the sample
 //! clip) and the `Pipeline` builder's outputs matching the binary's.
 
-
 #[path = "../../examples/offsets.rs"]
 mod offsets;
 

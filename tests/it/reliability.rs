@@ -1,7 +1,6 @@
 //! Bad input, odd formats and hostile outputs: each processes correctly or fails with one clear
 //! line naming the file, exit 1, no panic, nothing half-written at the target.
 
-
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

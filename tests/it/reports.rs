@@ -1,7 +1,6 @@
 //! Reports, summary statistics, plots and the lane departure warning, end to end through the real
 //! binary on the bundled sample, a blacked-out copy of it, and synthetic drives with truth.
 
-
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

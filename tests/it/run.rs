@@ -1,6 +1,5 @@
 //! `lanetrack run` end to end: the real binary on real footage and on variants made with ffmpeg.
 
-
 use std::path::Path;
 use std::time::Duration;
 

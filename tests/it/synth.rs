@@ -1,6 +1,5 @@
 //! `lanetrack synth` end to end: a playable video plus a truth line per frame, deterministic.
 
-
 use crate::common::*;
 
 #[test]
