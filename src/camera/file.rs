@@ -7,6 +7,9 @@
 //! YAML crate does not help: OpenCV's `%YAML:1.0` directive and its `!!opencv-matrix` local tag
 //! are rejected or need pre-processing, and the subset is small enough to parse with exact line
 //! numbers in errors.
+//!
+//! Over 600 lines: a third is the tests, which read best beside the formats they cover; the
+//! formats share one tree walk (`from_tree`) and its errors.
 
 use std::io::Write;
 use std::path::Path;

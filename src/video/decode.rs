@@ -4,6 +4,9 @@
 //! Packets are read one at a time (not with `Input::packets()`, whose iterator ends silently on
 //! I/O errors) so that the end of file, damaged data and real read errors are told apart. Audio
 //! packets met on the way are handed to the caller untouched for stream copy.
+//!
+//! Over 600 lines: the reader's state (demuxer, decoder, scaler, frame count and damage log) is
+//! used by every step of reading a packet; apart, each step would need all of it.
 
 use std::path::{Path, PathBuf};
 
