@@ -31,6 +31,7 @@ pub mod plot;
 pub mod range;
 pub(crate) mod remap;
 pub mod report;
+pub mod rng;
 pub mod synth;
 pub mod track;
 pub mod video;

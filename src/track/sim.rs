@@ -8,7 +8,7 @@
 //!
 //! The random numbers come from a small seeded generator so that every run is the same.
 
-use crate::synth::noise::SplitMix64;
+use crate::rng::SplitMix64;
 use std::ops::Range;
 
 use super::model::{centre_at, State, CENTRE, CURVATURE, CURVATURE_RATE, SLOPE, WIDTH};

@@ -10,7 +10,7 @@ use proptest::prelude::*;
 use super::model::{CENTRE, N};
 use super::sim::{generate, Scenario, SimFrame};
 use super::*;
-use crate::synth::noise::SplitMix64;
+use crate::rng::SplitMix64;
 
 fn tracker() -> Tracker {
     Tracker::new(TrackerConfig::default(), BirdsEyeScale::UDACITY).unwrap()

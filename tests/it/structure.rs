@@ -137,7 +137,10 @@ fn long_files_say_why() {
             .take_while(|l| l.starts_with("//!") || l.is_empty())
             .collect::<Vec<_>>()
             .join(" ");
-        if lines > MAX_LINES && !header.contains(&format!("over {MAX_LINES} lines")) {
+        let says_why = header
+            .to_lowercase()
+            .contains(&format!("over {MAX_LINES} lines"));
+        if lines > MAX_LINES && !says_why {
             unexplained.push(format!("{} ({lines} lines)", f.display()));
         }
     }
