@@ -4,7 +4,7 @@
 //! RGB still, columns whose pixels are plainly paint-coloured (white: every channel bright and
 //! little colour; yellow: red and green well above blue) in a band of rows around the checked
 //! row, grouped into runs. A drawn line is then compared with the run nearest to it. Used by
-//! `tests/lane_images.rs` and `examples/mask_domain.rs`.
+//! `tests/it/lane_images.rs` and `examples/mask_domain.rs`.
 
 use crate::lane::{fit_x, Fit, LaneFinder};
 
