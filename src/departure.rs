@@ -32,8 +32,8 @@
 //! The warning turns on when `TLC < warn_tlc_s`, and off only when `TLC > clear_tlc_s` (or the
 //! vehicle stops moving towards that line) *and* it has been on for `min_hold_s`: two thresholds
 //! stop it flickering at the boundary, the hold time keeps a brief warning visible long enough to
-//! be seen. It only runs while the track is trusted (`tracking` or `coasting`); an `acquiring` or
-//! `lost` track clears it at once. A lane-change relabelling (the offset jumps by a lane width)
+//! be seen. It only runs while the track is trusted (confidence at least `min_confidence`, a
+//! measurement accepted within `max_since_accepted_s`); any other frame clears it at once. A lane-change relabelling (the offset jumps by a lane width)
 //! restarts the window instead of reading the jump as a lateral speed.
 
 use std::collections::VecDeque;
@@ -67,6 +67,11 @@ pub struct DepartureConfig {
     /// Lateral speeds below this are not a departure (riding close to a line is not crossing
     /// it), m/s. Default `0.1`.
     pub min_rate_mps: f64,
+    /// Warn only while the track's confidence is at least this. Default `0.7`.
+    pub min_confidence: f64,
+    /// Warn only while the tracker accepted a measurement at most this long ago, s. Default
+    /// `0.5`: a warning must rest on what the camera sees, not on a prediction.
+    pub max_since_accepted_s: f64,
 }
 
 impl Default for DepartureConfig {
@@ -79,6 +84,8 @@ impl Default for DepartureConfig {
             min_hold_s: 0.5,
             fit_window_s: 0.5,
             min_rate_mps: 0.1,
+            min_confidence: 0.7,
+            max_since_accepted_s: 0.5,
         }
     }
 }
@@ -89,13 +96,15 @@ impl DepartureConfig {
     /// range.
     pub fn validate(&self) -> Result<(), RangeError> {
         let d = Section("departure");
-        let checks: [(&'static str, f64, f64, f64); 6] = [
+        let checks: [(&'static str, f64, f64, f64); 8] = [
             ("vehicle_width_m", self.vehicle_width_m, 0.5, 4.0),
             ("warn_tlc_s", self.warn_tlc_s, 0.05, 10.0),
             ("clear_tlc_s", self.clear_tlc_s, 0.05, 20.0),
             ("min_hold_s", self.min_hold_s, 0.0, 10.0),
             ("fit_window_s", self.fit_window_s, 0.1, 5.0),
             ("min_rate_mps", self.min_rate_mps, 0.0, 5.0),
+            ("min_confidence", self.min_confidence, 0.0, 1.0),
+            ("max_since_accepted_s", self.max_since_accepted_s, 0.0, 60.0),
         ];
         for (key, value, min, max) in checks {
             d.check(key, value, Expected::closed(min, max))?;
@@ -115,7 +124,7 @@ impl DepartureConfig {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LanePosition {
     pub pts_s: f64,
-    /// The track is `tracking` or `coasting`: its offset means something.
+    /// The track may warn ([`DepartureMonitor::trusts`]): its offset means something.
     pub trusted: bool,
     /// Vehicle offset from the lane centre, m, positive = right.
     pub offset_m: Option<f64>,
@@ -161,6 +170,13 @@ impl DepartureMonitor {
     }
 
     /// Advance by one frame.
+    /// Whether a track this confident, whose last accepted measurement is `since_accepted_s`
+    /// old (`None`: never), may raise or hold a warning.
+    pub fn trusts(&self, confidence: f64, since_accepted_s: Option<f64>) -> bool {
+        confidence >= self.config.min_confidence
+            && since_accepted_s.is_some_and(|s| s <= self.config.max_since_accepted_s)
+    }
+
     pub fn step(&mut self, p: &LanePosition) -> DepartureStatus {
         let c = self.config;
         let (Some(offset), Some(width), true, true) =

@@ -15,7 +15,9 @@ mod stats;
 
 pub use self::csv::{CsvRecords, CSV_COLUMNS, CSV_OMITTED};
 pub use file::{ReportError, ReportFile, ReportFormat};
-pub use stats::{Departures, Distribution, LaneStats, LaneSummary, LostStretch, StateTime, States};
+pub use stats::{
+    Departures, Distribution, LaneStats, LaneSummary, NoLaneStretch, StateTime, States,
+};
 
 use crate::departure::{DepartureStatus, Side};
 use crate::hough::Turn;
@@ -55,6 +57,11 @@ pub struct FrameRecord {
     pub measurement_accepted: bool,
     /// Mahalanobis distance of the measurement from the prediction.
     pub innovation: Option<f64>,
+    /// Seconds since the tracker last accepted a measurement (null before the first).
+    pub since_accepted_s: Option<f64>,
+    /// The track was started again this frame from a checked lane that it had kept
+    /// rejecting while that lane agreed with itself (a wrong lock given up).
+    pub restarted: bool,
     /// Lane departure warning (after hysteresis): the line about to be crossed.
     pub departure: Option<Side>,
     /// Time to crossing the line the vehicle moves towards, seconds.
@@ -91,6 +98,8 @@ impl FrameRecord {
             confidence: 0.0,
             measurement_accepted: false,
             innovation: None,
+            since_accepted_s: None,
+            restarted: false,
             departure: None,
             tlc_s: None,
             h_samples: Vec::new(),
@@ -120,7 +129,11 @@ impl FrameRecord {
         self.confidence = t.confidence;
         self.measurement_accepted = t.measurement_accepted;
         self.innovation = t.innovation;
-        if t.status != TrackStatus::Lost {
+        self.since_accepted_s = t.since_accepted_s;
+        self.restarted = t.restarted;
+        // Numbers only while a lane is shown: an unconfirmed (acquiring) or given-up (lost)
+        // track's estimate is not an answer.
+        if t.status.shows_lane() {
             self.left_fit = t.left_fit;
             self.right_fit = t.right_fit;
             self.radius_m = t.radius_m;

@@ -10,9 +10,7 @@ use crate::lane::search::SearchTrace;
 use crate::lane::{BirdsEyeBuffers, LaneError, LaneFinder, LaneMeasurement, Target};
 use crate::overlay::{self, Hud, OverlayStyle};
 use crate::report::{h_samples, FrameRecord};
-use crate::track::{
-    BirdsEyeScale, LaneObservation, LineObservation, TrackOutput, TrackStatus, Tracker,
-};
+use crate::track::{BirdsEyeScale, LaneObservation, LineObservation, TrackOutput, Tracker};
 
 use super::DetectorError;
 
@@ -97,18 +95,24 @@ impl Birdseye {
         let seed = tracker.search_seed(pts_s);
         let mut trace = debug_view.then(SearchTrace::default);
         let meas = self.finder.measure_traced(buffers, seed, trace.as_mut());
-        let obs = observation(&meas, tracker.status());
+        let obs = observation(&meas);
         let track = tracker.step(pts_s, &obs);
         record.set_measurement(&meas);
         record.set_track(&track);
-        record.set_departure(&state.departure.step(&LanePosition {
-            pts_s,
-            trusted: matches!(track.status, TrackStatus::Tracking | TrackStatus::Coasting),
-            offset_m: track.offset_m,
-            lane_width_m: track.lane_width_m,
-            relabelled: track.lane_change.is_some(),
-        }));
-        if let (Some(lf), Some(rf)) = (track.left_fit, track.right_fit) {
+        record.set_departure(
+            &state.departure.step(&LanePosition {
+                pts_s,
+                trusted: state
+                    .departure
+                    .trusts(track.confidence, track.since_accepted_s),
+                offset_m: track.offset_m,
+                lane_width_m: track.lane_width_m,
+                relabelled: track.lane_change.is_some(),
+            }),
+        );
+        if let (Some(lf), Some(rf), true) =
+            (track.left_fit, track.right_fit, track.status.shows_lane())
+        {
             // Points in the decoded picture, as labelled datasets (and `lanetrack synth`) give them.
             let warp = &self.finder.warp;
             record.h_samples = self.h_samples.clone();
@@ -134,9 +138,7 @@ impl Birdseye {
         debug_view: bool,
     ) {
         let t = &f.track;
-        if let (Some(lf), Some(rf), false) =
-            (t.left_fit, t.right_fit, t.status == TrackStatus::Lost)
-        {
+        if let (Some(lf), Some(rf), true) = (t.left_fit, t.right_fit, t.status.shows_lane()) {
             let mut style = OverlayStyle::of_finder(&self.finder, frame.color);
             style.lane = frame.color.yuv_from_rgb(overlay::status_rgb(t.status));
             overlay::draw_lane(frame, &self.finder.warp, onto, &lf, &rf, &style);
@@ -162,12 +164,12 @@ impl Birdseye {
     }
 }
 
-/// The tracker's input from one measurement. Lines of a pair that failed the checks still go in
-/// while a track exists (the gate judges each line against the prediction, so a good line helps
-/// and a wrong one is rejected); without a track only a checked pair may start one.
-fn observation(meas: &LaneMeasurement, status: TrackStatus) -> LaneObservation {
-    let tracking = matches!(status, TrackStatus::Tracking | TrackStatus::Coasting);
-    if !(meas.detected || tracking) {
+/// The tracker's input from one measurement: both lines of a pair that passed every check,
+/// or nothing. A pair that failed any check never reaches the filter, whatever the track's
+/// state: a wrong line that happens to sit inside the gate would otherwise pull the estimate
+/// towards it with the confidence of a checked one.
+fn observation(meas: &LaneMeasurement) -> LaneObservation {
+    if !meas.detected {
         return LaneObservation {
             left: None,
             right: None,

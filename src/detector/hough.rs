@@ -17,7 +17,7 @@ use crate::hough::{
 };
 use crate::lane::geometry::ViewScale;
 use crate::lane::{birdseye_view, BirdsEyeWarp, LaneError};
-use crate::overlay::{self, Hud, LANE_LOST};
+use crate::overlay::{self, Hud, NO_LANE};
 use crate::report::{h_samples, FrameRecord};
 use crate::track::TrackStatus;
 
@@ -170,10 +170,10 @@ impl Hough {
     /// Draw the tracked lines; the text to show.
     fn draw_lines(&self, frame: &mut Yuv420, f: &Frame) -> Vec<String> {
         let Some(out) = f.lines.filter(|o| o.status != TrackStatus::Lost) else {
-            return vec![LANE_LOST.to_string()];
+            return vec![NO_LANE.to_string()];
         };
         let (Some(l), Some(r)) = (out.left, out.right) else {
-            return vec![LANE_LOST.to_string()];
+            return vec![NO_LANE.to_string()];
         };
         let vp_y = l.intersection(&r).map_or(0.0, |p| p.1);
         let (top, bottom) = (self.top_row(vp_y), self.detector.roi_rows().1);

@@ -193,6 +193,10 @@ pub struct CheckConfig {
     pub min_radius_m: f64,
     /// Largest RMS distance of a line's pixels from its fit, metres. Default 0.25.
     pub max_residual_m: f64,
+    /// A painted line is a stripe: mask pixels within `STRIPE_HALF_WIDTH_M` of the fit must be
+    /// at least this many times as dense as in the road beside it. Noise, blur and textured
+    /// road fill both alike (about 1); paint on asphalt is well above 10. Default 3.
+    pub min_stripe_contrast: f64,
 }
 
 impl Default for CheckConfig {
@@ -205,6 +209,7 @@ impl Default for CheckConfig {
             max_width_spread_m: 0.8,
             min_radius_m: 100.0,
             max_residual_m: 0.25,
+            min_stripe_contrast: 3.0,
         }
     }
 }
@@ -411,6 +416,11 @@ impl LaneConfig {
             "max_residual_m",
             c.max_residual_m,
             Expected::closed(0.0, 10.0),
+        )?;
+        checks.check(
+            "min_stripe_contrast",
+            c.min_stripe_contrast,
+            Expected::closed(0.0, 1e3),
         )?;
 
         let d = &self.draw;

@@ -90,6 +90,17 @@ pub enum Rejection {
         radius_m: f64,
         min: f64,
     },
+    /// The car is not between the two lines: a neighbouring lane, not the ego lane.
+    NotEgoLane {
+        offset_m: f64,
+        width_m: f64,
+    },
+    /// A line's pixels are no denser on it than beside it: not a painted stripe.
+    NotPaint {
+        side: Side,
+        contrast: f64,
+        min: f64,
+    },
 }
 
 impl fmt::Display for Rejection {
@@ -118,6 +129,18 @@ impl fmt::Display for Rejection {
             Rejection::Curvature { radius_m, min } => {
                 write!(f, "radius {radius_m:.0} m (expected >= {min})")
             }
+            Rejection::NotEgoLane { offset_m, width_m } => write!(
+                f,
+                "not the ego lane: the car is {offset_m:.2} m from the centre of a {width_m:.2} m lane"
+            ),
+            Rejection::NotPaint {
+                side,
+                contrast,
+                min,
+            } => write!(
+                f,
+                "{side} line: not a painted stripe (on/beside density {contrast:.1}, need >= {min})"
+            ),
         }
     }
 }
@@ -206,6 +229,51 @@ enum FitModel {
 struct CheckParams {
     min_pixels: usize,
     cfg: config::CheckConfig,
+}
+
+/// Half the width of the band around a fit that counts as "on the line": half the widest line
+/// paint (0.3 m) plus a fit error.
+const STRIPE_HALF_WIDTH_M: f64 = 0.2;
+/// The bands beside the line that count as "the road next to it": clear of a double line's
+/// partner (at most ~0.35 m away) and inside the lane.
+const BESIDE_M: (f64, f64) = (0.4, 0.9);
+
+/// How many times denser `m.combined` is within [`STRIPE_HALF_WIDTH_M`] of `fit` than in the
+/// [`BESIDE_M`] bands on both sides, per unit width, over every row of the view. A painted
+/// stripe on road is far above one; noise, blur and texture that fill a whole region score
+/// about one. Pixels beside the line are counted with one pixel added, so a clean road gives a
+/// large, finite number rather than a division by zero.
+fn stripe_contrast(m: &Masks, fit: &Fit, xm: f64) -> f64 {
+    let on_half = (STRIPE_HALF_WIDTH_M / xm).max(1.0);
+    let (b0, b1) = (BESIDE_M.0 / xm, BESIDE_M.1 / xm);
+    let (mut on, mut beside) = (0u64, 0u64);
+    let (mut on_w, mut beside_w) = (0u64, 0u64);
+    let w = m.width as i64;
+    for (y, row) in m.combined.chunks_exact(m.width).enumerate() {
+        let x = fit_x(fit, y as f64);
+        if !x.is_finite() {
+            continue;
+        }
+        let count = |lo: f64, hi: f64, n: &mut u64, width: &mut u64| {
+            let (lo, hi) = (lo.ceil() as i64, hi.floor() as i64);
+            let (lo, hi) = (lo.max(0), hi.min(w - 1));
+            if lo > hi {
+                return;
+            }
+            let cells = &row[lo as usize..=hi as usize];
+            *n += cells.iter().filter(|&&v| v != 0).count() as u64;
+            *width += cells.len() as u64;
+        };
+        count(x - on_half, x + on_half, &mut on, &mut on_w);
+        count(x - b1, x - b0, &mut beside, &mut beside_w);
+        count(x + b0, x + b1, &mut beside, &mut beside_w);
+    }
+    if on_w == 0 || beside_w == 0 {
+        return 0.0;
+    }
+    let on_density = on as f64 / on_w as f64;
+    let beside_density = (beside + 1) as f64 / beside_w as f64;
+    on_density / beside_density
 }
 
 /// The lane finder for one video: geometry and thresholds fixed at construction.
@@ -360,7 +428,7 @@ impl LaneFinder {
                 (lf, rf) = (l, r);
             }
         }
-        self.finish(lf, rf)
+        self.finish(m, lf, rf)
     }
 
     /// Fit the two lines with `model`, or with the model the pixels support when `None`; also
@@ -416,7 +484,7 @@ impl LaneFinder {
     }
 
     /// Geometry and checks of a fitted pair.
-    fn finish(&self, lf: LineFit, rf: LineFit) -> LaneMeasurement {
+    fn finish(&self, m: &Masks, lf: LineFit, rf: LineFit) -> LaneMeasurement {
         let (l, r) = (lf.fit, rf.fit);
         let s = &self.scale;
         let centre = geometry::centre_fit(&l, &r);
@@ -436,9 +504,31 @@ impl LaneFinder {
             right_residual_px: rf.rms_px,
             from_prior: false,
         };
-        meas.reason = self.check(&lf, &rf, &meas);
+        meas.reason = self
+            .check(&lf, &rf, &meas)
+            .or_else(|| self.check_paint(m, &meas));
         meas.detected = meas.reason.is_none();
         meas
+    }
+
+    /// Both lines must be stripes of paint, denser in mask pixels on the fit than beside it
+    /// (the last check: it reads the mask, the others only the fits).
+    fn check_paint(&self, m: &Masks, meas: &LaneMeasurement) -> Option<Rejection> {
+        let min = self.checks.cfg.min_stripe_contrast;
+        if min <= 0.0 {
+            return None;
+        }
+        for (side, fit) in [(Side::Left, &meas.left_fit), (Side::Right, &meas.right_fit)] {
+            let contrast = stripe_contrast(m, fit, self.scale.xm);
+            if contrast < min {
+                return Some(Rejection::NotPaint {
+                    side,
+                    contrast,
+                    min,
+                });
+            }
+        }
+        None
     }
 
     fn check(&self, lf: &LineFit, rf: &LineFit, meas: &LaneMeasurement) -> Option<Rejection> {
@@ -493,6 +583,14 @@ impl LaneFinder {
                     max: c.max_lane_width_m,
                 });
             }
+        }
+        // The lane must contain the car: its left line left of the camera's ground point, its
+        // right line right of it (the offset is measured from the lane centre).
+        if meas.offset_m.abs() >= meas.lane_width_m / 2.0 {
+            return Some(Rejection::NotEgoLane {
+                offset_m: meas.offset_m,
+                width_m: meas.lane_width_m,
+            });
         }
         if wmax - wmin > c.max_width_spread_m {
             return Some(Rejection::NotParallel {

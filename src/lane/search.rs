@@ -98,6 +98,10 @@ pub fn find_bases(mask: &[u8], w: usize, h: usize, p: &SearchParams) -> Option<(
             if (centre - p.vehicle_x).abs() > p.base_max_offset || smooth[xr] == 0.0 {
                 continue;
             }
+            // The ego lane contains the car: one base on each side of it.
+            if !((xl as f64) < p.vehicle_x && p.vehicle_x < xr as f64) {
+                continue;
+            }
             let score = smooth[xl] + smooth[xr];
             if best.is_none_or(|b| score > b.0) {
                 best = Some((score, xl, xr));

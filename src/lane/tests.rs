@@ -75,3 +75,49 @@ fn rejection_messages_carry_values() {
     };
     assert_eq!(r.to_string(), "lane width 1.23 m (expected 2.6 ..= 4.8)");
 }
+
+/// A 400x480 mask with `on` set where `paint(x, y)` says.
+fn mask(paint: impl Fn(usize, usize) -> bool) -> Masks {
+    let (w, h) = (400, 480);
+    let mut combined = vec![0u8; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            if paint(x, y) {
+                combined[y * w + x] = 255;
+            }
+        }
+    }
+    Masks {
+        width: w,
+        height: h,
+        combined,
+        ..Masks::default()
+    }
+}
+
+#[test]
+fn a_painted_stripe_is_dense_on_the_line_and_empty_beside_it() {
+    let xm = 0.01; // 1 cm a pixel: the 15 cm line is 15 px wide
+    let fit = [0.0, 0.0, 100.0];
+    let solid = mask(|x, _| (93..108).contains(&x));
+    assert!(stripe_contrast(&solid, &fit, xm) > 20.0);
+    // A dashed line: 3 m on, 9 m off (here 160 rows of 480 lit): still a stripe.
+    let dashed = mask(|x, y| (93..108).contains(&x) && y % 480 < 160);
+    assert!(stripe_contrast(&dashed, &fit, xm) > 10.0);
+}
+
+#[test]
+fn noise_or_a_wide_blob_is_not_a_stripe() {
+    let xm = 0.01;
+    let fit = [0.0, 0.0, 200.0];
+    // Every fifth pixel lit, scattered: as dense beside the "line" as on it.
+    let mut rng = crate::synth::noise::SplitMix64::new(7);
+    let lit: Vec<bool> = (0..400 * 480).map(|_| rng.next_f64() < 0.2).collect();
+    let noise = mask(|x, y| lit[y * 400 + x]);
+    let c = stripe_contrast(&noise, &fit, xm);
+    assert!(c < 2.0, "noise scored {c}");
+    // A blurred blob two metres wide fills the bands beside the line as much as the line.
+    let blob = mask(|x, _| (100..300).contains(&x));
+    let c = stripe_contrast(&blob, &fit, xm);
+    assert!(c < 2.0, "a wide blob scored {c}");
+}

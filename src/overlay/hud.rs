@@ -1,18 +1,19 @@
-//! The on-screen text: the lane's numbers (or "Lane lost"), the departure banner and the
+//! The on-screen text: the lane's numbers (or "No lane found"), the departure banner and the
 //! frame/throughput box, the same for every detector.
 
 use super::{fill_rect, TextRenderer};
 use crate::color::{Rgb, Yuv};
 use crate::frame::Yuv420;
 use crate::track::Side;
-use crate::track::{TrackOutput, TrackStatus};
+use crate::track::TrackOutput;
 
 /// Radii beyond this are shown as "straight": at highway scale the difference between 3 km and
 /// 30 km is noise in the fit, not information.
 const STRAIGHT_RADIUS_M: f64 = 3000.0;
 
-/// What is shown while no lane is known.
-pub const LANE_LOST: &str = "Lane lost: searching";
+/// What is shown while no lane is shown: before the first lane is confirmed, and after a track
+/// was given up. Never a number or a "tracking" that nothing measured.
+pub const NO_LANE: &str = "No lane found";
 
 /// Text renderers sized for one video's frames.
 pub struct Hud {
@@ -101,10 +102,11 @@ pub fn offset_line(offset_m: f64) -> String {
     }
 }
 
-/// The tracked lane's numbers: radius, offset and track state, or [`LANE_LOST`].
+/// The tracked lane's numbers: radius, offset and track state, while a lane is shown
+/// (`tracking` or `coasting`); else [`NO_LANE`].
 pub fn track_lines(t: &TrackOutput) -> Vec<String> {
-    if t.status == TrackStatus::Lost || t.radius_m.is_none() {
-        return vec![LANE_LOST.to_string()];
+    if !t.status.shows_lane() || t.radius_m.is_none() {
+        return vec![NO_LANE.to_string()];
     }
     let radius = match t.radius_m {
         Some(r) if r.abs() < STRAIGHT_RADIUS_M => {

@@ -13,7 +13,7 @@ mod line;
 pub mod polygon;
 mod text;
 
-pub use hud::{offset_line, track_lines, Hud, LANE_LOST};
+pub use hud::{offset_line, track_lines, Hud, NO_LANE};
 pub use lane::{draw_debug_pip, draw_lane, draw_measurement, status_rgb, OverlayStyle};
 pub use line::draw_line;
 pub use text::TextRenderer;

@@ -44,6 +44,8 @@ pub const CSV_COLUMNS: &[&str] = &[
     "confidence",
     "measurement_accepted",
     "innovation",
+    "since_accepted_s",
+    "restarted",
     "departure",
     "tlc_s",
     "vanishing_point_x",
@@ -99,6 +101,8 @@ impl<W: Write> CsvRecords<W> {
         row.push(num(Some(r.confidence)));
         row.push(r.measurement_accepted.to_string());
         row.push(num(r.innovation));
+        row.push(num(r.since_accepted_s));
+        row.push(r.restarted.to_string());
         row.push(
             r.departure
                 .map(|s| s.name().to_string())

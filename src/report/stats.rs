@@ -65,9 +65,10 @@ pub struct States {
     pub lost: StateTime,
 }
 
-/// A run of consecutive `lost` frames.
+/// A run of consecutive frames with no lane shown: `acquiring` or `lost` (or no lane processing
+/// at all), that is neither `tracking` nor `coasting`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct LostStretch {
+pub struct NoLaneStretch {
     pub frames: u64,
     pub seconds: f64,
     pub start_frame: u64,
@@ -98,18 +99,20 @@ pub struct LaneSummary {
     /// cap of 100 km, so read the median, not the mean.
     pub radius_m: Option<Distribution>,
     pub states: States,
-    /// The longest run of `lost` frames (`None`: never lost).
-    pub longest_lost: Option<LostStretch>,
-    /// How many separate runs of `lost` frames there were.
-    pub lost_stretches: u64,
+    /// A lane was shown (`tracking` or `coasting`) on at least one frame.
+    pub lane_found: bool,
+    /// The longest run of frames without a lane (`None`: a lane on every frame).
+    pub longest_no_lane: Option<NoLaneStretch>,
+    /// How many separate runs of frames without a lane there were.
+    pub no_lane_stretches: u64,
     pub departures: Departures,
 }
 
 impl LaneSummary {
     /// The key figures in one line, for the end of a run on stderr.
     pub fn one_line(&self) -> String {
-        let lost = self
-            .longest_lost
+        let no_lane = self
+            .longest_no_lane
             .map(|x| format!("{:.1} s from {:.1} s", x.seconds, x.start_s))
             .unwrap_or_else(|| "none".into());
         let median = |d: Option<Distribution>, digits: usize| {
@@ -117,12 +120,19 @@ impl LaneSummary {
                 .unwrap_or_else(|| "-".into())
         };
         let pct = |t: &StateTime| t.fraction * 100.0;
+        let found = if self.lane_found {
+            ""
+        } else {
+            "no lane found: "
+        };
         format!(
-            "detected {:.0}%, tracking {:.0}%, coasting {:.0}%, lost {:.0}% (longest {lost}); \
-             median offset {}, median radius {}; departure warnings {} left, {} right",
+            "{found}detected {:.0}%, tracking {:.0}%, coasting {:.0}%, acquiring {:.0}%, lost \
+             {:.0}% (longest without a lane {no_lane}); median offset {}, median radius {}; \
+             departure warnings {} left, {} right",
             self.detection_rate * 100.0,
             pct(&self.states.tracking),
             pct(&self.states.coasting),
+            pct(&self.states.acquiring),
             pct(&self.states.lost),
             median(self.offset_m, 2),
             median(self.radius_m, 0),
@@ -144,9 +154,10 @@ pub struct LaneStats {
     /// The previous frame, whose duration is known once this one arrives.
     prev: Option<Prev>,
     last_dt: f64,
-    lost_now: Option<LostStretch>,
-    longest_lost: Option<LostStretch>,
-    lost_stretches: u64,
+    no_lane_now: Option<NoLaneStretch>,
+    longest_no_lane: Option<NoLaneStretch>,
+    no_lane_stretches: u64,
+    lane_found: bool,
     departures: Departures,
 }
 
@@ -178,16 +189,17 @@ impl LaneStats {
         if let Some(s) = r.status {
             self.state_mut(s).frames += 1;
         }
-        if r.status == Some(TrackStatus::Lost) {
-            let run = self.lost_now.get_or_insert(LostStretch {
+        if shows_lane(r.status) {
+            self.lane_found = true;
+            self.close_no_lane();
+        } else {
+            let run = self.no_lane_now.get_or_insert(NoLaneStretch {
                 frames: 0,
                 seconds: 0.0,
                 start_frame: r.frame,
                 start_s: r.pts_s,
             });
             run.frames += 1;
-        } else {
-            self.close_lost();
         }
         let was = self.prev.is_some_and(|p| p.warned);
         match r.departure {
@@ -207,7 +219,7 @@ impl LaneStats {
         if let Some(p) = self.prev.take() {
             self.account(p, self.last_dt);
         }
-        self.close_lost();
+        self.close_no_lane();
         let total = self.duration_s;
         let fraction = |t: &mut StateTime| {
             t.fraction = if total > 0.0 { t.seconds / total } else { 0.0 };
@@ -233,8 +245,9 @@ impl LaneStats {
             offset_m: Distribution::of(&mut self.offsets),
             radius_m: Distribution::of(&mut self.radii),
             states: self.states,
-            longest_lost: self.longest_lost,
-            lost_stretches: self.lost_stretches,
+            lane_found: self.lane_found,
+            longest_no_lane: self.longest_no_lane,
+            no_lane_stretches: self.no_lane_stretches,
             departures: self.departures,
         }
     }
@@ -245,8 +258,8 @@ impl LaneStats {
         if let Some(s) = p.status {
             self.state_mut(s).seconds += dt;
         }
-        if p.status == Some(TrackStatus::Lost) {
-            if let Some(run) = self.lost_now.as_mut() {
+        if !shows_lane(p.status) {
+            if let Some(run) = self.no_lane_now.as_mut() {
                 run.seconds += dt;
             }
         }
@@ -255,11 +268,11 @@ impl LaneStats {
         }
     }
 
-    fn close_lost(&mut self) {
-        if let Some(run) = self.lost_now.take() {
-            self.lost_stretches += 1;
-            if self.longest_lost.is_none_or(|l| run.frames > l.frames) {
-                self.longest_lost = Some(run);
+    fn close_no_lane(&mut self) {
+        if let Some(run) = self.no_lane_now.take() {
+            self.no_lane_stretches += 1;
+            if self.longest_no_lane.is_none_or(|l| run.frames > l.frames) {
+                self.longest_no_lane = Some(run);
             }
         }
     }
@@ -272,6 +285,11 @@ impl LaneStats {
             TrackStatus::Lost => &mut self.states.lost,
         }
     }
+}
+
+/// Whether a frame in this state shows a lane (green or amber).
+fn shows_lane(status: Option<TrackStatus>) -> bool {
+    status.is_some_and(TrackStatus::shows_lane)
 }
 
 impl FrameSink for LaneStats {
@@ -319,7 +337,7 @@ mod tests {
     }
 
     #[test]
-    fn states_time_and_lost_stretches() {
+    fn states_time_and_stretches_without_a_lane() {
         let mut s = LaneStats::new();
         for r in records("AATTTLLCLLLT") {
             s.frame(&r).unwrap();
@@ -331,8 +349,10 @@ mod tests {
         assert_eq!(sum.states.lost.frames, 5);
         assert!((sum.states.lost.seconds - 0.5).abs() < 1e-9);
         assert!((sum.states.lost.fraction - 5.0 / 12.0).abs() < 1e-9);
-        assert_eq!(sum.lost_stretches, 2);
-        let l = sum.longest_lost.unwrap();
+        // AA, LL and LLL: acquiring counts as much as lost, no lane is shown in either.
+        assert_eq!(sum.no_lane_stretches, 3);
+        assert!(sum.lane_found);
+        let l = sum.longest_no_lane.unwrap();
         assert_eq!((l.frames, l.start_frame), (3, 8));
         assert!((l.seconds - 0.3).abs() < 1e-9 && (l.start_s - 0.8).abs() < 1e-9);
         let total: f64 = [
@@ -349,7 +369,8 @@ mod tests {
         let line = sum.one_line();
         assert!(
             line.starts_with(
-                "detected 33%, tracking 33%, coasting 8%, lost 42% (longest 0.3 s from 0.8 s)"
+                "detected 33%, tracking 33%, coasting 8%, acquiring 17%, lost 42% (longest \
+                 without a lane 0.3 s from 0.8 s)"
             ),
             "{line}"
         );
@@ -361,9 +382,27 @@ mod tests {
         for r in records("TLLLL") {
             s.add(&r);
         }
-        let l = s.finish().longest_lost.unwrap();
+        let l = s.finish().longest_no_lane.unwrap();
         assert_eq!((l.frames, l.start_frame), (4, 1));
         assert!((l.seconds - 0.4).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_run_that_never_shows_a_lane_says_so() {
+        // All-black or noise frames: the tracker acquires forever and never confirms a lane.
+        let mut s = LaneStats::new();
+        for r in records("AAAAAA") {
+            s.add(&r);
+        }
+        let sum = s.finish();
+        assert!(!sum.lane_found);
+        let l = sum.longest_no_lane.unwrap();
+        assert_eq!((l.frames, l.start_frame), (6, 0));
+        assert!(
+            sum.one_line().starts_with("no lane found: "),
+            "{}",
+            sum.one_line()
+        );
     }
 
     #[test]

@@ -119,6 +119,11 @@ pub struct TrackerConfig {
     pub coast_timeout_s: f64,
     /// Consecutive accepted frames that turn `acquiring` into `tracking`. Default `3`.
     pub confirm_frames: u32,
+    /// Consecutive frames in which the lane finder's checked lane, rejected by the gate, agrees
+    /// with itself (same place, width and heading within a frame's motion) after which the track
+    /// is given up and started again from it: a wrong lock is left within a fraction of a
+    /// second. Default `5`; `0` never switches.
+    pub switch_frames: u32,
     /// Plausible lane widths, metres; a pair outside this cannot start a track. Defaults `2.5`
     /// and `5.0`.
     pub min_lane_width_m: f64,
@@ -137,6 +142,7 @@ impl Default for TrackerConfig {
             gate_chi2: 16.27,
             coast_timeout_s: 2.0,
             confirm_frames: 3,
+            switch_frames: 5,
             min_lane_width_m: 2.5,
             max_lane_width_m: 5.0,
             acceptance_time_constant_s: 0.5,
@@ -214,6 +220,11 @@ impl TrackerConfig {
             "confirm_frames",
             self.confirm_frames,
             Expected::closed(1.0, 1000.0),
+        )?;
+        t.check(
+            "switch_frames",
+            self.switch_frames,
+            Expected::closed(0.0, 1000.0),
         )?;
         t.check_count(
             "measurement.min_pixels",

@@ -648,3 +648,82 @@ fn a_wrong_speed_assumption_costs_little() {
     assert!(e.filtered_offset * 2.0 <= e.raw_offset);
     assert!(e.filtered_curvature * 2.0 <= e.raw_curvature);
 }
+
+/// A drive whose first `wrong` frames show the lane shifted sideways by `shift_m` (a lock on
+/// the wrong pair of lines: not a lane width away, so no lane change explains it), then the
+/// true lane.
+fn wrong_lock_then_truth(wrong: usize, shift_m: f64) -> Vec<SimFrame> {
+    let scale = BirdsEyeScale::UDACITY;
+    let shift_px = shift_m / scale.xm_per_px;
+    let scenario = Scenario {
+        single_line_loss: 0.0,
+        ..Scenario::default()
+    };
+    let mut frames = generate(&scenario, &scale);
+    for f in frames.iter_mut().take(wrong) {
+        for line in [&mut f.obs.left, &mut f.obs.right].into_iter().flatten() {
+            line.fit[2] -= shift_px;
+        }
+    }
+    frames
+}
+
+/// First frame at or after `from` from which the filtered offset stays within `tol_m` of the
+/// truth for the next 10 frames.
+fn settled_at(frames: &[SimFrame], out: &[TrackOutput], from: usize, tol_m: f64) -> Option<usize> {
+    (from..frames.len().saturating_sub(10)).find(|&i| {
+        (i..i + 10).all(|j| {
+            out[j]
+                .offset_m
+                .is_some_and(|o| (o - frames[j].truth.offset_m).abs() < tol_m)
+        })
+    })
+}
+
+#[test]
+fn a_wrong_lock_is_given_up_within_a_second() {
+    let wrong = 75; // three seconds locked 1.3 m to the left
+    let frames = wrong_lock_then_truth(wrong, 1.3);
+    let (_, out) = run(&frames);
+    assert!(
+        out[wrong - 1].status == TrackStatus::Tracking,
+        "the wrong lane is tracked first"
+    );
+    let settled = settled_at(&frames, &out, wrong, 0.2).expect("never recovered");
+    let restarted = out[wrong..]
+        .iter()
+        .position(|o| o.restarted)
+        .map(|i| i + wrong);
+    eprintln!("wrong lock ends at frame {wrong}; restarted at {restarted:?}, settled at {settled}");
+    assert!(
+        settled - wrong <= 25,
+        "took {} frames (> 1 s at 25 fps) to leave the wrong lock",
+        settled - wrong
+    );
+    assert!(restarted.is_some_and(|r| r < settled + 1));
+
+    // Without the second hypothesis the same drive stays on the wrong lane for over a second:
+    // the gate refuses the true lane, and coasting carries the wrong one on.
+    let mut t = Tracker::new(
+        TrackerConfig {
+            switch_frames: 0,
+            ..TrackerConfig::default()
+        },
+        BirdsEyeScale::UDACITY,
+    )
+    .unwrap();
+    let out0: Vec<_> = frames.iter().map(|f| t.step(f.pts_s, &f.obs)).collect();
+    let settled0 = settled_at(&frames, &out0, wrong, 0.2).unwrap_or(frames.len());
+    assert!(
+        settled0 - wrong > 25,
+        "without switching it settled in {} frames: the test would not tell",
+        settled0 - wrong
+    );
+}
+
+#[test]
+fn a_steady_true_lane_is_never_switched_away_from() {
+    let frames = generate(&Scenario::default(), &BirdsEyeScale::UDACITY);
+    let (_, out) = run(&frames);
+    assert!(out.iter().all(|o| !o.restarted));
+}

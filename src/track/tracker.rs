@@ -45,6 +45,13 @@ pub enum TrackStatus {
 
 impl TrackStatus {
     /// `acquiring`, `tracking`, `coasting` or `lost`, as the report spells it.
+    /// Whether a lane is shown in this state: green while `tracking` (a measurement accepted
+    /// this frame), amber while `coasting` (a prediction, for at most `coast_timeout_s`). An
+    /// `acquiring` track is not confirmed yet and a `lost` one is gone: neither is drawn.
+    pub fn shows_lane(self) -> bool {
+        matches!(self, TrackStatus::Tracking | TrackStatus::Coasting)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             TrackStatus::Acquiring => "acquiring",
@@ -123,6 +130,11 @@ pub struct TrackOutput {
     pub lane_width_m: Option<f64>,
     /// Standard deviation of the lane-centre position at the car, metres.
     pub offset_sigma_m: Option<f64>,
+    /// Seconds since a measurement was last accepted (`None` before the first).
+    pub since_accepted_s: Option<f64>,
+    /// The track was started again this frame from the second hypothesis (see
+    /// `TrackerConfig::switch_frames`).
+    pub restarted: bool,
 }
 
 /// Radii beyond this are reported as this: the road is straight for any drawing purpose.
@@ -134,6 +146,18 @@ const CONFIDENCE_SIGMA_M: f64 = 0.25;
 /// Beyond this lateral standard deviation a narrow search around the prediction would be no
 /// narrower than the whole image, so [`Tracker::wants_full_search`] says yes.
 const NARROW_SEARCH_MAX_SIGMA_M: f64 = 0.6;
+
+/// How far one frame's checked lane may differ from the last to agree with it as the same
+/// second hypothesis: a frame's lateral motion and measurement noise, well below a lane width
+/// or a double line's spacing.
+const CHALLENGER_CENTRE_M: f64 = 0.3;
+const CHALLENGER_WIDTH_M: f64 = 0.3;
+const CHALLENGER_SLOPE: f64 = 0.05;
+
+/// The most the gate widens for an overconfident filter.
+const MAX_GATE_SCALE: f64 = 4.0;
+/// Weight of each accepted line in the normalised-innovation average: about the last 20 lines.
+const NIS_AVERAGE_WEIGHT: f64 = 0.05;
 
 /// The interval assumed when timestamps repeat or go backwards (25 fps), so that the acceptance
 /// average still moves.
@@ -157,6 +181,22 @@ pub struct Tracker {
     consecutive_accepted: u32,
     /// Exponential average of "a line was accepted", in `[0, 1]`.
     acceptance: f64,
+    /// The second hypothesis: the checked lane the track keeps rejecting, while it agrees with
+    /// itself from frame to frame.
+    challenger: Option<Challenger>,
+    /// Exponential average of accepted lines' normalised innovation squared (`d² / 3`): about 1
+    /// while the filter's noise model is right, higher while it is overconfident. The gate
+    /// widens by it (up to [`MAX_GATE_SCALE`]), so a filter that underrates its own error
+    /// does not lock itself out.
+    nis_ratio: f64,
+}
+
+/// A checked lane that the gate rejected, and for how many frames in a row it has agreed with
+/// itself.
+#[derive(Clone, Copy, Debug)]
+struct Challenger {
+    geometry: RawGeometry,
+    frames: u32,
 }
 
 impl Tracker {
@@ -178,6 +218,8 @@ impl Tracker {
             last_accepted: f64::NEG_INFINITY,
             consecutive_accepted: 0,
             acceptance: 0.0,
+            challenger: None,
+            nis_ratio: 1.0,
         })
     }
 
@@ -218,6 +260,8 @@ impl Tracker {
         self.now = None;
         self.consecutive_accepted = 0;
         self.acceptance = 0.0;
+        self.challenger = None;
+        self.nis_ratio = 1.0;
     }
 
     /// Seconds from the latest timestamp to `pts_s`; zero when that is not a forward step.
@@ -251,10 +295,24 @@ impl Tracker {
         let right = obs.right.filter(|r| self.usable(r));
         let mut report = FrameReport::new(obs, &left, &right);
 
-        let accepted = match self.belief {
+        let mut accepted = match self.belief {
             Some(prior) => self.correct(prior, &left, &right, &mut report),
             None => false,
         };
+        if accepted {
+            self.challenger = None;
+        } else if self.belief.is_some() && self.challenger_wins(&left, &right) {
+            // The lane the finder keeps checking and the gate keeps refusing has agreed with
+            // itself long enough: the track, not the measurements, is wrong.
+            let frames = self.challenger.take().map_or(0, |c| c.frames);
+            self.belief = None;
+            if self.try_start(&left, &right, &mut report) {
+                accepted = true;
+                report.restarted = true;
+                // Already confirmed by the frames it agreed over.
+                self.consecutive_accepted = frames.max(self.config.confirm_frames);
+            }
+        }
         let accepted =
             accepted || (self.belief.is_none() && self.try_start(&left, &right, &mut report));
 
@@ -330,6 +388,15 @@ impl Tracker {
         match posterior.ok().filter(|p| is_plausible(&p.x)) {
             Some(p) => {
                 self.belief = Some(p);
+                for g in [
+                    gated.left.filter(|_| gated.left_ok),
+                    gated.right.filter(|_| gated.right_ok),
+                ]
+                .into_iter()
+                .flatten()
+                {
+                    self.nis_ratio += NIS_AVERAGE_WEIGHT * (g.d2 / 3.0 - self.nis_ratio);
+                }
                 let v = |ok| {
                     if ok {
                         LineVerdict::Accepted
@@ -356,6 +423,43 @@ impl Tracker {
         }
     }
 
+    /// Follow the second hypothesis with this frame's rejected pair; true once it has agreed
+    /// with itself for `switch_frames` frames in a row.
+    fn challenger_wins(
+        &mut self,
+        left: &Option<LineObservation>,
+        right: &Option<LineObservation>,
+    ) -> bool {
+        let (Some(l), Some(r)) = (left, right) else {
+            self.challenger = None;
+            return false;
+        };
+        if self.config.switch_frames == 0 {
+            return false;
+        }
+        let g = RawGeometry::from_pair(&l.fit, &r.fit, &self.scale);
+        let agrees = |c: &Challenger| {
+            (g.centre_m - c.geometry.centre_m).abs() <= CHALLENGER_CENTRE_M
+                && (g.width_m - c.geometry.width_m).abs() <= CHALLENGER_WIDTH_M
+                && (g.slope - c.geometry.slope).abs() <= CHALLENGER_SLOPE
+        };
+        let frames = match self.challenger {
+            Some(c) if agrees(&c) => c.frames + 1,
+            _ => 1,
+        };
+        self.challenger = Some(Challenger {
+            geometry: g,
+            frames,
+        });
+        frames >= self.config.switch_frames
+    }
+
+    /// The gate in force: the configured bound, widened while the accepted innovations say the
+    /// filter is overconfident.
+    fn gate_bound(&self) -> f64 {
+        self.config.gate_chi2 * self.nis_ratio.clamp(1.0, MAX_GATE_SCALE)
+    }
+
     /// Each present line's innovation against `prior`, and whether it passes the gate.
     fn gate(
         &self,
@@ -371,7 +475,8 @@ impl Tracker {
         };
         let left = one(Side::Left, left);
         let right = one(Side::Right, right);
-        let ok = |g: &Option<Innovation<N, 3>>| g.is_some_and(|g| g.d2 <= self.config.gate_chi2);
+        let bound = self.gate_bound();
+        let ok = |g: &Option<Innovation<N, 3>>| g.is_some_and(|g| g.d2 <= bound);
         Gated {
             left_ok: ok(&left),
             right_ok: ok(&right),
@@ -538,6 +643,8 @@ impl Tracker {
         self.belief = None;
         self.status = TrackStatus::Lost;
         self.consecutive_accepted = 0;
+        self.challenger = None;
+        self.nis_ratio = 1.0;
     }
 
     fn usable(&self, line: &LineObservation) -> bool {
@@ -588,6 +695,11 @@ impl Tracker {
             offset_m: estimate.map(|b| -b.x[CENTRE]),
             lane_width_m: estimate.map(|b| b.x[WIDTH]),
             offset_sigma_m: sigma,
+            since_accepted_s: self
+                .now
+                .map(|now| now - self.last_accepted)
+                .filter(|s| s.is_finite()),
+            restarted: report.restarted,
         }
     }
 }
@@ -645,6 +757,7 @@ struct FrameReport {
     right: LineReport,
     innovation: Option<f64>,
     lane_change: Option<LaneChange>,
+    restarted: bool,
 }
 
 impl FrameReport {
@@ -666,6 +779,7 @@ impl FrameReport {
             right: first(&obs.right, right),
             innovation: None,
             lane_change: None,
+            restarted: false,
         }
     }
 }

@@ -201,13 +201,16 @@ fn summary_statistics_agree_with_the_report_and_the_plot_shades_the_lost_stretch
             assert!(close(num(&st["fraction"]), secs / total), "{state}");
         }
 
-        // Longest lost stretch, found here by scanning the statuses.
+        // Longest stretch without a lane (neither tracking nor coasting), found here by scanning
+        // the statuses.
+        let no_lane =
+            |i: usize| !(lines[i]["status"] == "tracking" || lines[i]["status"] == "coasting");
         let mut best: Option<(usize, usize)> = None; // (start, len)
         let mut i = 0;
         while i < n {
-            if lines[i]["status"] == "lost" {
+            if no_lane(i) {
                 let start = i;
-                while i < n && lines[i]["status"] == "lost" {
+                while i < n && no_lane(i) {
                     i += 1;
                 }
                 if best.is_none_or(|(_, len)| i - start > len) {
@@ -224,25 +227,31 @@ fn summary_statistics_agree_with_the_report_and_the_plot_shades_the_lost_stretch
         );
         // The plot's shading colour for lost stretches.
         let shaded = img.pixels().filter(|p| p.0 == [250, 200, 200]).count();
-        match (name, best) {
-            ("sample", None) => {
-                assert!(lane["longest_lost"].is_null());
+        let Some((start, len)) = best else {
+            panic!("{name}: no stretch without a lane, not even while the first lane is confirmed");
+        };
+        let l = &lane["longest_no_lane"];
+        assert_eq!(l["frames"], len as u64, "{name}");
+        assert_eq!(l["start_frame"], lines[start]["frame"], "{name}");
+        assert!(close(num(&l["start_s"]), pts[start]));
+        let secs: f64 = (start..start + len).map(dur).sum();
+        assert!(close(num(&l["seconds"]), secs));
+        assert_eq!(lane["lane_found"], true, "{name}");
+        match name {
+            "sample" => {
+                // Only the first frames, while the first lane is confirmed.
+                assert_eq!(start, 0);
+                assert!(len <= 5, "{len} frames without a lane");
                 assert_eq!(shaded, 0, "nothing lost, nothing shaded");
             }
-            ("black", Some((start, len))) => {
-                let l = &lane["longest_lost"];
-                assert_eq!(l["frames"], len as u64);
-                assert_eq!(l["start_frame"], lines[start]["frame"]);
-                assert!(close(num(&l["start_s"]), pts[start]));
-                let secs: f64 = (start..start + len).map(dur).sum();
-                assert!(close(num(&l["seconds"]), secs));
-                // Lost for about the second between the 2 s coast timeout and the picture's
-                // return at 4.5 s.
-                assert!((0.5..1.5).contains(&secs), "lost for {secs} s");
+            "black" => {
+                // Lost from the 2 s coast timeout to the picture's return at 4.5 s, and
+                // acquiring until the lane there is confirmed.
+                assert!((0.5..1.7).contains(&secs), "no lane for {secs} s");
                 // Three panels shaded over about a fifth of the 5 s: thousands of pixels.
                 assert!(shaded > 10_000, "{shaded} shaded pixels");
             }
-            other => panic!("unexpected lost stretches {other:?}"),
+            other => panic!("unexpected case {other}"),
         }
     }
 }
