@@ -34,7 +34,9 @@ pub struct SynthArgs {
     /// Number of chessboard views (with --chessboards).
     #[arg(long, default_value_t = 12, value_parser = clap::value_parser!(u32).range(3..=100))]
     pub count: u32,
-    /// straight, gentle, sharp, shadows, worn, dropout or lane-change.
+    /// straight, gentle, sharp, shadows, worn, dropout, lane-change, noise (no road), blur (no
+    /// visible marking), night, double-yellow (two-way road) or curvy (60-200 m bends).
+    /// docs/SYNTH_EVAL.md describes each.
     #[arg(long, default_value = "straight", value_parser = clap::value_parser!(ScenarioArg))]
     pub scenario: ScenarioArg,
     #[arg(long, default_value_t = 300)]
@@ -343,6 +345,42 @@ mod tests {
             .map(|l| serde_json::from_str(l).unwrap())
             .collect();
         assert_eq!(recs.iter().map(|r| r.frame).collect::<Vec<_>>(), [0, 1, 2]);
+    }
+
+    #[test]
+    fn every_new_scenario_is_accepted_and_writes_its_truth() {
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["noise", "blur", "night", "double-yellow", "curvy"] {
+            let out = dir.path().join(format!("{name}.mp4"));
+            let cli = Cli::try_parse_from([
+                "synth",
+                "-o",
+                out.to_str().unwrap(),
+                "--scenario",
+                name,
+                "--frames",
+                "2",
+            ])
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(cli.args.scenario.0.name(), name);
+            let mut frames = 0;
+            run_with_sink(&cli.args, |_, _| {
+                frames += 1;
+                Ok(())
+            })
+            .unwrap();
+            assert_eq!(frames, 2, "{name}");
+            let text =
+                std::fs::read_to_string(dir.path().join(format!("{name}.truth.jsonl"))).unwrap();
+            let recs: Vec<TruthRecord> = text
+                .lines()
+                .map(|l| serde_json::from_str(l).unwrap())
+                .collect();
+            assert_eq!(recs.len(), 2);
+            // Noise and blur show no marking; the others a lane.
+            let visible = !matches!(name, "noise" | "blur");
+            assert!(recs.iter().all(|r| r.markings_visible == visible), "{name}");
+        }
     }
 
     #[test]

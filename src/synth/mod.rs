@@ -4,13 +4,17 @@
 //! yellow left line and a dashed white right line, seen by a pinhole camera with Brown–Conrady
 //! distortion at a known height and pitch ([`view`]), while the vehicle drifts in its lane
 //! ([`scenario`]). Each frame comes with a [`TruthRecord`]: radius, offset, and the ego lines'
-//! pixel positions at the rows of [`h_samples`].
+//! pixel positions at the rows of [`h_samples`]. Besides daylight, a scenario's look can be
+//! night ([`night`]: headlights, streetlamps, oncoming traffic), or a picture degraded after
+//! shading ([`post`]: blur, contrast and noise, or no scene at all but grey noise).
 //!
 //! The generator only produces frames and truth; the binary hands the frames to the encoder.
 //! Everything is a pure function of the [`SynthConfig`], so a seed gives byte-identical video.
 
 pub mod chessboards;
+pub mod night;
 pub mod noise;
+pub mod post;
 pub mod road;
 pub mod scenario;
 mod shade;
@@ -27,13 +31,13 @@ pub use scenario::Scenario;
 pub use truth::{TruthRecord, NO_POINT};
 pub use view::Mount;
 
-use scenario::{VehicleState, World};
+use scenario::{Look, VehicleState, World};
 use view::{PixelRay, Projector, ViewTable};
 
 /// Bad generator settings.
 #[derive(Debug, Error, PartialEq)]
 pub enum SynthError {
-    #[error("unknown scenario {0:?} (expected one of: straight, gentle, sharp, shadows, worn, dropout, lane-change)")]
+    #[error("unknown scenario {0:?} (expected one of: straight, gentle, sharp, shadows, worn, dropout, lane-change, noise, blur, night, double-yellow, curvy)")]
     UnknownScenario(String),
     #[error("invalid frame count {0} (expected 1..={MAX_FRAMES})")]
     Frames(u32),
@@ -193,15 +197,56 @@ impl Generator {
 
     /// Render frame `frame` into `out`, reusing its buffers.
     pub fn render(&self, frame: u32, out: &mut Yuv420) {
+        self.render_with(frame, out, &mut post::BlurScratch::default());
+    }
+
+    /// [`Self::render`] with the blur's buffers owned by the caller (the `run` loop reuses
+    /// one set for the whole video).
+    pub fn render_with(&self, frame: u32, out: &mut Yuv420, scratch: &mut post::BlurScratch) {
+        let c = &self.cfg.camera;
+        let (w, h) = (c.image_width as usize, c.image_height as usize);
+        // The noise planes are seeded apart from the scene's textures and the sensor grain.
+        let noise_seed = self.cfg.seed ^ 0x0B1u64.rotate_left(40);
+        match self.world.look {
+            Look::Noise { sigma } => {
+                post::fill_grey(out, w, h, self.cfg.color);
+                post::add_noise(out, noise_seed, frame, sigma);
+                return;
+            }
+            Look::Day | Look::Night(_) | Look::Blur { .. } => {}
+        }
+        let veh = self.vehicle(frame);
+        let sprites = match &self.world.look {
+            Look::Night(night) => night.sprites(
+                &self.world.centre,
+                &veh.pose,
+                veh.s,
+                self.pts_s(frame),
+                &self.proj,
+                h,
+            ),
+            _ => Vec::new(),
+        };
         shade::render(
             &self.world,
-            &self.vehicle(frame),
+            &veh,
             &self.table,
             self.cfg.color,
             noise::Grain::new(self.cfg.seed, frame, self.cfg.sensor_noise),
+            &sprites,
             self.cfg.threads,
             out,
         );
+        if let Look::Blur {
+            sigma_px,
+            contrast,
+            noise_sigma,
+        } = self.world.look
+        {
+            post::blur_frame(out, sigma_px * h as f64 / 720.0, scratch);
+            post::scale_contrast(&mut out.y, contrast);
+            post::add_noise(out, noise_seed, frame, noise_sigma);
+        }
     }
 
     /// Render every frame in order into one reused buffer and hand each, with its truth, to
@@ -219,8 +264,9 @@ impl Generator {
             c.image_height as usize,
             self.cfg.color,
         );
+        let mut scratch = post::BlurScratch::default();
         for i in 0..self.cfg.frames {
-            self.render(i, &mut frame);
+            self.render_with(i, &mut frame, &mut scratch);
             sink(&frame, &self.truth(i))?;
         }
         Ok(())
@@ -249,5 +295,7 @@ impl Generator {
     }
 }
 
+#[cfg(test)]
+mod looks_tests;
 #[cfg(test)]
 mod tests;

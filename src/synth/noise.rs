@@ -38,6 +38,34 @@ impl Grain {
     }
 }
 
+/// Per-pixel temporal noise of one picture plane, close to Gaussian with standard deviation
+/// `sigma` (sum of four uniforms from one hash: Irwin–Hall, tails cut at ±3.46 σ), keyed by
+/// seed, frame and plane. Heavier than [`Grain`]: it stands in for ffmpeg's `noise` filter,
+/// whose default (non-uniform) noise has σ ≈ strength / √3.
+#[derive(Clone, Copy, Debug)]
+pub struct Speckle {
+    key: u64,
+    scale: f32,
+}
+
+impl Speckle {
+    pub fn new(seed: u64, frame: u32, plane: u32, sigma: f32) -> Self {
+        Speckle {
+            key: mix64(seed ^ mix64(0x5E_C1E0 ^ ((plane as u64) << 32 | frame as u64))),
+            // The sum of four U(0, 1) has variance 1/3.
+            scale: sigma * 3f32.sqrt(),
+        }
+    }
+
+    pub fn at(&self, pixel: usize) -> f32 {
+        let h = mix64(self.key ^ (pixel as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let sum: f32 = (0..4)
+            .map(|i| ((h >> (16 * i)) & 0xFFFF) as f32 / 65535.0)
+            .sum();
+        (sum - 2.0) * self.scale
+    }
+}
+
 /// Hash of a 2-D lattice point under a key, as a value in `[-1, 1]`.
 fn lattice(key: u64, ix: i64, iy: i64) -> f32 {
     // One avalanche over a linear combination with odd multipliers: distinct lattice points of
@@ -157,6 +185,25 @@ mod tests {
         let h = Grain::new(1, 1, 2.0);
         assert!((0..100).filter(|&i| g.at(i) != h.at(i)).count() > 90);
         assert_eq!(Grain::new(1, 0, 0.0).at(5), 0.0);
+    }
+
+    #[test]
+    fn speckle_has_the_asked_spread_per_frame_and_plane() {
+        let s = Speckle::new(3, 0, 0, 20.0);
+        let xs: Vec<f32> = (0..40_000).map(|i| s.at(i)).collect();
+        let mean = xs.iter().sum::<f32>() / xs.len() as f32;
+        let sd = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f32>() / xs.len() as f32).sqrt();
+        assert!(
+            mean.abs() < 0.5 && (sd - 20.0).abs() < 0.5,
+            "mean {mean} sd {sd}"
+        );
+        // Near-Gaussian: about 4.6 % beyond 2 σ (a uniform would have none).
+        let tail = xs.iter().filter(|x| x.abs() > 40.0).count() as f32 / xs.len() as f32;
+        assert!((0.03..0.06).contains(&tail), "tail {tail}");
+        let other_frame = Speckle::new(3, 1, 0, 20.0);
+        let other_plane = Speckle::new(3, 0, 1, 20.0);
+        assert!((0..100).filter(|&i| s.at(i) != other_frame.at(i)).count() > 90);
+        assert!((0..100).filter(|&i| s.at(i) != other_plane.at(i)).count() > 90);
     }
 
     #[test]

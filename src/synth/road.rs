@@ -6,7 +6,8 @@
 //! - World: a flat plane with axes `(e, n)`; heading `theta` is the angle of the direction of
 //!   travel from `e` towards `n`.
 //! - Road frame: station `s` (metres along the reference line) and lateral `d` (metres, positive
-//!   to the **right** of the direction of travel). The reference line is the centre of lane 0.
+//!   to the **right** of the direction of travel). The reference line is the centre of the lane
+//!   the vehicle starts in (lane 0 of the one-way layout, the ego lane of the two-way one).
 //! - Curvature `kappa` is positive when the road bends **right** (so `theta` decreases with `s`),
 //!   matching the right-positive lateral axis and the truth's signed radius.
 
@@ -184,7 +185,7 @@ pub enum Paint {
 /// Dash and gap lengths of broken lines (US practice: 10 ft dashes, 30 ft gaps).
 pub const DASH_LEN: f64 = 3.0;
 pub const GAP_LEN: f64 = 9.0;
-/// Width of every painted line.
+/// Width of a painted line unless the layout says otherwise.
 pub const LINE_WIDTH: f64 = 0.15;
 /// Width of every lane.
 pub const LANE_WIDTH: f64 = 3.7;
@@ -192,9 +193,16 @@ pub const LANE_WIDTH: f64 = 3.7;
 /// One painted lane boundary.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Marking {
-    /// Lateral position of the line's centre.
+    /// Lateral position of the line's centre (of a double line: of the stripe on the ego side,
+    /// the one that bounds the lane to its right).
     pub d: f64,
     pub paint: Paint,
+    /// Width of the painted stripe (each stripe of a double line).
+    pub width: f64,
+    /// A double line: a second stripe of the same paint and width whose centre is this far
+    /// (signed, m) from `d`. It is drawn but is not a lane boundary of its own, so the lane
+    /// between the two stripes does not exist for `Layout::lane_at`.
+    pub twin: Option<f64>,
     /// Station of the start of a dash (dashed lines only).
     pub dash_phase: f64,
     /// Stations `[start, end)` where this line is not painted at all.
@@ -240,6 +248,8 @@ impl Layout {
         let m = |d, paint| Marking {
             d,
             paint,
+            width: LINE_WIDTH,
+            twin: None,
             dash_phase,
             dropouts: Vec::new(),
         };
@@ -250,6 +260,33 @@ impl Layout {
                 m(half + LANE_WIDTH, Paint::SolidWhite),
             ],
             paved: (-half - 0.8, half + LANE_WIDTH + 1.0),
+        }
+    }
+
+    /// A two-way road: an oncoming lane on the left with its own white edge line, a double
+    /// yellow centre line of two `stripe` m stripes `gap` m apart (edge to edge), the ego lane
+    /// and a white edge line on its right, both lanes `lane` m wide between the lines' centres.
+    /// The centre line is one marking whose `d` is its right-hand stripe (the ego lane's left
+    /// boundary) with the left-hand stripe as its twin: lane 0 is the oncoming lane, lane 1
+    /// the ego lane. The reference line `d = 0` is the ego lane's centre.
+    pub fn two_way(lane: f64, stripe: f64, gap: f64) -> Self {
+        let half = lane / 2.0;
+        let m = |d, paint, twin| Marking {
+            d,
+            paint,
+            width: stripe,
+            twin,
+            dash_phase: 0.0,
+            dropouts: Vec::new(),
+        };
+        let twin = -(stripe + gap);
+        Layout {
+            markings: vec![
+                m(-half + twin - lane, Paint::SolidWhite, None),
+                m(-half, Paint::SolidYellow, Some(twin)),
+                m(half, Paint::SolidWhite, None),
+            ],
+            paved: (-half + twin - lane - 0.6, half + 0.6),
         }
     }
 
@@ -313,6 +350,8 @@ mod tests {
         let m = Marking {
             d: 0.0,
             paint: Paint::DashedWhite,
+            width: LINE_WIDTH,
+            twin: None,
             dash_phase: 1.0,
             dropouts: vec![(100.0, 200.0)],
         };

@@ -4,8 +4,11 @@
 use std::fmt;
 use std::str::FromStr;
 
+use super::night::Night;
 use super::noise::SplitMix64;
+use super::road::Marking;
 use super::road::{CentreLine, CurvatureProfile, Layout, LANE_WIDTH};
+use super::shade;
 use super::view::VehiclePose;
 use super::SynthError;
 
@@ -26,10 +29,20 @@ pub enum Scenario {
     Dropout,
     /// A change from lane 0 into lane 1 (to the right) on a straight road.
     LaneChange,
+    /// No road at all: grey frames of temporal noise.
+    Noise,
+    /// A road blurred, flattened and noised until no marking is visible.
+    Blur,
+    /// A road at night, lit by the car's headlights and streetlights, with oncoming traffic.
+    Night,
+    /// A two-way road: the ego lane beside a double yellow centre line and an oncoming lane.
+    DoubleYellow,
+    /// Alternating bends of radius 60-200 m joined by clothoids.
+    Curvy,
 }
 
 impl Scenario {
-    pub const ALL: [Scenario; 7] = [
+    pub const ALL: [Scenario; 12] = [
         Scenario::Straight,
         Scenario::Gentle,
         Scenario::Sharp,
@@ -37,6 +50,11 @@ impl Scenario {
         Scenario::Worn,
         Scenario::Dropout,
         Scenario::LaneChange,
+        Scenario::Noise,
+        Scenario::Blur,
+        Scenario::Night,
+        Scenario::DoubleYellow,
+        Scenario::Curvy,
     ];
 
     pub fn name(self) -> &'static str {
@@ -48,6 +66,11 @@ impl Scenario {
             Scenario::Worn => "worn",
             Scenario::Dropout => "dropout",
             Scenario::LaneChange => "lane-change",
+            Scenario::Noise => "noise",
+            Scenario::Blur => "blur",
+            Scenario::Night => "night",
+            Scenario::DoubleYellow => "double-yellow",
+            Scenario::Curvy => "curvy",
         }
     }
 }
@@ -85,7 +108,8 @@ pub struct Shadows {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Motion {
     pub speed_mps: f64,
-    /// `(amplitude m, period s, phase rad)` terms of the lateral drift about lane 0's centre.
+    /// `(amplitude m, period s, phase rad)` terms of the lateral drift about the reference line
+    /// (the centre of the lane the vehicle starts in).
     pub drift: Vec<(f64, f64, f64)>,
     /// `(start s, duration s, lateral shift m)`: a smoothstep in lateral position.
     pub lane_change: Option<(f64, f64, f64)>,
@@ -112,6 +136,28 @@ impl Motion {
     }
 }
 
+/// How the scene is lit and what the camera makes of it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Look {
+    /// Daylight, as shaded.
+    Day,
+    /// Headlights, streetlights and oncoming traffic in the dark. A line is labelled in the
+    /// truth only where it is lit well enough to be seen (see `shade::night_paint_contrast`).
+    Night(Night),
+    /// No scene: mid-grey frames with temporal noise of `sigma` code values on every plane
+    /// (ffmpeg's `noise=alls=S:allf=t` on grey, σ ≈ S / √3). Nothing is labelled.
+    Noise { sigma: f32 },
+    /// The daylight picture through a Gaussian blur of `sigma_px` pixels per 720 rows, luma
+    /// contrast scaled by `contrast` about mid-grey, then noise of `noise_sigma` code values on
+    /// every plane (ffmpeg's `gblur`, `eq=contrast` and `noise`). No marking is visible, so
+    /// nothing is labelled.
+    Blur {
+        sigma_px: f64,
+        contrast: f32,
+        noise_sigma: f32,
+    },
+}
+
 /// Everything about the scene that does not change from frame to frame.
 #[derive(Clone, Debug)]
 pub struct World {
@@ -122,6 +168,7 @@ pub struct World {
     pub shadows: Option<Shadows>,
     /// Worn paint: strength of the surviving paint (1 = fresh).
     pub worn: Option<f32>,
+    pub look: Look,
     /// Seed for the texture noise (asphalt grain, grass, paint flakes, treeline).
     pub texture_seed: u64,
 }
@@ -155,6 +202,7 @@ impl World {
         };
         let mut shadows = None;
         let mut worn = None;
+        let mut look = Look::Day;
         let profile = match scenario {
             Scenario::Straight => CurvatureProfile::constant(0.0),
             Scenario::Gentle => {
@@ -201,16 +249,80 @@ impl World {
                 motion.lane_change = Some((2.0, 4.0, LANE_WIDTH));
                 CurvatureProfile::constant(0.0)
             }
+            Scenario::Noise => {
+                // No road: the truth's lateral position is 0 by convention, so no drift.
+                motion.drift.clear();
+                look = Look::Noise {
+                    sigma: (rng.range(50.0, 70.0) / 3f64.sqrt()) as f32,
+                };
+                CurvatureProfile::constant(0.0)
+            }
+            Scenario::Blur => {
+                look = Look::Blur {
+                    sigma_px: rng.range(30.0, 40.0),
+                    contrast: rng.range(0.45, 0.55) as f32,
+                    noise_sigma: (rng.range(35.0, 45.0) / 3f64.sqrt()) as f32,
+                };
+                CurvatureProfile::constant(signed(&mut rng) / rng.range(500.0, 2000.0))
+            }
+            Scenario::Night => {
+                motion.speed_mps = 20.0;
+                // The lights need the tabulated road: set after the match.
+                CurvatureProfile::constant(signed(&mut rng) / rng.range(600.0, 1500.0))
+            }
+            Scenario::DoubleYellow => {
+                motion.speed_mps = 22.0;
+                layout = Layout::two_way(
+                    rng.range(3.3, 3.7),
+                    rng.range(0.10, 0.15),
+                    rng.range(0.10, 0.20),
+                );
+                // A straight, then a clothoid into a moderate bend either way.
+                let s0 = rng.range(20.0, 60.0);
+                let k = signed(&mut rng) / rng.range(300.0, 800.0);
+                CurvatureProfile::new(vec![(s0, 0.0), (s0 + 60.0, k)])
+            }
+            Scenario::Curvy => {
+                motion.speed_mps = 14.0;
+                let end = motion.speed_mps * duration_s + LOOK_AHEAD_M;
+                curvy_profile(&mut rng, end)
+            }
         };
         let s_max = motion.speed_mps * duration_s + LOOK_AHEAD_M;
+        let centre = CentreLine::new(profile, -50.0, s_max);
+        if scenario == Scenario::Night {
+            look = Look::Night(Night::new(
+                &mut rng,
+                &centre,
+                &layout,
+                motion.speed_mps,
+                duration_s,
+            ));
+        }
         World {
             scenario,
-            centre: CentreLine::new(profile, -50.0, s_max),
+            centre,
             layout,
             motion,
             shadows,
             worn,
+            look,
             texture_seed,
+        }
+    }
+
+    /// Whether marking `m` can be seen at station `s` from vehicle state `veh`, beyond being
+    /// painted there: always by day, never through noise or blur, where the headlights or a
+    /// streetlamp light it enough at night.
+    pub fn marking_lit(&self, veh: &VehicleState, m: &Marking, s: f64) -> bool {
+        match &self.look {
+            Look::Day => true,
+            Look::Noise { .. } | Look::Blur { .. } => false,
+            Look::Night(night) => {
+                let (e, n) = self.centre.world(s, m.d);
+                let (x, z) = veh.pose.local(e, n);
+                shade::night_paint_contrast(night, m, x, z, e, n, s) >= VISIBLE_CONTRAST
+            }
         }
     }
 
@@ -233,6 +345,37 @@ impl World {
             },
         }
     }
+}
+
+/// Luma contrast (0..1) between paint and asphalt above which a lit line counts as visible:
+/// 8 code values in limited range, five times the sensor grain.
+pub const VISIBLE_CONTRAST: f32 = 8.0 / 219.0;
+
+/// +1 or −1, evenly.
+fn signed(rng: &mut SplitMix64) -> f64 {
+    if rng.next_f64() < 0.5 {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
+/// Alternating bends for `curvy`: a short straight, then bends of radius 60-200 m, each held
+/// for 10-50 m and reached through a 15-35 m clothoid from the previous bend (through
+/// curvature 0: an S-bend), until station `end`.
+fn curvy_profile(rng: &mut SplitMix64, end: f64) -> CurvatureProfile {
+    let mut s = rng.range(5.0, 20.0);
+    let mut knots = vec![(s, 0.0)];
+    let mut sign = signed(rng);
+    while s < end {
+        let k = sign / rng.range(60.0, 200.0);
+        s += rng.range(15.0, 35.0);
+        knots.push((s, k));
+        s += rng.range(10.0, 50.0);
+        knots.push((s, k));
+        sign = -sign;
+    }
+    CurvatureProfile::new(knots)
 }
 
 /// Where the vehicle is at one instant.

@@ -9,10 +9,11 @@
 use crate::color::ColorInfo;
 use crate::frame::Yuv420;
 
+use super::night::{Night, Sprite};
 use super::noise::{Grain, ValueNoise};
-use super::road::{Marking, Paint, LINE_WIDTH};
-use super::scenario::{VehicleState, World};
-use super::view::{GroundRay, PixelRay, ViewTable};
+use super::road::{Marking, Paint};
+use super::scenario::{Look, VehicleState, World};
+use super::view::{haze_at, GroundRay, PixelRay, ViewTable};
 
 /// Linear-ish RGB in `[0, 1]` (treated as gamma-encoded: the video is display-referred anyway).
 type Rgb = [f32; 3];
@@ -27,6 +28,42 @@ const TREES: Rgb = [0.16, 0.24, 0.13];
 const HOOD: Rgb = [0.07, 0.07, 0.08];
 /// Shadows are lit by the blue sky only.
 const SHADOW_TINT: Rgb = [0.92, 0.97, 1.08];
+/// Opacity of fresh paint.
+const PAINT_OPACITY: f32 = 0.97;
+/// Night: the haze far away, the sky at the horizon (glow of distant towns) and at the top,
+/// the treeline's silhouette and the unlit bonnet.
+const NIGHT_HAZE: Rgb = [0.020, 0.020, 0.026];
+const NIGHT_SKY_LOW: Rgb = [0.030, 0.028, 0.032];
+const NIGHT_SKY_TOP: Rgb = [0.004, 0.006, 0.014];
+const NIGHT_TREES: Rgb = [0.006, 0.008, 0.006];
+const NIGHT_HOOD: Rgb = [0.012, 0.012, 0.014];
+
+fn paint_albedo(paint: Paint) -> Rgb {
+    match paint {
+        Paint::SolidYellow => YELLOW,
+        Paint::SolidWhite | Paint::DashedWhite => WHITE,
+    }
+}
+
+/// Luma difference (0..1, BT.709 weights) between marking `m`'s fresh paint and the asphalt
+/// beside it at road point `(s, m.d)`, `x` right and `z` ahead of the camera and at world
+/// `(e, n)`, as the night shading lights and hazes it. Mean albedos: the textures' ±10 % average
+/// out along a line. The truth labels a night line only where this is large enough to see.
+pub(super) fn night_paint_contrast(
+    night: &Night,
+    m: &Marking,
+    x: f64,
+    z: f64,
+    e: f64,
+    n: f64,
+    s: f64,
+) -> f32 {
+    let light = night.irradiance(x, z, e, n, s);
+    let paint = paint_albedo(m.paint);
+    let diff: Rgb = std::array::from_fn(|i| PAINT_OPACITY * (paint[i] - ASPHALT[i]) * light[i]);
+    let luma = 0.2126 * diff[0] + 0.7152 * diff[1] + 0.0722 * diff[2];
+    luma * (1.0 - haze_at(x.hypot(z)))
+}
 
 /// Textures, keyed by the world's texture seed.
 struct Textures {
@@ -207,10 +244,7 @@ impl Scene<'_> {
         for m in &layout.markings {
             let alpha = self.paint_cover(m, s, d, fs, fd, foot);
             if alpha > 0.0 {
-                let base = match m.paint {
-                    Paint::SolidYellow => YELLOW,
-                    Paint::SolidWhite | Paint::DashedWhite => WHITE,
-                };
+                let base = paint_albedo(m.paint);
                 let paint = scale(base, 1.0 + 0.04 * tex.paint.filtered(s, d, foot));
                 c = mix(c, paint, alpha);
             }
@@ -231,14 +265,25 @@ impl Scene<'_> {
             c = [c[0] * k * tint[0], c[1] * k * tint[1], c[2] * k * tint[2]];
         }
 
-        mix(c, HAZE, haze)
+        match &self.world.look {
+            Look::Night(night) => {
+                let light = night.irradiance(x as f64, z as f64, e, n, s);
+                let lit = std::array::from_fn(|i| c[i] * light[i]);
+                mix(lit, NIGHT_HAZE, haze)
+            }
+            _ => mix(c, HAZE, haze),
+        }
     }
 
     /// Opacity of a marking's paint over the pixel: coverage across the line × coverage along
     /// it (dashes) × wear.
     fn paint_cover(&self, m: &Marking, s: f64, d: f64, fs: f64, fd: f64, foot: f32) -> f32 {
-        let half = LINE_WIDTH / 2.0;
-        let across = box_cover(d, fd, m.d - half, m.d + half);
+        let half = m.width / 2.0;
+        let mut across = box_cover(d, fd, m.d - half, m.d + half);
+        if let Some(t) = m.twin {
+            // The two stripes of a double line are disjoint, so their covers add.
+            across += box_cover(d, fd, m.d + t - half, m.d + t + half);
+        }
         if across == 0.0 || !m.present(s) {
             return 0.0;
         }
@@ -251,29 +296,48 @@ impl Scene<'_> {
             let keep = ((broken + 0.35) * 4.0).clamp(0.0, 1.0);
             alpha *= strength * keep * (0.75 + 0.25 * flake);
         }
-        alpha * 0.97
+        alpha * PAINT_OPACITY
+    }
+
+    fn night(&self) -> bool {
+        matches!(self.world.look, Look::Night(_))
     }
 
     fn sky(&self, elevation: f32, azimuth: f32) -> Rgb {
         // The treeline follows the world, so it slides past as the vehicle turns.
         let world_az = self.veh.pose.theta - azimuth as f64;
         // Above the highest treetop the sky needs no noise: most of the sky's pixels.
+        let gradient = |el: f32| {
+            if self.night() {
+                let t = (el / 0.2).clamp(0.0, 1.0);
+                mix(NIGHT_SKY_LOW, NIGHT_SKY_TOP, t.sqrt())
+            } else {
+                sky_gradient(el)
+            }
+        };
         if elevation > TREETOP_MAX {
-            return sky_gradient(elevation);
+            return gradient(elevation);
         }
         let tl = &self.tex.treeline;
         let top = 0.014 + 0.008 * tl.at(world_az * 0.2, 0.0) + 0.003 * tl.at(world_az, 1.0);
         if elevation < top {
             let shade = 1.0 + 0.25 * tl.at(world_az * 7.0, elevation as f64 * 60.0);
-            mix(scale(TREES, shade), HAZE, 0.35)
+            if self.night() {
+                scale(NIGHT_TREES, shade)
+            } else {
+                mix(scale(TREES, shade), HAZE, 0.35)
+            }
         } else {
-            sky_gradient(elevation)
+            gradient(elevation)
         }
     }
 
     fn hood(&self, v: usize, height: usize) -> Rgb {
         // A faint reflection of the sky that fades down the bonnet.
         let t = (height - v) as f32 / (0.06 * height as f32);
+        if self.night() {
+            return NIGHT_HOOD;
+        }
         mix(HOOD, [0.2, 0.22, 0.26], 0.3 * t.clamp(0.0, 1.0))
     }
 
@@ -284,16 +348,29 @@ impl Scene<'_> {
             PixelRay::Hood => self.hood(v, height),
         }
     }
+
+    /// Glare of the lights in view on top of the scene at pixel `(u, v)`; `near` are the
+    /// sprites that reach this row.
+    fn glare(near: &[&Sprite], u: usize, v: usize, c: Rgb) -> Rgb {
+        let (u, v) = (u as f32, v as f32);
+        near.iter().fold(c, |c, sp| {
+            let k = sp.light(u, v);
+            std::array::from_fn(|i| c[i] + k * sp.colour[i])
+        })
+    }
 }
 
 /// Render the frame of vehicle state `veh` into `out` (reshaped to the table's size), with
-/// `grain` added to luma (chroma grain is invisible after 4:2:0 averaging and the encoder).
+/// the glare of `sprites` on top and `grain` added to luma (chroma grain is invisible after
+/// 4:2:0 averaging and the encoder).
+#[allow(clippy::too_many_arguments)]
 pub fn render(
     world: &World,
     veh: &VehicleState,
     table: &ViewTable,
     color: ColorInfo,
     grain: Grain,
+    sprites: &[Sprite],
     threads: usize,
     out: &mut Yuv420,
 ) {
@@ -336,6 +413,13 @@ pub fn render(
                     for r in 0..nrows {
                         let row = v0 + r;
                         let rays = &table.rays[row * w..(row + 1) * w];
+                        let near: Vec<&Sprite> = sprites
+                            .iter()
+                            .filter(|sp| {
+                                let (lo, hi) = sp.rows();
+                                lo <= row as f32 && row as f32 <= hi
+                            })
+                            .collect();
                         let mut s_guess = f64::NAN;
                         for (col, ray) in rays.iter().enumerate() {
                             if s_guess.is_nan() {
@@ -344,7 +428,10 @@ pub fn render(
                                     _ => f64::NAN,
                                 };
                             }
-                            let c = scene.pixel(ray, row, h, &mut s_guess);
+                            let mut c = scene.pixel(ray, row, h, &mut s_guess);
+                            if !near.is_empty() {
+                                c = Scene::glare(&near, col, row, c);
+                            }
                             rgb[r * w + col] = c;
                             let n = grain.at(row * w + col);
                             yrows[r * w + col] = conv.y_with_grain(c, n);

@@ -1,13 +1,13 @@
 //! Whole-generator tests: the picture agrees with the truth, determinism, scenario sanity.
 
-use super::road::{Paint, DASH_LEN, GAP_LEN, LINE_WIDTH};
+use super::road::{Paint, DASH_LEN, GAP_LEN};
 use super::*;
 use crate::camera::CameraModel;
 use crate::report::h_samples;
 
 /// The Udacity camera at `1/factor` of its resolution: same field of view and distortion (the
 /// coefficients act on normalised coordinates), so geometry scales and tests stay fast.
-fn small_camera(factor: f64) -> CameraModel {
+pub(super) fn small_camera(factor: f64) -> CameraModel {
     let c = udacity_camera();
     CameraModel {
         fx: c.fx / factor,
@@ -20,7 +20,7 @@ fn small_camera(factor: f64) -> CameraModel {
     }
 }
 
-fn generator(scenario: Scenario, frames: u32, seed: u64, factor: f64) -> Generator {
+pub(super) fn generator(scenario: Scenario, frames: u32, seed: u64, factor: f64) -> Generator {
     let mut cfg = SynthConfig::new(scenario);
     cfg.frames = frames;
     cfg.seed = seed;
@@ -28,25 +28,25 @@ fn generator(scenario: Scenario, frames: u32, seed: u64, factor: f64) -> Generat
     Generator::new(cfg).expect("valid config")
 }
 
-fn sample(f: &Yuv420, x: usize, y: usize) -> (u8, u8, u8) {
+pub(super) fn sample(f: &Yuv420, x: usize, y: usize) -> (u8, u8, u8) {
     let c = (y / 2) * f.chroma_width() + x / 2;
     (f.y[y * f.width + x], f.u[c], f.v[c])
 }
 
-fn is_yellow((y, u, _): (u8, u8, u8)) -> bool {
+pub(super) fn is_yellow((y, u, _): (u8, u8, u8)) -> bool {
     y > 130 && u < 100
 }
 
-fn is_white((y, u, v): (u8, u8, u8)) -> bool {
+pub(super) fn is_white((y, u, v): (u8, u8, u8)) -> bool {
     y > 180 && u.abs_diff(128) < 12 && v.abs_diff(128) < 12
 }
 
-fn is_asphalt((y, u, v): (u8, u8, u8)) -> bool {
+pub(super) fn is_asphalt((y, u, v): (u8, u8, u8)) -> bool {
     (50..150).contains(&y) && u.abs_diff(128) < 12 && v.abs_diff(128) < 12
 }
 
 /// Whether station `s` lies on paint of `paint`, at least `margin` metres from a dash end.
-fn on_dash(g: &Generator, lane_d: f64, s: f64, margin: f64) -> bool {
+pub(super) fn on_dash(g: &Generator, lane_d: f64, s: f64, margin: f64) -> bool {
     let m = g
         .world()
         .layout
@@ -68,7 +68,7 @@ fn on_dash(g: &Generator, lane_d: f64, s: f64, margin: f64) -> bool {
 
 /// Re-project the truth through the camera model and look at the rendered picture there: the
 /// pixel is paint of the right colour, and beyond the line's edge it is asphalt.
-fn check_truth_on_paint(scenario: Scenario, frames: &[u32]) -> (usize, usize) {
+pub(super) fn check_truth_on_paint(scenario: Scenario, frames: &[u32]) -> (usize, usize) {
     let g = generator(scenario, 300, 9, 2.0);
     let mut img = Yuv420::new(1, 1, g.config().color);
     let (mut yellow, mut white) = (0, 0);
@@ -87,13 +87,13 @@ fn check_truth_on_paint(scenario: Scenario, frames: &[u32]) -> (usize, usize) {
                 // The renderer's own ray through that pixel lands on the line's centre.
                 let (s, d) = g.road_at_pixel(f, px, py).expect("truth point sees ground");
                 assert!(
-                    (d - m.d).abs() < LINE_WIDTH / 2.0,
+                    (d - m.d).abs() < m.width / 2.0,
                     "{scenario} frame {f} row {row}: pixel {px} is {d:.3} m across, line at {}",
                     m.d
                 );
                 // Line width in pixels at this row, by the forward model.
-                let (ul, _) = g.pixel_of_road(f, s, m.d - LINE_WIDTH / 2.0).unwrap();
-                let (ur, _) = g.pixel_of_road(f, s, m.d + LINE_WIDTH / 2.0).unwrap();
+                let (ul, _) = g.pixel_of_road(f, s, m.d - m.width / 2.0).unwrap();
+                let (ur, _) = g.pixel_of_road(f, s, m.d + m.width / 2.0).unwrap();
                 let half_px = (ur - ul).abs() / 2.0;
                 // Too thin to hold a solid 2x2 chroma block, or near a dash end: not testable.
                 if half_px < 3.0 || !on_dash(&g, m.d, s, 0.3) {
@@ -114,6 +114,11 @@ fn check_truth_on_paint(scenario: Scenario, frames: &[u32]) -> (usize, usize) {
                     }
                 }
                 for dir in [-1.0, 1.0] {
+                    // Towards a double line's other stripe lies the narrow gap and then paint:
+                    // `double_yellow_is_two_stripes_where_the_layout_says` checks that side.
+                    if m.twin.is_some_and(|t| t * dir > 0.0) {
+                        continue;
+                    }
                     let sx = (x + dir * (half_px + 4.0)).round();
                     // Off the image or behind the bonnet: nothing to compare.
                     if sx < 0.0

@@ -26,9 +26,10 @@ pub struct TruthRecord {
     /// Heading of the vehicle relative to the road (rad, positive = pointing right).
     pub heading_rad: f64,
     pub lane_width_m: f64,
-    /// Index of the ego lane counted from the left (0 = next to the yellow line).
+    /// Index of the ego lane counted from the left-most lane of the layout (0 = next to the
+    /// yellow line on the one-way road; on the two-way road 0 is the oncoming lane).
     pub lane_index: u32,
-    /// Whether any point of either ego line is visible.
+    /// Whether any point of either ego line is visible (never in `noise` and `blur`).
     pub markings_visible: bool,
     pub image_width: u32,
     pub image_height: u32,
@@ -40,8 +41,9 @@ pub struct TruthRecord {
 /// How far ahead the truth traces lines; beyond ~100 m they are above the first sample row.
 const TRACE_M: f64 = 250.0;
 
-/// Pixel x of a marking at each sample row, [`NO_POINT`] where it is unpainted (dropout),
-/// outside the image, or behind the bonnet. Dash gaps count as visible: the boundary is there.
+/// Pixel x of a marking at each sample row, [`NO_POINT`] where it is unpainted (dropout), not
+/// to be seen (`World::marking_lit`: unlit at night, hidden by noise or blur), outside the
+/// image, or behind the bonnet. Dash gaps count as visible: the boundary is there.
 pub fn trace_line(
     world: &World,
     veh: &VehicleState,
@@ -79,7 +81,7 @@ pub fn trace_line(
                 let s = s0 + (s1 - s0) * t;
                 let inside = u >= 0.0 && u <= (w - 1) as f64;
                 let hidden = hood && r >= hood_top(u, w, h);
-                if inside && !hidden && marking.present(s) {
+                if inside && !hidden && marking.present(s) && world.marking_lit(veh, marking, s) {
                     // Hundredths of a pixel: far below any detector's error, and it keeps the
                     // truth file small and readable.
                     out[i] = (u * 100.0).round() / 100.0;

@@ -97,6 +97,11 @@ pub struct GroundRay {
 /// Distance at which aerial perspective has taken 63% of the contrast.
 const HAZE_M: f64 = 700.0;
 
+/// Fraction of a ground point's colour that is haze at `dist` metres from the camera.
+pub fn haze_at(dist: f64) -> f32 {
+    (1.0 - (-dist / HAZE_M).exp()) as f32
+}
+
 /// Per-pixel rays of a whole frame, row-major.
 #[derive(Clone, Debug)]
 pub struct ViewTable {
@@ -197,7 +202,7 @@ impl ViewTable {
                         z: c.1 as f32,
                         du: diff(c, left, right),
                         dv: diff(c, up, down),
-                        haze: (1.0 - (-c.0.hypot(c.1) / HAZE_M).exp()) as f32,
+                        haze: haze_at(c.0.hypot(c.1)),
                     });
                 }
             }
@@ -291,8 +296,14 @@ impl Projector {
     /// Distorted pixel `(u, v)` of the ground point, or `None` behind the camera or outside the
     /// range where the distortion model is valid.
     pub fn ground_to_pixel(&self, x: f64, z: f64) -> Option<(f64, f64)> {
+        self.point_to_pixel(x, 0.0, z)
+    }
+
+    /// Distorted pixel of the point `x` right, `up` above the road and `z` ahead of the
+    /// camera's ground point (a lamp, say), with the same validity as [`Self::ground_to_pixel`].
+    pub fn point_to_pixel(&self, x: f64, up: f64, z: f64) -> Option<(f64, f64)> {
         let (sp, cp) = self.mount.pitch_rad.sin_cos();
-        let yl = self.mount.height_m;
+        let yl = self.mount.height_m - up;
         // Level → camera is the transpose of `level_ray`'s rotation.
         let yc = yl * cp - z * sp;
         let zc = yl * sp + z * cp;

@@ -55,3 +55,41 @@ fn bad_scenario_or_unwritable_output_fails_cleanly() {
     assert!(String::from_utf8_lossy(&a.get_output().stderr).contains("x.mp4"));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
+
+#[test]
+fn new_scenarios_render_through_the_binary() {
+    let dir = tempfile::tempdir().unwrap();
+    let cam = dir.path().join("small.camera.toml");
+    let camera = lanetrack::synth::udacity_camera()
+        .scaled_to(320, 180)
+        .unwrap()
+        .0;
+    lanetrack::camera::CameraFile::from_model(camera)
+        .save(&cam)
+        .unwrap();
+    for sc in ["noise", "blur", "night", "double-yellow", "curvy"] {
+        let out = dir.path().join(format!("{sc}.mp4"));
+        lanetrack()
+            .args(["synth", "--scenario", sc, "--frames", "3", "--camera"])
+            .arg(&cam)
+            .arg("-o")
+            .arg(&out)
+            .assert()
+            .success();
+        let p = probe(&out);
+        assert_eq!(stream(&p, "video").unwrap()["nb_read_frames"], "3", "{sc}");
+        let truth = read_jsonl(&dir.path().join(format!("{sc}.truth.jsonl")));
+        assert_eq!(truth.len(), 3, "{sc}");
+        let points = truth
+            .iter()
+            .flat_map(|t| t["lanes"].as_array().unwrap().iter())
+            .flat_map(|l| l.as_array().unwrap().iter())
+            .filter(|x| x.as_f64().unwrap() >= 0.0)
+            .count();
+        match sc {
+            // No road, or no marking left to see: nothing is labelled.
+            "noise" | "blur" => assert_eq!(points, 0, "{sc}"),
+            _ => assert!(points > 10, "{sc}: {points} labelled points"),
+        }
+    }
+}
