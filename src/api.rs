@@ -18,6 +18,10 @@ use crate::pipeline::{self, Fault, NoProgress, PipelineError, Processing, Progre
 use crate::plot::{self, PlotError, PlotFormat, PlotSeries};
 use crate::report::{FrameRecord, FrameSink, LaneStats, ReportError, ReportFile, Summary, Tee};
 use crate::video::{EncodeSettings, InputDamage, VideoError, VideoReader, VideoWriter};
+use crate::view::{AutoWarpOptions, ViewError};
+
+mod warp;
+pub use warp::{auto_record, WarpMode};
 
 /// Most worker threads one run accepts: more only costs memory (each holds frames in flight).
 pub const MAX_THREADS: usize = 256;
@@ -82,6 +86,12 @@ pub enum RunError {
         #[source]
         source: PipelineError,
     },
+    #[error("{}: cannot sample the video for its view: {source}", input.display())]
+    View {
+        input: PathBuf,
+        #[source]
+        source: ViewError,
+    },
     #[error(transparent)]
     Report(#[from] ReportError),
     #[error(transparent)]
@@ -99,6 +109,9 @@ pub struct RunSummary {
     pub warnings: Vec<String>,
     /// Where the JSON Lines report went, when one was asked for.
     pub report: Option<PathBuf>,
+    /// The bird's-eye view the run used (`None` for the straight-lane detector): with the run's
+    /// other `[warp]` settings, what `--save-warp` writes.
+    pub warp: Option<crate::lane::config::WarpConfig>,
 }
 
 impl RunSummary {
@@ -171,6 +184,8 @@ pub struct Pipeline<'a> {
     encode: EncodeSettings,
     debug_view: bool,
     detector: Option<DetectorKind>,
+    warp_mode: WarpMode,
+    auto_opts: AutoWarpOptions,
     sinks: Vec<Box<dyn FrameSink + 'a>>,
     stop: Option<&'a AtomicBool>,
     progress: Option<&'a dyn Progress>,
@@ -193,6 +208,8 @@ impl<'a> Pipeline<'a> {
             encode: EncodeSettings::default(),
             debug_view: false,
             detector: None,
+            warp_mode: WarpMode::default(),
+            auto_opts: AutoWarpOptions::default(),
             sinks: Vec::new(),
             stop: None,
             progress: None,
@@ -278,6 +295,20 @@ impl<'a> Pipeline<'a> {
     /// Which lane detector runs; `None` (the default) takes the config's `[hough] detector`.
     pub fn detector(mut self, kind: Option<DetectorKind>) -> Self {
         self.detector = kind;
+        self
+    }
+
+    /// Which bird's-eye view to use (default: the config's trapezoid if it has one, else one
+    /// estimated from the video before the first frame).
+    pub fn warp_mode(mut self, mode: WarpMode) -> Self {
+        self.warp_mode = mode;
+        self
+    }
+
+    /// The horizontal field of view assumed for an estimated view without a camera model,
+    /// degrees (default [`crate::view::auto::DEFAULT_HFOV_DEG`]).
+    pub fn fov_deg(mut self, deg: f64) -> Self {
+        self.auto_opts.hfov_deg = deg;
         self
     }
 
@@ -410,6 +441,20 @@ impl<'a> Pipeline<'a> {
             None => None,
         };
         let detector = self.detector.unwrap_or(config.hough.detector);
+        let mut config = config;
+        let warp_record = if detector == DetectorKind::Birdseye {
+            Some(warp::choose_warp(
+                self.warp_mode,
+                &self.auto_opts,
+                &self.input,
+                &mut config,
+                camera.as_ref(),
+                &info,
+                &mut warnings,
+            )?)
+        } else {
+            None
+        };
         let mut processing =
             Processing::new(&info, camera.as_ref(), &config, detector).map_err(|source| {
                 RunError::Processing {
@@ -477,12 +522,14 @@ impl<'a> Pipeline<'a> {
             interrupted: result.interrupted,
             input_damage: result.damage.iter().map(describe_damage).collect(),
             lane: Some(stats.finish()),
+            warp: warp_record,
         };
         Ok(RunSummary {
             summary,
             damage: result.damage,
             warnings,
             report: report_path,
+            warp: (detector == DetectorKind::Birdseye).then(|| config.lane.warp.clone()),
         })
     }
 }

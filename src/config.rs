@@ -18,6 +18,10 @@ pub struct Config {
     pub tracker: TrackerConfig,
     pub departure: DepartureConfig,
     pub hough: HoughConfig,
+    /// The bird's-eye trapezoid (`[warp] src`) was given, in the file or by the caller: runs use
+    /// it as it is. Without it `lanetrack run` estimates the view from the video itself
+    /// (`crate::view`), with the rest of `[warp]` (sizes, lane width) as its starting point.
+    pub warp_src_given: bool,
 }
 
 /// A config file that cannot be used; names the file.
@@ -87,6 +91,10 @@ impl Config {
             message,
         };
         let mut table: toml::Table = toml::from_str(text).map_err(|e| parse(e.to_string()))?;
+        let warp_src_given = table
+            .get("warp")
+            .and_then(|w| w.as_table())
+            .is_some_and(|w| w.contains_key("src"));
         let tracker: TrackerConfig = match table.remove("tracker") {
             Some(v) => v
                 .try_into()
@@ -121,6 +129,7 @@ impl Config {
             tracker,
             departure,
             hough,
+            warp_src_given,
         })
     }
 }
@@ -135,7 +144,14 @@ mod tests {
 
     #[test]
     fn printed_defaults_parse_back_to_the_defaults() {
-        assert_eq!(parse(&Config::default_toml()).unwrap(), Config::default());
+        // The printed file sets the trapezoid, so runs with it use that one.
+        assert_eq!(
+            parse(&Config::default_toml()).unwrap(),
+            Config {
+                warp_src_given: true,
+                ..Config::default()
+            }
+        );
     }
 
     #[test]

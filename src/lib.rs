@@ -37,7 +37,7 @@ pub mod track;
 pub mod video;
 pub mod view;
 
-pub use api::{Pipeline, RunError, RunSummary};
+pub use api::{Pipeline, RunError, RunSummary, WarpMode};
 pub use pipeline::{Fault, NoProgress, PipelineError, Progress, FAULT_ENV, FIXED_FPS_ENV};
 pub use remap::Yuv420Remap;
 

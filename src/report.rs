@@ -265,4 +265,91 @@ pub struct Summary {
     /// Detection rate, offset and radius statistics, time per track state, lost stretches and
     /// departure warnings (`None` when no records were accumulated).
     pub lane: Option<LaneSummary>,
+    /// The bird's-eye view the run used and where it came from (`None` for the straight-lane
+    /// detector, which has none).
+    pub warp: Option<WarpRecord>,
+}
+
+/// Where a run's bird's-eye view came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WarpOrigin {
+    /// `[warp] src` of the config (written by hand, by `calibrate-warp` or by `--save-warp`).
+    Config,
+    /// Estimated from the video itself before the first frame.
+    Auto,
+    /// The estimate found no road: the built-in (Udacity) view was used instead.
+    BuiltIn,
+}
+
+/// The summary's `warp` record (`docs/report.md`): the view used, and for an estimated one what
+/// it rests on. Rows and points are in (undistorted) frame pixels.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct WarpRecord {
+    pub source: WarpOrigin,
+    /// The source trapezoid, fractions of the frame (top-left, top-right, bottom-right,
+    /// bottom-left).
+    pub src: [[f64; 2]; 4],
+    pub view_length_m: f64,
+    /// The lane width the trapezoid's sides are taken to be apart (the prior), metres.
+    pub lane_width_m: f64,
+    /// Estimated views only (null otherwise): where the lane lines meet (its row is the horizon),
+    /// how much the frames' own vanishing points spread (median absolute deviation, x and y), the
+    /// bonnet's top row (the frame height when none shows), how the length was found
+    /// (`dashes` or `focal_length`) and the focal length used (pixels), the frames sampled and
+    /// those that agreed, and the seconds the estimate took.
+    pub vanishing_point: Option<[f64; 2]>,
+    pub vp_spread_px: Option<[f64; 2]>,
+    pub horizon_row: Option<f64>,
+    pub bonnet_row: Option<f64>,
+    pub length_from: Option<String>,
+    pub focal_px: Option<f64>,
+    pub frames_sampled: Option<usize>,
+    pub frames_used: Option<usize>,
+    pub estimate_s: Option<f64>,
+    /// Why the estimate failed, when it did.
+    pub note: Option<String>,
+}
+
+impl WarpRecord {
+    /// A view taken as it is (from the config, or the built-in one).
+    pub fn fixed(source: WarpOrigin, warp: &crate::lane::config::WarpConfig) -> Self {
+        WarpRecord {
+            source,
+            src: warp.src,
+            view_length_m: warp.view_length_m,
+            lane_width_m: warp.lane_width_m,
+            vanishing_point: None,
+            vp_spread_px: None,
+            horizon_row: None,
+            bonnet_row: None,
+            length_from: None,
+            focal_px: None,
+            frames_sampled: None,
+            frames_used: None,
+            estimate_s: None,
+            note: None,
+        }
+    }
+
+    /// One line for the screen.
+    pub fn one_line(&self) -> String {
+        let len = format!("view {:.0} m", self.view_length_m);
+        match (self.source, self.vanishing_point) {
+            (WarpOrigin::Auto, Some([x, y])) => format!(
+                "warp: estimated from {} of {} frames: vanishing point ({x:.0}, {y:.0}), \
+                 bonnet row {:.0}, {len} (from the {}), lane width {:.2} m assumed",
+                self.frames_used.unwrap_or(0),
+                self.frames_sampled.unwrap_or(0),
+                self.bonnet_row.unwrap_or(f64::NAN),
+                self.length_from.as_deref().unwrap_or("?").replace('_', " "),
+                self.lane_width_m
+            ),
+            (WarpOrigin::BuiltIn, _) => format!(
+                "warp: NO ROAD FOUND to estimate the view ({}); used the built-in one",
+                self.note.as_deref().unwrap_or("no reason recorded")
+            ),
+            _ => format!("warp: from the config, {len}"),
+        }
+    }
 }

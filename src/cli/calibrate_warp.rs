@@ -1,4 +1,6 @@
-//! `lanetrack calibrate-warp`: the bird's-eye warp for a new camera, from one straight-road picture.
+//! `lanetrack calibrate-warp`: the bird's-eye warp for a new camera, from one straight-road
+//! picture or from many frames of a video (the estimator `run` uses when no warp is configured,
+//! with more frames, and the spread of their estimates printed).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -19,8 +21,18 @@ use lanetrack::view::{estimate_warp, measure_dashes};
     lanetrack run drive.mp4 --camera camera.toml --config warp.toml"
 )]
 pub struct CalibrateWarpArgs {
-    /// A picture (JPEG/PNG) of a straight, flat road with both lane lines visible.
+    /// A picture (JPEG/PNG) of a straight, flat road with both lane lines visible, or a video
+    /// (any other file): then frames spread over it are used.
     pub image: PathBuf,
+    /// Video only: start sampling this many seconds into it. Default 0.
+    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    pub start: f64,
+    /// Video only: sample this many seconds from --start. Default: to the end.
+    #[arg(long, value_name = "S")]
+    pub length: Option<f64>,
+    /// Video only, without --camera: the horizontal field of view assumed, degrees. Default 60.
+    #[arg(long, value_name = "DEG")]
+    pub fov: Option<f64>,
     /// Camera model: the picture is undistorted first (recommended).
     #[arg(long, value_name = "FILE")]
     pub camera: Option<PathBuf>,
@@ -37,11 +49,22 @@ pub struct CalibrateWarpArgs {
     pub dash_period_m: f64,
 }
 
+/// Extensions read as still pictures; anything else is opened as a video.
+const STILL_EXTENSIONS: &[&str] = &["jpg", "jpeg", "png", "bmp", "tif", "tiff", "webp"];
+
 pub fn run(args: CalibrateWarpArgs) -> anyhow::Result<ExitCode> {
     let mut config = match &args.config {
         Some(p) => Config::load(p)?,
         None => Config::default(),
     };
+    let still = args
+        .image
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| STILL_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()));
+    if !still {
+        return run_video(&args, config);
+    }
     let img = image::open(&args.image)
         .with_context(|| format!("read picture {}", args.image.display()))?
         .to_rgb8();
@@ -109,6 +132,117 @@ pub fn run(args: CalibrateWarpArgs) -> anyhow::Result<ExitCode> {
     let text = format!(
         "# Written by lanetrack calibrate-warp from {} (vanishing point {vx:.0}, {vy:.0}).\n{}",
         args.image.display(),
+        Config::to_toml(&config)
+    );
+    w.write_all(text.as_bytes())
+        .and_then(|()| w.flush())
+        .with_context(|| format!("write {}", args.output.display()))?;
+    drop(w);
+    pending.commit()?;
+    eprintln!("lanetrack: wrote {}", args.output.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `calibrate-warp` on a video: the automatic view from 40 points of the chosen stretch.
+fn run_video(args: &CalibrateWarpArgs, mut config: Config) -> anyhow::Result<ExitCode> {
+    use lanetrack::view::{estimate_video_warp, AutoWarpOptions, SamplePlan};
+    if let Some(f) = args.fov {
+        if !(f.is_finite() && (20.0..=170.0).contains(&f)) {
+            super::usage!("invalid --fov {f} (expected 20 to 170 degrees)");
+        }
+    }
+    if !(args.start.is_finite() && args.start >= 0.0) {
+        super::usage!(
+            "invalid --start {} (expected 0 or more seconds)",
+            args.start
+        );
+    }
+    if let Some(l) = args.length {
+        if !(l.is_finite() && l > 0.0) {
+            super::usage!("invalid --length {l} (expected more than 0 seconds)");
+        }
+    }
+    let reader = lanetrack::video::VideoReader::open(&args.image)?;
+    let info = reader.info().clone();
+    drop(reader);
+    let duration = info.duration_s.unwrap_or(0.0);
+    if duration > 0.0 && args.start >= duration {
+        super::usage!(
+            "invalid --start {} (the video is {duration:.1} s long)",
+            args.start
+        );
+    }
+    let (from, to) = if duration > 0.0 {
+        let end = args
+            .length
+            .map_or(duration, |l| (args.start + l).min(duration));
+        (args.start / duration, end / duration)
+    } else {
+        (0.0, 1.0)
+    };
+    let camera = match &args.camera {
+        Some(p) => Some(super::load_camera(p, info.width, info.height)?),
+        None => None,
+    };
+    let plan = SamplePlan {
+        points: 40,
+        per_point: 2,
+        gap: 3,
+        from,
+        to,
+    };
+    let mut opts = AutoWarpOptions {
+        lane_width_m: config.lane.warp.lane_width_m,
+        dash_period_m: args.dash_period_m,
+        ..AutoWarpOptions::default()
+    };
+    if let Some(f) = args.fov {
+        opts.hfov_deg = f;
+    }
+    let est = estimate_video_warp(
+        &args.image,
+        (info.width, info.height),
+        camera.as_ref(),
+        &config.lane.warp,
+        &config.hough,
+        &plan,
+        &opts,
+    )
+    .with_context(|| format!("{}: cannot find the warp", args.image.display()))?;
+    config.lane.warp = est.warp.clone();
+    config
+        .lane
+        .validate()
+        .with_context(|| format!("{}: the warp found is unusable", args.image.display()))?;
+    let (vx, vy) = est.vanishing_point;
+    let (sx, sy) = est.vp_spread_px;
+    eprintln!(
+        "lanetrack: {} of {} frames agree: vanishing point ({vx:.1}, {vy:.1}), spread (median \
+         absolute deviation) {sx:.1} px across, {sy:.1} px down",
+        est.frames_used, est.frames_sampled
+    );
+    eprintln!(
+        "lanetrack: bonnet row {:.0}, view {:.1} m from the {} ({} frames), lane width {:.2} m assumed",
+        est.bonnet_row,
+        est.warp.view_length_m,
+        match est.length_source {
+            lanetrack::view::LengthSource::Dashes => "dashes",
+            lanetrack::view::LengthSource::FocalLength => "focal length",
+        },
+        est.dash_frames,
+        est.warp.lane_width_m
+    );
+    for (name, p) in ["top-left", "top-right", "bottom-right", "bottom-left"]
+        .iter()
+        .zip(est.warp.src)
+    {
+        eprintln!("  {name:12} {:.4}, {:.4}", p[0], p[1]);
+    }
+    let (pending, mut w) = PendingFile::create_writer(&args.output)?;
+    let text = format!(
+        "# Written by lanetrack calibrate-warp from {} ({} frames, vanishing point {vx:.1}, {vy:.1}).\n{}",
+        args.image.display(),
+        est.frames_used,
         Config::to_toml(&config)
     );
     w.write_all(text.as_bytes())

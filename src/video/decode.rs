@@ -352,6 +352,34 @@ impl VideoReader {
         &self.damage
     }
 
+    /// Jump to the keyframe at or before `seconds` from the start (the next frame decoded is
+    /// that keyframe, or the first frame after it), for readers that sample a file rather than
+    /// play it through (the automatic bird's-eye view). Returns `false`, and changes nothing
+    /// that was not already lost, when the input cannot seek (a pipe, some raw streams): the
+    /// caller then reads on from where it is.
+    pub fn seek_to(&mut self, seconds: f64) -> bool {
+        let ts = (seconds.max(0.0) * f64::from(ffi::AV_TIME_BASE)) as i64;
+        if self.input.seek(ts, ..ts + 1).is_err() {
+            return false;
+        }
+        // Frames queued before the jump belong to the old position.
+        self.decoder.flush();
+        self.eof_sent = false;
+        self.last_pts = None;
+        true
+    }
+
+    /// Decode keyframes only (`true`: every other packet is read and dropped undecoded, which
+    /// costs next to nothing), or every frame again (`false`). For readers that sample a file.
+    pub fn keyframes_only(&mut self, on: bool) {
+        use ffmpeg::codec::discard::Discard;
+        self.decoder.skip_frame(if on {
+            Discard::NonKey
+        } else {
+            Discard::Default
+        });
+    }
+
     /// Decode the next frame into `out` (reshaped to the stream's size), a packed copy of
     /// [`Self::next_decoded`]'s picture. Audio packets read on the way go to `on_audio`. Returns
     /// `None` at the end of the stream, after draining the decoder.

@@ -4,6 +4,16 @@
 //! lane finder, which is built on them; this module only depends on them and on the
 //! straight-line finder ([`crate::hough`]), never the other way.
 
+pub mod auto;
+mod bonnet;
+mod dashes;
 pub mod estimate;
+pub mod sample;
+pub mod video;
 
+pub use auto::{
+    estimate_auto_warp, AutoWarp, AutoWarpOptions, LengthSource, LumaSample, ViewError,
+};
 pub use estimate::{estimate_warp, measure_dashes, AutoWarpError, DashMeasurement, WarpEstimate};
+pub use sample::{sample_video, SamplePlan, Sampled};
+pub use video::estimate_video_warp;

@@ -213,7 +213,7 @@ fn frame_list(video: &Path) -> String {
 }
 
 /// The summary with what is measured in time removed (`wall_s`, `fps`, each stage's
-/// `ms_per_frame` and `busy_s`) and the input and output paths cut to their file names (the
+/// `ms_per_frame` and `busy_s`, the automatic view's `estimate_s`) and the input and output paths cut to their file names (the
 /// input's folder is wherever the checkout is). Everything else must be identical.
 fn summary_without_timings(path: &Path) -> Value {
     let mut v: Value = serde_json::from_str(&read(path)).unwrap();
@@ -226,6 +226,9 @@ fn summary_without_timings(path: &Path) -> Value {
             .remove("ms_per_frame")
             .expect("stage has ms_per_frame");
         stage.remove("busy_s").expect("stage has busy_s");
+    }
+    if let Some(Value::Object(w)) = top.get_mut("warp") {
+        w.remove("estimate_s");
     }
     for key in ["input", "output"] {
         if let Some(Value::String(p)) = top.get(key) {

@@ -4,6 +4,7 @@
 
 mod common;
 
+mod autowarp;
 mod batch;
 mod calibrate;
 mod calibrate_warp;

@@ -76,6 +76,19 @@ pub struct RunArgs {
     /// birdseye.
     #[arg(long, value_name = "birdseye|hough")]
     pub detector: Option<DetectorKind>,
+    /// Bird's-eye view: `auto` estimates it from the video (frames spread over the file,
+    /// before the first frame is processed), `config` uses the config's `[warp]` (or the
+    /// built-in one) as it is. Default: the config's `[warp] src` when it has one, else auto.
+    #[arg(long, value_name = "auto|config")]
+    pub warp: Option<lanetrack::WarpMode>,
+    /// Horizontal field of view assumed for the estimated view when no --camera is given,
+    /// degrees (the view's length comes from it where no dashed line shows). Default 60.
+    #[arg(long, value_name = "DEG")]
+    pub fov: Option<f64>,
+    /// Write the view the run used as a config file later runs can take with --config (the
+    /// rest of --config, or the built-in settings, kept).
+    #[arg(long, value_name = "FILE.toml")]
+    pub save_warp: Option<PathBuf>,
     /// Add thumbnails of the binary mask and the bird's-eye view with search windows and fits.
     #[arg(long)]
     pub debug_view: bool,

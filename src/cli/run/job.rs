@@ -28,11 +28,15 @@ pub(crate) fn run_one(
         .encode(settings.encode.clone())
         .debug_view(settings.debug_view)
         .detector(settings.detector)
+        .warp_mode(settings.warp)
         .stop_flag(stop)
         .progress(progress)
         .fault(Fault::from_env());
     if let Some(p) = &settings.config {
         pipeline = pipeline.config_file(p);
+    }
+    if let Some(f) = settings.fov_deg {
+        pipeline = pipeline.fov_deg(f);
     }
     if let Some(p) = &job.camera {
         pipeline = pipeline.camera_file(p);
@@ -50,7 +54,42 @@ pub(crate) fn run_one(
     if let Some(path) = &job.summary {
         write_json(path, &done.summary)?;
     }
+    if let (Some(path), Some(warp)) = (&settings.save_warp, &done.warp) {
+        save_warp(path, settings.config.as_deref(), warp, &done.summary)?;
+    }
     Ok(done)
+}
+
+/// `--save-warp`: the run's config (or the built-in one) with the view it used, as TOML that a
+/// later `--config` takes as it is.
+fn save_warp(
+    path: &Path,
+    config: Option<&Path>,
+    warp: &lanetrack::lane::config::WarpConfig,
+    summary: &lanetrack::report::Summary,
+) -> anyhow::Result<()> {
+    let mut cfg = match config {
+        Some(p) => lanetrack::config::Config::load(p)?,
+        None => lanetrack::config::Config::default(),
+    };
+    cfg.lane.warp = warp.clone();
+    let how = summary
+        .warp
+        .as_ref()
+        .map(|w| w.one_line())
+        .unwrap_or_default();
+    let text = format!(
+        "# Written by lanetrack run --save-warp from {}.\n# {how}\n{}",
+        summary.input,
+        cfg.to_toml()
+    );
+    let (p, mut w) = PendingFile::create_writer(path)?;
+    std::io::Write::write_all(&mut w, text.as_bytes())
+        .and_then(|()| std::io::Write::flush(&mut w))
+        .with_context(|| format!("write {}", path.display()))?;
+    drop(w);
+    p.commit()?;
+    Ok(())
 }
 
 /// Pretty JSON into `path`, via a temporary file that only replaces it when complete.

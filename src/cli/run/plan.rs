@@ -21,6 +21,10 @@ pub(crate) struct Settings {
     pub encode: EncodeSettings,
     pub config: Option<PathBuf>,
     pub detector: Option<DetectorKind>,
+    pub warp: lanetrack::WarpMode,
+    pub fov_deg: Option<f64>,
+    /// `--save-warp` (one input only).
+    pub save_warp: Option<PathBuf>,
     pub debug_view: bool,
     pub quiet: bool,
 }
@@ -90,6 +94,14 @@ impl Plan {
                 .unwrap_or(1),
         };
         let batch = args.inputs.len() > 1 || args.inputs.iter().any(|p| p.is_dir());
+        if let Some(f) = args.fov {
+            if !(f.is_finite() && (20.0..=170.0).contains(&f)) {
+                usage!("invalid --fov {f} (expected 20 to 170 degrees)");
+            }
+        }
+        if batch && args.save_warp.is_some() {
+            usage!("--save-warp is for one input (each file of a batch gets its own view)");
+        }
         let work = if batch {
             Work::Batch(batch_plan(&args, threads)?)
         } else {
@@ -107,6 +119,9 @@ impl Plan {
             },
             config: args.config,
             detector: args.detector,
+            warp: args.warp.unwrap_or_default(),
+            fov_deg: args.fov,
+            save_warp: args.save_warp,
             debug_view: args.debug_view,
             quiet: args.quiet,
         };

@@ -74,6 +74,9 @@ fn print_summary(s: &Summary) {
         .map(|(k, v)| format!("{k} {:.2}", v.ms_per_frame))
         .collect();
     eprintln!("lanetrack: ms/frame per stage: {}", stages.join(", "));
+    if let Some(w) = &s.warp {
+        eprintln!("lanetrack: {}", w.one_line());
+    }
     if let Some(l) = &s.lane {
         eprintln!("lanetrack: {}", l.one_line());
     }

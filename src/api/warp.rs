@@ -1,0 +1,116 @@
+//! Which bird's-eye view a run uses: the configured one, or one estimated from the video
+//! before the first frame ([`crate::view`]), and the summary's record of it.
+
+use std::path::Path;
+
+use super::RunError;
+use crate::camera::CameraModel;
+use crate::config::Config;
+use crate::report::{WarpOrigin, WarpRecord};
+use crate::view::{estimate_video_warp, AutoWarp, AutoWarpOptions, SamplePlan, ViewError};
+
+/// Which bird's-eye view a run uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum WarpMode {
+    /// The config's `[warp] src` when it has one, else estimated from the video (the default).
+    #[default]
+    ConfigElseAuto,
+    /// Estimated from the video even when the config has a trapezoid (`--warp auto`).
+    Auto,
+    /// The config's `[warp]` (or the built-in one) as it is, never estimated (`--warp config`).
+    Config,
+}
+
+impl std::str::FromStr for WarpMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(WarpMode::Auto),
+            "config" => Ok(WarpMode::Config),
+            _ => Err(format!("invalid warp {s:?} (expected auto or config)")),
+        }
+    }
+}
+
+/// Settle the run's bird's-eye view in `config`: the configured one, or one estimated from
+/// the video before the first frame (so the lane is there from the first frame on; nothing
+/// needs processing twice). An estimate that finds no road falls back to the built-in view
+/// and says so in `warnings` and the record.
+pub(super) fn choose_warp(
+    mode: WarpMode,
+    auto_opts: &AutoWarpOptions,
+    input: &Path,
+    config: &mut Config,
+    camera: Option<&CameraModel>,
+    info: &crate::video::VideoInfo,
+    warnings: &mut Vec<String>,
+) -> Result<WarpRecord, RunError> {
+    let auto = match mode {
+        WarpMode::Auto => true,
+        WarpMode::Config => false,
+        WarpMode::ConfigElseAuto => !config.warp_src_given,
+    };
+    if !auto {
+        let origin = WarpOrigin::Config;
+        return Ok(WarpRecord::fixed(origin, &config.lane.warp));
+    }
+    let started = std::time::Instant::now();
+    let opts = AutoWarpOptions {
+        lane_width_m: config.lane.warp.lane_width_m,
+        ..auto_opts.clone()
+    };
+    let estimate = estimate_video_warp(
+        input,
+        (info.width, info.height),
+        camera,
+        &config.lane.warp,
+        &config.hough,
+        &SamplePlan::default(),
+        &opts,
+    );
+    let secs = started.elapsed().as_secs_f64();
+    match estimate {
+        Ok(est) => {
+            config.lane.warp = est.warp.clone();
+            Ok(auto_record(&est, secs))
+        }
+        Err(ViewError::Video(source)) => Err(RunError::View {
+            input: input.to_path_buf(),
+            source: ViewError::Video(source),
+        }),
+        // No road, or a frame too small to look for one: the run goes on with the
+        // built-in view, and says so.
+        Err(e) => {
+            warnings.push(format!(
+                "{}: {e}; using the built-in bird's-eye view (made for the Udacity camera)",
+                input.display()
+            ));
+            let mut r = WarpRecord::fixed(WarpOrigin::BuiltIn, &config.lane.warp);
+            r.note = Some(e.to_string());
+            r.estimate_s = Some(secs);
+            Ok(r)
+        }
+    }
+}
+
+/// The summary's record of an estimated view.
+pub fn auto_record(est: &AutoWarp, estimate_s: f64) -> WarpRecord {
+    let (vx, vy) = est.vanishing_point;
+    let mut r = WarpRecord::fixed(WarpOrigin::Auto, &est.warp);
+    r.vanishing_point = Some([vx, vy]);
+    r.vp_spread_px = Some([est.vp_spread_px.0, est.vp_spread_px.1]);
+    r.horizon_row = Some(vy);
+    r.bonnet_row = Some(est.bonnet_row);
+    r.length_from = Some(
+        match est.length_source {
+            crate::view::LengthSource::Dashes => "dashes",
+            crate::view::LengthSource::FocalLength => "focal_length",
+        }
+        .to_string(),
+    );
+    r.focal_px = Some(est.focal_px);
+    r.frames_sampled = Some(est.frames_sampled);
+    r.frames_used = Some(est.frames_used);
+    r.estimate_s = Some(estimate_s);
+    r
+}

@@ -1,0 +1,518 @@
+//! The automatic bird's-eye view: the warp of an unknown camera from many frames of its video
+//! (issue 16), so a run with no `[warp]` works on any dashcam's footage.
+//!
+//! From luma samples spread over the file ([`super::sample`]):
+//! 1. the bonnet's top edge: the lowest rows that stay the same from sample to sample;
+//! 2. a first search for the two lane lines in a wide region above it (the straight-lane
+//!    detector of [`crate::hough`]), one vanishing point per frame, their median, and the frames
+//!    that disagree with it dropped (bends, lane changes, a wrong pair of lines);
+//! 3. a second search in the region the first vanishing point and lines give (not fixed
+//!    fractions), and from it the final vanishing point and the two lines' median crossings of
+//!    the near edge;
+//! 4. the trapezoid on those lines, from just above the bonnet to a fixed share of the way up to
+//!    the horizon, its width the lane-width prior, and its length measured from the dashes where
+//!    they show, else from the focal length (the camera's, or the field of view assumed).
+
+use super::bonnet::bonnet_row;
+use super::dashes::dash_view_length;
+use crate::hough::{HoughBuffers, HoughConfig, HoughDetector, Line};
+use crate::lane::config::WarpConfig;
+
+/// One sampled frame's luma, possibly reduced: `scale` frame pixels per sample pixel.
+#[derive(Clone, Debug)]
+pub struct LumaSample {
+    pub y: Vec<u8>,
+    pub width: usize,
+    pub height: usize,
+    pub scale: f64,
+    pub pts_s: f64,
+}
+
+/// What the estimator assumes where the picture does not say.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AutoWarpOptions {
+    /// The lane width the trapezoid's two sides are taken to be apart, metres.
+    pub lane_width_m: f64,
+    /// One dash plus one gap of a dashed line, metres (12: US 10 ft + 30 ft, and 3 m + 9 m).
+    pub dash_period_m: f64,
+    /// The camera's focal length in frame pixels, when a camera model gives it; else
+    /// `hfov_deg` and the frame width give it.
+    pub focal_px: Option<f64>,
+    /// Horizontal field of view assumed without a camera model, degrees.
+    pub hfov_deg: f64,
+}
+
+/// A typical windscreen dashcam's horizontal field of view once its picture is taken as
+/// distortion-free (the Udacity camera's 1156 px focal length at 1280 px is 58°).
+pub const DEFAULT_HFOV_DEG: f64 = 60.0;
+
+impl Default for AutoWarpOptions {
+    fn default() -> Self {
+        AutoWarpOptions {
+            lane_width_m: 3.7,
+            dash_period_m: 12.0,
+            focal_px: None,
+            hfov_deg: DEFAULT_HFOV_DEG,
+        }
+    }
+}
+
+/// How the view's length along the road was found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LengthSource {
+    /// The period of a dashed line, measured in the bird's-eye view of several frames.
+    Dashes,
+    /// The focal length (the camera's, or the assumed field of view) and the lane-width prior.
+    FocalLength,
+}
+
+/// The estimate and what it rests on.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AutoWarp {
+    /// `base` with the new trapezoid and lengths.
+    pub warp: WarpConfig,
+    /// Where the lane lines meet, frame pixels (its row is the horizon).
+    pub vanishing_point: (f64, f64),
+    /// Median absolute deviation of the per-frame vanishing points kept, frame pixels (x, y).
+    pub vp_spread_px: (f64, f64),
+    /// The bonnet's top edge (frame row; the frame height when no bonnet shows).
+    pub bonnet_row: f64,
+    /// The trapezoid's near and far rows.
+    pub near_row: f64,
+    pub far_row: f64,
+    pub left: Line,
+    pub right: Line,
+    pub length_source: LengthSource,
+    /// The focal length the view length would have from the camera model, frame pixels.
+    pub focal_px: f64,
+    pub frames_sampled: usize,
+    /// Frames whose two lines agreed with the consensus (second search).
+    pub frames_used: usize,
+    /// Frames whose dashes gave the length (0 when the focal length did).
+    pub dash_frames: usize,
+}
+
+/// Why no view was found.
+#[derive(Debug, thiserror::Error)]
+pub enum ViewError {
+    #[error("no frames to look at")]
+    NoFrames,
+    #[error(
+        "no road found: {found} of {sampled} sampled frames showed two lane lines meeting \
+         above the road (expected at least {needed})"
+    )]
+    NoRoad {
+        sampled: usize,
+        found: usize,
+        needed: usize,
+    },
+    #[error("cannot look for lines: {0}")]
+    Detector(#[from] crate::hough::HoughError),
+    #[error(transparent)]
+    Video(#[from] crate::video::VideoError),
+    #[error("the view found is unusable: {0}")]
+    Degenerate(#[from] crate::lane::LaneError),
+}
+
+/// The trapezoid's far edge, as a share of the way from the near edge's distance to the
+/// horizon in rows: 0.15 puts it about 5.7 near-edge distances ahead (about 30 m for a
+/// car-mounted camera), as the built-in Udacity warp does.
+const FAR_EDGE_FRACTION: f64 = 0.15;
+/// The near edge: just above the bonnet (this share of the frame height above its top edge),
+/// and never below this share of the frame height.
+const NEAR_EDGE_ABOVE_BONNET: f64 = 0.005;
+const NEAR_EDGE_MAX: f64 = 0.95;
+/// Frames needed to trust a consensus: this share of the samples, and at least `MIN_FRAMES`.
+const MIN_SHARE: f64 = 0.2;
+pub(super) const MIN_FRAMES: usize = 3;
+
+/// Estimate the bird's-eye view of the camera that took `samples` (undistorted when a camera
+/// model is known), for frames of `frame_w x frame_h`. `base` gives the view's size and margin;
+/// `hough` the line finder's thresholds (its region of interest is replaced).
+///
+/// # Errors
+/// [`ViewError::NoRoad`] when too few frames show a plausible pair of lane lines.
+pub fn estimate_auto_warp(
+    samples: &[LumaSample],
+    frame_w: usize,
+    frame_h: usize,
+    base: &WarpConfig,
+    hough: &HoughConfig,
+    opts: &AutoWarpOptions,
+) -> Result<AutoWarp, ViewError> {
+    let first = samples.first().ok_or(ViewError::NoFrames)?;
+    let (sw, sh, scale) = (first.width, first.height, first.scale);
+    let samples: Vec<&LumaSample> = samples
+        .iter()
+        .filter(|s| s.width == sw && s.height == sh && s.y.len() >= sw * sh)
+        .collect();
+    // (Fewer samples than `MIN_FRAMES`, a still picture: every one must show the road.)
+    let needed =
+        ((MIN_SHARE * samples.len() as f64).ceil() as usize).max(MIN_FRAMES.min(samples.len()));
+    let no_road = |found| ViewError::NoRoad {
+        sampled: samples.len(),
+        found,
+        needed,
+    };
+    let bonnet = bonnet_row(&samples, sw, sh);
+    let (fsw, fsh) = (sw as f64, sh as f64);
+    let bottom = (bonnet - NEAR_EDGE_ABOVE_BONNET * fsh).min(NEAR_EDGE_MAX * fsh);
+    // The first search: wide, below a third of the height, wider at the bottom; the only
+    // assumption is that the road is ahead and below the horizon.
+    let wide = [
+        [0.25, 0.45],
+        [0.75, 0.45],
+        [1.0, bottom / fsh],
+        [0.0, bottom / fsh],
+    ];
+    let sample_cfg = HoughConfig {
+        roi: wide,
+        // Samples are already reduced to about the detector's working resolution.
+        downscale: if scale >= 2.0 { 1 } else { 2 },
+        ..hough.clone()
+    };
+    let first_pass = detect_all(&samples, &sample_cfg, sw, sh, bottom)?;
+    let Some(c1) = consensus(&first_pass, fsw) else {
+        return Err(no_road(first_pass.iter().flatten().count()));
+    };
+    if c1.kept < needed {
+        return Err(no_road(c1.kept));
+    }
+    // The second search: the region the consensus lines give, half a lane wider on each side,
+    // from a little below the horizon.
+    let (vx, vy) = c1.vp;
+    let lane_b = c1.xr - c1.xl;
+    let top = vy + 0.08 * (bottom - vy);
+    let on_ray = |xb: f64, y: f64| vx + (xb - vx) * (y - vy) / (bottom - vy);
+    let (bl, br) = (c1.xl - 0.5 * lane_b, c1.xr + 0.5 * lane_b);
+    let clamp_x = |x: f64| (x / fsw).clamp(0.0, 1.0);
+    let roi = [
+        [clamp_x(on_ray(bl, top)), top / fsh],
+        [clamp_x(on_ray(br, top)), top / fsh],
+        [clamp_x(br), bottom / fsh],
+        [clamp_x(bl), bottom / fsh],
+    ];
+    let second_cfg = HoughConfig {
+        roi,
+        ..sample_cfg.clone()
+    };
+    let second_pass = match HoughDetector::new(&second_cfg, sw, sh) {
+        Ok(_) => detect_all(&samples, &second_cfg, sw, sh, bottom)?,
+        // A region too thin to search (a very low horizon): the first search stands.
+        Err(_) => first_pass,
+    };
+    let c = match consensus(&second_pass, fsw) {
+        Some(c) if c.kept >= needed => c,
+        _ => c1,
+    };
+
+    // Everything below in frame pixels (a sample pixel's centre is `scale` frame pixels'
+    // centre).
+    let to_frame = |v: f64| v * scale + (scale - 1.0) / 2.0;
+    let (vx, vy) = (to_frame(c.vp.0), to_frame(c.vp.1));
+    let near = to_frame(bottom);
+    let far = vy + FAR_EDGE_FRACTION * (near - vy);
+    let (xl, xr) = (to_frame(c.xl), to_frame(c.xr));
+    let line = |xb: f64| {
+        let dxdy = (xb - vx) / (near - vy);
+        Line {
+            x0: vx - dxdy * vy,
+            dxdy,
+        }
+    };
+    let (left, right) = (line(xl), line(xr));
+    let (fw, fh) = (frame_w as f64, frame_h as f64);
+    let pt = |l: &Line, y: f64| [l.x_at(y) / fw, y / fh];
+    let mut warp = base.clone();
+    warp.src = [
+        pt(&left, far),
+        pt(&right, far),
+        pt(&right, near),
+        pt(&left, near),
+    ];
+    warp.lane_width_m = opts.lane_width_m;
+    // Depth of a ground row from the lane's width in pixels there: Z = f · W / width_px.
+    let focal_px = opts
+        .focal_px
+        .unwrap_or_else(|| fw / 2.0 / (opts.hfov_deg.to_radians() / 2.0).tan());
+    let k = right.dxdy - left.dxdy;
+    let depth = |y: f64| focal_px * opts.lane_width_m / (k * (y - vy));
+    let focal_length_m = depth(far) - depth(near);
+    let (dash_length, dash_frames) = dash_view_length(&samples, &warp, frame_w, frame_h, opts)?;
+    let (length, length_source) = match dash_length {
+        Some(l) => (l, LengthSource::Dashes),
+        None => (focal_length_m, LengthSource::FocalLength),
+    };
+    warp.view_length_m = length.clamp(5.0, 200.0);
+    let spread = (c.spread.0 * scale, c.spread.1 * scale);
+    Ok(AutoWarp {
+        warp,
+        vanishing_point: (vx, vy),
+        vp_spread_px: spread,
+        bonnet_row: if bonnet >= fsh {
+            frame_h as f64
+        } else {
+            to_frame(bonnet)
+        },
+        near_row: near,
+        far_row: far,
+        left,
+        right,
+        length_source,
+        focal_px,
+        frames_sampled: samples.len(),
+        frames_used: c.kept,
+        dash_frames: if dash_length.is_some() {
+            dash_frames
+        } else {
+            0
+        },
+    })
+}
+
+/// One frame's pair of lines: the vanishing point and where each crosses row `bottom`.
+#[derive(Clone, Copy, Debug)]
+struct Pair {
+    vp: (f64, f64),
+    xl: f64,
+    xr: f64,
+}
+
+fn detect_all(
+    samples: &[&LumaSample],
+    cfg: &HoughConfig,
+    sw: usize,
+    sh: usize,
+    bottom: f64,
+) -> Result<Vec<Option<Pair>>, ViewError> {
+    let detector = HoughDetector::new(cfg, sw, sh)?;
+    let (fsw, fsh) = (sw as f64, sh as f64);
+    let pair = |s: &LumaSample, buf: &mut HoughBuffers| {
+        let m = detector.detect(&s.y, buf);
+        let (l, r) = (m.lines.left?, m.lines.right?);
+        let (vx, vy) = l.intersection(&r)?;
+        let (xl, xr) = (l.x_at(bottom), r.x_at(bottom));
+        // A pair of lane lines meets above the road, well up from the near edge, roughly
+        // ahead, and is a plausible lane apart at the bottom.
+        let ok = vy.is_finite()
+            && vy > 0.1 * fsh
+            && vy < bottom - 0.15 * fsh
+            && (-0.25 * fsw..1.25 * fsw).contains(&vx)
+            && xr - xl > 0.15 * fsw;
+        ok.then_some(Pair {
+            vp: (vx, vy),
+            xl,
+            xr,
+        })
+    };
+    // The frames are independent: one thread per core (the run has not started yet), so the
+    // estimate holds up the first frame as little as it can.
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(samples.len().max(1));
+    let chunk = samples.len().div_ceil(threads).max(1);
+    let mut out = vec![None; samples.len()];
+    std::thread::scope(|scope| {
+        for (part, slots) in samples.chunks(chunk).zip(out.chunks_mut(chunk)) {
+            let pair = &pair;
+            scope.spawn(move || {
+                let mut buf = HoughBuffers::default();
+                for (s, slot) in part.iter().zip(slots) {
+                    *slot = pair(s, &mut buf);
+                }
+            });
+        }
+    });
+    Ok(out)
+}
+
+/// The consensus of the frames' pairs.
+#[derive(Clone, Copy, Debug)]
+struct Consensus {
+    vp: (f64, f64),
+    /// Median absolute deviations of the kept vanishing points.
+    spread: (f64, f64),
+    xl: f64,
+    xr: f64,
+    kept: usize,
+}
+
+/// Medians over the pairs whose vanishing point lies near the median one (bends and wrong
+/// pairs move it away), and whose bottom crossings agree with the others' (a lane change).
+fn consensus(pairs: &[Option<Pair>], width: f64) -> Option<Consensus> {
+    let all: Vec<Pair> = pairs.iter().flatten().copied().collect();
+    if all.is_empty() {
+        return None;
+    }
+    let (mx, my) = (
+        median(all.iter().map(|p| p.vp.0)),
+        median(all.iter().map(|p| p.vp.1)),
+    );
+    let (dx, dy) = (
+        median(all.iter().map(|p| (p.vp.0 - mx).abs())),
+        median(all.iter().map(|p| (p.vp.1 - my).abs())),
+    );
+    // Three deviations, but never tighter than a small share of the width (a steady camera on
+    // a straight road agrees to a pixel or two) and never looser than a large one.
+    let tol = |d: f64| (3.0 * 1.4826 * d).clamp(0.015 * width, 0.06 * width);
+    let (tx, ty) = (tol(dx), tol(dy));
+    let (ml, mr) = (
+        median(all.iter().map(|p| p.xl)),
+        median(all.iter().map(|p| p.xr)),
+    );
+    let lane = (mr - ml).max(1.0);
+    let kept: Vec<Pair> = all
+        .iter()
+        .filter(|p| {
+            (p.vp.0 - mx).abs() <= tx
+                && (p.vp.1 - my).abs() <= ty
+                && (p.xl - ml).abs() <= 0.25 * lane
+                && (p.xr - mr).abs() <= 0.25 * lane
+        })
+        .copied()
+        .collect();
+    if kept.is_empty() {
+        return None;
+    }
+    let vp = (
+        median(kept.iter().map(|p| p.vp.0)),
+        median(kept.iter().map(|p| p.vp.1)),
+    );
+    Some(Consensus {
+        vp,
+        spread: (
+            median(kept.iter().map(|p| (p.vp.0 - vp.0).abs())),
+            median(kept.iter().map(|p| (p.vp.1 - vp.1).abs())),
+        ),
+        xl: median(kept.iter().map(|p| p.xl)),
+        xr: median(kept.iter().map(|p| p.xr)),
+        kept: kept.len(),
+    })
+}
+
+/// The median (mean of the middle two for an even count); NaN for none.
+pub(super) fn median(values: impl Iterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::CameraModel;
+    use crate::frame::Yuv420;
+    use crate::synth::{Generator, Mount, Scenario, SynthConfig};
+
+    /// Luma samples of a synthetic straight road seen through `camera` at `mount`, every tenth
+    /// frame.
+    fn synth_samples(camera: CameraModel, mount: Mount, n: u32) -> (Vec<LumaSample>, usize, usize) {
+        let (w, h) = (camera.image_width as usize, camera.image_height as usize);
+        let mut cfg = SynthConfig::new(Scenario::Straight);
+        cfg.camera = camera;
+        cfg.mount = mount;
+        cfg.frames = 10 * n;
+        let g = Generator::new(cfg).unwrap();
+        let mut f = Yuv420::new(w, h, g.config().color);
+        let samples = (0..n)
+            .map(|i| {
+                g.render(10 * i, &mut f);
+                super::super::sample::reduce(&f, g.pts_s(10 * i))
+            })
+            .collect();
+        (samples, w, h)
+    }
+
+    /// Ground distance seen at frame row `y` by a pinhole camera `f`/`cy` at `mount`.
+    fn ground_distance(mount: &Mount, f: f64, cy: f64, y: f64) -> f64 {
+        mount.height_m / (mount.pitch_rad + ((y - cy) / f).atan()).tan()
+    }
+
+    #[test]
+    fn a_camera_nobody_tuned_for_gives_its_horizon_bonnet_and_length() {
+        // 960x540, f = 800 px, 1.6 m up, tilted 0.05 rad up: not the Udacity mount.
+        let (f, cx, cy) = (800.0, 480.0, 270.0);
+        let cam = CameraModel::pinhole(f, f, cx, cy, 960, 540);
+        let mount = Mount {
+            height_m: 1.6,
+            pitch_rad: -0.05,
+        };
+        let (samples, w, h) = synth_samples(cam, mount, 24);
+        let opts = AutoWarpOptions {
+            focal_px: Some(f),
+            ..AutoWarpOptions::default()
+        };
+        let e = estimate_auto_warp(
+            &samples,
+            w,
+            h,
+            &WarpConfig::default(),
+            &HoughConfig::default(),
+            &opts,
+        )
+        .unwrap();
+        let horizon = cy - f * mount.pitch_rad.tan();
+        let (vx, vy) = e.vanishing_point;
+        assert!((vy - horizon).abs() < 6.0, "horizon {vy} vs {horizon}");
+        assert!((vx - cx).abs() < 15.0, "vp x {vx}");
+        // The synthetic bonnet's top is 94-97 % of the height.
+        assert!(
+            (0.93 * h as f64..=0.98 * h as f64).contains(&e.bonnet_row),
+            "bonnet {}",
+            e.bonnet_row
+        );
+        assert!(e.near_row < e.bonnet_row);
+        assert!(e.frames_used >= 12, "{e:?}");
+        let truth =
+            ground_distance(&mount, f, cy, e.far_row) - ground_distance(&mount, f, cy, e.near_row);
+        let got = e.warp.view_length_m;
+        assert!(
+            (got - truth).abs() < 0.1 * truth,
+            "view length {got:.1} m ({:?}) vs {truth:.1} m",
+            e.length_source
+        );
+    }
+
+    #[test]
+    fn frames_without_a_road_say_so() {
+        let samples: Vec<LumaSample> = (0..10)
+            .map(|i| LumaSample {
+                y: vec![60 + i as u8; 640 * 360],
+                width: 640,
+                height: 360,
+                scale: 2.0,
+                pts_s: i as f64,
+            })
+            .collect();
+        let e = estimate_auto_warp(
+            &samples,
+            1280,
+            720,
+            &WarpConfig::default(),
+            &HoughConfig::default(),
+            &AutoWarpOptions::default(),
+        )
+        .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ViewError::NoRoad {
+                    sampled: 10,
+                    found: 0,
+                    needed: 3
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().starts_with("no road found: 0 of 10"), "{e}");
+    }
+}

@@ -1,0 +1,138 @@
+//! The length of road a bird's-eye view covers, from the period of a dashed lane line seen in
+//! it over several frames.
+
+use crate::frame::Yuv420;
+use crate::lane::config::WarpConfig;
+use crate::lane::warp::Homography;
+
+use super::auto::{AutoWarpOptions, LumaSample, ViewError, MIN_FRAMES};
+
+/// The view's length from the dashes seen in the samples' bird's-eye views.
+///
+/// Along each of the two lines, a profile of paint contrast per bird's-eye row; its
+/// autocorrelation, summed over the frames, peaks at the dash period (rows are proportional to
+/// distance in a bird's-eye view). Unlike counting dash starts, a dash broken in two by worn
+/// paint or a far, blurred row does not halve the period, and the frames' dashes need not line
+/// up. The autocorrelation is not normalised by the overlap, so the period itself beats its
+/// multiples. A line counts as dashed when it is paint on at most `DASH_MAX_ON` of the rows;
+/// `None` when neither is, or the peak is weak.
+pub(super) fn dash_view_length(
+    samples: &[&LumaSample],
+    warp: &WarpConfig,
+    frame_w: usize,
+    frame_h: usize,
+    opts: &AutoWarpOptions,
+) -> Result<(Option<f64>, usize), ViewError> {
+    let (bw, bh) = (warp.width, warp.height);
+    let src = warp
+        .src
+        .map(|p| (p[0] * frame_w as f64, p[1] * frame_h as f64));
+    let (xl, xr) = (
+        warp.dst_margin * bw as f64,
+        (1.0 - warp.dst_margin) * bw as f64,
+    );
+    let dst = [
+        (xl, 0.0),
+        (xr, 0.0),
+        (xr, bh as f64 - 1.0),
+        (xl, bh as f64 - 1.0),
+    ];
+    let frame_from_view = Homography::from_points(dst, src)?;
+    let mut view = Yuv420::new(bw, bh, crate::color::ColorInfo::default());
+    let band = (bw / 40).max(2) as i64;
+    // Lags from a tenth of the view (a 12 m period in a 120 m view) to three quarters.
+    let (lag_lo, lag_hi) = ((bh / 10).max(4), bh * 3 / 4);
+    let mut ac = [vec![0.0f64; lag_hi + 1], vec![0.0f64; lag_hi + 1]];
+    let mut dashed_frames = [0usize; 2];
+    for s in samples {
+        birdseye_luma(s, &frame_from_view, &mut view);
+        for (side, &col) in [xl, xr].iter().enumerate() {
+            let c = col.round() as i64;
+            let profile: Vec<f64> = (0..bh)
+                .map(|y| {
+                    let row = &view.y[y * bw..(y + 1) * bw];
+                    let at = |x: i64| i32::from(row[x.clamp(0, bw as i64 - 1) as usize]);
+                    let paint = (c - band..=c + band).map(at).max().unwrap_or(0);
+                    let road = at(c - 3 * band).min(at(c + 3 * band));
+                    f64::from((paint - road).max(0))
+                })
+                .collect();
+            let on = profile.iter().filter(|&&p| p > DASH_CONTRAST).count();
+            // A solid line (on nearly everywhere) or no line (never on) has no period.
+            if on as f64 > DASH_MAX_ON * bh as f64 || on < bh / 20 {
+                continue;
+            }
+            dashed_frames[side] += 1;
+            let mean = profile.iter().sum::<f64>() / bh as f64;
+            let p: Vec<f64> = profile.iter().map(|v| v - mean).collect();
+            for (lag, a) in ac[side].iter_mut().enumerate() {
+                *a += p[..bh - lag]
+                    .iter()
+                    .zip(&p[lag..])
+                    .map(|(x, y)| x * y)
+                    .sum::<f64>();
+            }
+        }
+    }
+    let best = (0..2)
+        .filter(|&side| dashed_frames[side] >= MIN_FRAMES && ac[side][0] > 0.0)
+        .filter_map(|side| {
+            let a = &ac[side];
+            // The highest local maximum in the lag range.
+            let (lag, peak) = (lag_lo..lag_hi)
+                .filter(|&l| a[l] >= a[l - 1] && a[l] >= a[l + 1])
+                .map(|l| (l, a[l]))
+                .max_by(|x, y| x.1.total_cmp(&y.1))?;
+            let strength = peak / a[0];
+            (strength >= DASH_MIN_CORRELATION).then_some((side, lag, strength))
+        })
+        .max_by(|x, y| x.2.total_cmp(&y.2));
+    Ok(match best {
+        Some((side, lag, _)) => {
+            let a = &ac[side];
+            // Parabolic interpolation of the peak for a sub-row period.
+            let (y0, y1, y2) = (a[lag - 1], a[lag], a[lag + 1]);
+            let d = y0 - 2.0 * y1 + y2;
+            let offset = if d.abs() > 1e-12 {
+                (0.5 * (y0 - y2) / d).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            };
+            let period_rows = lag as f64 + offset;
+            (
+                Some(opts.dash_period_m * bh as f64 / period_rows),
+                dashed_frames[side],
+            )
+        }
+        None => (None, 0),
+    })
+}
+
+/// Paint is this many levels brighter than the road beside it.
+const DASH_CONTRAST: f64 = 30.0;
+/// A dashed line is paint on at most this share of the view's rows.
+const DASH_MAX_ON: f64 = 0.7;
+/// The autocorrelation's peak must reach this share of its value at lag 0.
+const DASH_MIN_CORRELATION: f64 = 0.2;
+
+/// The bird's-eye luma of one sample, nearest sample pixel (enough to see dashes).
+fn birdseye_luma(s: &LumaSample, frame_from_view: &Homography, view: &mut Yuv420) {
+    let (bw, bh) = (view.width, view.height);
+    for r in 0..bh {
+        for c in 0..bw {
+            let v = frame_from_view
+                .apply(c as f64, r as f64)
+                .and_then(|(x, y)| {
+                    let half = (s.scale - 1.0) / 2.0;
+                    let (sx, sy) = (
+                        ((x - half) / s.scale).round(),
+                        ((y - half) / s.scale).round(),
+                    );
+                    (sx >= 0.0 && sy >= 0.0 && (sx as usize) < s.width && (sy as usize) < s.height)
+                        .then(|| s.y[sy as usize * s.width + sx as usize])
+                })
+                .unwrap_or(0);
+            view.y[r * bw + c] = v;
+        }
+    }
+}

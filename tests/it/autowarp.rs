@@ -1,0 +1,169 @@
+//! Issue 16: the bird's-eye view estimated from the video itself. With no flags at all (no
+//! camera, no config) real footage from three mounts, two of them cameras the built-in view was
+//! never made for, is tracked from the first second. Full-length footage lives in
+//! ../shared/data; those tests skip (saying so) without it.
+
+use std::path::{Path, PathBuf};
+
+use lanetrack::report::{FrameRecord, WarpOrigin};
+use lanetrack::{Pipeline, RunSummary, WarpMode};
+
+/// `../shared/data/<rel>`, or `None` after saying plainly that the test is skipped.
+fn shared(rel: &str, test: &str) -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(rel);
+    if p.exists() {
+        return Some(p);
+    }
+    let msg = format!("SKIPPED {test}: {} not found\n", p.display());
+    // SAFETY: writing a valid buffer of the given length to fd 2 (the harness hides eprintln!).
+    unsafe { libc::write(2, msg.as_ptr().cast(), msg.len()) };
+    None
+}
+
+/// Run `input` with nothing but the defaults; its records and summary.
+fn run_plain(input: &Path) -> (Vec<FrameRecord>, RunSummary) {
+    let mut recs = Vec::new();
+    let done = Pipeline::new(input)
+        .threads(2)
+        .on_frame(|r| recs.push(r.clone()))
+        .run()
+        .unwrap();
+    (recs, done)
+}
+
+struct Rates {
+    detected: f64,
+    /// Share of the detected frames whose filtered lane width is within 3.4-4.0 m.
+    width_ok: f64,
+    /// Frames until the first one with a lane drawn.
+    first_lane: Option<u64>,
+}
+
+fn rates(recs: &[FrameRecord]) -> Rates {
+    let det: Vec<&FrameRecord> = recs.iter().filter(|r| r.detected).collect();
+    let ok = det
+        .iter()
+        .filter(|r| r.lane_width_m.is_some_and(|w| (3.4..=4.0).contains(&w)))
+        .count();
+    Rates {
+        detected: det.len() as f64 / recs.len().max(1) as f64,
+        width_ok: ok as f64 / det.len().max(1) as f64,
+        first_lane: recs.iter().find(|r| !r.lanes.is_empty()).map(|r| r.frame),
+    }
+}
+
+fn check_auto(done: &RunSummary) {
+    let w = done.summary.warp.as_ref().expect("warp record");
+    assert_eq!(w.source, WarpOrigin::Auto, "{w:?}");
+    assert!(
+        w.vanishing_point.is_some() && w.frames_used.unwrap() >= 3,
+        "{w:?}"
+    );
+}
+
+#[test]
+fn project_video_with_no_flags_is_detected_at_the_right_width() {
+    let Some(p) = shared("udacity/project_video.mp4", "project_video_with_no_flags") else {
+        return;
+    };
+    let (recs, done) = run_plain(&p);
+    check_auto(&done);
+    let r = rates(&recs);
+    eprintln!(
+        "project_video: detected {:.1} %, width 3.4-4.0 m on {:.1} %, {}",
+        100.0 * r.detected,
+        100.0 * r.width_ok,
+        done.summary.warp.as_ref().unwrap().one_line()
+    );
+    assert!(r.detected >= 0.98, "detected {:.3}", r.detected);
+    assert!(r.width_ok >= 0.95, "width ok {:.3}", r.width_ok);
+}
+
+#[test]
+fn challenge_video_with_no_flags_is_detected() {
+    let Some(p) = shared(
+        "udacity/challenge_video_first6s.mp4",
+        "challenge_with_no_flags",
+    ) else {
+        return;
+    };
+    let (recs, done) = run_plain(&p);
+    check_auto(&done);
+    let r = rates(&recs);
+    eprintln!(
+        "challenge_video_first6s: detected {:.1} %",
+        100.0 * r.detected
+    );
+    assert!(r.detected >= 0.90, "detected {:.3}", r.detected);
+}
+
+#[test]
+fn another_cars_camera_has_a_lane_from_the_first_second() {
+    let Some(p) = shared("lanelines-p1/solidWhiteRight.mp4", "solid_white_right") else {
+        return;
+    };
+    let (recs, done) = run_plain(&p);
+    check_auto(&done);
+    let r = rates(&recs);
+    eprintln!(
+        "solidWhiteRight: detected {:.1} %, first lane at frame {:?}",
+        100.0 * r.detected,
+        r.first_lane
+    );
+    assert!(r.detected >= 0.95, "detected {:.3}", r.detected);
+    // 25 fps: a lane inside the first second.
+    assert!(r.first_lane.is_some_and(|f| f < 25), "{:?}", r.first_lane);
+}
+
+#[test]
+fn the_bundled_sample_gets_its_own_view_and_a_configured_one_wins() {
+    let clip = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sample.mp4");
+    let (recs, done) = run_plain(&clip);
+    check_auto(&done);
+    let r = rates(&recs);
+    assert!(r.detected >= 0.9, "detected {:.3}", r.detected);
+    assert!(r.first_lane.is_some_and(|f| f < 25), "{:?}", r.first_lane);
+    // --warp config: the built-in view as it is, recorded as the config's.
+    let done = Pipeline::new(&clip)
+        .threads(2)
+        .warp_mode(WarpMode::Config)
+        .run()
+        .unwrap();
+    let w = done.summary.warp.unwrap();
+    assert_eq!(w.source, WarpOrigin::Config);
+    assert_eq!(w.src, lanetrack::lane::config::WarpConfig::default().src);
+}
+
+#[test]
+fn a_video_with_no_road_says_so_and_still_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let blank = dir.path().join("blank.mp4");
+    crate::common::ffmpeg(&[
+        "-f",
+        "lavfi",
+        "-i",
+        "color=c=gray:s=640x360:d=2:r=25",
+        "-c:v",
+        "libx264",
+        "-pix_fmt",
+        "yuv420p",
+        blank.to_str().unwrap(),
+    ]);
+    let (recs, done) = run_plain(&blank);
+    assert_eq!(recs.len(), 50);
+    let w = done.summary.warp.as_ref().unwrap();
+    assert_eq!(w.source, WarpOrigin::BuiltIn);
+    assert!(
+        w.note
+            .as_deref()
+            .is_some_and(|n| n.starts_with("no road found")),
+        "{w:?}"
+    );
+    assert!(
+        done.warnings.iter().any(|m| m.contains("no road found")),
+        "{:?}",
+        done.warnings
+    );
+}
