@@ -92,6 +92,13 @@ pub enum RunError {
         #[source]
         source: ViewError,
     },
+    /// The input opened but not one frame decoded (a broken index, say): an MP4 without a
+    /// frame is not a playable video, so nothing is written.
+    #[error("{}: no video frame could be decoded{}", input.display(), first_damage(.damage))]
+    NoFrames {
+        input: PathBuf,
+        damage: Vec<InputDamage>,
+    },
     #[error(transparent)]
     Report(#[from] ReportError),
     #[error(transparent)]
@@ -186,6 +193,7 @@ pub struct Pipeline<'a> {
     detector: Option<DetectorKind>,
     warp_mode: WarpMode,
     auto_opts: AutoWarpOptions,
+    stream: Option<usize>,
     sinks: Vec<Box<dyn FrameSink + 'a>>,
     stop: Option<&'a AtomicBool>,
     progress: Option<&'a dyn Progress>,
@@ -210,6 +218,7 @@ impl<'a> Pipeline<'a> {
             detector: None,
             warp_mode: WarpMode::default(),
             auto_opts: AutoWarpOptions::default(),
+            stream: None,
             sinks: Vec::new(),
             stop: None,
             progress: None,
@@ -291,7 +300,13 @@ impl<'a> Pipeline<'a> {
         self
     }
 
-    /// Draw thumbnails of the mask and the bird's-eye search into the video.
+    /// Decode video stream `index` of the input (its index in the file, as ffprobe counts)
+    /// instead of the one with the most pixels.
+    pub fn stream(mut self, index: Option<usize>) -> Self {
+        self.stream = index;
+        self
+    }
+
     /// Which lane detector runs; `None` (the default) takes the config's `[hough] detector`.
     pub fn detector(mut self, kind: Option<DetectorKind>) -> Self {
         self.detector = kind;
@@ -312,6 +327,7 @@ impl<'a> Pipeline<'a> {
         self
     }
 
+    /// Draw thumbnails of the mask and the bird's-eye search into the video.
     pub fn debug_view(mut self, on: bool) -> Self {
         self.debug_view = on;
         self
@@ -398,7 +414,11 @@ impl<'a> Pipeline<'a> {
             self.decode_threads = numbers_only_decode_threads(cores);
         }
         let decode_threads = self.decode_threads;
-        let reader = VideoReader::open_with_threads(&self.input, decode_threads)?;
+        let mut reader = VideoReader::open_stream(&self.input, decode_threads, self.stream)?;
+        if self.output.is_none() || !self.encode.copy_audio {
+            // Audio that is not written is not read either (nor can it stop the video).
+            reader.without_audio();
+        }
         let info = reader.info().clone();
 
         // Outputs are created before the first frame, so a bad path fails at once, and written
@@ -493,6 +513,19 @@ impl<'a> Pipeline<'a> {
                 source,
             })?;
         drop(tee);
+        if result.frames == 0 && !result.interrupted {
+            // The pending outputs are dropped, and so removed, on the way out.
+            return Err(RunError::NoFrames {
+                input: self.input.clone(),
+                damage: result.damage,
+            });
+        }
+        warnings.extend(
+            result
+                .warnings
+                .iter()
+                .map(|w| format!("{}: {w}", self.input.display())),
+        );
 
         // Stopped before the first frame: there is nothing to keep, and an MP4 without a single
         // frame is not a playable video, so the outputs are dropped (and removed) instead.
@@ -519,6 +552,8 @@ impl<'a> Pipeline<'a> {
             threads,
             width: info.width,
             height: info.height,
+            video_stream: info.stream_description.clone(),
+            rotation: info.rotation,
             interrupted: result.interrupted,
             input_damage: result.damage.iter().map(describe_damage).collect(),
             lane: Some(stats.finish()),
@@ -532,6 +567,14 @@ impl<'a> Pipeline<'a> {
             warp: (detector == DetectorKind::Birdseye).then(|| config.lane.warp.clone()),
         })
     }
+}
+
+/// " (the first damage met)", or nothing.
+fn first_damage(damage: &[InputDamage]) -> String {
+    damage
+        .first()
+        .map(|d| format!(" ({})", d.message))
+        .unwrap_or_default()
 }
 
 /// "frame 12 (byte 3456): corrupt packet".

@@ -11,6 +11,20 @@ use crate::lane::LaneConfig;
 use crate::range::RangeError;
 use crate::track::TrackerConfig;
 
+/// Every section of the file, for the message about one that is not: `[tracker]`,
+/// `[departure]` and `[hough]` are read apart from the lane sections, whose own parser would list
+/// only its five.
+pub const SECTIONS: [&str; 8] = [
+    "warp",
+    "masks",
+    "search",
+    "checks",
+    "draw",
+    "tracker",
+    "departure",
+    "hough",
+];
+
 /// Everything `--config` can set.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Config {
@@ -95,6 +109,13 @@ impl Config {
             .get("warp")
             .and_then(|w| w.as_table())
             .is_some_and(|w| w.contains_key("src"));
+        if let Some(key) = table.keys().find(|k| !SECTIONS.contains(&k.as_str())) {
+            let all: Vec<String> = SECTIONS.iter().map(|s| format!("[{s}]")).collect();
+            return Err(parse(format!(
+                "unknown section `{key}` (expected one of {})",
+                all.join(", ")
+            )));
+        }
         let tracker: TrackerConfig = match table.remove("tracker") {
             Some(v) => v
                 .try_into()
@@ -181,6 +202,25 @@ mod tests {
             e.contains("my.toml") && e.contains("[departure] min_hold_s = -1"),
             "{e}"
         );
+    }
+
+    /// Issue 19: the unknown-section error listed 5 of the 8 sections.
+    #[test]
+    fn unknown_section_lists_every_section() {
+        let e = parse("[wrap]\nlane_width_m = 3.5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("my.toml") && e.contains("`wrap`"), "{e}");
+        for s in SECTIONS {
+            assert!(e.contains(&format!("[{s}]")), "{s} missing: {e}");
+        }
+        // The list is every section the defaults write, and nothing else.
+        let defaults: toml::Table = toml::from_str(&Config::default().to_toml()).unwrap();
+        let mut written: Vec<&str> = defaults.keys().map(String::as_str).collect();
+        let mut listed = SECTIONS.to_vec();
+        written.sort_unstable();
+        listed.sort_unstable();
+        assert_eq!(written, listed);
     }
 
     #[test]

@@ -258,6 +258,11 @@ pub struct Summary {
     pub threads: usize,
     pub width: usize,
     pub height: usize,
+    /// The video stream processed: "stream 1: h264 1280x720".
+    pub video_stream: String,
+    /// Degrees (clockwise) the frames were turned by to stand upright (the input's display
+    /// matrix); `width` and `height` are the upright size.
+    pub rotation: u32,
     /// Stopped early by SIGINT/SIGTERM; the output holds the frames done so far.
     pub interrupted: bool,
     /// Damage found in the input (corrupt packets, early end), with where it was met.

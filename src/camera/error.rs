@@ -54,6 +54,18 @@ pub enum CameraError {
         "camera file {path}: distortion model `{model}` is not supported (expected plumb_bob)"
     )]
     UnsupportedModel { path: PathBuf, model: String },
+    #[error(
+        "{source_name}: the distortion (k1, k2, p1, p2, k3 = {coefficients:?}) is not monotonic \
+         over the {}x{} image: it folds over near pixel ({:.0}, {:.0}), so it cannot be undone \
+         (expected a distortion that can be undone over the whole image)",
+        size.0, size.1, at.0, at.1
+    )]
+    NotInvertible {
+        source_name: String,
+        coefficients: [f64; 5],
+        at: (f64, f64),
+        size: (u32, u32),
+    },
     #[error("{source_name}: {key} = {value} is out of range (expected {expected})")]
     InvalidParameter {
         source_name: String,

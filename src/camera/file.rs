@@ -168,11 +168,75 @@ fn from_toml(path: &Path, text: &str) -> Result<CameraModel, CameraError> {
             })
         }
     }
+    check_toml_keys(path, &value)?;
     let file: CameraFile = toml::from_str(text).map_err(|source| CameraError::Toml {
         path: path.to_path_buf(),
         source,
     })?;
     Ok(file.camera)
+}
+
+/// What each key of a lanetrack camera file holds.
+#[derive(Clone, Copy)]
+enum KeyKind {
+    Number,
+    Count,
+    Names,
+}
+
+const TOML_KEYS: [(&str, KeyKind); 17] = [
+    ("version", KeyKind::Count),
+    ("fx", KeyKind::Number),
+    ("fy", KeyKind::Number),
+    ("cx", KeyKind::Number),
+    ("cy", KeyKind::Number),
+    ("k1", KeyKind::Number),
+    ("k2", KeyKind::Number),
+    ("p1", KeyKind::Number),
+    ("p2", KeyKind::Number),
+    ("k3", KeyKind::Number),
+    ("image_width", KeyKind::Count),
+    ("image_height", KeyKind::Count),
+    ("rms_px", KeyKind::Number),
+    ("board_cols", KeyKind::Count),
+    ("board_rows", KeyKind::Count),
+    ("square_mm", KeyKind::Number),
+    ("images_used", KeyKind::Names),
+];
+
+/// Unknown keys and values of the wrong type, named. serde cannot: the model's keys are
+/// flattened into the file's, and a flattened struct's errors point at line 1, column 1
+/// without a key (and it accepts any key it does not know).
+fn check_toml_keys(path: &Path, table: &toml::Table) -> Result<(), CameraError> {
+    for (key, value) in table {
+        let bad = |problem: String| CameraError::BadValue {
+            path: path.to_path_buf(),
+            key: key.clone(),
+            problem,
+        };
+        let Some(&(_, kind)) = TOML_KEYS.iter().find(|(k, _)| k == key) else {
+            let known: Vec<&str> = TOML_KEYS.iter().map(|(k, _)| *k).collect();
+            return Err(bad(format!(
+                "unknown key (expected one of: {})",
+                known.join(", ")
+            )));
+        };
+        let ok = match (kind, value) {
+            (KeyKind::Number, toml::Value::Float(_) | toml::Value::Integer(_)) => true,
+            (KeyKind::Count, toml::Value::Integer(v)) => u32::try_from(*v).is_ok(),
+            (KeyKind::Names, toml::Value::Array(a)) => a.iter().all(toml::Value::is_str),
+            _ => false,
+        };
+        if !ok {
+            let expected = match kind {
+                KeyKind::Number => "a number",
+                KeyKind::Count => "a whole number from 0 to 4294967295",
+                KeyKind::Names => "a list of file names",
+            };
+            return Err(bad(format!("expected {expected}, found {value}")));
+        }
+    }
+    Ok(())
 }
 
 /// The common shape of OpenCV and ROS files after parsing.
@@ -681,6 +745,37 @@ rectification_matrix:
             .unwrap_err()
             .to_string();
         assert!(e.contains("c.toml") && e.contains("missing field"), "{e}");
+    }
+
+    /// Issue 19: a type error named no key ("line 1, column 1") and unknown keys were accepted.
+    #[test]
+    fn toml_type_errors_and_unknown_keys_name_the_key() {
+        let good =
+            CameraFile::from_model(parse_camera_text(Path::new("c.yaml"), ROS_YAML).unwrap())
+                .to_toml();
+        let typed = good.replace("fx = 1156.5", "fx = \"1156.5\"");
+        assert_ne!(typed, good, "test input");
+        let e = parse_camera_text(Path::new("c.toml"), &typed)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("c.toml") && e.contains("`fx`") && e.contains("expected a number"),
+            "{e}"
+        );
+        let e = parse_camera_text(Path::new("c.toml"), &format!("{good}foo_bar = 1\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`foo_bar`") && e.contains("unknown key"), "{e}");
+        let e = parse_camera_text(
+            Path::new("c.toml"),
+            &good.replace("image_width = ", "image_width = -"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("`image_width`") && e.contains("whole number"),
+            "{e}"
+        );
     }
 
     #[test]

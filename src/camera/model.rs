@@ -192,6 +192,67 @@ impl CameraModel {
                 );
             }
         }
+        self.check_invertible(source)
+    }
+
+    /// The distortion must be undone over the whole image, one to one: along every ray from the
+    /// principal point, each pixel's ideal position maps back onto it, and farther pixels lie
+    /// farther out. A polynomial that folds over inside the image (`k1 = 50`, or a strong
+    /// barrel fit used past its field) has no such inverse, and lanes measured through it are
+    /// wildly and confidently wrong.
+    fn check_invertible(&self, source: &str) -> Result<(), CameraError> {
+        // 16 rays (the corners and edge midpoints among them), 64 steps each: a fold spans many
+        // pixels, and this costs well under a millisecond per file.
+        const RAYS: usize = 16;
+        const STEPS: usize = 64;
+        let (w, h) = (
+            self.image_width as f64 - 1.0,
+            self.image_height as f64 - 1.0,
+        );
+        let border = |a: f64| -> (f64, f64) {
+            // A point on the image border at angle `a` seen from the principal point.
+            let (dx, dy) = (a.cos(), a.sin());
+            let tx = if dx > 0.0 {
+                (w - self.cx) / dx
+            } else if dx < 0.0 {
+                -self.cx / dx
+            } else {
+                f64::INFINITY
+            };
+            let ty = if dy > 0.0 {
+                (h - self.cy) / dy
+            } else if dy < 0.0 {
+                -self.cy / dy
+            } else {
+                f64::INFINITY
+            };
+            let t = tx.min(ty).max(0.0);
+            (self.cx + t * dx, self.cy + t * dy)
+        };
+        let mut ends: Vec<(f64, f64)> = (0..RAYS)
+            .map(|i| border(i as f64 * std::f64::consts::TAU / RAYS as f64))
+            .collect();
+        ends.extend([(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)]);
+        for (ex, ey) in ends {
+            let mut last_r = 0.0;
+            for s in 1..=STEPS {
+                let f = s as f64 / STEPS as f64;
+                let (u, v) = (self.cx + f * (ex - self.cx), self.cy + f * (ey - self.cy));
+                let (iu, iv) = self.undistort_point(u, v);
+                let (bu, bv) = self.distort_pixel(iu, iv);
+                let r = (iu - self.cx).hypot(iv - self.cy);
+                let round_trip = (bu - u).hypot(bv - v);
+                if !(round_trip < 0.01 && r > last_r) {
+                    return Err(CameraError::NotInvertible {
+                        source_name: source.to_string(),
+                        coefficients: [self.k1, self.k2, self.p1, self.p2, self.k3],
+                        at: (u, v),
+                        size: (self.image_width, self.image_height),
+                    });
+                }
+                last_r = r;
+            }
+        }
         Ok(())
     }
 
@@ -268,6 +329,30 @@ mod tests {
         let (u, v) = c.distort_pixel(0.0, 0.0);
         let (x, y) = c.undistort_point(u, v);
         assert!(x.abs() < 1e-6 && y.abs() < 1e-6, "{x} {y}");
+    }
+
+    /// Issue 19: `k1 = 50` was accepted and warped the lane beyond recognition.
+    #[test]
+    fn distortion_that_folds_over_the_image_is_rejected() {
+        let c = CameraModel {
+            k1: 50.0,
+            ..udacity_reference()
+        };
+        let e = c.validate("cam.toml").unwrap_err().to_string();
+        assert!(e.contains("cam.toml") && e.contains("not monotonic"), "{e}");
+        // Barrel distortion whose polynomial turns back inside the image (r·(1 − 1.5 r²) peaks at
+        // r = 0.47; the corners are at 0.63).
+        let c = CameraModel {
+            k1: -1.5,
+            k2: 0.0,
+            k3: 0.0,
+            ..udacity_reference()
+        };
+        assert!(c.validate("x").is_err());
+        udacity_reference().validate("x").unwrap();
+        CameraModel::pinhole(1000.0, 1000.0, 640.0, 360.0, 1280, 720)
+            .validate("x")
+            .unwrap();
     }
 
     #[test]

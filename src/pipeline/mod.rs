@@ -115,6 +115,8 @@ pub struct RunResult {
     pub stages: std::collections::BTreeMap<String, StageStat>,
     pub interrupted: bool,
     pub damage: Vec<InputDamage>,
+    /// Trouble that did not stop the run (audio that could not be read or kept).
+    pub warnings: Vec<String>,
 }
 
 /// A frame between `track` and the end: its buffers plus the record the tracker made.
@@ -146,6 +148,7 @@ pub fn run(
         budget: CpuBudget::new(opts.cpu_limit),
         opts,
         started: Instant::now(),
+        warnings: Mutex::new(Vec::new()),
     };
     // One frame waiting per worker keeps them all busy; more only adds latency and memory.
     let (work_tx, work_rx) = bounded::<Box<WorkItem>>(threads);
@@ -258,12 +261,17 @@ pub fn run(
     if let Some(e) = error {
         return Err(e);
     }
+    let mut warnings = reader.warnings().to_vec();
+    if let Ok(mut w) = shared.warnings.lock() {
+        warnings.append(&mut w);
+    }
     Ok(RunResult {
         frames: frames_total.load(Ordering::SeqCst),
         wall: shared.started.elapsed(),
         stages: shared.stats.snapshot(),
         interrupted: interrupted.load(Ordering::SeqCst),
         damage: reader.damage().to_vec(),
+        warnings,
     })
 }
 
@@ -518,11 +526,14 @@ fn encode_stage(
     if let Some(w) = writer.take() {
         // Flushing x264's look-ahead is encoding work too; it belongs to no single frame.
         let on_caller = w.encodes_on_caller();
-        let finish = || busy.time_extra(|| w.finish());
-        if on_caller {
-            shared.budget.run(finish)?;
+        let finish = || busy.time_extra(|| w.finish_with_warnings());
+        let (_, warned) = if on_caller {
+            shared.budget.run(finish)?
         } else {
-            finish()?;
+            finish()?
+        };
+        if let Ok(mut warnings) = shared.warnings.lock() {
+            warnings.extend(warned);
         }
     }
     busy.report(&shared.stats, "encode");

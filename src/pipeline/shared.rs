@@ -24,6 +24,8 @@ pub(super) struct Shared<'a> {
     pub budget: CpuBudget,
     pub opts: &'a RunOptions<'a>,
     pub started: Instant,
+    /// The writer's warnings, handed over when it finishes.
+    pub warnings: Mutex<Vec<String>>,
 }
 
 impl Shared<'_> {

@@ -2,8 +2,13 @@
 //! pictures, read in place through [`Planes`]) or, copied, into [`Yuv420`] frames.
 //!
 //! Packets are read one at a time (not with `Input::packets()`, whose iterator ends silently on
-//! I/O errors) so that the end of file, damaged data and real read errors are told apart. Audio
-//! packets met on the way are handed to the caller untouched for stream copy.
+//! I/O errors) so that the end of file, damaged data and real read errors are told apart.
+//!
+//! Audio is read by a second demuxer on the same file, kept a little ahead of the video, and
+//! handed to the caller untouched. One demuxer for both would stop the video wherever the audio
+//! stops: a dashcam file cut off by power loss often holds its audio after the video, and the
+//! demuxer, which goes by time across streams, ends at the first audio sample past the cut.
+//! Streams that are not used at all are discarded, so they cannot stop the video either.
 //!
 //! Over 600 lines: the reader's state (demuxer, decoder, scaler, frame count and damage log) is
 //! used by every step of reading a packet; apart, each step would need all of it.
@@ -16,6 +21,7 @@ use ffmpeg::software::scaling;
 use ffmpeg::{ffi, media, Rational};
 use ffmpeg_next as ffmpeg;
 
+use super::rotate::{rotate_plane, Rotation};
 use super::{log, VideoError};
 use crate::color::{ColorInfo, Matrix};
 use crate::frame::{Planes, Yuv420};
@@ -24,6 +30,10 @@ use crate::frame::{Planes, Yuv420};
 const MAX_CONSECUTIVE_READ_ERRORS: usize = 64;
 /// Damage records kept per input; a badly broken file must not grow memory without bound.
 const MAX_DAMAGE_RECORDS: usize = 100;
+/// How far the audio is read ahead of the video (seconds of stream time): enough for the muxer to
+/// interleave, little enough that audio waiting for its video stays small. Audio more than this
+/// past the last video frame is not read: there is no picture to go with it.
+const AUDIO_LEAD_S: f64 = 1.0;
 
 /// What the video stream is, as far as the rest of the pipeline needs to know.
 #[derive(Clone, Debug)]
@@ -35,12 +45,26 @@ pub struct VideoInfo {
     pub avg_frame_rate: Rational,
     /// Time base of the input stream's timestamps.
     pub time_base: Rational,
-    /// Frame count from the container, when it says.
+    /// Frame count from the container, when it says (for progress only: edit lists hide packets
+    /// it counts, and fragmented files have none).
     pub frames_hint: Option<u64>,
+    /// Index of the decoded video stream in the input.
+    pub stream_index: usize,
+    /// That stream as the summary names it: "stream 1: h264 1280x720".
+    pub stream_description: String,
+    /// The video stream's first timestamp (input time base), when the container says.
+    pub start_pts: Option<i64>,
+    /// When the video should end, in seconds of stream time (its start plus its duration), when
+    /// the container says: what the truncation check compares the last frame against.
+    pub expected_end_s: Option<f64>,
     pub duration_s: Option<f64>,
     pub color: ColorInfo,
-    /// The stream's display matrix (rotation), to be copied to the output.
+    /// The stream's display matrix, to be copied to the output: only one that is not a plain
+    /// turn by a multiple of 90° (a turn is applied to the frames instead, see `rotation`).
     pub display_matrix: Option<[i32; 9]>,
+    /// Degrees (clockwise) every frame was turned by to show it upright, as the stream's display
+    /// matrix asked; `width` and `height` are the upright picture's.
+    pub rotation: u32,
     /// Indices of the input's audio streams, for stream copy.
     pub audio_streams: Vec<usize>,
     pub codec_name: String,
@@ -62,9 +86,14 @@ impl VideoInfo {
             avg_frame_rate: frame_rate,
             time_base: frame_rate.invert(),
             frames_hint: None,
+            stream_index: 0,
+            stream_description: String::new(),
+            start_pts: None,
+            expected_end_s: None,
             duration_s: None,
             color,
             display_matrix: None,
+            rotation: 0,
             audio_streams: Vec::new(),
             codec_name: String::new(),
         }
@@ -203,8 +232,41 @@ pub struct VideoReader {
     last_pts: Option<i64>,
     damage: Vec<InputDamage>,
     consecutive_read_errors: usize,
+    /// Decoding errors met while draining the decoder (a bound, should it never say EOF).
+    errors_after_eof: usize,
     /// Decoding threads asked for (0: automatic).
     threads: usize,
+    audio: AudioSide,
+    /// The turn applied to every frame, and the size the decoder gives before it.
+    rotation: Rotation,
+    decoded_size: (usize, usize),
+    /// The latest video packet time read so far (seconds), which the audio is kept ahead of.
+    video_read_s: f64,
+    /// Things that did not stop decoding and are not damage to the video (audio trouble).
+    warnings: Vec<String>,
+}
+
+/// Where the audio packets come from.
+enum AudioSide {
+    /// Audio wanted; its demuxer is opened on the first read (a run that drops the audio says so
+    /// before that, and then never pays for a second open).
+    Pending,
+    /// A demuxer of its own, so the video never waits on it or stops with it.
+    Split(Box<AudioDemuxer>),
+    /// The video's demuxer (the input could not be opened a second time).
+    Shared,
+    /// No audio wanted, or none there.
+    Off,
+}
+
+struct AudioDemuxer {
+    input: ffmpeg::format::context::Input,
+    /// Time base of each audio stream, by stream index.
+    time_bases: Vec<(usize, Rational)>,
+    /// Time of the latest audio packet read (seconds).
+    last_s: f64,
+    done: bool,
+    read_errors: usize,
 }
 
 impl VideoReader {
@@ -230,16 +292,43 @@ impl VideoReader {
     /// # Errors
     /// As [`Self::open`].
     pub fn open_with_threads(path: &Path, threads: usize) -> Result<Self, VideoError> {
+        Self::open_stream(path, threads, None)
+    }
+
+    /// Like [`Self::open_with_threads`], decoding video stream `stream` (its index in the file)
+    /// instead of the one with the most pixels.
+    ///
+    /// # Errors
+    /// As [`Self::open`], and [`VideoError::NoSuchStream`] when `stream` is not a video stream.
+    pub fn open_stream(
+        path: &Path,
+        threads: usize,
+        stream: Option<usize>,
+    ) -> Result<Self, VideoError> {
         log::init();
-        check_readable_file(path)?;
+        let source = Source::of(path);
+        let reopenable = match source {
+            Source::Local => check_readable_file(path)?,
+            Source::Stdin | Source::Url => false,
+        };
         // Until the decoder is open, FFmpeg's log lines are this file's (see `log::opening`).
         let _opening = log::opening();
         log::clear();
-        let input = ffmpeg::format::input(&path)
+        let input = ffmpeg::format::input(&source.ffmpeg_name(path))
             .map_err(|e| VideoError::ffmpeg(path, "cannot open as video", e))?;
-        let stream = match input.streams().best(media::Type::Video) {
-            Some(s) => s,
-            None => {
+        let chosen = choose_video_stream(&input, stream).ok_or_else(|| VideoError::NoSuchStream {
+            path: path.to_path_buf(),
+            index: stream.unwrap_or(0),
+            streams: describe_streams(&input),
+        });
+        let stream = match chosen {
+            Ok(i) => input.stream(i).ok_or_else(|| VideoError::NoSuchStream {
+                path: path.to_path_buf(),
+                index: i,
+                streams: describe_streams(&input),
+            })?,
+            Err(e) if stream.is_some() => return Err(e),
+            Err(_) => {
                 let found: Vec<String> = input
                     .streams()
                     .map(|s| format!("{:?}", s.parameters().medium()).to_lowercase())
@@ -256,10 +345,16 @@ impl VideoReader {
             }
         };
         let stream_index = stream.index();
+        let stream_description = describe_stream(&stream);
         let time_base = stream.time_base();
         let frame_rate = stream.rate();
         let avg_frame_rate = stream.avg_frame_rate();
         let frames_hint = (stream.frames() > 0).then_some(stream.frames() as u64);
+        let start_pts = (stream.start_time() != ffi::AV_NOPTS_VALUE).then_some(stream.start_time());
+        // Only the stream's own duration: the container's is the longest stream's, and audio
+        // that runs on past the video would make a complete file look cut off.
+        let expected_end_s = (stream.duration() > 0)
+            .then(|| (start_pts.unwrap_or(0) + stream.duration()) as f64 * f64::from(time_base));
         let duration_s = if stream.duration() > 0 {
             Some(stream.duration() as f64 * f64::from(time_base))
         } else if input.duration() > 0 {
@@ -283,13 +378,24 @@ impl VideoReader {
         })?;
         decoder.set_packet_time_base(time_base);
 
-        let (width, height) = (decoder.width() as usize, decoder.height() as usize);
-        if width == 0 || height == 0 {
+        let decoded_size = (decoder.width() as usize, decoder.height() as usize);
+        if decoded_size.0 == 0 || decoded_size.1 == 0 {
             return Err(VideoError::Unsupported {
                 path: path.to_path_buf(),
-                reason: format!("video stream has no size ({width}x{height})"),
+                reason: format!(
+                    "video stream has no size ({}x{})",
+                    decoded_size.0, decoded_size.1
+                ),
             });
         }
+        // Lane finding needs the road the right way up: a turn the display matrix asks for is
+        // applied to the frames; any other matrix (a mirror, an odd angle) is passed on.
+        let turn = display_matrix
+            .as_ref()
+            .and_then(Rotation::from_display_matrix);
+        let rotation = turn.unwrap_or(Rotation::None);
+        let display_matrix = display_matrix.filter(|_| turn.is_none());
+        let (width, height) = rotation.size(decoded_size.0, decoded_size.1);
         let color = color_info(
             decoder.format(),
             decoder.color_space(),
@@ -311,11 +417,46 @@ impl VideoReader {
             avg_frame_rate,
             time_base,
             frames_hint,
+            stream_index,
+            stream_description,
+            start_pts,
+            expected_end_s,
             duration_s,
             color,
             display_matrix,
+            rotation: rotation.degrees(),
             audio_streams,
             codec_name,
+        };
+        let mut warnings = Vec::new();
+        for s in input.streams() {
+            let (i, kind) = (s.index(), s.parameters().medium());
+            if kind == media::Type::Video && i != stream_index && !is_attached_picture(&s) {
+                warnings.push(format!(
+                    "{} processed; {} not (choose with --stream N)",
+                    info.stream_description,
+                    describe_stream(&s)
+                ));
+            } else if kind == media::Type::Subtitle {
+                warnings.push(format!(
+                    "{} not kept: the annotated MP4 carries no subtitles",
+                    describe_stream(&s)
+                ));
+            }
+        }
+        let mut input = input;
+        let audio_streams = &info.audio_streams;
+        set_discard(&mut input, |i| {
+            i == stream_index || audio_streams.contains(&i)
+        });
+        let audio = if info.audio_streams.is_empty() {
+            AudioSide::Off
+        } else if reopenable {
+            AudioSide::Pending
+        } else {
+            // Standard input, a pipe or a URL: a second reader would take bytes from the first
+            // (or fetch it all again), so the audio comes with the video.
+            AudioSide::Shared
         };
         Ok(VideoReader {
             path: path.to_path_buf(),
@@ -330,8 +471,28 @@ impl VideoReader {
             last_pts: None,
             damage: Vec::new(),
             consecutive_read_errors: 0,
+            errors_after_eof: 0,
             threads,
+            audio,
+            rotation,
+            decoded_size,
+            video_read_s: f64::NEG_INFINITY,
+            warnings,
         })
+    }
+
+    /// Read no audio at all (no video is written, or its audio is dropped): the audio streams
+    /// are then discarded like any other unused stream.
+    pub fn without_audio(&mut self) {
+        self.audio = AudioSide::Off;
+        let video = self.stream_index;
+        set_discard(&mut self.input, |i| i == video);
+    }
+
+    /// Trouble that did not stop decoding and is not damage to the video (audio that could not
+    /// be read to its end).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     pub fn info(&self) -> &VideoInfo {
@@ -429,15 +590,21 @@ impl VideoReader {
                 }
                 Err(ffmpeg::Error::Other { errno }) if errno == ffi::EAGAIN => {}
                 Err(e) => {
-                    // A frame the decoder could not finish: note it and keep going.
+                    // A frame the decoder could not finish: note it and keep going. After the
+                    // end of input too: with frame threads, the frames queued behind a bad one
+                    // still drain (only EOF says nothing more will come).
                     self.note_damage(
                         DamageKind::DecodeFailed,
                         None,
                         format!("decoding failed: {e}"),
                     );
                     if self.eof_sent {
-                        self.check_complete();
-                        return Ok(None);
+                        self.errors_after_eof += 1;
+                        if self.errors_after_eof >= MAX_CONSECUTIVE_READ_ERRORS {
+                            self.check_complete();
+                            return Ok(None);
+                        }
+                        continue;
                     }
                 }
             }
@@ -452,12 +619,20 @@ impl VideoReader {
 
     /// Read packets until one has been sent to the decoder, or the end of input is signalled.
     fn feed_decoder(&mut self, on_audio: &mut dyn FnMut(ffmpeg::Packet)) -> Result<(), VideoError> {
+        if matches!(self.audio, AudioSide::Pending) {
+            self.start_audio();
+        }
+        let tb = f64::from(self.info.time_base);
         loop {
             let mut packet = ffmpeg::Packet::empty();
             match packet.read(&mut self.input) {
                 Ok(()) => {
                     self.consecutive_read_errors = 0;
                     if packet.stream() == self.stream_index {
+                        if let Some(t) = packet.dts().or(packet.pts()) {
+                            self.video_read_s = self.video_read_s.max(t as f64 * tb);
+                        }
+                        self.pump_audio(self.video_read_s + AUDIO_LEAD_S, on_audio);
                         let pos = (packet.position() >= 0).then_some(packet.position() as u64);
                         match self.decoder.send_packet(&packet) {
                             Ok(()) => return Ok(()),
@@ -478,11 +653,17 @@ impl VideoReader {
                                 );
                             }
                         }
-                    } else if self.info.audio_streams.contains(&packet.stream()) {
+                    } else if matches!(self.audio, AudioSide::Shared)
+                        && self.info.audio_streams.contains(&packet.stream())
+                    {
                         on_audio(packet);
                     }
                 }
-                Err(ffmpeg::Error::Eof) => return self.send_eof(),
+                Err(ffmpeg::Error::Eof) => {
+                    // The audio that goes with the last frames (and a little after).
+                    self.pump_audio(self.video_read_s + AUDIO_LEAD_S, on_audio);
+                    return self.send_eof();
+                }
                 Err(e) => {
                     self.consecutive_read_errors += 1;
                     let why = log::take_recent()
@@ -491,6 +672,84 @@ impl VideoReader {
                     self.note_damage(DamageKind::ReadError, None, format!("read error: {e}{why}"));
                     if self.consecutive_read_errors >= MAX_CONSECUTIVE_READ_ERRORS {
                         return self.send_eof();
+                    }
+                }
+            }
+        }
+    }
+
+    /// Open the audio's own demuxer, or fall back to reading it with the video.
+    fn start_audio(&mut self) {
+        match self.open_audio_demuxer() {
+            Some(a) => {
+                let video = self.stream_index;
+                set_discard(&mut self.input, |i| i == video);
+                self.audio = AudioSide::Split(Box::new(a));
+            }
+            None => self.audio = AudioSide::Shared,
+        }
+    }
+
+    fn open_audio_demuxer(&self) -> Option<AudioDemuxer> {
+        let _opening = log::opening();
+        let input = ffmpeg::format::input(&self.path).ok();
+        // Lines logged by this second open are not about anything the user asked for.
+        log::clear();
+        let mut input = input?;
+        // The same file opened again has the same streams; checked anyway, since the writer
+        // maps audio packets to its streams by index.
+        let mut time_bases = Vec::new();
+        for &i in &self.info.audio_streams {
+            let (a, b) = (input.stream(i)?, self.input.stream(i)?);
+            if a.parameters().id() != b.parameters().id() {
+                return None;
+            }
+            time_bases.push((i, a.time_base()));
+        }
+        let audio = &self.info.audio_streams;
+        set_discard(&mut input, |i| audio.contains(&i));
+        Some(AudioDemuxer {
+            input,
+            time_bases,
+            last_s: f64::NEG_INFINITY,
+            done: false,
+            read_errors: 0,
+        })
+    }
+
+    /// Hand over audio packets until the audio is `until_s` seconds in (or ends). Audio trouble
+    /// is a warning: it never stops the video.
+    fn pump_audio(&mut self, until_s: f64, on_audio: &mut dyn FnMut(ffmpeg::Packet)) {
+        let AudioSide::Split(a) = &mut self.audio else {
+            return;
+        };
+        while !a.done && a.last_s <= until_s {
+            let mut packet = ffmpeg::Packet::empty();
+            match packet.read(&mut a.input) {
+                Ok(()) => {
+                    a.read_errors = 0;
+                    let Some(&(_, tb)) = a.time_bases.iter().find(|(i, _)| *i == packet.stream())
+                    else {
+                        continue;
+                    };
+                    if let Some(t) = packet.dts().or(packet.pts()) {
+                        a.last_s = a.last_s.max(t as f64 * f64::from(tb));
+                    }
+                    on_audio(packet);
+                }
+                Err(ffmpeg::Error::Eof) => a.done = true,
+                Err(e) => {
+                    a.read_errors += 1;
+                    if a.read_errors >= MAX_CONSECUTIVE_READ_ERRORS {
+                        a.done = true;
+                        let at = if a.last_s.is_finite() {
+                            format!("after {:.2} s", a.last_s.max(0.0))
+                        } else {
+                            "from the start".to_string()
+                        };
+                        self.warnings.push(format!(
+                            "audio could not be read {at} ({e}); the video goes on without it"
+                        ));
                     }
                 }
             }
@@ -528,19 +787,30 @@ impl VideoReader {
         }
     }
 
-    /// A container that promised more frames than it delivered was cut off.
+    /// A video that stops well before the time its container gives was cut off. Time, not a
+    /// frame count: an edit list (a stream-copied cut) hides packets the count includes, and a
+    /// fragmented MP4 has no count at all, only the sample durations of its fragments.
     fn check_complete(&mut self) {
-        if let Some(expected) = self.info.frames_hint {
-            // A frame or two of slack: edit lists and B-frame delay can hide the last frames.
-            if self.frames_out + 2 < expected
-                && !self.damage.iter().any(|d| d.kind == DamageKind::EndsEarly)
-            {
-                let msg = format!(
-                    "input ends early: decoded {} of {} frames (file truncated?)",
-                    self.frames_out, expected
-                );
-                self.note_damage(DamageKind::EndsEarly, None, msg);
-            }
+        let Some(expected) = self.info.expected_end_s else {
+            return;
+        };
+        if self.damage.iter().any(|d| d.kind == DamageKind::EndsEarly) {
+            return;
+        }
+        let step = nominal_step(&self.info) as f64 * f64::from(self.info.time_base);
+        let tb = f64::from(self.info.time_base);
+        let start = self.info.start_pts.unwrap_or(0) as f64 * tb;
+        // Where the last frame ends; nothing decoded ends at the stream's start.
+        let reached = self.last_pts.map_or(start, |p| p as f64 * tb + step);
+        // Two frames (at least 0.1 s) of slack: B-frame delay and rounding of durations.
+        if reached + (2.0 * step).max(0.1) < expected {
+            let msg = format!(
+                "input ends early: decoded {} frames, {:.2} s of {:.2} s (file truncated?)",
+                self.frames_out,
+                (reached - start).max(0.0),
+                expected - start
+            );
+            self.note_damage(DamageKind::EndsEarly, None, msg);
         }
     }
 
@@ -565,7 +835,31 @@ impl VideoReader {
     /// (other pixel formats, mid-stream size changes) into a picture of its own.
     fn conform(&mut self, out: &mut DecodedFrame) -> Result<(), VideoError> {
         out.color = self.info.color;
-        let (w, h) = (self.info.width, self.info.height);
+        self.conform_format(out)?;
+        if self.rotation != Rotation::None {
+            self.turn_upright(out);
+        }
+        Ok(())
+    }
+
+    /// Turn `out` (4:2:0 at the decoded size) by the stream's rotation, into a new picture.
+    fn turn_upright(&mut self, out: &mut DecodedFrame) {
+        let src = std::mem::replace(&mut out.frame, ffmpeg::frame::Video::empty());
+        let (w, h) = (src.width() as usize, src.height() as usize);
+        let (dw, dh) = self.rotation.size(w, h);
+        let mut dst = ffmpeg::frame::Video::new(src.format(), dw as u32, dh as u32);
+        for p in 0..3 {
+            let (pw, ph) = (src.plane_width(p) as usize, src.plane_height(p) as usize);
+            let (ss, ds) = (src.stride(p), dst.stride(p));
+            rotate_plane(src.data(p), ss, pw, ph, dst.data_mut(p), ds, self.rotation);
+        }
+        dst.set_pts(src.pts());
+        out.frame = dst;
+    }
+
+    /// Leave `out` 4:2:0 at the decoded size (before any rotation).
+    fn conform_format(&mut self, out: &mut DecodedFrame) -> Result<(), VideoError> {
+        let (w, h) = self.decoded_size;
         let raw = &out.frame;
         let fmt = raw.format();
         let same_size = raw.width() as usize == w && raw.height() as usize == h;
@@ -603,6 +897,23 @@ impl VideoReader {
     }
 }
 
+/// Demux only the streams `keep` says (the others are skipped without being read where the
+/// container allows, and can neither stop nor slow the ones used).
+fn set_discard(input: &mut ffmpeg::format::context::Input, keep: impl Fn(usize) -> bool) {
+    for i in 0..input.nb_streams() as usize {
+        if let Some(mut s) = input.stream_mut(i) {
+            let d = if keep(i) {
+                ffi::AVDiscard::AVDISCARD_DEFAULT
+            } else {
+                ffi::AVDiscard::AVDISCARD_ALL
+            };
+            // SAFETY: the stream belongs to `input`, held mutably; `discard` is a plain field
+            // the demuxer reads before each packet.
+            unsafe { (*s.as_mut_ptr()).discard = d };
+        }
+    }
+}
+
 fn nominal_step(info: &VideoInfo) -> i64 {
     let rate = if info.frame_rate.numerator() > 0 {
         info.frame_rate
@@ -617,7 +928,114 @@ fn nominal_step(info: &VideoInfo) -> i64 {
     (step.round() as i64).max(1)
 }
 
-fn check_readable_file(path: &Path) -> Result<(), VideoError> {
+/// "stream 1: h264 1280x720", "stream 2: audio aac".
+fn describe_stream(s: &ffmpeg::format::stream::Stream) -> String {
+    let par = s.parameters();
+    let codec = par.id().name();
+    // SAFETY: the parameters belong to the stream, valid while `s` is.
+    let (w, h) = unsafe { ((*par.as_ptr()).width, (*par.as_ptr()).height) };
+    match par.medium() {
+        media::Type::Video => format!("stream {}: {codec} {w}x{h}", s.index()),
+        m => format!(
+            "stream {}: {} {codec}",
+            s.index(),
+            format!("{m:?}").to_lowercase()
+        ),
+    }
+}
+
+fn describe_streams(input: &ffmpeg::format::context::Input) -> String {
+    let all: Vec<String> = input.streams().map(|s| describe_stream(&s)).collect();
+    if all.is_empty() {
+        "no streams".into()
+    } else {
+        all.join(", ")
+    }
+}
+
+/// A cover picture stored as a video stream (MP4/MKV artwork), never the video.
+fn is_attached_picture(s: &ffmpeg::format::stream::Stream) -> bool {
+    s.disposition()
+        .contains(ffmpeg::format::stream::Disposition::ATTACHED_PIC)
+}
+
+/// The video stream to decode: `wanted` if it is one; else, as FFmpeg's command line chooses,
+/// the one with the most pixels (a dashcam's thumbnail track may come first), ties going to
+/// FFmpeg's best-stream pick, then to the first.
+fn choose_video_stream(
+    input: &ffmpeg::format::context::Input,
+    wanted: Option<usize>,
+) -> Option<usize> {
+    let is_video = |s: &ffmpeg::format::stream::Stream| {
+        s.parameters().medium() == media::Type::Video && !is_attached_picture(s)
+    };
+    if let Some(n) = wanted {
+        return input.stream(n).filter(is_video).map(|s| s.index());
+    }
+    let pixels = |s: &ffmpeg::format::stream::Stream| {
+        let par = s.parameters();
+        // SAFETY: the parameters belong to the stream, valid while `s` is.
+        let (w, h) = unsafe { ((*par.as_ptr()).width, (*par.as_ptr()).height) };
+        i64::from(w.max(0)) * i64::from(h.max(0))
+    };
+    let best = input.streams().best(media::Type::Video).map(|s| s.index());
+    let most = input.streams().filter(is_video).map(|s| pixels(&s)).max()?;
+    let tied: Vec<usize> = input
+        .streams()
+        .filter(|s| is_video(s) && pixels(s) == most)
+        .map(|s| s.index())
+        .collect();
+    match best {
+        Some(b) if tied.contains(&b) => Some(b),
+        _ => tied.first().copied(),
+    }
+}
+
+/// What kind of input a path names.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Source {
+    /// `-`: standard input.
+    Stdin,
+    /// `scheme://...`: FFmpeg's own protocols (http, https, rtsp, ...).
+    Url,
+    /// A path: a file, a pipe or FIFO, a device.
+    Local,
+}
+
+impl Source {
+    fn of(path: &Path) -> Source {
+        let s = path.to_string_lossy();
+        if s == "-" {
+            return Source::Stdin;
+        }
+        // A URL scheme: letters, digits, `+ - .`, starting with a letter, before `://`.
+        match s.split_once("://") {
+            Some((scheme, _))
+                if scheme.len() > 1
+                    && scheme.starts_with(|c: char| c.is_ascii_alphabetic())
+                    && scheme
+                        .chars()
+                        .all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c)) =>
+            {
+                Source::Url
+            }
+            _ => Source::Local,
+        }
+    }
+
+    /// The name to hand FFmpeg.
+    fn ffmpeg_name(self, path: &Path) -> PathBuf {
+        match self {
+            Source::Stdin => PathBuf::from("pipe:0"),
+            Source::Url | Source::Local => path.to_path_buf(),
+        }
+    }
+}
+
+/// Check a local input before FFmpeg sees it (its errors say less); `Ok(true)` for a regular
+/// file, which may be opened a second time (for its audio), `Ok(false)` for a pipe, FIFO or
+/// device, which is read once, as it comes.
+fn check_readable_file(path: &Path) -> Result<bool, VideoError> {
     let meta = match std::fs::metadata(path) {
         Ok(m) => m,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -633,16 +1051,27 @@ fn check_readable_file(path: &Path) -> Result<(), VideoError> {
     if meta.is_dir() {
         return Err(VideoError::IsDirectory(path.to_path_buf()));
     }
+    let unreadable = |source| VideoError::Unreadable {
+        path: path.to_path_buf(),
+        source,
+    };
+    if !meta.is_file() {
+        // Opening a FIFO blocks until its writer comes, and closing it again could make the
+        // writer fail: ask for permission instead. Its size says nothing (always 0).
+        let c = std::ffi::CString::new(path.as_os_str().as_encoded_bytes())
+            .map_err(|e| unreadable(std::io::Error::new(std::io::ErrorKind::InvalidInput, e)))?;
+        // SAFETY: access(2) reads the NUL-terminated path and touches nothing else.
+        if unsafe { libc::access(c.as_ptr(), libc::R_OK) } != 0 {
+            return Err(unreadable(std::io::Error::last_os_error()));
+        }
+        return Ok(false);
+    }
     if meta.len() == 0 {
         return Err(VideoError::Empty(path.to_path_buf()));
     }
     // Open it ourselves first: FFmpeg reports permission problems as a bare errno.
-    std::fs::File::open(path)
-        .map(drop)
-        .map_err(|e| VideoError::Unreadable {
-            path: path.to_path_buf(),
-            source: e,
-        })
+    std::fs::File::open(path).map_err(unreadable)?;
+    Ok(true)
 }
 
 fn color_info(fmt: Pixel, space: ffmpeg::color::Space, range: ffmpeg::color::Range) -> ColorInfo {

@@ -1,10 +1,13 @@
-//! Encode [`Yuv420`] frames with libx264 into a container (MP4 first), copying audio unchanged.
+//! Encode [`Yuv420`] frames with libx264 into a container (MP4 first), with the input's audio:
+//! copied unchanged where the container carries it, else encoded again as AAC (`audio.rs`).
 //!
-//! Timing rules measured on this machine (see `docs/ARCHITECTURE.md`): the encoder's time base is
-//! 1/r_frame_rate (the stream's 1/15360 makes x264 write a bogus frame rate into the SPS, and
-//! 1/avg_frame_rate distorts VFR timing); pts are rescaled from the input and kept strictly
-//! increasing (x264 rejects repeats); the muxer may change the stream time base in
-//! `write_header`, so it is read back afterwards.
+//! Timing: the encoder's time base is the input stream's own, so every frame keeps its input
+//! time exactly (variable frame rate, MKV's milliseconds, MPEG-TS's 90 kHz); the frame rate
+//! given to x264 is r_frame_rate (or the average rate when that is not plausible), which is what
+//! it writes as the stream's rate. Output times start at the first frame: the video and the
+//! audio are shifted by the first frame's time, so an MPEG-TS start time is no blank lead-in.
+//! Pts are kept strictly increasing (x264 rejects repeats); the muxer may change the stream time
+//! base in `write_header`, so it is read back afterwards.
 
 use std::path::{Path, PathBuf};
 
@@ -12,6 +15,7 @@ use ffmpeg::format::Pixel;
 use ffmpeg::{codec, encoder, ffi, Dictionary, Rational, Rescale};
 use ffmpeg_next as ffmpeg;
 
+use super::audio::{mp4_carries, AacTranscoder};
 use super::{VideoError, VideoInfo};
 use crate::frame::Yuv420;
 
@@ -22,7 +26,8 @@ pub struct EncodeSettings {
     pub preset: String,
     /// x264 constant rate factor, 0–51.
     pub crf: f32,
-    /// Copy the input's audio streams unchanged.
+    /// Keep the input's audio streams: copied unchanged, or as AAC when the container cannot
+    /// carry them.
     pub copy_audio: bool,
     /// libx264's threads; 0: one per core (its `auto`).
     pub threads: usize,
@@ -53,11 +58,19 @@ pub const X264_PRESETS: [&str; 10] = [
     "placebo",
 ];
 
+/// Audio packets held until the first video frame fixes the output's start (they come first,
+/// at most a second or so of them); beyond this they are dropped, being long before the video.
+const MAX_EARLY_AUDIO_PACKETS: usize = 512;
+
 struct AudioMap {
     in_index: usize,
     out_index: usize,
     in_tb: Rational,
     out_tb: Rational,
+    /// `None`: copied unchanged.
+    transcode: Option<Box<AacTranscoder>>,
+    /// Decoding or encoding failed: the stream gets no more packets (the video goes on).
+    failed: bool,
 }
 
 /// An open output file: libx264 video stream plus copied audio streams.
@@ -75,6 +88,11 @@ pub struct VideoWriter {
     packet: ffmpeg::Packet,
     last_pts: Option<i64>,
     audio: Vec<AudioMap>,
+    /// The first frame's pts (input time base): the output's time zero.
+    origin: Option<i64>,
+    /// Audio read before the first frame, waiting for `origin`.
+    early_audio: Vec<ffmpeg::Packet>,
+    warnings: Vec<String>,
     frames: u64,
     /// libx264 threads asked for (0: automatic).
     threads: usize,
@@ -117,7 +135,7 @@ impl VideoWriter {
         })?;
 
         let frame_rate = usable_frame_rate(info);
-        let enc_tb = frame_rate.invert();
+        let enc_tb = encoder_time_base(info, frame_rate);
         let (enc_w, enc_h) = (
             info.width.next_multiple_of(2),
             info.height.next_multiple_of(2),
@@ -162,23 +180,62 @@ impl VideoWriter {
         }
 
         let mut audio = Vec::new();
+        let mut warnings = Vec::new();
         if let (true, Some(input)) = (settings.copy_audio, input) {
             for &in_index in &info.audio_streams {
                 let Some(ist) = input.stream(in_index) else {
                     continue;
                 };
-                let mut aost = octx
-                    .add_stream(encoder::find(codec::Id::None))
-                    .map_err(|e| VideoError::ffmpeg(path, "add audio stream", e))?;
-                aost.set_parameters(ist.parameters());
-                // SAFETY: the stream's codecpar is valid; a zero tag lets the muxer pick its own
-                // (the input container's tag may be invalid in the output container).
-                unsafe { (*aost.parameters().as_mut_ptr()).codec_tag = 0 };
+                let id = ist.parameters().id();
+                let copy = carries(&octx, id);
+                let transcode = if copy {
+                    None
+                } else {
+                    match AacTranscoder::new(ist.parameters(), ist.time_base(), global_header) {
+                        Ok(t) => Some(Box::new(t)),
+                        Err(why) => {
+                            warnings.push(format!(
+                                "audio stream {in_index} ({}) dropped: {why}",
+                                codec_name(id)
+                            ));
+                            continue;
+                        }
+                    }
+                };
+                let mut aost = match &transcode {
+                    None => {
+                        let mut aost = octx
+                            .add_stream(encoder::find(codec::Id::None))
+                            .map_err(|e| VideoError::ffmpeg(path, "add audio stream", e))?;
+                        aost.set_parameters(ist.parameters());
+                        // SAFETY: the stream's codecpar is valid; a zero tag lets the muxer pick
+                        // its own (the input container's may be invalid in the output's).
+                        unsafe { (*aost.parameters().as_mut_ptr()).codec_tag = 0 };
+                        aost
+                    }
+                    Some(t) => {
+                        let mut aost = octx
+                            .add_stream(t.encoder().codec())
+                            .map_err(|e| VideoError::ffmpeg(path, "add audio stream", e))?;
+                        aost.set_parameters(t.encoder());
+                        aost
+                    }
+                };
+                if let Some(t) = &transcode {
+                    aost.set_time_base(t.time_base());
+                    warnings.push(format!(
+                        "audio stream {in_index} ({}) encoded as AAC: the output container \
+                         cannot carry it as it is",
+                        codec_name(id)
+                    ));
+                }
                 audio.push(AudioMap {
                     in_index,
                     out_index: aost.index(),
                     in_tb: ist.time_base(),
                     out_tb: Rational::new(0, 1),
+                    transcode,
+                    failed: false,
                 });
             }
         }
@@ -211,6 +268,9 @@ impl VideoWriter {
             packet: ffmpeg::Packet::empty(),
             last_pts: None,
             audio,
+            origin: None,
+            early_audio: Vec::new(),
+            warnings,
             frames: 0,
             threads: settings.threads,
         })
@@ -250,7 +310,17 @@ impl VideoWriter {
         fill_plane(&mut self.frame, 1, &frame.u, cw, ch);
         fill_plane(&mut self.frame, 2, &frame.v, cw, ch);
 
-        let mut out_pts = pts.rescale(self.in_tb, self.enc_tb);
+        let origin = match self.origin {
+            Some(o) => o,
+            None => {
+                self.origin = Some(pts);
+                for p in std::mem::take(&mut self.early_audio) {
+                    self.write_audio(p)?;
+                }
+                pts
+            }
+        };
+        let mut out_pts = (pts - origin).rescale(self.in_tb, self.enc_tb);
         if let Some(last) = self.last_pts {
             if out_pts <= last {
                 out_pts = last + 1;
@@ -265,20 +335,73 @@ impl VideoWriter {
         self.drain()
     }
 
-    /// Mux one audio packet of the input unchanged (ignored if its stream is not copied).
+    /// Mux one audio packet of the input, unchanged or as AAC (ignored if its stream is not
+    /// kept). Packets before the first video frame wait for it; audio from before it is dropped.
     ///
     /// # Errors
-    /// The muxer fails to write.
+    /// The muxer fails to write. Trouble decoding or encoding the audio is a warning instead
+    /// ([`Self::warnings`]): that stream is dropped from there on, the video goes on.
     pub fn write_audio(&mut self, mut packet: ffmpeg::Packet) -> Result<(), VideoError> {
-        let Some(map) = self.audio.iter().find(|a| a.in_index == packet.stream()) else {
+        let Some(origin) = self.origin else {
+            if self.early_audio.len() < MAX_EARLY_AUDIO_PACKETS {
+                self.early_audio.push(packet);
+            }
             return Ok(());
         };
-        packet.rescale_ts(map.in_tb, map.out_tb);
-        packet.set_stream(map.out_index);
-        packet.set_position(-1);
-        packet
-            .write_interleaved(&mut self.octx)
-            .map_err(|e| VideoError::ffmpeg(&self.path, "write audio packet", e))
+        let Some(k) = self
+            .audio
+            .iter()
+            .position(|a| a.in_index == packet.stream())
+        else {
+            return Ok(());
+        };
+        let map = &mut self.audio[k];
+        if map.failed {
+            return Ok(());
+        }
+        let shift = origin.rescale(self.in_tb, map.in_tb);
+        packet.set_pts(packet.pts().map(|t| t - shift));
+        packet.set_dts(packet.dts().map(|t| t - shift));
+        let (octx, path) = (&mut self.octx, &self.path);
+        let (out_index, in_tb, out_tb) = (map.out_index, map.in_tb, map.out_tb);
+        let Some(t) = map.transcode.as_mut() else {
+            if packet.pts().is_some_and(|t| t < 0) {
+                // Before the first frame: the output starts there.
+                return Ok(());
+            }
+            packet.rescale_ts(in_tb, out_tb);
+            packet.set_stream(out_index);
+            packet.set_position(-1);
+            return packet
+                .write_interleaved(octx)
+                .map_err(|e| VideoError::ffmpeg(path, "write audio packet", e));
+        };
+        let enc_tb = t.time_base();
+        let mut mux_error = None;
+        let r = t.push(&packet, in_tb, &mut |p| {
+            write_encoded_audio(p, enc_tb, out_tb, out_index, octx).map_err(|e| {
+                mux_error
+                    .insert(VideoError::ffmpeg(path, "write audio packet", e))
+                    .to_string()
+            })
+        });
+        if let Some(e) = mux_error {
+            return Err(e);
+        }
+        if let Err(why) = r {
+            map.failed = true;
+            let n = map.in_index;
+            self.warnings.push(format!(
+                "audio stream {n}: {why}; the rest of it is dropped"
+            ));
+        }
+        Ok(())
+    }
+
+    /// What went wrong with the audio that did not stop the run, and audio that was encoded
+    /// again or dropped.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     /// Flush the encoder and write the trailer. Without this the file is not playable: that is
@@ -286,15 +409,48 @@ impl VideoWriter {
     ///
     /// # Errors
     /// The encoder or muxer fails while flushing.
-    pub fn finish(mut self) -> Result<u64, VideoError> {
+    pub fn finish(self) -> Result<u64, VideoError> {
+        self.finish_with_warnings().map(|(frames, _)| frames)
+    }
+
+    /// [`Self::finish`], also handing back [`Self::warnings`] (the audio encoders' last words
+    /// included).
+    ///
+    /// # Errors
+    /// As for [`Self::finish`].
+    pub fn finish_with_warnings(mut self) -> Result<(u64, Vec<String>), VideoError> {
         self.encoder
             .send_eof()
             .map_err(|e| VideoError::ffmpeg(&self.path, "flush video encoder", e))?;
         self.drain()?;
+        let (octx, path) = (&mut self.octx, &self.path);
+        for map in &mut self.audio {
+            let (out_index, in_tb, out_tb) = (map.out_index, map.in_tb, map.out_tb);
+            let (Some(t), false) = (map.transcode.as_mut(), map.failed) else {
+                continue;
+            };
+            let enc_tb = t.time_base();
+            let mut mux_error = None;
+            let r = t.finish(in_tb, &mut |p| {
+                write_encoded_audio(p, enc_tb, out_tb, out_index, octx).map_err(|e| {
+                    mux_error
+                        .insert(VideoError::ffmpeg(path, "write audio packet", e))
+                        .to_string()
+                })
+            });
+            if let Some(e) = mux_error {
+                return Err(e);
+            }
+            if let Err(why) = r {
+                let n = map.in_index;
+                self.warnings
+                    .push(format!("audio stream {n}: {why}; its end may be missing"));
+            }
+        }
         self.octx
             .write_trailer()
             .map_err(|e| VideoError::ffmpeg(&self.path, "write output trailer", e))?;
-        Ok(self.frames)
+        Ok((self.frames, self.warnings))
     }
 
     fn drain(&mut self) -> Result<(), VideoError> {
@@ -317,6 +473,59 @@ impl VideoWriter {
                 Err(e) => return Err(VideoError::ffmpeg(&self.path, "receive encoded packet", e)),
             }
         }
+    }
+}
+
+/// Mux one packet from an AAC encoder (time base `enc_tb`) as output stream `index`.
+fn write_encoded_audio(
+    packet: &mut ffmpeg::Packet,
+    enc_tb: Rational,
+    out_tb: Rational,
+    index: usize,
+    octx: &mut ffmpeg::format::context::Output,
+) -> Result<(), ffmpeg::Error> {
+    packet.rescale_ts(enc_tb, out_tb);
+    packet.set_stream(index);
+    packet.set_position(-1);
+    packet.write_interleaved(octx)
+}
+
+/// Whether the output container takes `id` unchanged (MP4: see [`mp4_carries`]; others as
+/// FFmpeg's muxer says).
+fn carries(octx: &ffmpeg::format::context::Output, id: codec::Id) -> bool {
+    let format = octx.format();
+    let name = format.name();
+    if name
+        .split(',')
+        .any(|n| matches!(n, "mp4" | "ipod" | "3gp" | "3g2" | "psp"))
+    {
+        return mp4_carries(id);
+    }
+    // SAFETY: the output format pointer is valid for the life of `octx`.
+    unsafe {
+        ffi::avformat_query_codec(
+            format.as_ptr(),
+            id.into(),
+            ffi::FF_COMPLIANCE_NORMAL as std::ffi::c_int,
+        ) == 1
+    }
+}
+
+fn codec_name(id: codec::Id) -> &'static str {
+    id.name()
+}
+
+/// The input's own time base, so every frame keeps its input time exactly, unless it is coarser
+/// than a frame (then several frames would share a tick): 1/frame rate.
+fn encoder_time_base(info: &VideoInfo, frame_rate: Rational) -> Rational {
+    let tb = info.time_base;
+    let usable = tb.numerator() > 0
+        && tb.denominator() > 0
+        && f64::from(tb) <= f64::from(frame_rate.invert()) * 1.000_001;
+    if usable {
+        tb.reduce()
+    } else {
+        frame_rate.invert()
     }
 }
 

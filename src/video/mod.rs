@@ -5,9 +5,11 @@
 //! Everything FFmpeg-specific stays in this module; the rest of the crate sees our own frame type
 //! and plain numbers.
 
+mod audio;
 mod decode;
 mod encode;
 mod log;
+mod rotate;
 
 use std::path::{Path, PathBuf};
 
@@ -44,6 +46,12 @@ pub enum VideoError {
     },
     #[error("{}: no video stream (found: {found})", path.display())]
     NoVideoStream { path: PathBuf, found: String },
+    #[error("{}: stream {index} is not a video stream (the file has: {streams})", path.display())]
+    NoSuchStream {
+        path: PathBuf,
+        index: usize,
+        streams: String,
+    },
     #[error("{}: unsupported video: {reason}", path.display())]
     Unsupported { path: PathBuf, reason: String },
     #[error("{}: cannot write output: {source}", path.display())]

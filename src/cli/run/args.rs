@@ -52,6 +52,10 @@ pub struct RunArgs {
     /// Drop the audio streams instead of copying them.
     #[arg(long)]
     pub no_audio: bool,
+    /// Process video stream N (its index in the file, as ffprobe counts). Default: the video
+    /// stream with the most pixels.
+    #[arg(long, value_name = "N")]
+    pub stream: Option<usize>,
     /// x264 preset.
     #[arg(long, default_value = "veryfast", value_name = "P")]
     pub preset: String,

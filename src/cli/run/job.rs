@@ -29,6 +29,7 @@ pub(crate) fn run_one(
         .debug_view(settings.debug_view)
         .detector(settings.detector)
         .warp_mode(settings.warp)
+        .stream(settings.stream)
         .stop_flag(stop)
         .progress(progress)
         .fault(Fault::from_env());
@@ -50,9 +51,34 @@ pub(crate) fn run_one(
     if let Some(p) = &job.plot {
         pipeline = pipeline.plot(p);
     }
+    // Reserved before the run, so a summary that cannot be written at all fails before any
+    // output exists; one that fails later (a full disk) says which outputs are complete.
+    let summary = job.summary.as_deref().map(PendingFile::new).transpose()?;
     let done = pipeline.run()?;
-    if let Some(path) = &job.summary {
-        write_json(path, &done.summary)?;
+    if let Some(pending) = summary {
+        let injected = Fault::from_env().is_some_and(|f| f.stage == "summary");
+        let written = if injected {
+            // Test hook (LANETRACK_FAULT=summary:0): a write failing after the others were done.
+            Err(anyhow::anyhow!(
+                "{}: cannot write: injected fault",
+                pending.target().display()
+            ))
+        } else {
+            write_json_to(pending, &done.summary)
+        };
+        if let Err(e) = written {
+            let mut complete: Vec<String> = done.summary.output.iter().cloned().collect();
+            complete.extend(done.report.iter().map(|p| p.display().to_string()));
+            complete.extend(job.plot.iter().map(|p| p.display().to_string()));
+            if complete.is_empty() {
+                return Err(e);
+            }
+            anyhow::bail!(
+                "{}; these outputs were written before that and are complete: {}",
+                crate::cli::error_chain(&e),
+                complete.join(", ")
+            );
+        }
     }
     if let (Some(path), Some(warp)) = (&settings.save_warp, &done.warp) {
         save_warp(path, settings.config.as_deref(), warp, &done.summary)?;
@@ -94,7 +120,15 @@ fn save_warp(
 
 /// Pretty JSON into `path`, via a temporary file that only replaces it when complete.
 pub(crate) fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<PathBuf> {
-    let (p, mut w) = PendingFile::create_writer(path)?;
+    write_json_to(PendingFile::new(path)?, value)
+}
+
+/// Pretty JSON into a reserved file, moved into place when complete.
+fn write_json_to(p: PendingFile, value: &impl serde::Serialize) -> anyhow::Result<PathBuf> {
+    let path = p.target().to_path_buf();
+    let f = std::fs::File::create(p.temp_path())
+        .with_context(|| format!("write summary {}", path.display()))?;
+    let mut w = std::io::BufWriter::new(f);
     serde_json::to_writer_pretty(&mut w, value)
         .with_context(|| format!("write summary {}", path.display()))?;
     std::io::Write::flush(&mut w).with_context(|| format!("write summary {}", path.display()))?;

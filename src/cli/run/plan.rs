@@ -25,6 +25,8 @@ pub(crate) struct Settings {
     pub fov_deg: Option<f64>,
     /// `--save-warp` (one input only).
     pub save_warp: Option<PathBuf>,
+    /// `--stream N`: the video stream to process (default: the one with the most pixels).
+    pub stream: Option<usize>,
     pub debug_view: bool,
     pub quiet: bool,
 }
@@ -122,6 +124,7 @@ impl Plan {
             warp: args.warp.unwrap_or_default(),
             fov_deg: args.fov,
             save_warp: args.save_warp,
+            stream: args.stream,
             debug_view: args.debug_view,
             quiet: args.quiet,
         };
@@ -305,9 +308,22 @@ fn check_plot_path(p: &Path) -> anyhow::Result<()> {
 }
 
 fn default_output(input: &Path) -> PathBuf {
-    let stem = input
+    let text = input.to_string_lossy();
+    if text == "-" {
+        return PathBuf::from("stdin.lanes.mp4");
+    }
+    // A URL's last path segment, without its query (presigned URLs carry long ones).
+    let name = match text.split_once("://") {
+        Some((_, rest)) => {
+            let path = rest.split(['?', '#']).next().unwrap_or_default();
+            PathBuf::from(path.rsplit('/').next().unwrap_or_default())
+        }
+        None => input.to_path_buf(),
+    };
+    let stem = name
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
+        .filter(|s| !s.is_empty())
         .unwrap_or("out".into());
     PathBuf::from(format!("{stem}.lanes.mp4"))
 }

@@ -1,5 +1,5 @@
 //! SIGINT/SIGTERM: a first signal stops the run gracefully (every output stays valid), a second
-//! exits at once; the exit code says which signal it was.
+//! exits at once, removing the outputs still being written; the exit code says which signal.
 
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -16,19 +16,31 @@ pub(crate) fn install_signal_handlers(stop: &Arc<AtomicBool>) -> anyhow::Result<
     // kill the process with SIGXFSZ and leave a temporary file behind.
     // SAFETY: setting a signal's disposition to SIG_IGN has no preconditions.
     unsafe { libc::signal(libc::SIGXFSZ, libc::SIG_IGN) };
-    for sig in [SIGINT, SIGTERM] {
-        // A second signal while stopping exits at once (exit code 1), for a user who means it.
-        signal_hook::flag::register_conditional_shutdown(sig, 1, Arc::clone(stop))
-            .context("install signal handler")?;
-        signal_hook::flag::register(sig, Arc::clone(stop)).context("install signal handler")?;
-        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-        unsafe {
-            signal_hook::low_level::register(sig, move || {
-                SIGNAL.store(sig as usize, Ordering::SeqCst)
-            })
-        }
-        .context("install signal handler")?;
-    }
+    // Signals are taken on a thread of their own (not in the handler), which may clean up: the
+    // first stops the run gracefully, a second exits at once for a user who means it, after
+    // removing the outputs still being written (the hidden `.NAME.partial-PID.*` files).
+    let mut signals =
+        signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).context("install signal handler")?;
+    let stop = Arc::clone(stop);
+    std::thread::Builder::new()
+        .name("signals".into())
+        .spawn(move || {
+            for sig in signals.forever() {
+                if stop.load(Ordering::SeqCst) {
+                    // Held until exit, so no new output can start meanwhile.
+                    let (removed, _held) = lanetrack::output::abandon_all();
+                    eprintln!(
+                        "lanetrack: stopped at once by a second signal; {removed} unfinished \
+                         output file(s) removed, finished ones kept"
+                    );
+                    std::process::exit(128 + sig);
+                }
+                // Which signal first, for the exit code, then the stop the pipeline polls.
+                SIGNAL.store(sig as usize, Ordering::SeqCst);
+                stop.store(true, Ordering::SeqCst);
+            }
+        })
+        .context("start signal thread")?;
     Ok(())
 }
 

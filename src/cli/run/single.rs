@@ -65,8 +65,8 @@ fn print_summary(s: &Summary) {
         .map(|o| format!(" -> {o}"))
         .unwrap_or_default();
     eprintln!(
-        "lanetrack: {} frames in {:.2} s ({:.1} fps){out}",
-        s.frames, s.wall_s, s.fps
+        "lanetrack: {} frames of {} in {:.2} s ({:.1} fps){out}",
+        s.frames, s.video_stream, s.wall_s, s.fps
     );
     let stages: Vec<String> = s
         .stages
