@@ -3,7 +3,10 @@
 #   scripts/dev.sh setup   install Debian packages (FFmpeg libraries, clang, pkg-config) if missing
 #   scripts/dev.sh run     setup, build, process the bundled sample clip, print the output's path
 #   scripts/dev.sh test    setup, check formatting and lints (rustfmt, clippy), build, run the whole
-#                          test suite
+#                          test suite (with --features s3), then the scale-out integration test
+#                          (scripts/it-scale.sh: Slurm and S3 on loopback)
+#   scripts/dev.sh setup-scale  install what scripts/it-scale.sh needs if missing: Debian's
+#                          slurm-wlm and munge, moto's S3 server in a venv kept between runs
 #   scripts/dev.sh bench   setup, build, end-to-end benchmark against ffmpeg (scripts/bench.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -52,6 +55,35 @@ lint_tools() {
   done
 }
 
+# The scale-out test's packages: single-node Slurm (its daemons authenticate through munge).
+# moto's S3 server comes from PyPI into a venv (Debian has no moto); Debian's own python3 needs
+# python3-venv for that, a Python built elsewhere (pyenv) has it already.
+SCALE_PACKAGES=(slurm-wlm munge)
+# Pinned: the version whose conditional puts (If-None-Match) it-scale.sh was written against;
+# the script still checks them itself before relying on them.
+MOTO_SPEC='moto[server]==5.2.7'
+# Kept between runs (pip takes about a minute to install it); one venv per pinned version.
+SCALE_VENV="${LANETRACK_SCALE_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/lanetrack/moto-5.2.7}"
+
+setup_scale() {
+  local missing=()
+  for p in "${SCALE_PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  python3 -c 'import ensurepip' >/dev/null 2>&1 || missing+=(python3-venv)
+  if [ ${#missing[@]} -gt 0 ]; then
+    echo "setup-scale: installing ${missing[*]}" >&2
+    as_root apt-get update -qq
+    as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  fi
+  if [ ! -x "$SCALE_VENV/bin/moto_server" ]; then
+    echo "setup-scale: installing $MOTO_SPEC into $SCALE_VENV" >&2
+    rm -rf "$SCALE_VENV"
+    python3 -m venv "$SCALE_VENV"
+    "$SCALE_VENV/bin/pip" install -q --disable-pip-version-check "$MOTO_SPEC"
+  fi
+}
+
 case "${1:-}" in
   setup) setup ;;
   run)
@@ -61,16 +93,25 @@ case "${1:-}" in
     ./target/release/lanetrack run -o out/sample.lanes.mp4 --report out/sample.jsonl --summary out/sample.summary.json
     echo "annotated video: $(pwd)/out/sample.lanes.mp4"
     ;;
+  setup-scale)
+    setup
+    setup_scale
+    ;;
+  scale-venv) echo "$SCALE_VENV" ;;
   test)
     setup
     lint_tools
     # Formatting and lints first: they take seconds to fail, the suite takes minutes.
     cargo fmt --all -- --check
-    # Release, as the tests below: the dependencies' build scripts (bindgen over FFmpeg's headers)
-    # then run once for both.
-    cargo clippy --release --all-targets --locked -- -D warnings
+    # Release and with the s3 feature, as the suite below: the dependencies' build scripts
+    # (bindgen over FFmpeg's headers) then run once for both.
+    cargo clippy --release --all-targets --locked --features s3 -- -D warnings
     # Release mode: the tests push real video through the pipeline, which is slow unoptimised.
-    cargo test --release --locked
+    # Object storage is a cargo feature: the default build is checked (and its "built without
+    # s3" error tested) on the library alone, the whole suite runs with the feature.
+    cargo test --release --locked --lib remote::
+    cargo test --release --locked --features s3
+    bash scripts/it-scale.sh
     ;;
   bench)
     setup
@@ -83,7 +124,7 @@ case "${1:-}" in
     scripts/bench.sh "${@:2}"
     ;;
   *)
-    echo "usage: scripts/dev.sh setup|run|test|bench" >&2
+    echo "usage: scripts/dev.sh setup|setup-scale|run|test|bench" >&2
     exit 2
     ;;
 esac

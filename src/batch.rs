@@ -83,7 +83,9 @@ pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Inputs, ListError> {
     Ok(out)
 }
 
-fn is_video_name(path: &Path) -> bool {
+/// Whether a directory entry (or an object key) names a video to process: a known extension,
+/// not hidden, not one of our outputs.
+pub fn is_video_name(path: &Path) -> bool {
     let Some(name) = path.file_name().map(|n| n.to_string_lossy()) else {
         return false;
     };
@@ -145,6 +147,8 @@ pub enum FileStatus {
     Interrupted,
     /// Never started because the batch was stopped first.
     NotStarted,
+    /// Not run: `--skip-existing` found its completion marker (its summary) from an earlier run.
+    Skipped,
 }
 
 /// One file's line in the batch summary.
@@ -165,6 +169,9 @@ pub struct FileEntry {
     pub input_damage: Vec<String>,
     /// What the user should know that did not stop it (a camera rescaled to the video).
     pub warnings: Vec<String>,
+    /// For `skipped`: the marker found (`out/a.summary.json exists`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skipped_because: Option<String>,
 }
 
 impl FileEntry {
@@ -183,6 +190,7 @@ impl FileEntry {
             error: None,
             input_damage: Vec::new(),
             warnings: Vec::new(),
+            skipped_because: None,
         }
     }
 }
@@ -196,6 +204,7 @@ pub struct Totals {
     pub failed: usize,
     pub interrupted: usize,
     pub not_started: usize,
+    pub skipped: usize,
     pub frames: u64,
     /// Wall-clock time of the whole batch (files overlap when run in parallel).
     pub wall_s: f64,
@@ -212,6 +221,22 @@ pub struct BatchSummary {
     pub jobs: usize,
     pub threads_per_file: usize,
     pub interrupted: bool,
+    /// The share of a sharded run this batch was (`--shard`); absent for a whole batch.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shard: Option<ShardInfo>,
+}
+
+/// Which shard a batch ran, and how it was told.
+#[derive(Clone, Debug, Serialize)]
+pub struct ShardInfo {
+    pub index: u32,
+    pub count: u32,
+    /// `explicit` (`--shard I/N`), `slurm`, `kubernetes` or `aws_batch`.
+    pub source: crate::shard::ShardSource,
+    /// How many inputs the whole batch has, of which this shard took `totals.files`.
+    pub batch_files: usize,
+    /// `position` (a manifest's line order) or `name` (the hash of each file name).
+    pub assigned_by: &'static str,
 }
 
 impl BatchSummary {
@@ -229,6 +254,7 @@ impl BatchSummary {
                 FileStatus::Failed => t.failed += 1,
                 FileStatus::Interrupted => t.interrupted += 1,
                 FileStatus::NotStarted => t.not_started += 1,
+                FileStatus::Skipped => t.skipped += 1,
             }
         }
         t.fps = t.frames as f64 / wall_s.max(1e-9);
@@ -239,12 +265,19 @@ impl BatchSummary {
             jobs,
             threads_per_file,
             interrupted,
+            shard: None,
         }
     }
 
-    /// Every file processed to its end.
+    /// Record which shard this was.
+    pub fn with_shard(mut self, shard: Option<ShardInfo>) -> Self {
+        self.shard = shard;
+        self
+    }
+
+    /// Every file processed to its end, or skipped as done by an earlier run.
     pub fn all_ok(&self) -> bool {
-        self.totals.ok == self.totals.files
+        self.totals.ok + self.totals.skipped == self.totals.files
     }
 }
 
@@ -322,5 +355,17 @@ mod tests {
         assert_eq!(s.totals.fps, 5.0);
         assert!(!s.all_ok());
         assert!(!s.interrupted);
+    }
+
+    #[test]
+    fn skipped_files_count_as_done() {
+        let ok = FileEntry::new(Path::new("a.mp4"), "a", FileStatus::Ok);
+        let skipped = FileEntry::new(Path::new("b.mp4"), "b", FileStatus::Skipped);
+        let s = BatchSummary::new(vec![ok, skipped], 1.0, 1, 1);
+        assert_eq!((s.totals.ok, s.totals.skipped), (1, 1));
+        assert!(s.all_ok());
+        let json = serde_json::to_value(&s).unwrap();
+        assert_eq!(json["files"][1]["status"], "skipped");
+        assert!(json.get("shard").is_none());
     }
 }

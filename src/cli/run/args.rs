@@ -13,7 +13,8 @@ use lanetrack::hough::DetectorKind;
     lanetrack run drive.mp4 --report drive.csv --plot drive.png --summary drive.json\n  \
     lanetrack run drive.mp4 --no-video --summary speed.json   # throughput only\n  \
     lanetrack run clips/ -o out/ --camera camera.toml          # batch: every video in clips/\n  \
-    lanetrack run a.mp4 b.mov -o out/ --report 'reports/{name}.jsonl' --jobs 2"
+    lanetrack run a.mp4 b.mov -o out/ --report 'reports/{name}.jsonl' --jobs 2\n  \
+    lanetrack run --inputs-from s3://b/list.txt -o s3://b/out/ --shard auto --skip-existing"
 )]
 pub struct RunArgs {
     /// Input videos or directories of videos (any format FFmpeg reads). Default: the bundled
@@ -99,4 +100,6 @@ pub struct RunArgs {
     /// No progress bars and no final report lines (errors are still printed).
     #[arg(short, long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub scale: super::scale::ScaleArgs,
 }

@@ -6,7 +6,7 @@
 //! gracefully (their outputs stay valid) and starts no new one.
 
 use std::io::IsTerminal;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -16,6 +16,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget};
 
 use super::job::{frame_bar_style, run_one, write_json, Bar};
 use super::plan::{BatchPlan, Job, Settings};
+use super::scale::Turn;
 use super::signals::{install_signal_handlers, interrupted_exit_code};
 use crate::cli::error_chain;
 use lanetrack::batch::{BatchSummary, FileEntry, FileStatus};
@@ -33,7 +34,7 @@ pub(crate) fn run(settings: &Settings, plan: &BatchPlan) -> anyhow::Result<ExitC
     for d in &plan.dirs {
         create_dir(d)?;
     }
-    let (planned, names) = (&plan.jobs, &plan.names);
+    let (planned, names, scale) = (&plan.jobs, &plan.names, &plan.scale);
     let stop = Arc::new(AtomicBool::new(false));
     install_signal_handlers(&stop)?;
     let multi = if !settings.quiet && std::io::stderr().is_terminal() {
@@ -67,7 +68,7 @@ pub(crate) fn run(settings: &Settings, plan: &BatchPlan) -> anyhow::Result<ExitC
                 // The pipeline turns its stages' panics into errors; this catches one in the
                 // set-up around it, so a bug met by one file still cannot stop the batch.
                 let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    run_one(settings, job, &stop, &progress)
+                    scale.run_job(job, |job| run_one(settings, job, &stop, &progress))
                 }))
                 .unwrap_or_else(|p| {
                     let why = p
@@ -75,14 +76,23 @@ pub(crate) fn run(settings: &Settings, plan: &BatchPlan) -> anyhow::Result<ExitC
                         .map(|s| s.to_string())
                         .or_else(|| p.downcast_ref::<String>().cloned())
                         .unwrap_or_else(|| "unknown panic".into());
-                    Err(anyhow::anyhow!(
+                    Turn::Ran(Box::new(Err(anyhow::anyhow!(
                         "{}: internal error: {why}",
                         job.input.display()
-                    ))
+                    ))))
                 });
                 progress.0.finish_and_clear();
                 multi.remove(&progress.0);
-                let entry = entry_for(job, &names[i], result);
+                let mut entry = match result {
+                    Turn::Ran(r) => entry_for(job, &names[i], *r),
+                    Turn::Skipped(why) => {
+                        let mut e = FileEntry::new(&job.input, &names[i], FileStatus::Skipped);
+                        e.summary = job.summary.as_ref().map(|p| p.display().to_string());
+                        e.skipped_because = Some(why);
+                        e
+                    }
+                };
+                scale.fix_entry(&mut entry);
                 multi.suspend(|| report_file(settings.quiet, &entry, i, planned.len()));
                 overall.inc(1);
                 let mut stored = entries.lock().unwrap_or_else(|p| p.into_inner());
@@ -107,15 +117,21 @@ pub(crate) fn run(settings: &Settings, plan: &BatchPlan) -> anyhow::Result<ExitC
         started.elapsed().as_secs_f64(),
         plan.parallel,
         plan.threads_per_file,
-    );
+    )
+    .with_shard(scale.shard_info(plan.batch_files));
     let path = write_json(&plan.batch_summary, &summary)?;
+    let path = match scale.publish_batch_summary(&path)? {
+        Some(url) => PathBuf::from(url),
+        None => path,
+    };
     let t = &summary.totals;
     if !settings.quiet {
         eprintln!(
-            "lanetrack: {} of {} files done ({} failed, {} damaged), {} frames in {:.2} s \
-             ({:.1} fps); batch summary: {}",
-            t.ok,
+            "lanetrack: {} of {} files done ({} skipped, {} failed, {} damaged), {} frames in \
+             {:.2} s ({:.1} fps); batch summary: {}",
+            t.ok + t.skipped,
             t.files,
+            t.skipped,
             t.failed,
             t.damaged,
             t.frames,
@@ -193,6 +209,10 @@ fn report_file(quiet: bool, e: &FileEntry, i: usize, n: usize) {
             e.input_damage.join("; ")
         ),
         _ if quiet => {}
+        FileStatus::Skipped => eprintln!(
+            "lanetrack: {tag} skipped: {}",
+            e.skipped_because.as_deref().unwrap_or("done before")
+        ),
         _ => {
             let out = e
                 .output

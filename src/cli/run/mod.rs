@@ -11,6 +11,7 @@ mod args;
 mod batch;
 mod job;
 mod plan;
+mod scale;
 mod signals;
 mod single;
 

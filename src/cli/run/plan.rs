@@ -5,9 +5,10 @@
 use std::path::{Path, PathBuf};
 
 use super::args::RunArgs;
+use super::scale::Scale;
 use crate::cli::usage;
 use lanetrack::api::{same_file, MAX_THREADS};
-use lanetrack::batch::{expand_inputs, unique_names, VIDEO_EXTENSIONS};
+use lanetrack::batch::{unique_names, VIDEO_EXTENSIONS};
 use lanetrack::hough::DetectorKind;
 use lanetrack::plot::PlotFormat;
 use lanetrack::report::ReportFormat;
@@ -57,6 +58,10 @@ pub(crate) struct BatchPlan {
     pub dirs: Vec<PathBuf>,
     /// Said before the batch starts (empty directories, inputs listed twice).
     pub warnings: Vec<String>,
+    /// This task's share of a sharded batch, and object storage around each file.
+    pub scale: Scale,
+    /// Inputs of the whole batch, of which `jobs` is this shard's share.
+    pub batch_files: usize,
 }
 
 pub(crate) enum Work {
@@ -95,7 +100,16 @@ impl Plan {
                 .map(|n| n.get())
                 .unwrap_or(1),
         };
-        let batch = args.inputs.len() > 1 || args.inputs.iter().any(|p| p.is_dir());
+        // Sharding, a manifest or --skip-existing make a batch even of one input; so does a
+        // URL, which only a batch downloads and uploads.
+        let batch = args.inputs.len() > 1
+            || args.inputs.iter().any(|p| p.is_dir())
+            || args.scale.any()
+            || args
+                .inputs
+                .iter()
+                .chain(&args.output)
+                .any(|p| lanetrack::remote::is_url(&p.to_string_lossy()));
         if let Some(f) = args.fov {
             if !(f.is_finite() && (20.0..=170.0).contains(&f)) {
                 usage!("invalid --fov {f} (expected 20 to 170 degrees)");
@@ -190,7 +204,8 @@ fn default_parallel() -> usize {
 }
 
 fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
-    let listed = expand_inputs(&args.inputs)?;
+    let scale = Scale::new(args)?;
+    let listed = scale.list_inputs(args)?;
     if listed.files.is_empty() {
         let dirs: Vec<String> = listed
             .empty_dirs
@@ -214,18 +229,22 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
         ));
     }
     let inputs = listed.files;
+    // This task's share (all of them unless --shard); names and checks still cover the whole
+    // batch, so every shard calls a file's outputs the same.
+    let keep = scale.select(&inputs);
     let parallel = match args.jobs {
         Some(0) => usage!("invalid --jobs 0 (expected at least 1)"),
         Some(n) => n,
         None => default_parallel(),
     }
-    .min(inputs.len());
+    .min(keep.len())
+    .max(1);
     let threads_per_file = (threads / parallel).max(1);
     // Files processed side by side share the cores, so each is bounded then (or when
     // --threads says so); one file at a time runs as a single run does.
     let cpu_limit = (parallel > 1 || args.threads.is_some()).then_some(threads_per_file);
 
-    let outdir = args.output.clone().unwrap_or_else(|| PathBuf::from("."));
+    let outdir = scale.local_outdir(args);
     if outdir.is_file() {
         usage!(
             "-o {}: with several inputs, -o is a directory",
@@ -256,7 +275,7 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
     let batch_summary = args
         .batch_summary
         .clone()
-        .unwrap_or_else(|| outdir.join("batch.json"));
+        .unwrap_or_else(|| outdir.join(scale.batch_summary_name(args.scale.shard.is_some())));
     let names = unique_names(&inputs);
     let jobs: Vec<Job> = inputs
         .iter()
@@ -273,6 +292,14 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
         })
         .collect();
     check_distinct(&jobs, &batch_summary)?;
+    let batch_files = jobs.len();
+    let (jobs, names): (Vec<Job>, Vec<String>) = jobs
+        .into_iter()
+        .zip(names)
+        .enumerate()
+        .filter(|(i, _)| keep.binary_search(i).is_ok())
+        .map(|(_, p)| p)
+        .unzip();
     let mut dirs = vec![outdir.clone()];
     dirs.extend(
         [Some(&report), plot.as_ref(), Some(&summary)]
@@ -288,6 +315,8 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
         batch_summary,
         dirs,
         warnings,
+        scale,
+        batch_files,
     })
 }
 
