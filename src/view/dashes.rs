@@ -78,12 +78,18 @@ pub(super) fn dash_view_length(
         .filter(|&side| dashed_frames[side] >= MIN_FRAMES && ac[side][0] > 0.0)
         .filter_map(|side| {
             let a = &ac[side];
-            // The highest local maximum in the lag range.
-            let (lag, peak) = (lag_lo..lag_hi)
+            // The highest local maximum in the lag range that follows a trough: a period's
+            // profile (mean removed) anti-correlates at half its lag. A solid line that fades
+            // with distance gives a slowly falling autocorrelation whose ripples are local
+            // maxima too, high but with no trough before them; they are not periods. The
+            // strength is the peak's rise over that trough.
+            let (lag, strength) = (lag_lo..lag_hi)
                 .filter(|&l| a[l] >= a[l - 1] && a[l] >= a[l + 1])
-                .map(|l| (l, a[l]))
+                .filter_map(|l| {
+                    let trough = a[..l].iter().copied().fold(f64::INFINITY, f64::min);
+                    (trough < 0.0).then_some((l, (a[l] - trough) / a[0]))
+                })
                 .max_by(|x, y| x.1.total_cmp(&y.1))?;
-            let strength = peak / a[0];
             (strength >= DASH_MIN_CORRELATION).then_some((side, lag, strength))
         })
         .max_by(|x, y| x.2.total_cmp(&y.2));
@@ -112,7 +118,7 @@ pub(super) fn dash_view_length(
 const DASH_CONTRAST: f64 = 30.0;
 /// A dashed line is paint on at most this share of the view's rows.
 const DASH_MAX_ON: f64 = 0.7;
-/// The autocorrelation's peak must reach this share of its value at lag 0.
+/// The autocorrelation's peak must rise this share of its value at lag 0 above the trough before it.
 const DASH_MIN_CORRELATION: f64 = 0.2;
 
 /// The bird's-eye luma of one sample, nearest sample pixel (enough to see dashes).
