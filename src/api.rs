@@ -9,18 +9,19 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-use crate::camera::{CameraError, CameraModel};
-use crate::config::{Config, ConfigFileError};
-use crate::detector::DetectorError;
+use crate::camera::CameraModel;
+use crate::config::Config;
 use crate::hough::DetectorKind;
-use crate::output::{OutputError, PendingFile};
-use crate::pipeline::{self, Fault, NoProgress, PipelineError, Processing, Progress, RunOptions};
-use crate::plot::{self, PlotError, PlotFormat, PlotSeries};
-use crate::report::{FrameRecord, FrameSink, LaneStats, ReportError, ReportFile, Summary, Tee};
-use crate::video::{EncodeSettings, InputDamage, VideoError, VideoReader, VideoWriter};
-use crate::view::{AutoWarpOptions, ViewError};
+use crate::output::PendingFile;
+use crate::pipeline::{self, Fault, NoProgress, Processing, Progress, RunOptions};
+use crate::plot::{self, PlotFormat, PlotSeries};
+use crate::report::{FrameRecord, FrameSink, LaneStats, ReportFile, Summary, Tee};
+use crate::video::{EncodeSettings, InputDamage, VideoReader, VideoWriter};
+use crate::view::AutoWarpOptions;
 
+mod error;
 mod warp;
+pub use error::RunError;
 pub use warp::{auto_record, WarpMode};
 
 /// Most worker threads one run accepts: more only costs memory (each holds frames in flight).
@@ -50,59 +51,6 @@ fn numbers_only_decode_threads(cores: usize) -> usize {
         // FFmpeg's own ceiling for automatic frame threads.
         n => (2 * n + 2).min(16),
     }
-}
-
-/// Why a run could not start or did not finish. Each variant names the file concerned.
-#[derive(Debug, thiserror::Error)]
-pub enum RunError {
-    #[error("invalid thread count {0} (expected 1 to {MAX_THREADS})")]
-    Threads(usize),
-    #[error("{}: output would overwrite the input", .0.display())]
-    OutputIsInput(PathBuf),
-    #[error(transparent)]
-    Config(#[from] ConfigFileError),
-    #[error(transparent)]
-    Video(#[from] VideoError),
-    #[error(transparent)]
-    Output(#[from] OutputError),
-    // Camera errors are boxed: they are large and rare, and would make every `Result` big.
-    #[error(transparent)]
-    CameraFile(Box<CameraError>),
-    #[error("{camera}: camera does not fit the video: {source}")]
-    CameraSize {
-        camera: String,
-        #[source]
-        source: Box<CameraError>,
-    },
-    #[error("set up lane processing for {}: {source}", input.display())]
-    Processing {
-        input: PathBuf,
-        #[source]
-        source: DetectorError,
-    },
-    #[error("processing {}: {source}", input.display())]
-    Pipeline {
-        input: PathBuf,
-        #[source]
-        source: PipelineError,
-    },
-    #[error("{}: cannot sample the video for its view: {source}", input.display())]
-    View {
-        input: PathBuf,
-        #[source]
-        source: ViewError,
-    },
-    /// The input opened but not one frame decoded (a broken index, say): an MP4 without a
-    /// frame is not a playable video, so nothing is written.
-    #[error("{}: no video frame could be decoded{}", input.display(), first_damage(.damage))]
-    NoFrames {
-        input: PathBuf,
-        damage: Vec<InputDamage>,
-    },
-    #[error(transparent)]
-    Report(#[from] ReportError),
-    #[error(transparent)]
-    Plot(#[from] PlotError),
 }
 
 /// What a finished (or gracefully stopped) run did.
@@ -567,14 +515,6 @@ impl<'a> Pipeline<'a> {
             warp: (detector == DetectorKind::Birdseye).then(|| config.lane.warp.clone()),
         })
     }
-}
-
-/// " (the first damage met)", or nothing.
-fn first_damage(damage: &[InputDamage]) -> String {
-    damage
-        .first()
-        .map(|d| format!(" ({})", d.message))
-        .unwrap_or_default()
 }
 
 /// "frame 12 (byte 3456): corrupt packet".

@@ -54,6 +54,21 @@ pub(super) fn choose_warp(
         let origin = WarpOrigin::Config;
         return Ok(WarpRecord::fixed(origin, &config.lane.warp));
     }
+    if !crate::video::VideoReader::can_reopen(input) {
+        // Standard input, a pipe or a FIFO is read once: nothing can be sampled ahead of the
+        // run without taking the frames it is about to process.
+        let why = "the input is a stream that can be read only once, so no frames could be \
+                   sampled ahead for the view";
+        warnings.push(format!(
+            "{}: {why}; using the configured bird's-eye view (the built-in one, made for the \
+             Udacity camera, unless the config has a [warp]; `lanetrack run FILE --save-warp \
+             view.toml` on a recording from the same camera makes one)",
+            input.display()
+        ));
+        let mut r = WarpRecord::fixed(WarpOrigin::BuiltIn, &config.lane.warp);
+        r.note = Some(why.to_string());
+        return Ok(r);
+    }
     let started = std::time::Instant::now();
     let opts = AutoWarpOptions {
         lane_width_m: config.lane.warp.lane_width_m,
@@ -65,10 +80,23 @@ pub(super) fn choose_warp(
         camera,
         &config.lane.warp,
         &config.hough,
-        &SamplePlan::default(),
+        &SamplePlan {
+            stream: Some(info.stream_index),
+            ..SamplePlan::default()
+        },
         &opts,
     );
     let secs = started.elapsed().as_secs_f64();
+    // A trapezoid reaching outside the picture cannot be warped from: treat it as no road
+    // rather than failing the run on a range check of a view the user never wrote.
+    let estimate = estimate.and_then(|est| {
+        let src = est.warp.src;
+        if src.iter().flatten().all(|v| (0.0..=1.0).contains(v)) {
+            Ok(est)
+        } else {
+            Err(ViewError::OutsidePicture(src))
+        }
+    });
     match estimate {
         Ok(est) => {
             config.lane.warp = est.warp.clone();

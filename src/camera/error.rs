@@ -57,7 +57,7 @@ pub enum CameraError {
     #[error(
         "{source_name}: the distortion (k1, k2, p1, p2, k3 = {coefficients:?}) is not monotonic \
          over the {}x{} image: it folds over near pixel ({:.0}, {:.0}), so it cannot be undone \
-         (expected a distortion that can be undone over the whole image)",
+         (expected a distortion that can be undone over the image, its outer corners aside)",
         size.0, size.1, at.0, at.1
     )]
     NotInvertible {
@@ -65,6 +65,21 @@ pub enum CameraError {
         coefficients: [f64; 5],
         at: (f64, f64),
         size: (u32, u32),
+    },
+    #[error(
+        "{source_name}: the distortion (k1, k2, p1, p2, k3 = {coefficients:?}) moves pixel \
+         ({:.0}, {:.0}) of the {}x{} image to {:.0} % of its distance from the principal point \
+         (expected {:.0} % to {:.0} %: no dashcam lens bends that much; is a coefficient \
+         mistyped?)",
+        at.0, at.1, size.0, size.1, 100.0 * ratio, 100.0 * range.0, 100.0 * range.1
+    )]
+    ImplausibleDistortion {
+        source_name: String,
+        coefficients: [f64; 5],
+        at: (f64, f64),
+        size: (u32, u32),
+        ratio: f64,
+        range: (f64, f64),
     },
     #[error("{source_name}: {key} = {value} is out of range (expected {expected})")]
     InvalidParameter {

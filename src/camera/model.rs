@@ -23,6 +23,16 @@ const ASPECT_TOLERANCE: f64 = 0.005;
 const UNDISTORT_MAX_ITERS: usize = 30;
 /// Stop the inverse once a step moves the point by less than this (normalised units, ~1e-9 px).
 const UNDISTORT_EPS: f64 = 1.0e-12;
+/// The share of each ray from the principal point to the image border over which the
+/// distortion must be one to one (see `check_invertible`).
+const MONOTONIC_SHARE: f64 = 0.85;
+/// How far undistortion may move a pixel, as its ideal distance from the principal point over
+/// its recorded one: a wide barrel dashcam lens reaches about 1.5 at the corners, a pincushion
+/// lens rarely 0.9. Outside this, a coefficient is mistyped (`k1 = 50` is invertible, but
+/// shrinks the picture to a third).
+const MAGNIFICATION: std::ops::RangeInclusive<f64> = 0.5..=4.0;
+/// Newton steps after the fixed point (quadratic convergence: a few are plenty).
+const UNDISTORT_NEWTON_ITERS: usize = 8;
 
 /// Intrinsics of one camera at one image size.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -104,14 +114,45 @@ impl CameraModel {
                 return (x, y);
             }
         }
-        // Not converged: accept it only if it reproduces the input closely enough (slow
-        // convergence near the edge of a strong barrel lens), otherwise say "no answer".
+        // Not converged: the fixed point contracts slowly near the edge of a strong barrel lens
+        // (its rate is the radial term's slope there), so finish with Newton's method, which
+        // converges quadratically wherever the model is locally one to one. Accept the result
+        // only if it reproduces the input closely, otherwise say "no answer".
+        if x.is_finite() && y.is_finite() {
+            (x, y) = self.newton_undistort(xd, yd, x, y);
+        }
         let (rx, ry) = self.distort_normalized(x, y);
         if ((rx - xd).powi(2) + (ry - yd).powi(2)).sqrt() < 1.0e-9 {
             (x, y)
         } else {
             (f64::NAN, f64::NAN)
         }
+    }
+
+    /// Newton steps on `distort(x, y) = (xd, yd)` from `(x, y)`, with a central-difference
+    /// Jacobian (the model is a cheap polynomial; an analytic one would add code, not accuracy).
+    fn newton_undistort(&self, xd: f64, yd: f64, mut x: f64, mut y: f64) -> (f64, f64) {
+        const H: f64 = 1.0e-7;
+        for _ in 0..UNDISTORT_NEWTON_ITERS {
+            let (fx, fy) = self.distort_normalized(x, y);
+            let (ex, ey) = (fx - xd, fy - yd);
+            if ex.hypot(ey) < 1.0e-13 {
+                break;
+            }
+            let (ax, ay) = self.distort_normalized(x + H, y);
+            let (bx, by) = self.distort_normalized(x - H, y);
+            let (cx, cy) = self.distort_normalized(x, y + H);
+            let (dx, dy) = self.distort_normalized(x, y - H);
+            let (j11, j21) = ((ax - bx) / (2.0 * H), (ay - by) / (2.0 * H));
+            let (j12, j22) = ((cx - dx) / (2.0 * H), (cy - dy) / (2.0 * H));
+            let det = j11 * j22 - j12 * j21;
+            if !det.is_finite() || det.abs() <= 1.0e-12 {
+                break;
+            }
+            x -= (j22 * ex - j12 * ey) / det;
+            y -= (j11 * ey - j21 * ex) / det;
+        }
+        (x, y)
     }
 
     /// Where the distorted pixel `(u, v)` (as detected in a frame) lies in the ideal image.
@@ -195,11 +236,16 @@ impl CameraModel {
         self.check_invertible(source)
     }
 
-    /// The distortion must be undone over the whole image, one to one: along every ray from the
+    /// The distortion must be undone one to one over the image: along every ray from the
     /// principal point, each pixel's ideal position maps back onto it, and farther pixels lie
-    /// farther out. A polynomial that folds over inside the image (`k1 = 50`, or a strong
-    /// barrel fit used past its field) has no such inverse, and lanes measured through it are
-    /// wildly and confidently wrong.
+    /// farther out. A polynomial that folds over inside the image (`k1 = 50`) has no such
+    /// inverse, and lanes measured through it are wildly and confidently wrong.
+    ///
+    /// The check runs out to [`MONOTONIC_SHARE`] of each ray, not to the very corner: a
+    /// chessboard calibration is a polynomial fitted where the boards were, and a strong barrel
+    /// fit (OpenCV's as much as ours) often folds in the last few per cent towards a corner that
+    /// no board reached. The lane search never looks there, the picture's remap (ideal →
+    /// distorted) stays defined, and rejecting such a fit would refuse most real calibrations.
     fn check_invertible(&self, source: &str) -> Result<(), CameraError> {
         // 16 rays (the corners and edge midpoints among them), 64 steps each: a fold spans many
         // pixels, and this costs well under a millisecond per file.
@@ -237,10 +283,24 @@ impl CameraModel {
             let mut last_r = 0.0;
             for s in 1..=STEPS {
                 let f = s as f64 / STEPS as f64;
+                if f > MONOTONIC_SHARE {
+                    break;
+                }
                 let (u, v) = (self.cx + f * (ex - self.cx), self.cy + f * (ey - self.cy));
                 let (iu, iv) = self.undistort_point(u, v);
                 let (bu, bv) = self.distort_pixel(iu, iv);
                 let r = (iu - self.cx).hypot(iv - self.cy);
+                let ratio = r / (u - self.cx).hypot(v - self.cy);
+                if !MAGNIFICATION.contains(&ratio) {
+                    return Err(CameraError::ImplausibleDistortion {
+                        source_name: source.to_string(),
+                        coefficients: [self.k1, self.k2, self.p1, self.p2, self.k3],
+                        at: (u, v),
+                        size: (self.image_width, self.image_height),
+                        ratio,
+                        range: (*MAGNIFICATION.start(), *MAGNIFICATION.end()),
+                    });
+                }
                 let round_trip = (bu - u).hypot(bv - v);
                 if !(round_trip < 0.01 && r > last_r) {
                     return Err(CameraError::NotInvertible {
@@ -333,13 +393,16 @@ mod tests {
 
     /// Issue 19: `k1 = 50` was accepted and warped the lane beyond recognition.
     #[test]
-    fn distortion_that_folds_over_the_image_is_rejected() {
+    fn distortion_that_folds_over_or_shrinks_the_image_is_rejected() {
         let c = CameraModel {
             k1: 50.0,
             ..udacity_reference()
         };
         let e = c.validate("cam.toml").unwrap_err().to_string();
-        assert!(e.contains("cam.toml") && e.contains("not monotonic"), "{e}");
+        assert!(
+            e.contains("cam.toml") && e.contains("no dashcam lens"),
+            "{e}"
+        );
         // Barrel distortion whose polynomial turns back inside the image (r·(1 − 1.5 r²) peaks at
         // r = 0.47; the corners are at 0.63).
         let c = CameraModel {

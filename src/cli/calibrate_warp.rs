@@ -190,6 +190,7 @@ fn run_video(args: &CalibrateWarpArgs, mut config: Config) -> anyhow::Result<Exi
         gap: 3,
         from,
         to,
+        stream: Some(info.stream_index),
     };
     let mut opts = AutoWarpOptions {
         lane_width_m: config.lane.warp.lane_width_m,

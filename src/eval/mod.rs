@@ -9,6 +9,7 @@
 pub mod area;
 pub mod paint;
 pub mod records;
+pub mod reliability;
 pub mod stills;
 pub mod tusimple;
 
@@ -21,6 +22,7 @@ use thiserror::Error;
 
 use area::{AreaCounts, PixelScores};
 use records::{read_jsonl, ReportRecord, TruthFrame};
+use reliability::{Reliability, ReliabilityBin};
 use tusimple::{LaneCounts, TusimpleParams};
 
 /// Radii above this are "straight enough" to leave out of the relative radius error, where a
@@ -105,7 +107,15 @@ pub struct EvalSummary {
     pub tusimple: TusimpleScores,
     pub pixel: PixelScores,
     pub pixel_counts: AreaCounts,
+    /// Frames binned by the confidence they were shown with, and the share of each bin that
+    /// was right as a whole (see [`reliability`]). Frames without a report line are left out.
+    pub reliability: Vec<ReliabilityBin>,
+    /// The share right of the frames shown with confidence at least 0.9 (`None` if none were).
+    pub correct_share_confident: Option<f64>,
 }
+
+/// The confidence from which a frame claims to be right.
+pub const CONFIDENT: f64 = 0.9;
 
 fn rms(xs: &[f64]) -> Option<f64> {
     (!xs.is_empty()).then(|| (xs.iter().map(|x| x * x).sum::<f64>() / xs.len() as f64).sqrt())
@@ -158,6 +168,7 @@ pub fn evaluate(report: &[ReportRecord], truth: &[TruthFrame]) -> EvalSummary {
         (0usize, Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut lanes = LaneCounts::default();
     let mut pixels = AreaCounts::default();
+    let mut reliability = Reliability::default();
     for t in truth {
         let truth_set = t.lane_set();
         let truth_area = area::lane_area(&truth_set);
@@ -176,7 +187,9 @@ pub fn evaluate(report: &[ReportRecord], truth: &[TruthFrame]) -> EvalSummary {
             continue;
         };
         let pred_set = r.lane_set();
-        lanes.add(&tusimple::score_lanes(&pred_set, &truth_set, &params));
+        let counts = tusimple::score_lanes(&pred_set, &truth_set, &params);
+        lanes.add(&counts);
+        reliability.add(r.confidence.unwrap_or(0.0), &counts);
         // The lane area is scored at the truth's rows so both polygons have the same vertices'
         // rows even when the report samples elsewhere.
         let pred_on_truth_rows = tusimple::LaneSet {
@@ -240,6 +253,8 @@ pub fn evaluate(report: &[ReportRecord], truth: &[TruthFrame]) -> EvalSummary {
         },
         pixel: pixels.scores(),
         pixel_counts: pixels,
+        reliability: reliability.bins(),
+        correct_share_confident: reliability.correct_share_from(CONFIDENT),
     }
 }
 
@@ -338,10 +353,22 @@ impl fmt::Display for EvalSummary {
             t.accuracy, t.fp, t.fn_rate
         )?;
         let p = &self.pixel;
-        write!(
+        writeln!(
             f,
             "lane area:        precision {:.3}, recall {:.3}, F1 {:.3}, IoU {:.3}, Dice {:.3}",
             p.precision, p.recall, p.f1, p.iou, p.dice
+        )?;
+        let bins: Vec<String> = self
+            .reliability
+            .iter()
+            .filter(|b| b.frames > 0)
+            .map(|b| format!("{:.2}-{:.2}: {}/{}", b.from, b.to, b.correct, b.frames))
+            .collect();
+        write!(
+            f,
+            "reliability:      right/frames by confidence {} (>= {CONFIDENT}: {})",
+            bins.join(", "),
+            opt(self.correct_share_confident, 3)
         )
     }
 }

@@ -37,6 +37,9 @@ pub struct ReportRecord {
     /// The tracker's state (`acquiring`, `tracking`, `coasting`, `lost`), if the report has one.
     #[serde(default)]
     pub status: Option<TrackStatus>,
+    /// The tracker's confidence (0 to 1), if the report has one.
+    #[serde(default)]
+    pub confidence: Option<f64>,
 }
 
 /// What eval needs of one truth frame; a [`TruthRecord`] line parses into it, and so could any

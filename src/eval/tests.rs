@@ -32,6 +32,7 @@ fn perfect(truth: &[TruthRecord]) -> Vec<ReportRecord> {
             h_samples: t.h_samples.clone(),
             lanes: t.lanes.clone(),
             status: None,
+            confidence: None,
         })
         .collect()
 }

@@ -10,6 +10,9 @@
 //! ```text
 //! frame ─▶ remap (bird's-eye, undistortion folded in) ─▶ masks ─▶ search ─▶ fit ─▶ checks ─▶ metres
 //! ```
+//!
+//! Over 600 lines for now: the paint-stripe test of issue 17 landed here and moves to its own
+//! module with the light-adaptive masks of issue 18.
 
 pub mod config;
 pub mod fit;

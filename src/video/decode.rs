@@ -279,6 +279,19 @@ impl VideoReader {
         Self::open_with_threads(path, 0)
     }
 
+    /// Whether `path` can be opened again after a first reader has read from it: a file or a
+    /// URL can, standard input, a pipe or a FIFO cannot (what one reader took is gone).
+    pub fn can_reopen(path: &Path) -> bool {
+        match Source::of(path) {
+            Source::Stdin => false,
+            Source::Url => true,
+            Source::Local => {
+                !path.to_string_lossy().starts_with("pipe:")
+                    && std::fs::metadata(path).map_or(true, |m| m.is_file())
+            }
+        }
+    }
+
     /// Whether FFmpeg decodes on the calling thread (one decoding thread), so a call to
     /// [`Self::next_frame`] is all computation rather than mostly waiting for its frame threads.
     pub fn decodes_on_caller(&self) -> bool {

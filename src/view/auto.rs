@@ -111,6 +111,10 @@ pub enum ViewError {
     Detector(#[from] crate::hough::HoughError),
     #[error(transparent)]
     Video(#[from] crate::video::VideoError),
+    #[error(
+        "the view found reaches outside the picture (trapezoid corners {0:?}, as shares of it)"
+    )]
+    OutsidePicture([[f64; 2]; 4]),
     #[error("the view found is unusable: {0}")]
     Degenerate(#[from] crate::lane::LaneError),
 }

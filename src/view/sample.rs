@@ -22,6 +22,9 @@ pub struct SamplePlan {
     /// Start and end of the stretch sampled, as shares of the duration.
     pub from: f64,
     pub to: f64,
+    /// The video stream to sample (its index in the file); `None`: the one with the most pixels,
+    /// as the run picks by default. A run given `--stream N` samples that stream.
+    pub stream: Option<usize>,
 }
 
 impl Default for SamplePlan {
@@ -34,6 +37,7 @@ impl Default for SamplePlan {
             gap: 3,
             from: 0.0,
             to: 1.0,
+            stream: None,
         }
     }
 }
@@ -69,7 +73,7 @@ pub fn sample_video(
 ) -> Result<Sampled, VideoError> {
     // One decoding thread: a frame thread pool would decode ahead past the few frames taken
     // at each point, and a seek throws that work away.
-    let mut reader = VideoReader::open_with_threads(path, 1)?;
+    let mut reader = VideoReader::open_stream(path, 1, plan.stream)?;
     let info = reader.info().clone();
     let undistort: Option<Yuv420Remap> = camera.map(crate::camera::undistort_remap);
     let mut frame = Yuv420::new(info.width, info.height, info.color);

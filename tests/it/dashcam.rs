@@ -393,7 +393,7 @@ fn camera_file_errors_name_the_key_and_folding_distortion_is_refused() {
         ),
         (
             good.replace(k1, "k1 = 50"),
-            &["cam.toml", "not monotonic"][..],
+            &["cam.toml", "no dashcam lens bends that much"][..],
         ),
     ] {
         let (code, stderr) = run_with_file("--camera", "cam.toml", &text);

@@ -33,6 +33,7 @@ fn eval_scores_a_report_and_writes_json() {
             h_samples: t.h_samples.clone(),
             lanes: t.lanes.clone(),
             status: None,
+            confidence: None,
         })
         .collect();
     for r in &mut report {

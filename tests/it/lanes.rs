@@ -107,14 +107,16 @@ fn project_video_detection_offset_radius_and_smoothness() {
             .iter()
             .fold((0.0f64, 0.0f64), |a, &o| (a.0.min(o), a.1.max(o)))
     );
-    // The first left curve: radius between 500 m and 2 km while in it.
+    // The first left curve (about 1 km): radius between 400 m and 2 km while in it. The view is
+    // estimated from the video (its length from the dashes), so the radius carries that
+    // estimate's few per cent of scale error on top of the filter's.
     for l in lines
         .iter()
         .filter(|l| (6.0..=12.0).contains(&l["pts_s"].as_f64().unwrap()))
     {
         let r = f(&l["radius_m"]).unwrap();
         assert!(
-            r < 0.0 && (500.0..=2000.0).contains(&r.abs()),
+            r < 0.0 && (400.0..=2000.0).contains(&r.abs()),
             "radius {r} at {}",
             l["pts_s"]
         );

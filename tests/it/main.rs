@@ -17,6 +17,7 @@ mod eval_cli;
 mod fuzz_parsers;
 mod fuzz_video;
 mod golden_frame;
+mod honest;
 mod hough;
 mod identity;
 mod lane_images;

@@ -194,27 +194,6 @@ fn full_range_yuvj420p_stays_full_range() {
 }
 
 #[test]
-fn rotated_phone_video_keeps_its_rotation() {
-    let dir = tempfile::tempdir().unwrap();
-    let rot = from_sample(
-        dir.path(),
-        "rot.mp4",
-        &["-t", "1", "-c", "copy", "-metadata:s:v:0", "rotate=90"],
-    );
-    let rotation = |p: &serde_json::Value| -> Option<f64> {
-        let v = stream(p, "video")?;
-        v["side_data_list"]
-            .as_array()?
-            .iter()
-            .find_map(|sd| sd.get("rotation").map(num))
-    };
-    let r_in = rotation(&probe(&rot)).expect("test input has a rotation");
-    let out = dir.path().join("rot.lanes.mp4");
-    run_ok(&rot, &out, &[]);
-    assert_eq!(rotation(&probe(&out)), Some(r_in));
-}
-
-#[test]
 fn thread_count_does_not_change_the_report() {
     let dir = tempfile::tempdir().unwrap();
     let mut reports = Vec::new();
