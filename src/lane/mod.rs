@@ -15,6 +15,7 @@
 //! module with the light-adaptive masks of issue 18.
 
 pub mod config;
+pub mod double;
 pub mod fit;
 pub mod geometry;
 pub mod masks;
@@ -430,6 +431,15 @@ impl LaneFinder {
             if let Ok((l, r, _)) = self.fit_pair(&refined, Some(model)) {
                 (lf, rf) = (l, r);
             }
+        }
+        // A double line is one marking, and the lane's boundary is its stripe on the lane's side
+        // (never the far one, with the near one inside the lane).
+        let xm = self.scale.xm;
+        if let Some(d) = double::inner_stripe_shift(m, &lf.fit, xm, true) {
+            lf.fit[2] += d;
+        }
+        if let Some(d) = double::inner_stripe_shift(m, &rf.fit, xm, false) {
+            rf.fit[2] += d;
         }
         self.finish(m, lf, rf)
     }
