@@ -55,6 +55,9 @@ pub struct SynthArgs {
     /// Camera pitch (rad, positive = down).
     #[arg(long, default_value_t = Mount::default().pitch_rad, allow_hyphen_values = true)]
     pub camera_pitch: f64,
+    /// Camera yaw (rad, positive = turned right of the direction of travel).
+    #[arg(long, default_value_t = Mount::default().yaw_rad, allow_hyphen_values = true)]
+    pub camera_yaw: f64,
     /// Camera model to render through (any format `--camera` reads). Default: the Udacity camera.
     #[arg(long, value_name = "FILE")]
     pub camera: Option<PathBuf>,
@@ -87,6 +90,7 @@ impl SynthArgs {
         cfg.mount = Mount {
             height_m: self.camera_height,
             pitch_rad: self.camera_pitch,
+            yaw_rad: self.camera_yaw,
         };
         cfg.hood = !self.no_hood;
         if let Some(p) = &self.camera {

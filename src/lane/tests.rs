@@ -18,6 +18,7 @@ fn the_car_row_is_where_the_warp_puts_the_road_under_the_camera() {
     let mount = crate::synth::Mount {
         height_m: 1.35,
         pitch_rad: 0.0,
+        yaw_rad: 0.0,
     };
     let mut cfg = LaneConfig::default();
     cfg.warp.src = crate::synth::view::Projector::new(&cam, &mount)

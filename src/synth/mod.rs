@@ -47,6 +47,8 @@ pub enum SynthError {
     Height(f64),
     #[error("invalid camera pitch {0} rad (expected -0.5..=0.5)")]
     Pitch(f64),
+    #[error("invalid camera yaw {0} rad (expected -0.3..=0.3)")]
+    Yaw(f64),
     #[error("invalid sensor noise {0} code values (expected 0..=20)")]
     SensorNoise(f32),
     #[error("invalid image size {0}x{1} (expected 16..=8192 each)")]
@@ -122,6 +124,10 @@ impl SynthConfig {
         let p = self.mount.pitch_rad;
         if !(-0.5..=0.5).contains(&p) {
             return Err(SynthError::Pitch(p));
+        }
+        let y = self.mount.yaw_rad;
+        if !(-0.3..=0.3).contains(&y) {
+            return Err(SynthError::Yaw(y));
         }
         let n = self.sensor_noise;
         if !(0.0..=20.0).contains(&n) {

@@ -15,6 +15,9 @@ pub struct Mount {
     pub height_m: f64,
     /// Rotation about the camera's x axis, positive = optical axis tilted down towards the road.
     pub pitch_rad: f64,
+    /// Rotation about the vertical, after the pitch, positive = optical axis turned right of
+    /// the direction of travel (a dashcam not quite square on its windscreen).
+    pub yaw_rad: f64,
 }
 
 impl Default for Mount {
@@ -24,6 +27,7 @@ impl Default for Mount {
         Mount {
             height_m: 1.35,
             pitch_rad: -0.035,
+            yaw_rad: 0.0,
         }
     }
 }
@@ -143,10 +147,21 @@ pub fn hood_top(u: f64, width: usize, height: usize) -> f64 {
     height as f64 - rise
 }
 
-/// Level-frame direction of a camera ray `(x, y, 1)`.
+/// Level-frame direction of a camera ray `(x, y, 1)`: the pitch undone, then the yaw.
 fn level_ray(mount: &Mount, x: f64, y: f64) -> (f64, f64, f64) {
     let (sp, cp) = mount.pitch_rad.sin_cos();
-    (x, y * cp + sp, -y * sp + cp)
+    let (yl, zl) = (y * cp + sp, -y * sp + cp);
+    let (sy, cy) = mount.yaw_rad.sin_cos();
+    (x * cy + zl * sy, yl, -x * sy + zl * cy)
+}
+
+/// Camera-frame position of the level-frame point `(x, y, z)` (`y` down from the camera): the
+/// inverse of [`level_ray`]'s rotation.
+fn camera_point(mount: &Mount, x: f64, y: f64, z: f64) -> (f64, f64, f64) {
+    let (sy, cy) = mount.yaw_rad.sin_cos();
+    let (xl, zl) = (x * cy - z * sy, x * sy + z * cy);
+    let (sp, cp) = mount.pitch_rad.sin_cos();
+    (xl, y * cp - zl * sp, y * sp + zl * cp)
 }
 
 impl ViewTable {
@@ -251,15 +266,12 @@ impl Projector {
 
     /// Ideal (undistorted) pixel `(u, v)` of the ground point, or `None` behind the camera.
     pub fn ground_to_ideal_pixel(&self, x: f64, z: f64) -> Option<(f64, f64)> {
-        let (sp, cp) = self.mount.pitch_rad.sin_cos();
-        let yl = self.mount.height_m;
-        let yc = yl * cp - z * sp;
-        let zc = yl * sp + z * cp;
+        let (xc, yc, zc) = camera_point(&self.mount, x, self.mount.height_m, z);
         if zc < 0.1 {
             return None;
         }
         Some((
-            self.cam.fx * x / zc + self.cam.cx,
+            self.cam.fx * xc / zc + self.cam.cx,
             self.cam.fy * yc / zc + self.cam.cy,
         ))
     }
@@ -302,15 +314,12 @@ impl Projector {
     /// Distorted pixel of the point `x` right, `up` above the road and `z` ahead of the
     /// camera's ground point (a lamp, say), with the same validity as [`Self::ground_to_pixel`].
     pub fn point_to_pixel(&self, x: f64, up: f64, z: f64) -> Option<(f64, f64)> {
-        let (sp, cp) = self.mount.pitch_rad.sin_cos();
-        let yl = self.mount.height_m - up;
         // Level → camera is the transpose of `level_ray`'s rotation.
-        let yc = yl * cp - z * sp;
-        let zc = yl * sp + z * cp;
+        let (xc, yc, zc) = camera_point(&self.mount, x, self.mount.height_m - up, z);
         if zc < 0.1 {
             return None;
         }
-        let (xn, yn) = (x / zc, yc / zc);
+        let (xn, yn) = (xc / zc, yc / zc);
         if xn * xn + yn * yn > self.max_r2 {
             return None;
         }

@@ -13,6 +13,7 @@
 //!    the horizon, its width the lane-width prior, and its length measured from the dashes where
 //!    they show, else from the focal length (the camera's, or the field of view assumed).
 
+use super::bend::bend_bias_px;
 use super::bonnet::bonnet_row;
 use super::dashes::dash_view_length;
 use crate::hough::{HoughBuffers, HoughConfig, HoughDetector, Line};
@@ -277,6 +278,8 @@ struct Pair {
     vp: (f64, f64),
     xl: f64,
     xr: f64,
+    /// How far right a bend has moved `vp` (sample pixels; `None`: not measurable).
+    bend_bias: Option<f64>,
 }
 
 fn detect_all(
@@ -288,6 +291,11 @@ fn detect_all(
 ) -> Result<Vec<Option<Pair>>, ViewError> {
     let detector = HoughDetector::new(cfg, sw, sh)?;
     let (fsw, fsh) = (sw as f64, sh as f64);
+    // Near and far pieces of each line: below and above the middle of the searched rows.
+    let split = {
+        let (top, bottom) = detector.roi_rows();
+        (top + bottom) / 2.0
+    };
     let pair = |s: &LumaSample, buf: &mut HoughBuffers| {
         let m = detector.detect(&s.y, buf);
         let (l, r) = (m.lines.left?, m.lines.right?);
@@ -300,10 +308,11 @@ fn detect_all(
             && vy < bottom - 0.15 * fsh
             && (-0.25 * fsw..1.25 * fsw).contains(&vx)
             && xr - xl > 0.15 * fsw;
-        ok.then_some(Pair {
+        ok.then(|| Pair {
             vp: (vx, vy),
             xl,
             xr,
+            bend_bias: bend_bias_px(&m.lines.segments, split, vy, [&l, &r]),
         })
     };
     // The frames are independent: one thread per core (the run has not started yet), so the
@@ -375,14 +384,24 @@ fn consensus(pairs: &[Option<Pair>], width: f64) -> Option<Consensus> {
     if kept.is_empty() {
         return None;
     }
+    // The bends the frames were on moved their vanishing points sideways: taken back by the
+    // median of the biases measured (bends come in stretches, so the frames whose pieces
+    // could not be measured were most likely on the same bends).
+    let biases: Vec<f64> = kept.iter().filter_map(|p| p.bend_bias).collect();
+    let bias = if biases.len() >= MIN_FRAMES {
+        median(biases.iter().copied())
+    } else {
+        0.0
+    };
     let vp = (
-        median(kept.iter().map(|p| p.vp.0)),
+        median(kept.iter().map(|p| p.vp.0)) - bias,
         median(kept.iter().map(|p| p.vp.1)),
     );
+    let mid_x = vp.0 + bias;
     Some(Consensus {
         vp,
         spread: (
-            median(kept.iter().map(|p| (p.vp.0 - vp.0).abs())),
+            median(kept.iter().map(|p| (p.vp.0 - mid_x).abs())),
             median(kept.iter().map(|p| (p.vp.1 - vp.1).abs())),
         ),
         xl: median(kept.iter().map(|p| p.xl)),
@@ -445,6 +464,7 @@ mod tests {
         let mount = Mount {
             height_m: 1.6,
             pitch_rad: -0.05,
+            yaw_rad: 0.0,
         };
         let (samples, w, h) = synth_samples(cam, mount, 24);
         let opts = AutoWarpOptions {

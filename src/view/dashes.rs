@@ -1,7 +1,6 @@
 //! The length of road a bird's-eye view covers, from the period of a dashed lane line seen in
 //! it over several frames.
 
-use crate::frame::Yuv420;
 use crate::lane::config::WarpConfig;
 use crate::lane::warp::Homography;
 
@@ -38,22 +37,33 @@ pub(super) fn dash_view_length(
         (xl, bh as f64 - 1.0),
     ];
     let frame_from_view = Homography::from_points(dst, src)?;
-    let mut view = Yuv420::new(bw, bh, crate::color::ColorInfo::default());
     let band = (bw / 40).max(2) as i64;
     // Lags from a tenth of the view (a 12 m period in a 120 m view) to three quarters.
     let (lag_lo, lag_hi) = ((bh / 10).max(4), bh * 3 / 4);
     let mut ac = [vec![0.0f64; lag_hi + 1], vec![0.0f64; lag_hi + 1]];
     let mut dashed_frames = [0usize; 2];
+    // The profiles read only the columns within three bands of each line: those are looked up
+    // (once for every sample: they all share the view) and gathered per sample, rather than
+    // warping the whole view of every sample (which cost about a tenth of the estimate).
+    let first = samples.first().copied();
+    let centres = [xl, xr].map(|col| col.round() as i64);
+    let lookups: Vec<SideLookup> = match first {
+        Some(s) => centres
+            .iter()
+            .map(|&c| SideLookup::new(s, &frame_from_view, bw, bh, c - 3 * band, c + 3 * band))
+            .collect(),
+        None => Vec::new(),
+    };
+    let mut strip = Vec::new();
     for s in samples {
-        birdseye_luma(s, &frame_from_view, &mut view);
-        for (side, &col) in [xl, xr].iter().enumerate() {
-            let c = col.round() as i64;
+        for (side, look) in lookups.iter().enumerate() {
+            look.gather(s, &mut strip);
+            let at = |y: usize, x: i64| i32::from(strip[y * look.cols + (x - look.lo) as usize]);
+            let c = centres[side];
             let profile: Vec<f64> = (0..bh)
                 .map(|y| {
-                    let row = &view.y[y * bw..(y + 1) * bw];
-                    let at = |x: i64| i32::from(row[x.clamp(0, bw as i64 - 1) as usize]);
-                    let paint = (c - band..=c + band).map(at).max().unwrap_or(0);
-                    let road = at(c - 3 * band).min(at(c + 3 * band));
+                    let paint = (c - band..=c + band).map(|x| at(y, x)).max().unwrap_or(0);
+                    let road = at(y, c - 3 * band).min(at(y, c + 3 * band));
                     f64::from((paint - road).max(0))
                 })
                 .collect();
@@ -121,24 +131,57 @@ const DASH_MAX_ON: f64 = 0.7;
 /// The autocorrelation's peak must rise this share of its value at lag 0 above the trough before it.
 const DASH_MIN_CORRELATION: f64 = 0.2;
 
-/// The bird's-eye luma of one sample, nearest sample pixel (enough to see dashes).
-fn birdseye_luma(s: &LumaSample, frame_from_view: &Homography, view: &mut Yuv420) {
-    let (bw, bh) = (view.width, view.height);
-    for r in 0..bh {
-        for c in 0..bw {
-            let v = frame_from_view
-                .apply(c as f64, r as f64)
-                .and_then(|(x, y)| {
-                    let half = (s.scale - 1.0) / 2.0;
-                    let (sx, sy) = (
-                        ((x - half) / s.scale).round(),
-                        ((y - half) / s.scale).round(),
-                    );
-                    (sx >= 0.0 && sy >= 0.0 && (sx as usize) < s.width && (sy as usize) < s.height)
-                        .then(|| s.y[sy as usize * s.width + sx as usize])
-                })
-                .unwrap_or(0);
-            view.y[r * bw + c] = v;
+/// Where the bird's-eye pixels of one strip of view columns (`lo..=hi`, each clamped to the
+/// view, every row) come from in a sample: the sample pixel's index, nearest neighbour (enough
+/// to see dashes), or `None` outside the sample.
+struct SideLookup {
+    lo: i64,
+    cols: usize,
+    from: Vec<Option<u32>>,
+}
+
+impl SideLookup {
+    /// The strip for samples shaped like `s`.
+    fn new(
+        s: &LumaSample,
+        frame_from_view: &Homography,
+        bw: usize,
+        bh: usize,
+        lo: i64,
+        hi: i64,
+    ) -> Self {
+        let cols = (hi - lo + 1).max(1) as usize;
+        let half = (s.scale - 1.0) / 2.0;
+        let mut from = Vec::with_capacity(cols * bh);
+        for r in 0..bh {
+            for k in 0..cols {
+                let c = (lo + k as i64).clamp(0, bw as i64 - 1);
+                let at = frame_from_view
+                    .apply(c as f64, r as f64)
+                    .and_then(|(x, y)| {
+                        let (sx, sy) = (
+                            ((x - half) / s.scale).round(),
+                            ((y - half) / s.scale).round(),
+                        );
+                        (sx >= 0.0
+                            && sy >= 0.0
+                            && (sx as usize) < s.width
+                            && (sy as usize) < s.height)
+                            .then(|| (sy as usize * s.width + sx as usize) as u32)
+                    });
+                from.push(at);
+            }
         }
+        SideLookup { lo, cols, from }
+    }
+
+    /// The strip's luma in `s` (0 outside it), row-major, `cols` wide.
+    fn gather(&self, s: &LumaSample, out: &mut Vec<u8>) {
+        out.clear();
+        out.extend(
+            self.from
+                .iter()
+                .map(|i| i.map_or(0, |i| s.y.get(i as usize).copied().unwrap_or(0))),
+        );
     }
 }

@@ -5,6 +5,7 @@
 //! straight-line finder ([`crate::hough`]), never the other way.
 
 pub mod auto;
+mod bend;
 mod bonnet;
 mod dashes;
 pub mod estimate;
@@ -16,4 +17,4 @@ pub use auto::{
 };
 pub use estimate::{estimate_warp, measure_dashes, AutoWarpError, DashMeasurement, WarpEstimate};
 pub use sample::{sample_video, SamplePlan, Sampled};
-pub use video::estimate_video_warp;
+pub use video::{estimate_picture_warp, estimate_video_warp};

@@ -67,27 +67,15 @@ pub fn sample_video(
     plan: &SamplePlan,
     camera: Option<&CameraModel>,
 ) -> Result<Sampled, VideoError> {
-    // One decoding thread: a frame thread pool would decode ahead past the few frames taken
-    // at each point, and a seek throws that work away.
-    let mut reader = VideoReader::open_with_threads(path, 1)?;
+    // One decoding thread per reader: a frame thread pool would decode ahead past the few
+    // frames taken at each point, and a seek throws that work away.
+    let reader = VideoReader::open_with_threads(path, 1)?;
     let info = reader.info().clone();
     let undistort: Option<Yuv420Remap> = camera.map(crate::camera::undistort_remap);
-    let mut frame = Yuv420::new(info.width, info.height, info.color);
-    let mut corrected = Yuv420::new(0, 0, info.color);
-    let mut samples = Vec::new();
-    let mut decoded = 0usize;
-    let mut keep = |f: &Yuv420, pts_s: f64, out: &mut Vec<LumaSample>| {
-        let src = match &undistort {
-            Some(map) => {
-                map.apply(f, &mut corrected);
-                &corrected
-            }
-            None => f,
-        };
-        out.push(reduce(src, pts_s));
-    };
     let duration = info.duration_s.filter(|d| d.is_finite() && *d > 0.0);
     let fps = f64::from(info.frame_rate).max(1.0);
+    let mut samples = Vec::new();
+    let mut decoded = 0usize;
     let mut spread = false;
     if let Some(d) = duration {
         // Keyframes are rarely closer than a second apart: a short clip has fewer of them than
@@ -97,52 +85,53 @@ pub fn sample_video(
             .per_point
             .max(WANTED.div_ceil(likely_landings))
             .min(MAX_PER_LANDING);
+        let stretch = Stretch {
+            plan,
+            per_point,
+            duration: d,
+            fps,
+            undistort: undistort.as_ref(),
+        };
+        // Decoding the keyframes is most of the estimate's cost, and it holds up the first
+        // frame, when the run's other cores are idle: the points are split between one reader
+        // per core (at most `MAX_READERS`), each seeking through its own share. The first reader
+        // is the one already open.
+        let readers = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(MAX_READERS)
+            .min(plan.points / MIN_POINTS_PER_READER)
+            .max(1);
+        let share = plan.points.div_ceil(readers);
+        let parts: Vec<Result<Part, VideoError>> = std::thread::scope(|scope| {
+            let stretch = &stretch;
+            let others: Vec<_> = (1..readers)
+                .map(|k| {
+                    let points = k * share..((k + 1) * share).min(plan.points);
+                    scope.spawn(move || {
+                        let reader = VideoReader::open_with_threads(path, 1)?;
+                        stretch.sample(reader, points)
+                    })
+                })
+                .collect();
+            let mut parts = vec![stretch.sample(reader, 0..share.min(plan.points))];
+            parts.extend(
+                others
+                    .into_iter()
+                    .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
+            );
+            parts
+        });
         spread = true;
-        // Time of the last frame decoded.
-        let mut pos = f64::NEG_INFINITY;
-        'points: for i in 0..plan.points {
-            let t = d * (plan.from + (plan.to - plan.from) * (i as f64 + 0.5) / plan.points as f64);
-            // The keyframe taken last already stands for this point.
-            if t <= pos {
-                continue;
-            }
-            // Far ahead: seek (to the keyframe at or before `t`). Near: read on, decoding
-            // keyframes only, which is cheaper than a seek that may land where we were.
-            if t - pos > SEEK_AHEAD_S && !reader.seek_to(t) {
-                spread = false;
-                break;
-            }
-            reader.keyframes_only(true);
-            let landing = loop {
-                let Some(time) = reader.next_frame(&mut frame, &mut |_| {})? else {
-                    break 'points;
-                };
-                decoded += 1;
-                // A seek can land on the keyframe taken last; read on to the next one.
-                if time.pts_s > pos + 0.5 / fps {
-                    break time;
-                }
-            };
-            keep(&frame, landing.pts_s, &mut samples);
-            pos = landing.pts_s;
-            reader.keyframes_only(false);
-            let mut since = 0usize;
-            let mut taken = 1;
-            while taken < per_point {
-                let Some(time) = reader.next_frame(&mut frame, &mut |_| {})? else {
-                    break 'points;
-                };
-                decoded += 1;
-                pos = time.pts_s;
-                since += 1;
-                if since >= plan.gap {
-                    keep(&frame, time.pts_s, &mut samples);
-                    taken += 1;
-                    since = 0;
-                }
-            }
+        for part in parts {
+            let part = part?;
+            decoded += part.decoded;
+            spread &= part.spread;
+            // Two readers can land on the same keyframe of a clip with few of them.
+            let last = samples
+                .last()
+                .map_or(f64::NEG_INFINITY, |s: &LumaSample| s.pts_s);
+            samples.extend(part.samples.into_iter().filter(|s| s.pts_s > last));
         }
-        reader.keyframes_only(false);
     }
     // Too few keyframes to land on (one at the start of a whole clip): read it through instead.
     if spread && samples.len() < WANTED / 2 {
@@ -151,6 +140,8 @@ pub fn sample_video(
     if !spread {
         // From the start, one frame every `gap` (at least a fifth of a second).
         let mut reader = VideoReader::open_with_threads(path, 2)?;
+        let mut frame = Yuv420::new(info.width, info.height, info.color);
+        let mut corrected = Yuv420::new(0, 0, info.color);
         samples.clear();
         let every = plan.gap.max((fps / 5.0).round() as usize).max(1);
         let want = WANTED.max(plan.points * plan.per_point);
@@ -161,7 +152,7 @@ pub fn sample_video(
             };
             decoded += 1;
             if n.is_multiple_of(every) {
-                keep(&frame, time.pts_s, &mut samples);
+                samples.push(keep(undistort.as_ref(), &frame, &mut corrected, time.pts_s));
             }
             n += 1;
         }
@@ -171,6 +162,110 @@ pub fn sample_video(
         spread,
         decoded,
     })
+}
+
+/// At most this many readers sample a file at once.
+const MAX_READERS: usize = 4;
+/// A reader gets at least this many points (opening one costs about a seek).
+const MIN_POINTS_PER_READER: usize = 6;
+
+/// The frame reduced for the estimator, undistorted first when there is a map.
+fn keep(
+    undistort: Option<&Yuv420Remap>,
+    f: &Yuv420,
+    corrected: &mut Yuv420,
+    pts_s: f64,
+) -> LumaSample {
+    match undistort {
+        Some(map) => {
+            map.apply(f, corrected);
+            reduce(corrected, pts_s)
+        }
+        None => reduce(f, pts_s),
+    }
+}
+
+/// What every reader of one file shares: the plan and the file's timing.
+struct Stretch<'a> {
+    plan: &'a SamplePlan,
+    per_point: usize,
+    duration: f64,
+    fps: f64,
+    undistort: Option<&'a Yuv420Remap>,
+}
+
+/// One reader's frames.
+struct Part {
+    samples: Vec<LumaSample>,
+    /// `false`: the reader could not seek.
+    spread: bool,
+    decoded: usize,
+}
+
+impl Stretch<'_> {
+    /// The frames at `points` (of `plan.points`), read by `reader` in order.
+    fn sample(
+        &self,
+        mut reader: VideoReader,
+        points: std::ops::Range<usize>,
+    ) -> Result<Part, VideoError> {
+        let (plan, d, fps) = (self.plan, self.duration, self.fps);
+        let info = reader.info().clone();
+        let mut frame = Yuv420::new(info.width, info.height, info.color);
+        let mut corrected = Yuv420::new(0, 0, info.color);
+        let mut part = Part {
+            samples: Vec::new(),
+            spread: true,
+            decoded: 0,
+        };
+        // Time of the last frame decoded.
+        let mut pos = f64::NEG_INFINITY;
+        'points: for i in points {
+            let t = d * (plan.from + (plan.to - plan.from) * (i as f64 + 0.5) / plan.points as f64);
+            // The keyframe taken last already stands for this point.
+            if t <= pos {
+                continue;
+            }
+            // Far ahead: seek (to the keyframe at or before `t`). Near: read on, decoding
+            // keyframes only, which is cheaper than a seek that may land where we were.
+            if t - pos > SEEK_AHEAD_S && !reader.seek_to(t) {
+                part.spread = false;
+                break;
+            }
+            reader.keyframes_only(true);
+            let landing = loop {
+                let Some(time) = reader.next_frame(&mut frame, &mut |_| {})? else {
+                    break 'points;
+                };
+                part.decoded += 1;
+                // A seek can land on the keyframe taken last; read on to the next one.
+                if time.pts_s > pos + 0.5 / fps {
+                    break time;
+                }
+            };
+            part.samples
+                .push(keep(self.undistort, &frame, &mut corrected, landing.pts_s));
+            pos = landing.pts_s;
+            reader.keyframes_only(false);
+            let mut since = 0usize;
+            let mut taken = 1;
+            while taken < self.per_point {
+                let Some(time) = reader.next_frame(&mut frame, &mut |_| {})? else {
+                    break 'points;
+                };
+                part.decoded += 1;
+                pos = time.pts_s;
+                since += 1;
+                if since >= plan.gap {
+                    part.samples
+                        .push(keep(self.undistort, &frame, &mut corrected, time.pts_s));
+                    taken += 1;
+                    since = 0;
+                }
+            }
+        }
+        Ok(part)
+    }
 }
 
 /// The luma of `f` at about 640 px wide: halved (2x2 means) for frames 1280 wide and more, as
