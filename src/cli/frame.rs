@@ -32,14 +32,28 @@ pub struct FrameArgs {
     /// Write each stage as a PNG into this directory.
     #[arg(long)]
     pub stages: Option<PathBuf>,
+    /// The bird's-eye view: `auto` estimates it from the picture (the two lane lines and
+    /// where they meet), `config` takes the config's `[warp]` (or the built-in Udacity one)
+    /// as it is. Default: the config's `[warp] src` when it sets one, else `auto`.
+    #[arg(long, value_name = "auto|config")]
+    pub warp: Option<lanetrack::WarpMode>,
+    /// Without --camera: the horizontal field of view assumed by the automatic view, degrees.
+    /// Default 60.
+    #[arg(long, value_name = "DEG")]
+    pub fov: Option<f64>,
 }
 
 pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
     // The same file as `run --config`; the [tracker] section has no use on a single still.
-    let config = match &args.config {
-        Some(p) => lanetrack::config::Config::load(p)?.lane,
-        None => LaneConfig::default(),
+    let full = match &args.config {
+        Some(p) => lanetrack::config::Config::load(p)?,
+        None => lanetrack::config::Config::default(),
     };
+    if let Some(f) = args.fov {
+        if !(f.is_finite() && (20.0..=170.0).contains(&f)) {
+            super::usage!("invalid --fov {f} (expected 20 to 170 degrees)");
+        }
+    }
     let img = image::open(&args.image)
         .with_context(|| format!("read picture {}", args.image.display()))?
         .to_rgb8();
@@ -50,6 +64,7 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
         .map(|p| super::load_camera(p, frame.width, frame.height))
         .transpose()?;
     let camera = camera_model.as_ref();
+    let config = picture_view(&args, &full, &frame, camera)?;
     let finder = LaneFinder::new(&config, frame.width, frame.height, camera)
         .context("set up lane finder")?;
     let mut buffers = BirdsEyeBuffers::default();
@@ -99,6 +114,65 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
         println!("not detected: {reason}");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The lane config with the bird's-eye view the picture is measured in: the configured one, or
+/// (no `[warp] src`, or `--warp auto`) the automatic view estimated from the picture itself,
+/// as `run` estimates a video's; a picture with no road found keeps the built-in view and
+/// says so.
+fn picture_view(
+    args: &FrameArgs,
+    full: &lanetrack::config::Config,
+    frame: &Yuv420,
+    camera: Option<&lanetrack::camera::CameraModel>,
+) -> anyhow::Result<LaneConfig> {
+    use lanetrack::view::{estimate_picture_warp, AutoWarpOptions};
+    use lanetrack::WarpMode;
+    let mut config = full.lane.clone();
+    let auto = match args.warp.unwrap_or_default() {
+        WarpMode::Auto => true,
+        WarpMode::Config => false,
+        WarpMode::ConfigElseAuto => !full.warp_src_given,
+    };
+    if !auto {
+        return Ok(config);
+    }
+    // The estimator looks for straight lines, so it sees the picture as the lane finder will:
+    // undistorted.
+    let undistorted;
+    let picture = match camera {
+        Some(cam) => {
+            let mut und = frame.clone();
+            lanetrack::camera::undistort_remap(cam).apply(frame, &mut und);
+            undistorted = und;
+            &undistorted
+        }
+        None => frame,
+    };
+    let mut opts = AutoWarpOptions {
+        lane_width_m: config.warp.lane_width_m,
+        ..AutoWarpOptions::default()
+    };
+    if let Some(f) = args.fov {
+        opts.hfov_deg = f;
+    }
+    match estimate_picture_warp(picture, camera, &config.warp, &full.hough, &opts) {
+        Ok(est) => {
+            let (vx, vy) = est.vanishing_point;
+            eprintln!(
+                "lanetrack: view estimated from the picture: vanishing point ({vx:.0}, {vy:.0}), \
+                 {:.1} m long from the focal length ({:.0} px), lane width {:.2} m assumed",
+                est.warp.view_length_m, est.focal_px, est.warp.lane_width_m
+            );
+            config.warp = est.warp;
+        }
+        Err(e) => eprintln!(
+            "lanetrack: warning: {}: {e}; using the built-in bird's-eye view (made for the \
+             Udacity camera)",
+            args.image.display()
+        ),
+    }
+    Ok(config)
 }
 
 fn save_rgb(img: &image::RgbImage, path: &Path) -> anyhow::Result<()> {
