@@ -145,12 +145,36 @@ pub fn sample_video(
         samples.clear();
         let every = plan.gap.max((fps / 5.0).round() as usize).max(1);
         let want = WANTED.max(plan.points * plan.per_point);
+        // The chosen stretch still counts (`calibrate-warp --start` on a short clip): frames
+        // before it are decoded and passed over (a seek would land on the one keyframe at 0).
+        // (The whole file, the usual case, is not cut by a duration that may be a little off.)
+        let (from_s, to_s) = match duration {
+            Some(d) => (
+                if plan.from > 0.0 {
+                    d * plan.from - 0.5 / fps
+                } else {
+                    f64::NEG_INFINITY
+                },
+                if plan.to < 1.0 {
+                    d * plan.to + 0.5 / fps
+                } else {
+                    f64::INFINITY
+                },
+            ),
+            None => (f64::NEG_INFINITY, f64::INFINITY),
+        };
         let mut n = 0usize;
         while samples.len() < want {
             let Some(time) = reader.next_frame(&mut frame, &mut |_| {})? else {
                 break;
             };
             decoded += 1;
+            if time.pts_s < from_s {
+                continue;
+            }
+            if time.pts_s > to_s {
+                break;
+            }
             if n.is_multiple_of(every) {
                 samples.push(keep(undistort.as_ref(), &frame, &mut corrected, time.pts_s));
             }

@@ -56,3 +56,61 @@ fn frame_rejects_a_bad_config_with_the_key_and_range() {
         "{stderr}"
     );
 }
+
+#[test]
+fn a_still_from_a_camera_nobody_tuned_for_gets_its_own_view() {
+    // A synthetic still through a 960x540, f = 800 px camera 1.6 m up, tilted up 0.05 rad:
+    // the built-in (Udacity) view does not fit it; the view estimated from the picture does.
+    let dir = tempfile::tempdir().unwrap();
+    let cam = dir.path().join("cam.toml");
+    lanetrack::camera::CameraFile::from_model(lanetrack::camera::CameraModel::pinhole(
+        800.0, 800.0, 480.0, 270.0, 960, 540,
+    ))
+    .save(&cam)
+    .unwrap();
+    let stills = dir.path().join("stills");
+    Command::cargo_bin("lanetrack")
+        .unwrap()
+        .args(["synth", "--tusimple"])
+        .arg(&stills)
+        .args(["--scenario", "straight", "--frames", "1", "--seed", "3"])
+        .args([
+            "--camera-height",
+            "1.6",
+            "--camera-pitch",
+            "-0.05",
+            "--camera",
+        ])
+        .arg(&cam)
+        .assert()
+        .success();
+    let img = stills.join("clips/straight/00000.png");
+    let run = |flags: &[&str]| {
+        let a = Command::cargo_bin("lanetrack")
+            .unwrap()
+            .arg("frame")
+            .arg(&img)
+            .args(flags)
+            .arg("-o")
+            .arg(dir.path().join("out.png"))
+            .assert()
+            .success();
+        (
+            String::from_utf8_lossy(&a.get_output().stdout).into_owned(),
+            String::from_utf8_lossy(&a.get_output().stderr).into_owned(),
+        )
+    };
+    let (out, err) = run(&[]);
+    assert!(err.contains("view estimated from the picture"), "{err}");
+    let width: f64 = out
+        .split("width ")
+        .nth(1)
+        .and_then(|w| w.split(" m").next())
+        .and_then(|w| w.parse().ok())
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(out.starts_with("detected"), "{out}");
+    assert!((width - 3.7).abs() < 0.05 * 3.7, "{out}");
+    // The configured (built-in) view, as before: not estimated.
+    let (_, err) = run(&["--warp", "config"]);
+    assert!(!err.contains("view estimated"), "{err}");
+}
