@@ -1,24 +1,47 @@
 #!/usr/bin/env bash
 # End-to-end benchmark: lanetrack against ffmpeg on the same clip, in the same run, alternating.
-#   scripts/bench.sh [INPUT] [RUNS]     (defaults: ../shared/data/udacity/project_video.mp4, 3)
-# Prints the median wall time and peak RSS of each command, the ratios
+#   scripts/bench.sh [INPUT] [RUNS]     one clip (defaults: ../shared/data/udacity/project_video.mp4, 3)
+#   scripts/bench.sh --all [RUNS]       every figure of docs/benchmarks.md's table: 720p (the
+#                                       project video), 1080p at 25 and 60 fps and 2160p (4K), the
+#                                       larger clips made from the project video with the ffmpeg
+#                                       CLI into $BENCH_DIR (default: ${TMPDIR:-/tmp}/lanetrack-bench)
+#   ONLY="720p25 2160p25" scripts/bench.sh --all [RUNS]    only those clips of --all
+#   UNDISTORTED=0 ...                   leave out the `--view undistorted` runs
+# Prints, per clip, the median wall time, median CPU time (user + sys; far less disturbed than
+# wall time when the machine is shared) and peak RSS (GNU time) of each command, and the ratios
 #   transcode: lanetrack run --no-audio   vs  ffmpeg -c:v libx264 -preset veryfast -crf 20 -an
 #   decode:    lanetrack run --no-video   vs  ffmpeg -f null -
-# (as speed ratios: >1 means lanetrack is faster), the decode ratio also against ffmpeg given as
-# many frame threads as lanetrack's decoder takes without video (like for like), the same ratios
-# of CPU time (user + sys; far less disturbed than wall time when the machine is shared), and
-# lanetrack's per-stage ms/frame.
+# (as speed ratios: >1 means lanetrack is faster; memory as lanetrack / ffmpeg), the decode ratio
+# also against ffmpeg given as many frame threads as lanetrack's decoder takes without video
+# (like for like), lanetrack's `--view undistorted` against the default view, and lanetrack's
+# per-stage ms/frame. Ends with one summary table over all clips, and the load average.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-IN=${1:-../shared/data/udacity/project_video.mp4}
-RUNS=${2:-3}
-BIN=./target/release/lanetrack
+ALL=0
+if [ "${1:-}" = "--all" ]; then ALL=1; shift; RUNS=${1:-3}; else IN=${1:-../shared/data/udacity/project_video.mp4}; RUNS=${2:-3}; fi
+PROJECT=../shared/data/udacity/project_video.mp4
+BIN=${BIN:-./target/release/lanetrack}
 [ -x "$BIN" ] || cargo build --release --locked
 [ -x /usr/bin/time ] || { echo "bench: needs GNU time (apt-get install time)" >&2; exit 1; }
 CAMERA=()
 [ -f assets/udacity_camera.toml ] && CAMERA=(--camera assets/udacity_camera.toml)
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
+
+# The larger clips, made once: scaled (bicubic) and, for 60 fps, frames repeated by the fps
+# filter, encoded as a dashcam would (H.264). Short, so one round stays minutes long at 4K on a
+# shared 2-core machine; peak memory is reached within the first second (x264's look-ahead).
+BENCH_DIR=${BENCH_DIR:-${TMPDIR:-/tmp}/lanetrack-bench}
+make_clip() { # name seconds filter
+  local out="$BENCH_DIR/$1.mp4"
+  if [ ! -s "$out" ]; then
+    mkdir -p "$BENCH_DIR"
+    echo "bench: making $out" >&2
+    ffmpeg -nostdin -y -v error -i "$PROJECT" -t "$2" -vf "$3" -c:v libx264 -preset veryfast -crf 18 -an "$out.tmp.mp4"
+    mv "$out.tmp.mp4" "$out"
+  fi
+  echo "$out"
+}
 
 declare -A TIMES RSS CPU
 measure() { # name cmd...
@@ -31,30 +54,60 @@ measure() { # name cmd...
 }
 median() { tr ' ' '\n' | grep -v '^$' | sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
 maxof() { tr ' ' '\n' | grep -v '^$' | sort -g | tail -1; }
+ratio() { echo "scale=3; $(echo "${TIMES[$1]}" | median) / $(echo "${TIMES[$2]}" | median)" | bc -l; }
+cpu_ratio() { echo "scale=3; $(echo "${CPU[$1]}" | median) / $(echo "${CPU[$2]}" | median)" | bc -l; }
+rss_mb() { echo "scale=1; $(echo "${RSS[$1]}" | maxof) / 1024" | bc -l; }
+rss_ratio() { echo "scale=3; $(echo "${RSS[$1]}" | maxof) / $(echo "${RSS[$2]}" | maxof)" | bc -l; }
 
 DEC_THREADS=$(( 2 * $(nproc) + 2 )); [ "$DEC_THREADS" -gt 16 ] && DEC_THREADS=16
 [ "$(nproc)" -lt 2 ] && DEC_THREADS=1
-echo "bench: $IN, $RUNS alternating runs, $(nproc) cores, $(date -u +%Y-%m-%dT%H:%MZ)"
-for i in $(seq "$RUNS"); do
-  measure ffmpeg_transcode ffmpeg -nostdin -y -v error -i "$IN" -c:v libx264 -preset veryfast -crf 20 -an "$TMP/ff.mp4"
-  measure lanetrack_run "$BIN" run "$IN" "${CAMERA[@]}" -o "$TMP/lt.mp4" --no-audio --quiet --summary "$TMP/run.json"
-  measure ffmpeg_decode ffmpeg -nostdin -v error -i "$IN" -f null -
-  measure lanetrack_no_video "$BIN" run "$IN" "${CAMERA[@]}" --no-video --quiet --summary "$TMP/novideo.json"
-  # Not one of the four: ffmpeg given as many frame threads as lanetrack's decoder takes without
-  # video (src/api.rs), so the decode ratio can also be read like for like.
-  measure ffmpeg_decode_threads ffmpeg -nostdin -v error -threads "$DEC_THREADS" -i "$IN" -f null -
-done
+SUMMARY=()
 
-printf '%-20s %10s %12s %12s\n' command median_s median_cpu_s peak_rss_MB
-for n in ffmpeg_transcode lanetrack_run ffmpeg_decode lanetrack_no_video ffmpeg_decode_threads; do
-  printf '%-20s %10s %12s %12.1f\n' "$n" "$(echo "${TIMES[$n]}" | median)" "$(echo "${CPU[$n]}" | median)" "$(echo "$(echo "${RSS[$n]}" | maxof) / 1024" | bc -l)"
-done
-ratio() { echo "scale=3; $(echo "${TIMES[$1]}" | median) / $(echo "${TIMES[$2]}" | median)" | bc -l; }
-cpu_ratio() { echo "scale=3; $(echo "${CPU[$1]}" | median) / $(echo "${CPU[$2]}" | median)" | bc -l; }
-echo "speed ratio lanetrack run / ffmpeg transcode (2/1): $(ratio ffmpeg_transcode lanetrack_run) (CPU time: $(cpu_ratio ffmpeg_transcode lanetrack_run))"
-echo "speed ratio lanetrack --no-video / ffmpeg decode (4/3): $(ratio ffmpeg_decode lanetrack_no_video) (CPU time: $(cpu_ratio ffmpeg_decode lanetrack_no_video))"
-echo "  the same against ffmpeg -threads $DEC_THREADS (lanetrack's decoder threads without video): $(ratio ffmpeg_decode_threads lanetrack_no_video)"
-for f in run novideo; do
-  echo "per-stage ms/frame ($f, last run):"
-  python3 -c "import json,sys; s=json.load(open(sys.argv[1])); [print(f'  {k:10s} {v[\"ms_per_frame\"]:8.2f}') for k,v in s['stages'].items()]; print(f'  fps        {s[\"fps\"]:8.1f}')" "$TMP/$f.json" 2>/dev/null || grep -o '"[a-z-]*": {[^}]*ms_per_frame[^,]*' "$TMP/$f.json"
-done
+bench_clip() { # label input
+  local label=$1 in=$2
+  if [ -n "${ONLY:-}" ] && [[ " $ONLY " != *" ${label%%,*} "* ]]; then return; fi
+  TIMES=(); RSS=(); CPU=()
+  echo "bench: $label: $in, $RUNS alternating runs, $(nproc) cores, $(date -u +%Y-%m-%dT%H:%MZ), load $(cut -d' ' -f1-3 /proc/loadavg)"
+  for _ in $(seq "$RUNS"); do
+    measure ffmpeg_transcode ffmpeg -nostdin -y -v error -i "$in" -c:v libx264 -preset veryfast -crf 20 -an "$TMP/ff.mp4"
+    measure lanetrack_run "$BIN" run "$in" "${CAMERA[@]}" -o "$TMP/lt.mp4" --no-audio --quiet --summary "$TMP/run.json"
+    measure ffmpeg_decode ffmpeg -nostdin -v error -i "$in" -f null -
+    measure lanetrack_no_video "$BIN" run "$in" "${CAMERA[@]}" --no-video --quiet --summary "$TMP/novideo.json"
+    # Not one of the four: ffmpeg given as many frame threads as lanetrack's decoder takes
+    # without video (src/api.rs), so the decode ratio can also be read like for like.
+    measure ffmpeg_decode_threads ffmpeg -nostdin -v error -threads "$DEC_THREADS" -i "$in" -f null -
+    # The other view: the full-frame lens correction the default view skips.
+    [ "${UNDISTORTED:-1}" = 1 ] && measure lanetrack_undistorted "$BIN" run "$in" "${CAMERA[@]}" --view undistorted -o "$TMP/ltu.mp4" --no-audio --quiet
+  done
+  printf '%-22s %10s %12s %12s\n' command median_s median_cpu_s peak_rss_MB
+  [ "${UNDISTORTED:-1}" = 1 ] || { TIMES[lanetrack_undistorted]=0; CPU[lanetrack_undistorted]=0; RSS[lanetrack_undistorted]=0; }
+  for n in ffmpeg_transcode lanetrack_run ffmpeg_decode lanetrack_no_video ffmpeg_decode_threads lanetrack_undistorted; do
+    printf '%-22s %10s %12s %12.1f\n' "$n" "$(echo "${TIMES[$n]}" | median)" "$(echo "${CPU[$n]}" | median)" "$(rss_mb "$n")"
+  done
+  echo "speed ratio lanetrack run / ffmpeg transcode (2/1): $(ratio ffmpeg_transcode lanetrack_run) (CPU time: $(cpu_ratio ffmpeg_transcode lanetrack_run)); peak RSS ratio $(rss_ratio lanetrack_run ffmpeg_transcode)"
+  echo "speed ratio lanetrack --no-video / ffmpeg decode (4/3): $(ratio ffmpeg_decode lanetrack_no_video) (CPU time: $(cpu_ratio ffmpeg_decode lanetrack_no_video))"
+  echo "  the same against ffmpeg -threads $DEC_THREADS (lanetrack's decoder threads without video): $(ratio ffmpeg_decode_threads lanetrack_no_video)"
+  echo "speed ratio --view undistorted / ffmpeg transcode: $(ratio ffmpeg_transcode lanetrack_undistorted) (CPU time: $(cpu_ratio ffmpeg_transcode lanetrack_undistorted))"
+  for f in run novideo; do
+    echo "per-stage ms/frame ($f, last run):"
+    python3 -c "import json,sys; s=json.load(open(sys.argv[1])); [print(f'  {k:10s} {v[\"ms_per_frame\"]:8.2f}') for k,v in s['stages'].items()]; print(f'  fps        {s[\"fps\"]:8.1f}')" "$TMP/$f.json" 2>/dev/null || grep -o '"[a-z-]*": {[^}]*ms_per_frame[^,]*' "$TMP/$f.json"
+  done
+  SUMMARY+=("$(printf '| %s | %s | %s | %s | %s / %s | %s | %s / %s |' "$label" \
+    "$(ratio ffmpeg_transcode lanetrack_run)" "$(cpu_ratio ffmpeg_transcode lanetrack_run)" \
+    "$(ratio ffmpeg_decode lanetrack_no_video)" "$(rss_mb lanetrack_run)" "$(rss_mb ffmpeg_transcode)" \
+    "$(rss_mb lanetrack_no_video)" "$(ratio ffmpeg_transcode lanetrack_undistorted)" "$(rss_mb lanetrack_undistorted)" "$(rss_mb ffmpeg_transcode)")")
+}
+
+if [ "$ALL" = 1 ]; then
+  bench_clip "720p25, 50 s" "$PROJECT"
+  bench_clip "1080p25, 10 s" "$(make_clip 1080p25-10s 10 scale=1920:1080:flags=bicubic)"
+  bench_clip "1080p60, 5 s" "$(make_clip 1080p60-5s 5 scale=1920:1080:flags=bicubic,fps=60)"
+  bench_clip "2160p25, 4 s" "$(make_clip 2160p25-4s 4 scale=3840:2160:flags=bicubic)"
+else
+  bench_clip "$(basename "$IN")" "$IN"
+fi
+echo
+echo "| clip | run / transcode, speed | CPU | --no-video / decode, speed | peak RSS run / transcode (MB) | --no-video peak RSS (MB) | undistorted view / transcode, speed | its peak RSS / transcode (MB) |"
+echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
+printf '%s\n' "${SUMMARY[@]}"
+echo "load at the end: $(cut -d' ' -f1-3 /proc/loadavg)"

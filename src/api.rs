@@ -14,7 +14,9 @@ use crate::config::{Config, ConfigFileError};
 use crate::detector::DetectorError;
 use crate::hough::DetectorKind;
 use crate::output::{OutputError, PendingFile};
-use crate::pipeline::{self, Fault, NoProgress, PipelineError, Processing, Progress, RunOptions};
+use crate::pipeline::{
+    self, Fault, NoProgress, OutputView, PipelineError, Processing, Progress, RunOptions,
+};
 use crate::plot::{self, PlotError, PlotFormat, PlotSeries};
 use crate::report::{FrameRecord, FrameSink, LaneStats, ReportError, ReportFile, Summary, Tee};
 use crate::video::{EncodeSettings, InputDamage, VideoError, VideoReader, VideoWriter};
@@ -190,6 +192,7 @@ pub struct Pipeline<'a> {
     cpu_limit: Option<usize>,
     encode: EncodeSettings,
     debug_view: bool,
+    view: OutputView,
     detector: Option<DetectorKind>,
     warp_mode: WarpMode,
     auto_opts: AutoWarpOptions,
@@ -215,6 +218,7 @@ impl<'a> Pipeline<'a> {
             cpu_limit: None,
             encode: EncodeSettings::default(),
             debug_view: false,
+            view: OutputView::default(),
             detector: None,
             warp_mode: WarpMode::default(),
             auto_opts: AutoWarpOptions::default(),
@@ -324,6 +328,14 @@ impl<'a> Pipeline<'a> {
     /// degrees (default [`crate::view::auto::DEFAULT_HFOV_DEG`]).
     pub fn fov_deg(mut self, deg: f64) -> Self {
         self.auto_opts.hfov_deg = deg;
+        self
+    }
+
+    /// Which picture the video shows (default [`OutputView::Original`], the footage as
+    /// recorded with the overlay carried through the lens model); the same picture without a
+    /// camera model.
+    pub fn view(mut self, view: OutputView) -> Self {
+        self.view = view;
         self
     }
 
@@ -475,12 +487,10 @@ impl<'a> Pipeline<'a> {
         } else {
             None
         };
-        let mut processing =
-            Processing::new(&info, camera.as_ref(), &config, detector).map_err(|source| {
-                RunError::Processing {
-                    input: self.input.clone(),
-                    source,
-                }
+        let mut processing = Processing::new(&info, camera.as_ref(), &config, detector, self.view)
+            .map_err(|source| RunError::Processing {
+                input: self.input.clone(),
+                source,
             })?;
         processing.debug_view = self.debug_view;
         let opts = RunOptions {

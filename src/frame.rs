@@ -6,8 +6,9 @@
 //!
 //! The stateless stages that only read a decoded picture (the bird's-eye warp, the lens
 //! correction) read it in place through [`Planes`], a borrowed view whose rows may be padded, as
-//! FFmpeg's are; the only copy into a [`Yuv420`] is the lens correction's output (or, without a
-//! lens model, a plain copy), made by a worker and only when a video is written.
+//! FFmpeg's are; the only copy into a [`Yuv420`] is the picture that is drawn on and encoded,
+//! made only when a video is written: the lens correction's output (`--view undistorted`, by a
+//! worker) or a plain copy (the original view, by the renderer).
 
 use crate::color::ColorInfo;
 

@@ -44,7 +44,9 @@ pub mod video;
 pub mod view;
 
 pub use api::{Pipeline, RunError, RunSummary, WarpMode};
-pub use pipeline::{Fault, NoProgress, PipelineError, Progress, FAULT_ENV, FIXED_FPS_ENV};
+pub use pipeline::{
+    Fault, NoProgress, OutputView, PipelineError, Progress, FAULT_ENV, FIXED_FPS_ENV,
+};
 pub use remap::Yuv420Remap;
 
 /// Kernels re-exported for the criterion benches and the integration tests, which are separate

@@ -7,7 +7,7 @@ use crate::config::Config;
 use crate::departure::{DepartureMonitor, LanePosition};
 use crate::frame::{Planes, Yuv420};
 use crate::lane::search::SearchTrace;
-use crate::lane::{BirdsEyeBuffers, LaneError, LaneFinder, LaneMeasurement, Target};
+use crate::lane::{BirdsEyeBuffers, LaneError, LaneFinder, LaneMeasurement, MaskScratch, Target};
 use crate::overlay::{self, Hud, OverlayStyle};
 use crate::report::{h_samples, FrameRecord};
 use crate::track::{BirdsEyeScale, LaneObservation, LineObservation, TrackOutput, Tracker};
@@ -78,8 +78,13 @@ impl Birdseye {
 
     /// Stateless: the bird's-eye view and its masks, from the decoded frame (the bird's-eye
     /// table includes the lens correction, so the warp interpolates once instead of twice).
-    pub(super) fn prepare(&self, decoded: Planes<'_>, buffers: &mut BirdsEyeBuffers) {
-        self.finder.prepare(decoded, buffers);
+    pub(super) fn prepare(
+        &self,
+        decoded: Planes<'_>,
+        buffers: &mut BirdsEyeBuffers,
+        scratch: &mut MaskScratch,
+    ) {
+        self.finder.prepare_with(decoded, buffers, scratch);
     }
 
     /// In-order work: sees frames strictly by index.

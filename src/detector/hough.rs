@@ -1,8 +1,10 @@
 //! The straight-lane detector (`--detector hough`) in the pipeline:
-//! - `prepare` (any worker): Canny + Hough + the two lines on the luma of the picture that is
-//!   drawn on (the undistorted frame when a camera is given), stateless.
+//! - `prepare` (any worker): Canny + Hough + the two lines on the luma of the undistorted frame
+//!   when a camera is given (the picture drawn on in the undistorted view; a luma of its own in
+//!   the original view), else of the frame as decoded, stateless.
 //! - `sequential` (in order): the two-line Kalman tracker, the turn hint and the report record.
-//! - `render`: the two lines and the hint as text.
+//! - `render`: the two lines and the hint as text; on the decoded picture of a camera with a
+//!   lens model the lines are carried through it (they bend as the road's paint does there).
 //!
 //! Lines are straight in the picture the detector saw; the report's TuSimple points are in the
 //! decoded picture, so with a camera each line is carried through the lens model (where it bends
@@ -16,7 +18,7 @@ use crate::hough::{
     HoughBuffers, HoughDetector, HoughMeasurement, Line, LinesOutput, LinesTracker, Turn, Verdict,
 };
 use crate::lane::geometry::ViewScale;
-use crate::lane::{birdseye_view, BirdsEyeWarp, LaneError};
+use crate::lane::{birdseye_view, BirdsEyeWarp, LaneError, Target};
 use crate::overlay::{self, Hud, NO_LANE};
 use crate::report::{h_samples, FrameRecord};
 use crate::track::TrackStatus;
@@ -80,10 +82,10 @@ impl Hough {
         }))
     }
 
-    /// Stateless: the lines of `picture` (the frame that is drawn on, undistorted when a camera
-    /// is given: lines are straight there).
-    pub(super) fn prepare(&self, picture: &Yuv420, scratch: &mut Scratch) {
-        scratch.meas = self.detector.detect(&picture.y, &mut scratch.buffers);
+    /// Stateless: the lines of `luma` (packed rows of the frame's width, undistorted when a
+    /// camera is given: lines are straight there).
+    pub(super) fn prepare(&self, luma: &[u8], scratch: &mut Scratch) {
+        scratch.meas = self.detector.detect(luma, &mut scratch.buffers);
     }
 
     pub(super) fn new_state(&self) -> LinesTracker {
@@ -161,14 +163,14 @@ impl Hough {
         frame
     }
 
-    /// The tracked lines and the hint.
-    pub(super) fn render(&self, frame: &mut Yuv420, f: &Frame, hud: &Hud) {
-        let text = self.draw_lines(frame, f);
+    /// The tracked lines and the hint, onto `frame`, which holds the picture `onto` names.
+    pub(super) fn render(&self, frame: &mut Yuv420, onto: Target, f: &Frame, hud: &Hud) {
+        let text = self.draw_lines(frame, onto, f);
         hud.draw_text_lines(frame, &text);
     }
 
     /// Draw the tracked lines; the text to show.
-    fn draw_lines(&self, frame: &mut Yuv420, f: &Frame) -> Vec<String> {
+    fn draw_lines(&self, frame: &mut Yuv420, onto: Target, f: &Frame) -> Vec<String> {
         let Some(out) = f.lines.filter(|o| o.status != TrackStatus::Lost) else {
             return vec![NO_LANE.to_string()];
         };
@@ -180,7 +182,21 @@ impl Hough {
         let half = (frame.height as f64 * 0.006).max(1.5);
         for (line, c) in [(l, self.left_rgb), (r, self.right_rgb)] {
             let c = frame.color.yuv_from_rgb(c);
-            overlay::draw_line(frame, &line, top, bottom, half, c, self.line_alpha);
+            match (&self.camera, onto) {
+                // The lines were found where they are straight; the decoded picture still has
+                // the lens in it, so each is drawn through the lens model.
+                (Some(cam), Target::Decoded) => overlay::draw_line_mapped(
+                    frame,
+                    &line,
+                    top,
+                    bottom,
+                    half,
+                    c,
+                    self.line_alpha,
+                    |x, y| cam.distort_pixel(x, y),
+                ),
+                _ => overlay::draw_line(frame, &line, top, bottom, half, c, self.line_alpha),
+            }
         }
         let mut text = vec![f.turn.map_or("Turn: unknown", Turn::label).to_string()];
         text.extend(f.offset_m.map(overlay::offset_line));

@@ -24,7 +24,7 @@ use crate::camera::CameraModel;
 use crate::config::Config;
 use crate::frame::{Planes, Yuv420};
 use crate::hough::{DetectorKind, HoughError};
-use crate::lane::{BirdsEyeBuffers, BirdsEyeWarp, LaneError, Target};
+use crate::lane::{BirdsEyeBuffers, BirdsEyeWarp, LaneError, MaskScratch, Target};
 use crate::overlay::Hud;
 use crate::report::FrameRecord;
 use crate::track::TrackerError;
@@ -58,6 +58,19 @@ pub(crate) enum Scratch {
     Empty,
     Birdseye(BirdsEyeBuffers),
     Hough(hough::Scratch),
+}
+
+/// One worker's working memory, reused for every frame it prepares: what only `prepare` reads
+/// (the masks' colour tables and row buffers), so it need not travel with each frame in flight.
+#[derive(Debug, Default)]
+pub(crate) struct WorkerScratch {
+    masks: MaskScratch,
+    /// The bird's-eye view and all its masks; a frame carries on only the combined mask the
+    /// search reads (and the view for `--debug-view`).
+    birdseye: BirdsEyeBuffers,
+    /// The undistorted luma the straight-lane detector reads in the original view (its lines
+    /// are straight only there), made by the caller; empty otherwise.
+    pub(crate) luma: Vec<u8>,
 }
 
 /// What the in-order stage carries from frame to frame.
@@ -118,16 +131,26 @@ impl Detector {
         matches!(self, Detector::Hough(_))
     }
 
-    /// Stateless per-frame work on the decoded frame, or on `picture` (made first when
-    /// [`Self::needs_picture`]), into `scratch`.
-    pub(crate) fn prepare(&self, decoded: Planes<'_>, picture: &Yuv420, scratch: &mut Scratch) {
+    /// Stateless per-frame work on the decoded frame, or on a luma plane (packed rows of the
+    /// frame's width, undistorted when a camera is given, made first when
+    /// [`Self::needs_picture`]): `luma`, else the one in `worker`; into `scratch`, with the
+    /// bird's-eye view itself only when `keep_view` (the debug thumbnails draw it).
+    pub(crate) fn prepare(
+        &self,
+        decoded: Planes<'_>,
+        luma: Option<&[u8]>,
+        scratch: &mut Scratch,
+        worker: &mut WorkerScratch,
+        keep_view: bool,
+    ) {
         match self {
             Detector::Birdseye(d) => {
                 if !matches!(scratch, Scratch::Birdseye(_)) {
                     *scratch = Scratch::Birdseye(BirdsEyeBuffers::default());
                 }
                 if let Scratch::Birdseye(b) = scratch {
-                    d.prepare(decoded, b);
+                    d.prepare(decoded, &mut worker.birdseye, &mut worker.masks);
+                    b.keep_from(&worker.birdseye, keep_view);
                 }
             }
             Detector::Hough(d) => {
@@ -135,7 +158,7 @@ impl Detector {
                     *scratch = Scratch::Hough(hough::Scratch::default());
                 }
                 if let Scratch::Hough(s) = scratch {
-                    d.prepare(picture, s);
+                    d.prepare(luma.unwrap_or(&worker.luma), s);
                 }
             }
         }
@@ -185,7 +208,7 @@ impl Detector {
             (Detector::Birdseye(d), FrameLane::Birdseye(f), Scratch::Birdseye(b)) => {
                 d.render(frame, onto, b, record, f, hud, debug_view)
             }
-            (Detector::Hough(d), FrameLane::Hough(f), _) => d.render(frame, f, hud),
+            (Detector::Hough(d), FrameLane::Hough(f), _) => d.render(frame, onto, f, hud),
             _ => {}
         }
     }

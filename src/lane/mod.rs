@@ -31,7 +31,8 @@ pub use fit::{fit_x, Fit};
 use fit::{FitAccumulator, LineFit};
 pub use geometry::birdseye_view;
 use geometry::ViewScale;
-use masks::{MaskParams, MaskScratch, Masks};
+pub use masks::MaskScratch;
+use masks::{MaskParams, Masks};
 use search::{SearchParams, SearchTrace};
 pub use warp::{BirdsEyeWarp, Target};
 
@@ -216,6 +217,20 @@ impl Default for BirdsEyeBuffers {
     }
 }
 
+impl BirdsEyeBuffers {
+    /// Take from `from` what the sequential search reads: the combined mask (and, with
+    /// `view`, the bird's-eye view), leaving out the other masks. The pipeline prepares into
+    /// one set of buffers per worker and keeps this much per frame in flight.
+    pub fn keep_from(&mut self, from: &BirdsEyeBuffers, view: bool) {
+        let (m, f) = (&mut self.masks, &from.masks);
+        (m.width, m.height) = (f.width, f.height);
+        m.combined.clone_from(&f.combined);
+        if view {
+            self.view.clone_from(&from.view);
+        }
+    }
+}
+
 /// How the two lines' fits are tied together.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum FitModel {
@@ -341,12 +356,26 @@ impl LaneFinder {
     /// the bird's-eye view and compute the masks into `buffers`. Allocation-free after the first
     /// frame.
     pub fn prepare<'a>(&self, frame: impl Into<Planes<'a>>, buffers: &mut BirdsEyeBuffers) {
+        let mut scratch = std::mem::take(&mut buffers.scratch);
+        self.prepare_with(frame, buffers, &mut scratch);
+        buffers.scratch = scratch;
+    }
+
+    /// [`Self::prepare`] with the masks' working memory (colour tables, row buffers) passed in
+    /// instead of kept in `buffers`: the pipeline keeps one per worker, not one per frame in
+    /// flight (docs/benchmarks.md, "Memory end to end").
+    pub fn prepare_with<'a>(
+        &self,
+        frame: impl Into<Planes<'a>>,
+        buffers: &mut BirdsEyeBuffers,
+        scratch: &mut MaskScratch,
+    ) {
         self.warp.remap.apply(frame, &mut buffers.view);
         masks::compute_masks(
             &buffers.view,
             &self.mask_params,
             &mut buffers.masks,
-            &mut buffers.scratch,
+            scratch,
         );
     }
 

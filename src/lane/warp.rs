@@ -213,19 +213,24 @@ impl BirdsEyeWarp {
         rows.iter()
             .map(|&r| {
                 let r = r as f64;
-                pts.windows(2)
-                    .find_map(|w| {
-                        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
-                        let (lo, hi) = if y0 <= y1 { (y0, y1) } else { (y1, y0) };
-                        if r < lo || r > hi || (y1 - y0).abs() < 1e-9 {
-                            return None;
-                        }
-                        let t = (r - y0) / (y1 - y0);
-                        let x = x0 + t * (x1 - x0);
-                        (x >= 0.0 && x <= (self.frame_width - 1) as f64)
-                            .then_some((x * 100.0).round() / 100.0)
-                    })
-                    .unwrap_or(-2.0)
+                // The polyline's rows strictly increase, so the segment holding row `r` is found
+                // by bisection (the first point at or below it and the one before), not by a
+                // scan of every segment per row; a row on a vertex takes the segment ending
+                // there, as a scan from the far end would.
+                let i = pts.partition_point(|p| p.1 < r).max(1);
+                let (Some(&(x0, y0)), Some(&(x1, y1))) = (pts.get(i - 1), pts.get(i)) else {
+                    return -2.0;
+                };
+                if r < y0 || r > y1 || (y1 - y0).abs() < 1e-9 {
+                    return -2.0;
+                }
+                let t = (r - y0) / (y1 - y0);
+                let x = x0 + t * (x1 - x0);
+                if x >= 0.0 && x <= (self.frame_width - 1) as f64 {
+                    (x * 100.0).round() / 100.0
+                } else {
+                    -2.0
+                }
             })
             .collect()
     }
@@ -441,6 +446,36 @@ mod tests {
     }
 
     proptest! {
+        /// The bisection in `curve_at_rows` against a scan of every segment (the form it
+        /// replaced), on curves through the reference lens, both pictures, every row.
+        #[test]
+        fn curve_rows_by_bisection_equal_a_full_scan(
+            a in -3e-4f64..3e-4, b in -0.1f64..0.1, c in 120.0f64..280.0,
+            undistorted in any::<bool>(),
+        ) {
+            let cam = crate::camera::udacity_reference();
+            let w = BirdsEyeWarp::new(&WarpConfig::default(), 1280, 720, Some(&cam)).unwrap();
+            let onto = if undistorted { Target::Undistorted } else { Target::Decoded };
+            let fit = [a, b, c];
+            let rows: Vec<u32> = (0..720).collect();
+            let pts = w.curve_polyline(onto, &fit);
+            let scan: Vec<f64> = rows.iter().map(|&r| {
+                let r = r as f64;
+                pts.windows(2).find_map(|s| {
+                    let ((x0, y0), (x1, y1)) = (s[0], s[1]);
+                    let (lo, hi) = if y0 <= y1 { (y0, y1) } else { (y1, y0) };
+                    if r < lo || r > hi || (y1 - y0).abs() < 1e-9 {
+                        return None;
+                    }
+                    let x = x0 + (r - y0) / (y1 - y0) * (x1 - x0);
+                    (x >= 0.0 && x <= 1279.0).then_some((x * 100.0).round() / 100.0)
+                }).unwrap_or(-2.0)
+            }).collect();
+            let got = w.curve_at_rows(onto, &fit, &rows);
+            prop_assert!(got.iter().any(|&x| x != -2.0));
+            prop_assert_eq!(got, scan);
+        }
+
         #[test]
         fn forward_then_inverse_is_identity(
             dx in prop::array::uniform4(-40.0f64..40.0),

@@ -29,6 +29,38 @@ pub fn draw_line(
     fill_yuv(frame, &quad, c, alpha);
 }
 
+/// Like [`draw_line`], for a line that is straight in another picture than `frame`: its edges
+/// are sampled along the rows and carried into `frame` by `map` (the lens model, from the
+/// undistorted picture to the decoded one), so the drawn band bends as the line does there.
+#[allow(clippy::too_many_arguments)]
+pub fn draw_line_mapped(
+    frame: &mut Yuv420,
+    line: &Line,
+    y_top: f64,
+    y_bottom: f64,
+    half_width: f64,
+    c: Yuv,
+    alpha: u32,
+    map: impl Fn(f64, f64) -> (f64, f64),
+) {
+    // Segments short enough that a lens's bending stays under a pixel between samples.
+    const SAMPLES: usize = 24;
+    let row = |i: usize| y_top + (y_bottom - y_top) * i as f64 / (SAMPLES - 1) as f64;
+    let mut pts = Vec::with_capacity(2 * SAMPLES);
+    for i in 0..SAMPLES {
+        let y = row(i);
+        pts.push(map(line.x_at(y) - half_width, y));
+    }
+    for i in (0..SAMPLES).rev() {
+        let y = row(i);
+        pts.push(map(line.x_at(y) + half_width, y));
+    }
+    if pts.iter().any(|p| !(p.0.is_finite() && p.1.is_finite())) {
+        return;
+    }
+    fill_yuv(frame, &pts, c, alpha);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

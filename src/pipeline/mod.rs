@@ -29,8 +29,10 @@ use std::time::{Duration, Instant};
 use crossbeam_channel::{bounded, Receiver, Sender};
 
 use crate::detector::FrameLane;
+use crate::frame::Yuv420;
 use crate::report::StageStat;
 pub use fault::{Fault, FAULT_ENV};
+pub use process::OutputView;
 pub(crate) use process::Processing;
 use process::WorkItem;
 use stats::Stats;
@@ -45,6 +47,10 @@ use stats::Busy;
 /// Bytes of frame buffers the in-flight and recycled work items may hold, roughly (720p frames
 /// never reach it; it only limits very large frames).
 const FRAME_MEMORY_BUDGET: usize = 768 << 20;
+
+/// Pictures at least this large (a little under 4K's 12.4 MB; 1440p is 5.5 MB) get the
+/// shallower queues of a run whose encoder is far slower than everything else.
+const LARGE_FRAME_BYTES: usize = 8 << 20;
 
 /// Everything that can end a run.
 #[derive(Debug, thiserror::Error)]
@@ -161,18 +167,39 @@ pub fn run(
     // two, which keeps the decoder and one worker busy.
     let item_bytes = reader.info().width * reader.info().height * 3 / 2;
     let by_memory = (FRAME_MEMORY_BUDGET / item_bytes.max(1)).max(2);
-    let in_flight = (2 * threads + 2).min(by_memory);
+    // Frames as large as 4K (12 MB a picture) while writing video: x264 spends a tenth of a
+    // second or more on each, so the jitter the deeper queues absorb is small beside it, while
+    // each queued picture costs as much memory as a 720p run's whole queue. They get N + 1
+    // frames in flight and hand frames from one sequential stage to the next without a queue
+    // (a rendezvous: the sender waits until the receiver takes it; measured:
+    // docs/benchmarks.md, "Memory end to end"); smaller frames keep the depths that were
+    // faster at 720p.
+    let large = writer.is_some() && item_bytes >= LARGE_FRAME_BYTES;
+    let in_flight = if large { threads + 1 } else { 2 * threads + 2 }.min(by_memory);
     let (token_tx, token_rx) = bounded::<()>(in_flight);
     // Two frames absorb jitter between the sequential stages; the encoder sets the pace (one,
-    // and fewer frames in flight, saved a little memory but cost speed: docs/benchmarks.md,
-    // "Tried and rejected").
-    let (tracked_tx, tracked_rx) = bounded::<Tracked>(2);
-    let (render_tx, render_rx) = bounded::<Tracked>(2);
+    // and fewer frames in flight, saved a little memory but cost speed at 720p:
+    // docs/benchmarks.md, "Tried and rejected").
+    let sequential_depth = if large { 0 } else { 2 };
+    let (tracked_tx, tracked_rx) = bounded::<Tracked>(sequential_depth);
+    let (render_tx, render_rx) = bounded::<Tracked>(sequential_depth);
     // About 1.5 s of AAC: the encoder drains audio whenever it arrives, so this never fills
     // for long; it only decouples the decoder from the muxer.
     let (audio_tx, audio_rx) = bounded::<AudioPacket>(64);
     // Spent frame buffers flow back to the decoder so steady state allocates nothing.
     let (recycle_tx, recycle_rx) = bounded::<Box<WorkItem>>((4 * threads + 8).min(by_memory));
+    // Pictures (the packed frames drawn on and encoded) go round apart from the work items:
+    // taken where the picture is made (a worker, or the renderer in the original view), given
+    // back by the encoder. So only frames between there and the encoder hold one, not every
+    // item in flight; steady state allocates none. `try_send`: a surplus picture is dropped.
+    let (picture_tx, picture_rx) = bounded::<Yuv420>((4 * threads + 8).min(by_memory));
+    let color = reader.info().color;
+    let spare = move || {
+        picture_rx
+            .try_recv()
+            .unwrap_or_else(|_| Yuv420::new(0, 0, color))
+    };
+    let spare = &spare;
     let has_writer = writer.is_some();
     let frames_total = std::sync::atomic::AtomicU64::new(0);
     let interrupted = AtomicBool::new(false);
@@ -206,7 +233,7 @@ pub fn run(
             let (work_rx, done_tx) = (work_rx.clone(), done_tx.clone());
             handles.push(spawn(s, format!("worker-{w}"), move || {
                 shared.stage("worker", || {
-                    worker_stage(shared, processing, &work_rx, &done_tx, has_writer)
+                    worker_stage(shared, processing, &work_rx, &done_tx, has_writer, spare)
                 })
             }));
         }
@@ -223,7 +250,14 @@ pub fn run(
         // render
         handles.push(spawn(s, "render".into(), move || {
             shared.stage("render", || {
-                render_stage(shared, processing, &tracked_rx, &render_tx, has_writer)
+                render_stage(
+                    shared,
+                    processing,
+                    &tracked_rx,
+                    &render_tx,
+                    has_writer,
+                    spare,
+                )
             })
         }));
         // encode
@@ -237,6 +271,7 @@ pub fn run(
                         &render_rx,
                         &audio_rx,
                         &recycle_tx,
+                        &picture_tx,
                         progress,
                         frames_total,
                     )
@@ -357,17 +392,22 @@ fn worker_stage(
     work_rx: &Receiver<Box<WorkItem>>,
     done_tx: &Sender<Box<WorkItem>>,
     picture: bool,
+    spare: &(dyn Fn() -> Yuv420 + Sync),
 ) -> Result<(), PipelineError> {
     let mut busy = Busy::new();
     let mut result = Ok(());
+    let mut scratch = process::WorkerScratch::default();
     while let Some(mut item) = shared.recv(work_rx) {
         if let Err(e) = fault::check(&shared.opts.fault, "worker", item.index) {
             result = Err(e);
             break;
         }
+        if processing.picture_in_worker(picture) {
+            item.frame = spare();
+        }
         shared
             .budget
-            .run(|| busy.time(|| processing.prepare(&mut item, picture)));
+            .run(|| busy.time(|| processing.prepare(&mut item, picture, &mut scratch)));
         if !shared.send(done_tx, item) {
             break;
         }
@@ -428,6 +468,7 @@ fn render_stage(
     tracked_rx: &Receiver<Tracked>,
     render_tx: &Sender<Tracked>,
     picture: bool,
+    spare: &(dyn Fn() -> Yuv420 + Sync),
 ) -> Result<(), PipelineError> {
     let mut busy = Busy::new();
     let mut rendered = 0u64;
@@ -442,9 +483,12 @@ fn render_stage(
         let fps = fixed_fps
             .unwrap_or_else(|| rendered as f64 / shared.started.elapsed().as_secs_f64().max(1e-3));
         if picture {
-            shared
-                .budget
-                .run(|| busy.time(|| processing.render(&mut t.item, &t.record, &t.lane, fps)));
+            shared.budget.run(|| {
+                busy.time(|| {
+                    processing.finish_picture(&mut t.item, spare());
+                    processing.render(&mut t.item, &t.record, &t.lane, fps)
+                })
+            });
         }
         if !shared.send(render_tx, t) {
             break;
@@ -460,6 +504,7 @@ fn encode_stage(
     render_rx: &Receiver<Tracked>,
     audio_rx: &Receiver<AudioPacket>,
     recycle_tx: &Sender<Box<WorkItem>>,
+    picture_tx: &Sender<Yuv420>,
     progress: &dyn Progress,
     frames_total: &std::sync::atomic::AtomicU64,
 ) -> Result<(), PipelineError> {
@@ -485,7 +530,10 @@ fn encode_stage(
                 stop.store(true, Ordering::SeqCst);
             }
         }
-        let _ = recycle_tx.try_send(t.item);
+        let mut item = t.item;
+        let color = item.frame.color;
+        let _ = picture_tx.try_send(std::mem::replace(&mut item.frame, Yuv420::new(0, 0, color)));
+        let _ = recycle_tx.try_send(item);
         Ok(())
     };
     let mut audio_open = true;

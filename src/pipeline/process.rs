@@ -3,8 +3,9 @@
 //! The pipeline only moves [`WorkItem`]s between threads; this module decides what is done to
 //! them, through the run's [`Detector`]:
 //! - `prepare` (any worker, any order): the detector's stateless work on the decoded frame
-//!   and, for a video to write, the picture: the decoded frame undistorted (or copied) into the
-//!   item's own frame. Both read FFmpeg's picture in place, which is then released.
+//!   and, for a video to write, the picture: the decoded frame, undistorted in the
+//!   [`OutputView::Undistorted`] view, copied into the item's own frame. Both read FFmpeg's
+//!   picture in place, which is then released.
 //! - `sequential` (strictly in order): the detector's tracking and the frame's report record.
 //! - `render`: the detector's lane and numbers, and the frame/throughput box.
 
@@ -12,6 +13,7 @@ use std::sync::OnceLock;
 
 use crate::camera::{undistort_remap, CameraModel};
 use crate::config::Config;
+pub(crate) use crate::detector::WorkerScratch;
 use crate::detector::{Detector, DetectorError, FrameLane, Scratch, State};
 use crate::frame::{Planes, Yuv420};
 use crate::hough::DetectorKind;
@@ -20,6 +22,34 @@ use crate::overlay::Hud;
 use crate::remap::Yuv420Remap;
 use crate::report::FrameRecord;
 use crate::video::{DecodedFrame, FrameTime, VideoInfo};
+
+/// Which picture the output video shows, with the overlay drawn on it.
+///
+/// Without a lens model both are the same picture (nothing is undistorted).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OutputView {
+    /// The footage as recorded: the overlay (lane, lines) is carried through the lens model onto
+    /// the decoded picture, which is not resampled (the default: what the camera's own player
+    /// shows, nothing at the borders stretched or cut, and no full-frame remap per frame).
+    #[default]
+    Original,
+    /// The picture with the lens distortion removed (a full-frame remap per frame): straight road
+    /// lines look straight, as in the bird's-eye maths.
+    Undistorted,
+}
+
+impl std::str::FromStr for OutputView {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "original" => Ok(OutputView::Original),
+            "undistorted" => Ok(OutputView::Undistorted),
+            _ => Err(format!(
+                "invalid view {s:?} (expected original or undistorted)"
+            )),
+        }
+    }
+}
 
 /// One frame and its scratch buffers, recycled from the encoder back to the decoder.
 #[derive(Debug)]
@@ -81,7 +111,11 @@ impl LazyUndistort {
 
 /// The processing chosen for a run, built once before the first frame and shared read-only.
 pub(crate) struct Processing {
+    /// The lens correction of the picture that is drawn on (the undistorted view with a camera).
     undistort: Option<LazyUndistort>,
+    /// The lens correction of the luma the detector reads, when it reads the picture but the
+    /// picture keeps the lens (the straight-lane detector in the original view).
+    undistort_luma: Option<LazyUndistort>,
     /// `None`: frames too small for lane processing pass through unchanged.
     detector: Option<Detector>,
     hud: Hud,
@@ -93,9 +127,10 @@ pub(crate) struct Processing {
 }
 
 impl Processing {
-    /// Set up detector `kind` for frames shaped like `info`. With `camera`, frames are
-    /// undistorted and the lane is found and drawn in the corrected picture. Frames smaller
-    /// than the lane finder accepts (16x16) pass through with no lane processing.
+    /// Set up detector `kind` for frames shaped like `info`. With `camera`, the lane is measured
+    /// through the lens model and drawn in the picture `view` names (the decoded one, or the
+    /// frame undistorted). Frames smaller than the lane finder accepts (16x16) pass through
+    /// with no lane processing.
     ///
     /// # Errors
     /// A configuration that cannot work for this video (bad warp, camera of another aspect ratio).
@@ -104,14 +139,22 @@ impl Processing {
         camera: Option<&CameraModel>,
         config: &Config,
         kind: DetectorKind,
+        view: OutputView,
     ) -> Result<Self, DetectorError> {
         let detector = Detector::new(kind, info.width, info.height, camera, config)?;
-        let undistort = match (&detector, camera) {
-            (Some(d), Some(_)) => d.warp().camera.map(LazyUndistort::new),
+        let lens = match (&detector, camera) {
+            (Some(d), Some(_)) => d.warp().camera.clone(),
             _ => None,
+        };
+        let reads_picture = detector.as_ref().is_some_and(Detector::needs_picture);
+        let (undistort, undistort_luma) = match (view, lens) {
+            (OutputView::Undistorted, Some(c)) => (Some(LazyUndistort::new(c)), None),
+            (OutputView::Original, Some(c)) if reads_picture => (None, Some(LazyUndistort::new(c))),
+            _ => (None, None),
         };
         Ok(Processing {
             undistort,
+            undistort_luma,
             detector,
             hud: Hud::for_frame_height(info.height),
             show_stats: true,
@@ -125,11 +168,11 @@ impl Processing {
 
     /// Stateless per-frame work (runs on any worker, in any order) on the item's decoded frame:
     /// the numbers, then, with `picture` (a run that writes video), the picture to draw on.
-    /// Releases the decoded frame.
+    /// Releases the decoded frame. `worker` is the calling worker's own working memory.
     ///
     /// # Panics
     /// If the item holds no decoded frame (the decoder always fills it).
-    pub fn prepare(&self, item: &mut WorkItem, picture: bool) {
+    pub fn prepare(&self, item: &mut WorkItem, picture: bool, worker: &mut WorkerScratch) {
         let Some(decoded) = item.decoded.planes() else {
             panic!(
                 "work item {} reached a worker without a decoded frame",
@@ -137,18 +180,58 @@ impl Processing {
             );
         };
         let detector = self.detector.as_ref();
-        // Without a video to write nobody sees the picture, unless the detector reads it.
-        if picture || detector.is_some_and(Detector::needs_picture) {
+        let reads_picture = detector.is_some_and(Detector::needs_picture);
+        let in_worker = self.picture_in_worker(picture);
+        if in_worker {
             self.picture(decoded, &mut item.frame);
         }
+        let luma = match (&self.undistort_luma, reads_picture) {
+            (Some(map), true) => {
+                let table = &map.get().luma;
+                let (w, h) = table.out_size();
+                worker.luma.resize(w * h, 0);
+                let black = if decoded.color().full_range { 0 } else { 16 };
+                let (y, stride) = decoded.y();
+                table.apply_strided(y, stride, &mut worker.luma, black);
+                None
+            }
+            _ => Some(&item.frame.y[..]),
+        };
         if let Some(d) = detector {
-            d.prepare(decoded, &item.frame, &mut item.scratch);
+            d.prepare(decoded, luma, &mut item.scratch, worker, self.debug_view);
         }
-        // Done with FFmpeg's buffer: back to its pool now, not when the item is recycled.
-        item.decoded.release();
+        // Done with FFmpeg's buffer: back to its pool now, not when the item is recycled. A
+        // picture that is a plain copy is made by `finish_picture` instead, just before drawing.
+        if in_worker || !picture {
+            item.decoded.release();
+        }
     }
 
-    /// The picture that is drawn on: `decoded` with the lens corrected, or as it is.
+    /// Whether the worker makes the picture (into the item's frame, which must then hold a
+    /// spare from the pool): when it is lens-corrected (a remap the workers share out), or when
+    /// the detector reads it as it is drawn on. Without a video to write nobody else sees it.
+    ///
+    /// Otherwise, in the original view, the picture is a plain copy of the decoded frame, which
+    /// `finish_picture` makes just before drawing: a frame between decode and render then holds
+    /// FFmpeg's picture only, not a copy as well (docs/benchmarks.md, "Memory end to end").
+    pub fn picture_in_worker(&self, picture: bool) -> bool {
+        let reads_picture = self.detector.as_ref().is_some_and(Detector::needs_picture);
+        (picture && self.undistort.is_some()) || (reads_picture && self.undistort_luma.is_none())
+    }
+
+    /// Make the picture of an item whose worker left it to the renderer (see
+    /// [`Self::picture_in_worker`]): the decoded frame copied into `spare`, which becomes the
+    /// item's frame, and FFmpeg's picture released. Nothing when the worker made it.
+    pub fn finish_picture(&self, item: &mut WorkItem, spare: Yuv420) {
+        if let Some(decoded) = item.decoded.planes() {
+            item.frame = spare;
+            item.frame.copy_from(&decoded);
+            item.decoded.release();
+        }
+    }
+
+    /// The picture that is drawn on: `decoded` with the lens corrected (the undistorted view),
+    /// or as it is.
     fn picture(&self, decoded: Planes<'_>, out: &mut Yuv420) {
         match &self.undistort {
             Some(map) => map.get().apply(decoded, out),

@@ -94,6 +94,11 @@ pub struct RunArgs {
     /// rest of --config, or the built-in settings, kept).
     #[arg(long, value_name = "FILE.toml")]
     pub save_warp: Option<PathBuf>,
+    /// Picture the video shows: `original` (the footage as recorded, the lane drawn through the
+    /// lens model) or `undistorted` (the lens distortion removed from every frame). The same
+    /// picture without a --camera. Default: original.
+    #[arg(long, value_name = "original|undistorted")]
+    pub view: Option<lanetrack::OutputView>,
     /// Add thumbnails of the binary mask and the bird's-eye view with search windows and fits.
     #[arg(long)]
     pub debug_view: bool,

@@ -27,6 +27,7 @@ pub(crate) fn run_one(
         .cpu_limit(job.cpu_limit)
         .encode(settings.encode.clone())
         .debug_view(settings.debug_view)
+        .view(settings.view)
         .detector(settings.detector)
         .warp_mode(settings.warp)
         .stream(settings.stream)

@@ -29,6 +29,8 @@ pub(crate) struct Settings {
     /// `--stream N`: the video stream to process (default: the one with the most pixels).
     pub stream: Option<usize>,
     pub debug_view: bool,
+    /// `--view`: the picture the video shows.
+    pub view: lanetrack::OutputView,
     pub quiet: bool,
 }
 
@@ -140,6 +142,7 @@ impl Plan {
             save_warp: args.save_warp,
             stream: args.stream,
             debug_view: args.debug_view,
+            view: args.view.unwrap_or_default(),
             quiet: args.quiet,
         };
         Ok(Plan { settings, work })
