@@ -13,7 +13,7 @@ use crate::camera::CameraModel;
 use crate::config::Config;
 use crate::hough::DetectorKind;
 use crate::output::PendingFile;
-use crate::pipeline::{self, Fault, NoProgress, Processing, Progress, RunOptions};
+use crate::pipeline::{self, Fault, NoProgress, OutputView, Processing, Progress, RunOptions};
 use crate::plot::{self, PlotFormat, PlotSeries};
 use crate::report::{FrameRecord, FrameSink, LaneStats, ReportFile, Summary, Tee};
 use crate::video::{EncodeSettings, InputDamage, VideoReader, VideoWriter};
@@ -138,6 +138,7 @@ pub struct Pipeline<'a> {
     cpu_limit: Option<usize>,
     encode: EncodeSettings,
     debug_view: bool,
+    view: OutputView,
     detector: Option<DetectorKind>,
     warp_mode: WarpMode,
     auto_opts: AutoWarpOptions,
@@ -163,6 +164,7 @@ impl<'a> Pipeline<'a> {
             cpu_limit: None,
             encode: EncodeSettings::default(),
             debug_view: false,
+            view: OutputView::default(),
             detector: None,
             warp_mode: WarpMode::default(),
             auto_opts: AutoWarpOptions::default(),
@@ -272,6 +274,14 @@ impl<'a> Pipeline<'a> {
     /// degrees (default [`crate::view::auto::DEFAULT_HFOV_DEG`]).
     pub fn fov_deg(mut self, deg: f64) -> Self {
         self.auto_opts.hfov_deg = deg;
+        self
+    }
+
+    /// Which picture the video shows (default [`OutputView::Original`], the footage as
+    /// recorded with the overlay carried through the lens model); the same picture without a
+    /// camera model.
+    pub fn view(mut self, view: OutputView) -> Self {
+        self.view = view;
         self
     }
 
@@ -423,12 +433,10 @@ impl<'a> Pipeline<'a> {
         } else {
             None
         };
-        let mut processing =
-            Processing::new(&info, camera.as_ref(), &config, detector).map_err(|source| {
-                RunError::Processing {
-                    input: self.input.clone(),
-                    source,
-                }
+        let mut processing = Processing::new(&info, camera.as_ref(), &config, detector, self.view)
+            .map_err(|source| RunError::Processing {
+                input: self.input.clone(),
+                source,
             })?;
         processing.debug_view = self.debug_view;
         let opts = RunOptions {
