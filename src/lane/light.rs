@@ -471,12 +471,15 @@ mod tests {
     }
 
     #[test]
-    fn clahe_keeps_a_flat_picture_flat_and_order_within_a_tile() {
+    fn clahe_keeps_a_flat_picture_flat_and_a_ramp_rising() {
         let mut y: Vec<u8> = (0..W * H).map(|i| ((i % W) / 4) as u8 + 60).collect();
         let mut s = LightScratch::default();
         clahe(&mut y, W, H, &mut s);
+        // Neighbours blend the tables of their tiles with slightly different weights, so equal
+        // inputs may come out a level or two apart; the ramp still rises across the row.
         for row in y.chunks_exact(W) {
-            assert!(row.windows(2).all(|p| p[0] <= p[1]), "monotonic: {row:?}");
+            assert!(row.windows(2).all(|p| p[0] <= p[1] + 2), "rising: {row:?}");
+            assert!(row[W - 1] as i32 - row[0] as i32 > 40, "{row:?}");
         }
         let mut flat = vec![90u8; W * H];
         clahe(&mut flat, W, H, &mut s);

@@ -137,6 +137,18 @@ pub fn find_bases(mask: &[u8], w: usize, h: usize, p: &SearchParams) -> Option<(
     best.map(|(_, l, r)| (l, r))
 }
 
+/// One line's sliding-window state.
+struct Climb {
+    /// Centre of the next window.
+    cur: f64,
+    /// Predicted shift from one window to the next.
+    step: f64,
+    /// Mean column of the last window with enough pixels (moved on by `step` across gaps).
+    prev_mean: Option<f64>,
+    /// The line has left the side of the view.
+    done: bool,
+}
+
 /// Sliding windows from the bases up to the top of the view. Each window re-centres on the mean
 /// of its pixels when it holds enough of them; otherwise it keeps the last step (so windows
 /// follow a curve across the gaps of a dashed line). The step may be up to a whole margin, so the
@@ -157,26 +169,38 @@ pub fn sliding_windows(
     if let Some(t) = trace.as_deref_mut() {
         t.bases = Some(bases);
     }
-    for (side, base) in [(true, bases.0), (false, bases.1)] {
-        let acc = if side { &mut accs.0 } else { &mut accs.1 };
-        let mut cur = base as f64;
-        let mut step = 0.0;
-        let mut prev_mean: Option<f64> = None;
-        for i in 0..n {
-            let y1 = h.saturating_sub(i * wh);
-            let y0 = y1.saturating_sub(wh);
-            if y1 == y0 || cur < 0.0 || cur > (w - 1) as f64 {
-                break;
+    // Both lines climb together, window by window: a window that finds too few pixels (a gap
+    // in a dashed line) takes the step its partner measured at the same height, since the two
+    // lines of a lane bend alike; with no partner either it keeps its own last step.
+    let mut lines = [bases.0, bases.1].map(|b| Climb {
+        cur: b as f64,
+        step: 0.0,
+        prev_mean: None,
+        done: false,
+    });
+    let lim = p.margin as f64;
+    for i in 0..n {
+        let y1 = h.saturating_sub(i * wh);
+        let y0 = y1.saturating_sub(wh);
+        if y1 == y0 {
+            break;
+        }
+        let mut measured = [None, None];
+        for (k, line) in lines.iter_mut().enumerate() {
+            // A centre outside the view: the line has left it.
+            if line.done || line.cur < 0.0 || line.cur > (w - 1) as f64 {
+                line.done = true;
+                continue;
             }
-            let x0 = (cur - p.margin as f64).round().clamp(0.0, w as f64) as usize;
-            let x1 = (cur + p.margin as f64 + 1.0).round().clamp(0.0, w as f64) as usize;
+            let x0 = (line.cur - lim).round().clamp(0.0, w as f64) as usize;
+            let x1 = (line.cur + lim + 1.0).round().clamp(0.0, w as f64) as usize;
             if let Some(t) = trace.as_deref_mut() {
                 t.windows.push(Window {
                     x0,
                     x1,
                     y0,
                     y1,
-                    left: side,
+                    left: k == 0,
                 });
             }
             // Per-window sums first: the window's own mean decides where the next one goes.
@@ -187,22 +211,31 @@ pub fn sliding_windows(
                     count += add_run(mask, w, y, (x0, x1), p.max_row_spread, &mut win);
                 }
             }
-            acc.merge(&win);
+            if k == 0 { &mut accs.0 } else { &mut accs.1 }.merge(&win);
             let area = ((x1 - x0) * (y1 - y0)) as f64;
-            let mean = win.mean_x();
-            if let Some(mean) = mean.filter(|_| count as f64 >= p.min_fill * area) {
+            if let Some(mean) = win.mean_x().filter(|_| count as f64 >= p.min_fill * area) {
                 // Predict the next window from the last step (the line's slope), limited to a
                 // margin so one noisy window cannot throw the search off the line.
-                if let Some(prev) = prev_mean {
-                    let lim = p.margin as f64;
-                    step = (mean - prev).clamp(-lim, lim);
+                if let Some(prev) = line.prev_mean {
+                    line.step = (mean - prev).clamp(-lim, lim);
+                    measured[k] = Some(line.step);
                 }
-                prev_mean = Some(mean);
-                cur = mean + step;
-            } else {
-                cur += step;
-                prev_mean = prev_mean.map(|m| m + step);
+                line.prev_mean = Some(mean);
+                line.cur = mean;
             }
+        }
+        for k in 0..2 {
+            let line = &mut lines[k];
+            if line.done {
+                continue;
+            }
+            if measured[k].is_none() {
+                if let Some(partner) = measured[1 - k] {
+                    line.step = partner;
+                }
+                line.prev_mean = line.prev_mean.map(|m| m + line.step);
+            }
+            line.cur += line.step;
         }
     }
     accs
@@ -303,6 +336,23 @@ mod tests {
         let (l, _) = sliding_windows(&m, w, h, (5, 30), &params(), None);
         // Without the step prediction the windows fall off the line half way up (39 pixels).
         assert!(l.pixels() >= 45, "{}", l.pixels());
+    }
+
+    #[test]
+    fn a_dashed_line_takes_its_partners_step_across_its_gaps() {
+        // Both lines drift right going up; the right one is a single dash at the bottom. Its
+        // windows follow the solid left line's drift and find the far dash at the top.
+        let (w, h) = (60, 50);
+        let mut m = vec![0u8; w * h];
+        for y in 0..h {
+            let drift = (h - 1 - y) / 3;
+            m[y * w + 8 + drift] = 255;
+            if y >= 40 || y < 8 {
+                m[y * w + 30 + drift] = 255;
+            }
+        }
+        let (_, r) = sliding_windows(&m, w, h, (8, 30), &params(), None);
+        assert!(r.pixels() >= 16, "both dashes: {}", r.pixels());
     }
 
     #[test]
