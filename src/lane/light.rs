@@ -251,7 +251,7 @@ pub fn adapt(
     if cfg.clahe.runs(needed) {
         clahe(&mut y[..w * h], w, h, s);
         report.clahe = true;
-        if let Some(t) = trace.as_deref_mut() {
+        if let Some(t) = trace {
             t.push(("clahe", y[..w * h].to_vec()));
         }
     }

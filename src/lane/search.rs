@@ -347,7 +347,7 @@ mod tests {
         for y in 0..h {
             let drift = (h - 1 - y) / 3;
             m[y * w + 8 + drift] = 255;
-            if y >= 40 || y < 8 {
+            if !(8..40).contains(&y) {
                 m[y * w + 30 + drift] = 255;
             }
         }
