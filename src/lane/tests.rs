@@ -1,5 +1,6 @@
 use super::*;
 use crate::color::Matrix;
+use super::stripe::stripe_contrast;
 
 const FULL: ColorInfo = ColorInfo {
     matrix: Matrix::Bt601,
