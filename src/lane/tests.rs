@@ -1,6 +1,6 @@
+use super::stripe::stripe_contrast;
 use super::*;
 use crate::color::Matrix;
-use super::stripe::stripe_contrast;
 
 const FULL: ColorInfo = ColorInfo {
     matrix: Matrix::Bt601,
