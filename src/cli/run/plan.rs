@@ -68,7 +68,9 @@ pub(crate) struct BatchPlan {
 
 pub(crate) enum Work {
     Single(Job),
-    Batch(BatchPlan),
+    // Boxed: with the s3 feature a batch plan carries its object-store settings, and the
+    // one-file plan should not pay for them.
+    Batch(Box<BatchPlan>),
 }
 
 /// A whole `lanetrack run`, validated.
@@ -121,7 +123,7 @@ impl Plan {
             usage!("--save-warp is for one input (each file of a batch gets its own view)");
         }
         let work = if batch {
-            Work::Batch(batch_plan(&args, threads)?)
+            Work::Batch(Box::new(batch_plan(&args, threads)?))
         } else {
             if args.batch_summary.is_some() || args.jobs.is_some() {
                 usage!("--batch-summary and --jobs are for several inputs or a directory");
