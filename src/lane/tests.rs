@@ -1,4 +1,3 @@
-use super::stripe::stripe_contrast;
 use super::*;
 use crate::color::Matrix;
 

@@ -468,7 +468,7 @@ mod tests {
                         return None;
                     }
                     let x = x0 + (r - y0) / (y1 - y0) * (x1 - x0);
-                    (x >= 0.0 && x <= 1279.0).then_some((x * 100.0).round() / 100.0)
+                    (0.0..=1279.0).contains(&x).then_some((x * 100.0).round() / 100.0)
                 }).unwrap_or(-2.0)
             }).collect();
             let got = w.curve_at_rows(onto, &fit, &rows);

@@ -498,6 +498,9 @@ fn render_stage(
     result
 }
 
+/// Eight arguments: the stage's channels, its pool and its shared state are what it is made of;
+/// a struct for them would be built once, here, and read once.
+#[allow(clippy::too_many_arguments)]
 fn encode_stage(
     shared: &Shared,
     mut writer: Option<VideoWriter>,

@@ -143,7 +143,7 @@ impl Processing {
     ) -> Result<Self, DetectorError> {
         let detector = Detector::new(kind, info.width, info.height, camera, config)?;
         let lens = match (&detector, camera) {
-            (Some(d), Some(_)) => d.warp().camera.clone(),
+            (Some(d), Some(_)) => d.warp().camera,
             _ => None,
         };
         let reads_picture = detector.as_ref().is_some_and(Detector::needs_picture);

@@ -108,7 +108,8 @@ fn a_still_from_a_camera_nobody_tuned_for_gets_its_own_view() {
         .and_then(|w| w.split(" m").next())
         .and_then(|w| w.parse().ok())
         .unwrap_or_else(|| panic!("{out}"));
-    assert!(out.starts_with("detected"), "{out}");
+    // The verdict line (after the light-adaptation line, when a step ran).
+    assert!(out.lines().any(|l| l.starts_with("detected")), "{out}");
     assert!((width - 3.7).abs() < 0.05 * 3.7, "{out}");
     // The configured (built-in) view, as before: not estimated.
     let (_, err) = run(&["--warp", "config"]);
