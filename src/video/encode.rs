@@ -377,17 +377,9 @@ impl VideoWriter {
                 .map_err(|e| VideoError::ffmpeg(path, "write audio packet", e));
         };
         let enc_tb = t.time_base();
-        let mut mux_error = None;
-        let r = t.push(&packet, in_tb, &mut |p| {
-            write_encoded_audio(p, enc_tb, out_tb, out_index, octx).map_err(|e| {
-                mux_error
-                    .insert(VideoError::ffmpeg(path, "write audio packet", e))
-                    .to_string()
-            })
-        });
-        if let Some(e) = mux_error {
-            return Err(e);
-        }
+        let r = mux_transcoded(path, octx, (enc_tb, out_tb, out_index), |out| {
+            t.push(&packet, in_tb, out)
+        })?;
         if let Err(why) = r {
             map.failed = true;
             let n = map.in_index;
@@ -430,17 +422,9 @@ impl VideoWriter {
                 continue;
             };
             let enc_tb = t.time_base();
-            let mut mux_error = None;
-            let r = t.finish(in_tb, &mut |p| {
-                write_encoded_audio(p, enc_tb, out_tb, out_index, octx).map_err(|e| {
-                    mux_error
-                        .insert(VideoError::ffmpeg(path, "write audio packet", e))
-                        .to_string()
-                })
-            });
-            if let Some(e) = mux_error {
-                return Err(e);
-            }
+            let r = mux_transcoded(path, octx, (enc_tb, out_tb, out_index), |out| {
+                t.finish(in_tb, out)
+            })?;
             if let Err(why) = r {
                 let n = map.in_index;
                 self.warnings
@@ -473,6 +457,30 @@ impl VideoWriter {
                 Err(e) => return Err(VideoError::ffmpeg(&self.path, "receive encoded packet", e)),
             }
         }
+    }
+}
+
+/// Run one step of an audio transcode (`step` gets the sink for its encoded packets) and mux
+/// what it encodes with [`write_encoded_audio`]; `(enc_tb, out_tb, index)` as there. A muxer
+/// failure is the output's and fails the run (`Err`); a decode or encode failure is only the
+/// stream's (`Ok(Err(why))`, for a warning).
+fn mux_transcoded(
+    path: &std::path::Path,
+    octx: &mut ffmpeg::format::context::Output,
+    (enc_tb, out_tb, index): (Rational, Rational, usize),
+    step: impl FnOnce(&mut dyn FnMut(&mut ffmpeg::Packet) -> Result<(), String>) -> Result<(), String>,
+) -> Result<Result<(), String>, VideoError> {
+    let mut mux_error = None;
+    let r = step(&mut |p| {
+        write_encoded_audio(p, enc_tb, out_tb, index, octx).map_err(|e| {
+            mux_error
+                .insert(VideoError::ffmpeg(path, "write audio packet", e))
+                .to_string()
+        })
+    });
+    match mux_error {
+        Some(e) => Err(e),
+        None => Ok(r),
     }
 }
 

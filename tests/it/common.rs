@@ -185,3 +185,27 @@ pub fn wait_for_first_report_line(dir: &Path, limit: std::time::Duration) -> boo
     }
     false
 }
+
+/// `lanetrack run INPUT -o OUTPUT --quiet EXTRA...`, unchecked (five minutes at most): the
+/// finished command, for the caller's assertions.
+pub fn run_cmd(input: &Path, output: &Path, extra: &[&str]) -> assert_cmd::assert::Assert {
+    lanetrack()
+        .arg("run")
+        .arg(input)
+        .arg("-o")
+        .arg(output)
+        .arg("--quiet")
+        .args(extra)
+        .timeout(std::time::Duration::from_secs(300))
+        .assert()
+}
+
+/// [`run_cmd`]'s exit code and stderr.
+pub fn run_status(input: &Path, output: &Path, extra: &[&str]) -> (Option<i32>, String) {
+    let a = run_cmd(input, output, extra);
+    let o = a.get_output();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}

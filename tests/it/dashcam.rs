@@ -8,20 +8,7 @@ use crate::common::*;
 
 /// `lanetrack run INPUT -o OUTPUT --quiet EXTRA...`: exit code and stderr.
 fn run(input: &Path, output: &Path, extra: &[&str]) -> (Option<i32>, String) {
-    let a = lanetrack()
-        .arg("run")
-        .arg(input)
-        .arg("-o")
-        .arg(output)
-        .arg("--quiet")
-        .args(extra)
-        .timeout(Duration::from_secs(300))
-        .assert();
-    let o = a.get_output();
-    (
-        o.status.code(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    run_status(input, output, extra)
 }
 
 /// Video frames ffmpeg itself decodes from `path` (video stream only, as a player would).

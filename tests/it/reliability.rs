@@ -11,20 +11,7 @@ fn run(input: &Path, output: &Path) -> (Option<i32>, String) {
 }
 
 fn run_with(input: &Path, output: &Path, extra: &[&str]) -> (Option<i32>, String) {
-    let a = lanetrack()
-        .arg("run")
-        .arg(input)
-        .arg("-o")
-        .arg(output)
-        .arg("--quiet")
-        .args(extra)
-        .timeout(Duration::from_secs(180))
-        .assert();
-    let o = a.get_output();
-    (
-        o.status.code(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    run_status(input, output, extra)
 }
 
 fn video_frames(path: &Path) -> u64 {

@@ -6,16 +6,7 @@ use std::time::Duration;
 use crate::common::*;
 
 fn run_ok(input: &Path, output: &Path, extra: &[&str]) -> assert_cmd::assert::Assert {
-    lanetrack()
-        .arg("run")
-        .arg(input)
-        .arg("-o")
-        .arg(output)
-        .arg("--quiet")
-        .args(extra)
-        .timeout(Duration::from_secs(300))
-        .assert()
-        .success()
+    run_cmd(input, output, extra).success()
 }
 
 /// Same frame count, frame rate, duration (within a frame) and audio as the input; clean decode.
