@@ -16,6 +16,7 @@ use ffmpeg::{codec, encoder, ffi, Dictionary, Rational, Rescale};
 use ffmpeg_next as ffmpeg;
 
 use super::audio::{mp4_carries, AacTranscoder};
+use super::tags::{color_tags, encoder_time_base, set_display_matrix, usable_frame_rate};
 use super::{VideoError, VideoInfo};
 use crate::frame::Yuv420;
 
@@ -523,50 +524,6 @@ fn codec_name(id: codec::Id) -> &'static str {
     id.name()
 }
 
-/// The input's own time base, so every frame keeps its input time exactly, unless it is coarser
-/// than a frame (then several frames would share a tick): 1/frame rate.
-fn encoder_time_base(info: &VideoInfo, frame_rate: Rational) -> Rational {
-    let tb = info.time_base;
-    let usable = tb.numerator() > 0
-        && tb.denominator() > 0
-        && f64::from(tb) <= f64::from(frame_rate.invert()) * 1.000_001;
-    if usable {
-        tb.reduce()
-    } else {
-        frame_rate.invert()
-    }
-}
-
-/// r_frame_rate when it is sane, else the average rate, else 25 fps.
-fn usable_frame_rate(info: &VideoInfo) -> Rational {
-    let sane = |r: Rational| {
-        r.numerator() > 0 && r.denominator() > 0 && (0.1..=1000.0).contains(&f64::from(r))
-    };
-    if sane(info.frame_rate) {
-        info.frame_rate.reduce()
-    } else if sane(info.avg_frame_rate) {
-        info.avg_frame_rate.reduce()
-    } else {
-        Rational::new(25, 1)
-    }
-}
-
-fn color_tags(info: &VideoInfo) -> (ffmpeg::color::Space, ffmpeg::color::Range) {
-    use crate::color::Matrix;
-    use ffmpeg::color::{Range, Space};
-    let space = match info.color.matrix {
-        Matrix::Bt601 => Space::BT470BG,
-        Matrix::Bt709 => Space::BT709,
-        Matrix::Bt2020 => Space::BT2020NCL,
-    };
-    let range = if info.color.full_range {
-        Range::JPEG
-    } else {
-        Range::MPEG
-    };
-    (space, range)
-}
-
 /// Copy a tightly packed `w x h` plane into the frame's padded plane, replicating the last
 /// column and row when the encoded size is one larger (odd input sizes).
 fn fill_plane(frame: &mut ffmpeg::frame::Video, plane: usize, src: &[u8], w: usize, h: usize) {
@@ -582,22 +539,6 @@ fn fill_plane(frame: &mut ffmpeg::frame::Video, plane: usize, src: &[u8], w: usi
         d[..w.min(pw)].copy_from_slice(&s[..w.min(pw)]);
         if pw > w {
             d[w..].fill(s[w - 1]);
-        }
-    }
-}
-
-fn set_display_matrix(ost: &mut ffmpeg::format::stream::StreamMut, m: &[i32; 9]) {
-    // SAFETY: av_stream_new_side_data returns a buffer of the requested size owned by the stream
-    // (or null on allocation failure, in which case rotation is simply not kept).
-    unsafe {
-        let p = ffi::av_stream_new_side_data(
-            ost.as_mut_ptr(),
-            ffi::AVPacketSideDataType::AV_PKT_DATA_DISPLAYMATRIX,
-            36,
-        );
-        if !p.is_null() {
-            let bytes: Vec<u8> = m.iter().flat_map(|v| v.to_ne_bytes()).collect();
-            std::ptr::copy_nonoverlapping(bytes.as_ptr(), p, 36);
         }
     }
 }

@@ -10,6 +10,7 @@ mod decode;
 mod encode;
 mod log;
 mod rotate;
+mod tags;
 
 use std::path::{Path, PathBuf};
 

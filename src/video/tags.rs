@@ -1,0 +1,68 @@
+//! What the output stream says about itself: its time base, frame rate, colour tags and display
+//! matrix, chosen from the input's so a player shows the output as it showed the input.
+
+use ffmpeg::{ffi, Rational};
+use ffmpeg_next as ffmpeg;
+
+use super::VideoInfo;
+
+/// The input's own time base, so every frame keeps its input time exactly, unless it is coarser
+/// than a frame (then several frames would share a tick): 1/frame rate.
+pub(super) fn encoder_time_base(info: &VideoInfo, frame_rate: Rational) -> Rational {
+    let tb = info.time_base;
+    let usable = tb.numerator() > 0
+        && tb.denominator() > 0
+        && f64::from(tb) <= f64::from(frame_rate.invert()) * 1.000_001;
+    if usable {
+        tb.reduce()
+    } else {
+        frame_rate.invert()
+    }
+}
+
+/// r_frame_rate when it is sane, else the average rate, else 25 fps.
+pub(super) fn usable_frame_rate(info: &VideoInfo) -> Rational {
+    let sane = |r: Rational| {
+        r.numerator() > 0 && r.denominator() > 0 && (0.1..=1000.0).contains(&f64::from(r))
+    };
+    if sane(info.frame_rate) {
+        info.frame_rate.reduce()
+    } else if sane(info.avg_frame_rate) {
+        info.avg_frame_rate.reduce()
+    } else {
+        Rational::new(25, 1)
+    }
+}
+
+pub(super) fn color_tags(info: &VideoInfo) -> (ffmpeg::color::Space, ffmpeg::color::Range) {
+    use crate::color::Matrix;
+    use ffmpeg::color::{Range, Space};
+    let space = match info.color.matrix {
+        Matrix::Bt601 => Space::BT470BG,
+        Matrix::Bt709 => Space::BT709,
+        Matrix::Bt2020 => Space::BT2020NCL,
+    };
+    let range = if info.color.full_range {
+        Range::JPEG
+    } else {
+        Range::MPEG
+    };
+    (space, range)
+}
+
+/// Put the display matrix `m` on the output stream, so a player turns the picture as it did the input.
+pub(super) fn set_display_matrix(ost: &mut ffmpeg::format::stream::StreamMut, m: &[i32; 9]) {
+    // SAFETY: av_stream_new_side_data returns a buffer of the requested size owned by the stream
+    // (or null on allocation failure, in which case rotation is simply not kept).
+    unsafe {
+        let p = ffi::av_stream_new_side_data(
+            ost.as_mut_ptr(),
+            ffi::AVPacketSideDataType::AV_PKT_DATA_DISPLAYMATRIX,
+            36,
+        );
+        if !p.is_null() {
+            let bytes: Vec<u8> = m.iter().flat_map(|v| v.to_ne_bytes()).collect();
+            std::ptr::copy_nonoverlapping(bytes.as_ptr(), p, 36);
+        }
+    }
+}
