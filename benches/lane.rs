@@ -1,7 +1,9 @@
 //! All lane stages on a real 1280x720 frame: warp + masks, search + fit + checks + geometry,
 //! drawing, and the whole chain; the straight-lane detector (`--detector hough`) per frame on the
 //! same frame, for the ratio; the stages at 1920x1080; and the RGB round trip the YUV-domain
-//! design avoids. Run with `cargo bench --bench lane`.
+//! design avoids; and the light-adaptation steps (`[masks] gamma`, `dehaze`, `clahe`,
+//! `percentile_thresholds`) each forced on and all forced off, against `auto`. Run with
+//! `cargo bench --bench lane`.
 
 use std::path::Path;
 
@@ -10,6 +12,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use lanetrack::camera::CameraModel;
 use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::hough::{HoughBuffers, HoughConfig, HoughDetector, LinesTracker};
+use lanetrack::lane::light::Adaptive;
 use lanetrack::lane::still::yuv420_from_rgb;
 use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
 use lanetrack::overlay::draw_line;
@@ -119,8 +122,48 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.finish();
+    light_steps(c, &frame);
     full_hd(c, &img, color);
     colour_conversion(c, &img, color);
+}
+
+/// The whole lane work of one frame (prepare + windows) with each light-adaptation step forced
+/// on, all forced off, and `auto` (which on this sunny frame runs none: its cost is the sampled
+/// histogram that decides).
+fn light_steps(c: &mut Criterion, frame: &lanetrack::frame::Yuv420) {
+    let mut g = c.benchmark_group("lane_light_1280x720");
+    g.throughput(Throughput::Elements(1280 * 720));
+    let off = |mut cfg: LaneConfig| {
+        let m = &mut cfg.masks;
+        (m.gamma, m.dehaze, m.clahe, m.percentile_thresholds) =
+            (Adaptive::Off, Adaptive::Off, Adaptive::Off, Adaptive::Off);
+        cfg
+    };
+    // Each case names a setting of the light steps and how to apply it.
+    type Setting = (&'static str, fn(&mut LaneConfig));
+    let cases: [Setting; 6] = [
+        ("auto", |c| *c = LaneConfig::default()),
+        ("all off", |_| {}),
+        ("gamma on", |c| c.masks.gamma = Adaptive::On),
+        ("dehaze on", |c| c.masks.dehaze = Adaptive::On),
+        ("clahe on", |c| c.masks.clahe = Adaptive::On),
+        ("percentile thresholds on", |c| {
+            c.masks.percentile_thresholds = Adaptive::On
+        }),
+    ];
+    for (name, set) in cases {
+        let mut cfg = off(LaneConfig::default());
+        set(&mut cfg);
+        let finder = LaneFinder::new(&cfg, 1280, 720, Some(&*UDACITY)).expect("finder");
+        let mut buffers = BirdsEyeBuffers::default();
+        g.bench_function(format!("prepare+windows, {name}"), |b| {
+            b.iter(|| {
+                finder.prepare(frame, &mut buffers);
+                finder.measure(&buffers, None)
+            })
+        });
+    }
+    g.finish();
 }
 
 /// The same lane stages on a 1920x1080 frame (test1 scaled up; no lens model, since the bundled

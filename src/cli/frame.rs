@@ -10,7 +10,7 @@ use lanetrack::frame::Yuv420;
 use lanetrack::lane::search::SearchTrace;
 use lanetrack::lane::still::{gray_image, rgb_from_yuv420, yuv420_from_rgb, STILL_COLOR};
 use lanetrack::lane::warp::undistort_remap;
-use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
+use lanetrack::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder, LightTrace};
 use lanetrack::overlay::draw_debug_pip;
 
 #[derive(Args, Debug)]
@@ -68,7 +68,8 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
     let finder = LaneFinder::new(&config, frame.width, frame.height, camera)
         .context("set up lane finder")?;
     let mut buffers = BirdsEyeBuffers::default();
-    finder.prepare(&frame, &mut buffers);
+    let mut light = LightTrace::default();
+    finder.prepare_traced(&frame, &mut buffers, Some(&mut light));
     let mut trace = SearchTrace::default();
     let meas = finder.measure_traced(&buffers, None, Some(&mut trace));
 
@@ -78,8 +79,15 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
         let mut und = frame.clone();
         undistort.apply(&frame, &mut und);
         save_rgb(&rgb_from_yuv420(&und), &dir.join("1-undistorted.png"))?;
-        save_rgb(&rgb_from_yuv420(&buffers.view), &dir.join("2-birdseye.png"))?;
+        save_rgb(&rgb_from_yuv420(&light.raw), &dir.join("2-birdseye.png"))?;
+        // One picture per light-adaptation step that ran on this still (its luma).
         let m = &buffers.masks;
+        for (step, plane) in &light.steps {
+            let p = dir.join(format!("2-light-{step}.png"));
+            gray_image(plane, m.width, m.height)
+                .save(&p)
+                .with_context(|| format!("write {}", p.display()))?;
+        }
         for (name, plane) in [
             ("3-white.png", &m.white),
             ("4-yellow.png", &m.yellow),
@@ -102,6 +110,17 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
         save_rgb(&rgb_from_yuv420(&wide), &dir.join("7-windows-fits.png"))?;
     }
 
+    let steps = buffers.light.steps();
+    if !steps.is_empty() {
+        let l = &buffers.light;
+        println!(
+            "light: {} (gamma {:.2}, haze transmission {:.2}, mask floors x{:.2})",
+            steps.join(", "),
+            l.gamma,
+            l.transmission,
+            l.threshold_scale
+        );
+    }
     lanetrack::overlay::draw_measurement(&mut frame, &finder, &meas);
     save_rgb(&rgb_from_yuv420(&frame), &args.output)?;
     if meas.detected {

@@ -8,6 +8,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::range::{Expected, RangeError, Section};
 
+use super::light::{Adaptive, LightConfig};
+
 /// All lane-finding parameters. `LaneConfig::default()` is tuned on the Udacity footage but
 /// deliberately relies on relative measures (local contrast, saturation) rather than absolute
 /// brightness so that it transfers to other cameras and light.
@@ -109,6 +111,32 @@ pub struct MaskConfig {
     pub gradient_contrast: f64,
     /// Minimum Sobel-x response in levels. Default 40.
     pub gradient_min: f64,
+    /// Gamma on the bird's-eye luma: `auto` (frames whose median luma is below 50: night,
+    /// tunnels), `on` or `off`. Default `auto`.
+    pub gamma: Adaptive,
+    /// De-hazing (dark-channel prior, one transmission for the view): `auto` (the 1st–99th
+    /// percentile spread of the luma below 60: fog, glare on the windscreen), `on` or `off`.
+    /// Default `auto`.
+    pub dehaze: Adaptive,
+    /// CLAHE on the bird's-eye luma: `auto` (tile means 4x apart, deep shade beside sun, or
+    /// 15 % of the view bleached white by glare), `on` or `off`. Default `auto`.
+    pub clahe: Adaptive,
+    /// Scale `white_min_step`, `yellow_min_step` and `gradient_min` with the view's 1st–99th
+    /// percentile luma spread (to half at most): `auto` (spread below 120), `on` or `off`.
+    /// Default `auto`.
+    pub percentile_thresholds: Adaptive,
+}
+
+impl MaskConfig {
+    /// The light-adaptation keys.
+    pub fn light(&self) -> LightConfig {
+        LightConfig {
+            gamma: self.gamma,
+            dehaze: self.dehaze,
+            clahe: self.clahe,
+            percentile_thresholds: self.percentile_thresholds,
+        }
+    }
 }
 
 impl Default for MaskConfig {
@@ -126,6 +154,10 @@ impl Default for MaskConfig {
             yellow_min_step: 6.0,
             gradient_contrast: 0.5,
             gradient_min: 40.0,
+            gamma: Adaptive::Auto,
+            dehaze: Adaptive::Auto,
+            clahe: Adaptive::Auto,
+            percentile_thresholds: Adaptive::Auto,
         }
     }
 }
@@ -153,6 +185,11 @@ pub struct SearchConfig {
     pub base_min_width_m: f64,
     /// ... and at most this far. Default 4.8.
     pub base_max_width_m: f64,
+    /// A row's mask pixels inside a window (or the band around a prior) count only if their
+    /// columns' standard deviation is at most this, metres: one painted line (or a double line)
+    /// crosses a row as a narrow run, gravel, leaves and a barrier's face spread across it.
+    /// Default 0.2.
+    pub max_row_spread_m: f64,
     /// The lane centre between the bases may be at most this far from the vehicle, metres.
     /// Default 1.6.
     pub base_max_offset_m: f64,
@@ -169,6 +206,7 @@ impl Default for SearchConfig {
             parallel_slack_m: 0.05,
             base_min_width_m: 2.6,
             base_max_width_m: 4.8,
+            max_row_spread_m: 0.2,
             base_max_offset_m: 1.6,
         }
     }
@@ -186,10 +224,12 @@ pub struct CheckConfig {
     pub min_lane_width_m: f64,
     pub max_lane_width_m: f64,
     /// Largest difference between the widest and narrowest lane width along the view (parallel
-    /// lines), metres. Default 0.8.
+    /// lines), metres, over the rows where both lines are seen. Default 1.2: a flat-road view of
+    /// a road whose grade changes by 1° (a crest, a dip) makes real lines converge or diverge by
+    /// about 1 m over 30 m.
     pub max_width_spread_m: f64,
-    /// Smallest plausible radius of curvature, metres. Default 100: below the tightest
-    /// highway bends, with room for a 150 m bend measured a few percent tight.
+    /// Smallest plausible radius of curvature, metres. Default 40: mountain roads bend down
+    /// to 50 m, with room for such a bend measured tight.
     pub min_radius_m: f64,
     /// Largest RMS distance of a line's pixels from its fit, metres. Default 0.25.
     pub max_residual_m: f64,
@@ -206,8 +246,8 @@ impl Default for CheckConfig {
             min_line_span: 0.3,
             min_lane_width_m: 2.6,
             max_lane_width_m: 4.8,
-            max_width_spread_m: 0.8,
-            min_radius_m: 100.0,
+            max_width_spread_m: 1.2,
+            min_radius_m: 40.0,
             max_residual_m: 0.25,
             min_stripe_contrast: 3.0,
         }
@@ -381,6 +421,11 @@ impl LaneConfig {
             "base_max_width_m",
             s.base_max_width_m,
             Expected::closed(s.base_min_width_m, 20.0).low_from("base_min_width_m"),
+        )?;
+        search.check(
+            "max_row_spread_m",
+            s.max_row_spread_m,
+            Expected::closed(0.01, 10.0),
         )?;
         search.check(
             "base_max_offset_m",

@@ -40,6 +40,8 @@ pub struct LineFit {
     pub rms_px: f64,
     /// Vertical extent of the pixels as a fraction of the view height.
     pub span: f64,
+    /// The topmost row with pixels, as a fraction of the view height (0 = the far edge).
+    pub top: f64,
 }
 
 /// Moment sums of a set of `(x, y)` pixels.
@@ -127,6 +129,15 @@ impl FitAccumulator {
         self.tmax = self.tmax.max(other.tmax);
     }
 
+    /// The topmost row with pixels as a fraction of the height (1 when empty).
+    pub fn top(&self) -> f64 {
+        if self.n > 0.0 {
+            self.tmin
+        } else {
+            1.0
+        }
+    }
+
     /// Vertical extent of the pixels as a fraction of the height (0 when empty).
     pub fn span(&self) -> f64 {
         if self.n > 0.0 {
@@ -174,6 +185,7 @@ impl FitAccumulator {
             pixels: self.pixels(),
             rms_px: rms,
             span: self.span(),
+            top: self.top(),
         })
     }
 
@@ -192,6 +204,7 @@ impl FitAccumulator {
             pixels: self.pixels(),
             rms_px: self.rms_of(qa, qb, qc),
             span: self.span(),
+            top: self.top(),
         })
     }
 
@@ -245,6 +258,7 @@ pub fn solve_parallel(l: &FitAccumulator, r: &FitAccumulator) -> Option<(LineFit
         pixels: acc.pixels(),
         rms_px: acc.rms_of(qa, qb, qc),
         span: acc.span(),
+        top: acc.top(),
     };
     Some((line(l, sol[2]), line(r, sol[3])))
 }
@@ -296,6 +310,7 @@ pub fn solve_shared_curvature(
         pixels: acc.pixels(),
         rms_px: acc.rms_of(sol[0], qb, qc),
         span: acc.span(),
+        top: acc.top(),
     };
     Some((line(l, sol[1], sol[2]), line(r, sol[3], sol[4])))
 }

@@ -14,13 +14,16 @@
 //! Over 600 lines for now: the paint-stripe test of issue 17 landed here and moves to its own
 //! module with the light-adaptive masks of issue 18.
 
+mod checks;
 pub mod config;
 pub mod double;
 pub mod fit;
 pub mod geometry;
+pub mod light;
 pub mod masks;
 pub mod search;
 pub mod still;
+mod stripe;
 pub mod warp;
 
 use std::fmt;
@@ -35,6 +38,7 @@ pub use fit::{fit_x, Fit};
 use fit::{FitAccumulator, LineFit};
 pub use geometry::birdseye_view;
 use geometry::ViewScale;
+use light::{LightConfig, LightReport, LightScratch};
 pub use masks::MaskScratch;
 use masks::{MaskParams, Masks};
 use search::{SearchParams, SearchTrace};
@@ -206,9 +210,13 @@ impl LaneMeasurement {
 /// first use and reused for every later frame.
 #[derive(Clone, Debug)]
 pub struct BirdsEyeBuffers {
+    /// The bird's-eye view, its luma after the light adaptation.
     pub view: Yuv420,
     pub masks: Masks,
+    /// What the light adaptation did to this frame.
+    pub light: LightReport,
     scratch: MaskScratch,
+    light_scratch: LightScratch,
 }
 
 impl Default for BirdsEyeBuffers {
@@ -216,7 +224,26 @@ impl Default for BirdsEyeBuffers {
         BirdsEyeBuffers {
             view: Yuv420::new(0, 0, ColorInfo::default()),
             masks: Masks::default(),
+            light: LightReport::default(),
             scratch: MaskScratch::default(),
+            light_scratch: LightScratch::default(),
+        }
+    }
+}
+
+/// The light adaptation of one frame, for debug pictures: the bird's-eye view as warped, and the
+/// luma after each step that ran.
+#[derive(Clone, Debug)]
+pub struct LightTrace {
+    pub raw: Yuv420,
+    pub steps: Vec<(&'static str, Vec<u8>)>,
+}
+
+impl Default for LightTrace {
+    fn default() -> Self {
+        LightTrace {
+            raw: Yuv420::new(0, 0, ColorInfo::default()),
+            steps: Vec::new(),
         }
     }
 }
@@ -250,51 +277,6 @@ struct CheckParams {
     cfg: config::CheckConfig,
 }
 
-/// Half the width of the band around a fit that counts as "on the line": half the widest line
-/// paint (0.3 m) plus a fit error.
-const STRIPE_HALF_WIDTH_M: f64 = 0.2;
-/// The bands beside the line that count as "the road next to it": clear of a double line's
-/// partner (at most ~0.35 m away) and inside the lane.
-const BESIDE_M: (f64, f64) = (0.4, 0.9);
-
-/// How many times denser `m.combined` is within [`STRIPE_HALF_WIDTH_M`] of `fit` than in the
-/// [`BESIDE_M`] bands on both sides, per unit width, over every row of the view. A painted
-/// stripe on road is far above one; noise, blur and texture that fill a whole region score
-/// about one. Pixels beside the line are counted with one pixel added, so a clean road gives a
-/// large, finite number rather than a division by zero.
-fn stripe_contrast(m: &Masks, fit: &Fit, xm: f64) -> f64 {
-    let on_half = (STRIPE_HALF_WIDTH_M / xm).max(1.0);
-    let (b0, b1) = (BESIDE_M.0 / xm, BESIDE_M.1 / xm);
-    let (mut on, mut beside) = (0u64, 0u64);
-    let (mut on_w, mut beside_w) = (0u64, 0u64);
-    let w = m.width as i64;
-    for (y, row) in m.combined.chunks_exact(m.width).enumerate() {
-        let x = fit_x(fit, y as f64);
-        if !x.is_finite() {
-            continue;
-        }
-        let count = |lo: f64, hi: f64, n: &mut u64, width: &mut u64| {
-            let (lo, hi) = (lo.ceil() as i64, hi.floor() as i64);
-            let (lo, hi) = (lo.max(0), hi.min(w - 1));
-            if lo > hi {
-                return;
-            }
-            let cells = &row[lo as usize..=hi as usize];
-            *n += cells.iter().filter(|&&v| v != 0).count() as u64;
-            *width += cells.len() as u64;
-        };
-        count(x - on_half, x + on_half, &mut on, &mut on_w);
-        count(x - b1, x - b0, &mut beside, &mut beside_w);
-        count(x + b0, x + b1, &mut beside, &mut beside_w);
-    }
-    if on_w == 0 || beside_w == 0 {
-        return 0.0;
-    }
-    let on_density = on as f64 / on_w as f64;
-    let beside_density = (beside + 1) as f64 / beside_w as f64;
-    on_density / beside_density
-}
-
 /// The lane finder for one video: geometry and thresholds fixed at construction.
 #[derive(Clone, Debug)]
 pub struct LaneFinder {
@@ -302,6 +284,7 @@ pub struct LaneFinder {
     pub warp: BirdsEyeWarp,
     pub scale: ViewScale,
     mask_params: MaskParams,
+    light: LightConfig,
     search: SearchParams,
     checks: CheckParams,
 }
@@ -341,11 +324,13 @@ impl LaneFinder {
             base_max_offset: s.base_max_offset_m / xm,
             vehicle_x,
             smooth: px(0.2),
+            max_row_spread: s.max_row_spread_m / xm,
         };
         let area = config.warp.width * config.warp.height;
         Ok(LaneFinder {
             config: config.clone(),
             mask_params: MaskParams::new(&config.masks, xm),
+            light: config.masks.light(),
             search,
             checks: CheckParams {
                 min_pixels: (config.checks.min_line_pixel_fraction * area as f64).ceil() as usize,
@@ -357,8 +342,8 @@ impl LaneFinder {
     }
 
     /// Stateless per-frame part: warp `frame` (a [`Yuv420`], or a decoded frame's [`Planes`]) to
-    /// the bird's-eye view and compute the masks into `buffers`. Allocation-free after the first
-    /// frame.
+    /// the bird's-eye view, adapt its luma to the light ([`light`]) and compute the masks into
+    /// `buffers`. Allocation-free after the first frame.
     pub fn prepare<'a>(&self, frame: impl Into<Planes<'a>>, buffers: &mut BirdsEyeBuffers) {
         let mut scratch = std::mem::take(&mut buffers.scratch);
         self.prepare_with(frame, buffers, &mut scratch);
@@ -374,13 +359,51 @@ impl LaneFinder {
         buffers: &mut BirdsEyeBuffers,
         scratch: &mut MaskScratch,
     ) {
+        self.prepare_traced_with(frame, buffers, scratch, None);
+    }
+
+    /// [`LaneFinder::prepare`], also keeping the bird's-eye view before the light adaptation and
+    /// the luma after each of its steps that ran (`frame --stages`).
+    pub fn prepare_traced<'a>(
+        &self,
+        frame: impl Into<Planes<'a>>,
+        buffers: &mut BirdsEyeBuffers,
+        trace: Option<&mut LightTrace>,
+    ) {
+        let mut scratch = std::mem::take(&mut buffers.scratch);
+        self.prepare_traced_with(frame, buffers, &mut scratch, trace);
+        buffers.scratch = scratch;
+    }
+
+    fn prepare_traced_with<'a>(
+        &self,
+        frame: impl Into<Planes<'a>>,
+        buffers: &mut BirdsEyeBuffers,
+        scratch: &mut MaskScratch,
+        mut trace: Option<&mut LightTrace>,
+    ) {
         self.warp.remap.apply(frame, &mut buffers.view);
-        masks::compute_masks(
-            &buffers.view,
-            &self.mask_params,
-            &mut buffers.masks,
-            scratch,
+        if let Some(t) = trace.as_deref_mut() {
+            t.raw = buffers.view.clone();
+            t.steps.clear();
+        }
+        let v = &mut buffers.view;
+        buffers.light = light::adapt(
+            &mut v.y,
+            (v.width, v.height),
+            &self.light,
+            &mut buffers.light_scratch,
+            trace.map(|t| &mut t.steps),
         );
+        let scale = buffers.light.threshold_scale;
+        let scaled;
+        let params = if scale == 1.0 {
+            &self.mask_params
+        } else {
+            scaled = self.mask_params.with_floors_scaled(scale);
+            &scaled
+        };
+        masks::compute_masks(&buffers.view, params, &mut buffers.masks, scratch);
     }
 
     /// Sequential part: find, fit and check the lines. With a `prior` (the previous or predicted
@@ -409,10 +432,10 @@ impl LaneFinder {
         if let Some((l, r)) = prior {
             let accs = search::search_around(
                 &m.combined,
-                m.width,
-                m.height,
+                (m.width, m.height),
                 (&l, &r),
                 self.search.prior_margin,
+                self.search.max_row_spread,
             );
             let mut meas = self.evaluate(m, accs);
             meas.from_prior = true;
@@ -454,8 +477,13 @@ impl LaneFinder {
         // holds most pixels and drops blobs beside it.
         let (mut lf, mut rf) = (lf, rf);
         for margin in [self.search.refine_margin, self.search.refine_margin / 2.0] {
-            let refined =
-                search::search_around(&m.combined, m.width, m.height, (&lf.fit, &rf.fit), margin);
+            let refined = search::search_around(
+                &m.combined,
+                (m.width, m.height),
+                (&lf.fit, &rf.fit),
+                margin,
+                self.search.max_row_spread,
+            );
             // Nothing near the fit: keep it (and let the checks judge it).
             if let Ok((l, r, _)) = self.fit_pair(&refined, Some(model)) {
                 (lf, rf) = (l, r);
@@ -551,107 +579,6 @@ impl LaneFinder {
             .or_else(|| self.check_paint(m, &meas));
         meas.detected = meas.reason.is_none();
         meas
-    }
-
-    /// Both lines must be stripes of paint, denser in mask pixels on the fit than beside it
-    /// (the last check: it reads the mask, the others only the fits).
-    fn check_paint(&self, m: &Masks, meas: &LaneMeasurement) -> Option<Rejection> {
-        let min = self.checks.cfg.min_stripe_contrast;
-        if min <= 0.0 {
-            return None;
-        }
-        for (side, fit) in [(Side::Left, &meas.left_fit), (Side::Right, &meas.right_fit)] {
-            let contrast = stripe_contrast(m, fit, self.scale.xm);
-            if contrast < min {
-                return Some(Rejection::NotPaint {
-                    side,
-                    contrast,
-                    min,
-                });
-            }
-        }
-        None
-    }
-
-    fn check(&self, lf: &LineFit, rf: &LineFit, meas: &LaneMeasurement) -> Option<Rejection> {
-        let c = &self.checks.cfg;
-        for (side, f) in [(Side::Left, lf), (Side::Right, rf)] {
-            if f.pixels < self.checks.min_pixels {
-                return Some(Rejection::TooFewPixels {
-                    side,
-                    pixels: f.pixels,
-                    min: self.checks.min_pixels,
-                });
-            }
-        }
-        // One line must cover a good part of the view; the other may be a dash or two whose
-        // shape was borrowed above.
-        let best_span = lf.span.max(rf.span);
-        if best_span < c.min_line_span {
-            let side = if lf.span < rf.span {
-                Side::Left
-            } else {
-                Side::Right
-            };
-            return Some(Rejection::TooShort {
-                side,
-                span: best_span,
-                min: c.min_line_span,
-            });
-        }
-        for (side, f) in [(Side::Left, lf), (Side::Right, rf)] {
-            let rms_m = f.rms_px * self.scale.xm;
-            if rms_m > c.max_residual_m {
-                return Some(Rejection::Residual {
-                    side,
-                    rms_m,
-                    max: c.max_residual_m,
-                });
-            }
-        }
-        let h = self.scale.y_car;
-        let (mut wmin, mut wmax) = (f64::INFINITY, f64::NEG_INFINITY);
-        for i in 0..=4 {
-            let y = h * i as f64 / 4.0;
-            let wm = geometry::width_m(&meas.left_fit, &meas.right_fit, y, &self.scale);
-            wmin = wmin.min(wm);
-            wmax = wmax.max(wm);
-        }
-        for wm in [wmin, wmax, meas.lane_width_m] {
-            if !(c.min_lane_width_m..=c.max_lane_width_m).contains(&wm) {
-                return Some(Rejection::LaneWidth {
-                    width_m: wm,
-                    min: c.min_lane_width_m,
-                    max: c.max_lane_width_m,
-                });
-            }
-        }
-        // The lane must contain the car: its left line left of the camera's ground point, its
-        // right line right of it (the offset is measured from the lane centre).
-        if meas.offset_m.abs() >= meas.lane_width_m / 2.0 {
-            return Some(Rejection::NotEgoLane {
-                offset_m: meas.offset_m,
-                width_m: meas.lane_width_m,
-            });
-        }
-        if wmax - wmin > c.max_width_spread_m {
-            return Some(Rejection::NotParallel {
-                spread_m: wmax - wmin,
-                max: c.max_width_spread_m,
-            });
-        }
-        // Each line must be plausibly curved on its own, not only their mean.
-        for f in [&meas.left_fit, &meas.right_fit] {
-            let k = geometry::curvature_per_m(f, h, &self.scale);
-            let r = geometry::radius_from_curvature(k);
-            if r < c.min_radius_m {
-                return Some(Rejection::Curvature {
-                    radius_m: r,
-                    min: c.min_radius_m,
-                });
-            }
-        }
-        None
     }
 }
 

@@ -3,6 +3,12 @@
 //!
 //! Pixels go straight into [`FitAccumulator`]s row by row, so a search allocates nothing; the
 //! windows are recorded only when the caller asks for a [`SearchTrace`] (debug pictures).
+//!
+//! Everywhere the search looks it takes a row's pixels only when they form a stripe: a painted
+//! line crosses a window row as one narrow run, while gravel, leaves, a barrier's face or the
+//! texture of a shadow spread their pixels across it (see [`SearchParams::max_row_spread`]).
+//! On bends the windows step sideways with the line's slope, and a line that leaves the side of
+//! the view is followed only up to where it leaves (the fit rests on the rows below).
 
 use super::fit::{fit_x, Fit, FitAccumulator};
 
@@ -24,6 +30,10 @@ pub struct SearchParams {
     pub vehicle_x: f64,
     /// Box smoothing of the histogram, pixels (about a line width).
     pub smooth: usize,
+    /// Largest standard deviation of the columns of one row's pixels inside a window or band,
+    /// pixels: above it the row holds clutter, not one line, and none of its pixels count.
+    /// `f64::INFINITY` turns the test off.
+    pub max_row_spread: f64,
 }
 
 /// One sliding window, for debug pictures.
@@ -43,9 +53,17 @@ pub struct SearchTrace {
     pub bases: Option<(usize, usize)>,
 }
 
-/// Add the set pixels of `mask` row `y` within columns `x0..x1` to `acc`; returns their count.
+/// Add the set pixels of `mask` row `y` within columns `x0..x1` to `acc` when they form a
+/// stripe (their columns' standard deviation at most `max_spread`); returns the count added.
 #[inline]
-fn add_run(mask: &[u8], w: usize, y: usize, x0: usize, x1: usize, acc: &mut FitAccumulator) -> u32 {
+fn add_run(
+    mask: &[u8],
+    w: usize,
+    y: usize,
+    (x0, x1): (usize, usize),
+    max_spread: f64,
+    acc: &mut FitAccumulator,
+) -> u32 {
     let row = &mask[y * w + x0..y * w + x1];
     let (mut n, mut sx, mut sxx) = (0u32, 0u64, 0u64);
     for (i, &m) in row.iter().enumerate() {
@@ -56,7 +74,15 @@ fn add_run(mask: &[u8], w: usize, y: usize, x0: usize, x1: usize, acc: &mut FitA
             sxx += x * x;
         }
     }
-    acc.add_row(y, n, sx as f64, sxx as f64);
+    if n == 0 {
+        return 0;
+    }
+    let (nf, sx, sxx) = (n as f64, sx as f64, sxx as f64);
+    // n²·variance = n·Σx² − (Σx)², compared without a division.
+    if nf * sxx - sx * sx > max_spread * max_spread * nf * nf {
+        return 0;
+    }
+    acc.add_row(y, n, sx, sxx);
     n
 }
 
@@ -111,9 +137,24 @@ pub fn find_bases(mask: &[u8], w: usize, h: usize, p: &SearchParams) -> Option<(
     best.map(|(_, l, r)| (l, r))
 }
 
+/// One line's sliding-window state.
+struct Climb {
+    /// Centre of the next window.
+    cur: f64,
+    /// Predicted shift from one window to the next.
+    step: f64,
+    /// Mean column of the last window with enough pixels (moved on by `step` across gaps).
+    prev_mean: Option<f64>,
+    /// The line has left the side of the view.
+    done: bool,
+}
+
 /// Sliding windows from the bases up to the top of the view. Each window re-centres on the mean
 /// of its pixels when it holds enough of them; otherwise it keeps the last step (so windows
-/// follow a curve across the gaps of a dashed line).
+/// follow a curve across the gaps of a dashed line). The step may be up to a whole margin, so the
+/// windows keep up with a line crossing the view at 45° on a tight bend; once the next window's
+/// centre is outside the view the line has left it, and its search stops there (searching on
+/// would collect whatever lies along the view's edge).
 pub fn sliding_windows(
     mask: &[u8],
     w: usize,
@@ -128,26 +169,38 @@ pub fn sliding_windows(
     if let Some(t) = trace.as_deref_mut() {
         t.bases = Some(bases);
     }
-    for (side, base) in [(true, bases.0), (false, bases.1)] {
-        let acc = if side { &mut accs.0 } else { &mut accs.1 };
-        let mut cur = base as f64;
-        let mut step = 0.0;
-        let mut prev_mean: Option<f64> = None;
-        for i in 0..n {
-            let y1 = h.saturating_sub(i * wh);
-            let y0 = y1.saturating_sub(wh);
-            if y1 == y0 {
-                break;
+    // Both lines climb together, window by window: a window that finds too few pixels (a gap
+    // in a dashed line) takes the step its partner measured at the same height, since the two
+    // lines of a lane bend alike; with no partner either it keeps its own last step.
+    let mut lines = [bases.0, bases.1].map(|b| Climb {
+        cur: b as f64,
+        step: 0.0,
+        prev_mean: None,
+        done: false,
+    });
+    let lim = p.margin as f64;
+    for i in 0..n {
+        let y1 = h.saturating_sub(i * wh);
+        let y0 = y1.saturating_sub(wh);
+        if y1 == y0 {
+            break;
+        }
+        let mut measured = [None, None];
+        for (k, line) in lines.iter_mut().enumerate() {
+            // A centre outside the view: the line has left it.
+            if line.done || line.cur < 0.0 || line.cur > (w - 1) as f64 {
+                line.done = true;
+                continue;
             }
-            let x0 = (cur - p.margin as f64).round().clamp(0.0, w as f64) as usize;
-            let x1 = (cur + p.margin as f64 + 1.0).round().clamp(0.0, w as f64) as usize;
+            let x0 = (line.cur - lim).round().clamp(0.0, w as f64) as usize;
+            let x1 = (line.cur + lim + 1.0).round().clamp(0.0, w as f64) as usize;
             if let Some(t) = trace.as_deref_mut() {
                 t.windows.push(Window {
                     x0,
                     x1,
                     y0,
                     y1,
-                    left: side,
+                    left: k == 0,
                 });
             }
             // Per-window sums first: the window's own mean decides where the next one goes.
@@ -155,37 +208,47 @@ pub fn sliding_windows(
             let mut count = 0u32;
             if x1 > x0 {
                 for y in y0..y1 {
-                    count += add_run(mask, w, y, x0, x1, &mut win);
+                    count += add_run(mask, w, y, (x0, x1), p.max_row_spread, &mut win);
                 }
             }
-            acc.merge(&win);
+            if k == 0 { &mut accs.0 } else { &mut accs.1 }.merge(&win);
             let area = ((x1 - x0) * (y1 - y0)) as f64;
-            let mean = win.mean_x();
-            if let Some(mean) = mean.filter(|_| count as f64 >= p.min_fill * area) {
-                // Predict the next window from the last step (a curve keeps bending), limited to
-                // half a margin so one noisy window cannot throw the search off the line.
-                if let Some(prev) = prev_mean {
-                    let lim = p.margin as f64 / 2.0;
-                    step = (mean - prev).clamp(-lim, lim);
+            if let Some(mean) = win.mean_x().filter(|_| count as f64 >= p.min_fill * area) {
+                // Predict the next window from the last step (the line's slope), limited to a
+                // margin so one noisy window cannot throw the search off the line.
+                if let Some(prev) = line.prev_mean {
+                    line.step = (mean - prev).clamp(-lim, lim);
+                    measured[k] = Some(line.step);
                 }
-                prev_mean = Some(mean);
-                cur = mean + step;
-            } else {
-                cur += step;
-                prev_mean = prev_mean.map(|m| m + step);
+                line.prev_mean = Some(mean);
+                line.cur = mean;
             }
+        }
+        for k in 0..2 {
+            let line = &mut lines[k];
+            if line.done {
+                continue;
+            }
+            if measured[k].is_none() {
+                if let Some(partner) = measured[1 - k] {
+                    line.step = partner;
+                }
+                line.prev_mean = line.prev_mean.map(|m| m + line.step);
+            }
+            line.cur += line.step;
         }
     }
     accs
 }
 
-/// Pixels within `margin` of each prior fit.
+/// Pixels within `margin` of each prior fit, in rows where they form a stripe (`max_spread`, as
+/// [`SearchParams::max_row_spread`]).
 pub fn search_around(
     mask: &[u8],
-    w: usize,
-    h: usize,
+    (w, h): (usize, usize),
     prior: (&Fit, &Fit),
     margin: f64,
+    max_spread: f64,
 ) -> (FitAccumulator, FitAccumulator) {
     let mut accs = (FitAccumulator::new(h), FitAccumulator::new(h));
     for y in 0..h {
@@ -194,7 +257,7 @@ pub fn search_around(
             let x0 = (xc - margin).round().clamp(0.0, w as f64) as usize;
             let x1 = (xc + margin + 1.0).round().clamp(0.0, w as f64) as usize;
             if x1 > x0 {
-                add_run(mask, w, y, x0, x1, acc);
+                add_run(mask, w, y, (x0, x1), max_spread, acc);
             }
         }
     }
@@ -217,6 +280,7 @@ mod tests {
             base_max_offset: 8.0,
             vehicle_x: 20.0,
             smooth: 1,
+            max_row_spread: f64::INFINITY,
         }
     }
 
@@ -275,9 +339,84 @@ mod tests {
     }
 
     #[test]
+    fn a_dashed_line_takes_its_partners_step_across_its_gaps() {
+        // Both lines drift right going up; the right one is a single dash at the bottom. Its
+        // windows follow the solid left line's drift and find the far dash at the top.
+        let (w, h) = (60, 50);
+        let mut m = vec![0u8; w * h];
+        for y in 0..h {
+            let drift = (h - 1 - y) / 3;
+            m[y * w + 8 + drift] = 255;
+            if !(8..40).contains(&y) {
+                m[y * w + 30 + drift] = 255;
+            }
+        }
+        let (_, r) = sliding_windows(&m, w, h, (8, 30), &params(), None);
+        assert!(r.pixels() >= 16, "both dashes: {}", r.pixels());
+    }
+
+    #[test]
     fn band_around_prior_ignores_far_pixels() {
         let m = mask_with_lines(&[10, 20, 31], 0);
-        let (l, r) = search_around(&m, 40, 50, (&[0.0, 0.0, 11.0], &[0.0, 0.0, 30.0]), 3.0);
+        let (l, r) = search_around(
+            &m,
+            (40, 50),
+            (&[0.0, 0.0, 11.0], &[0.0, 0.0, 30.0]),
+            3.0,
+            f64::INFINITY,
+        );
         assert_eq!((l.pixels(), r.pixels()), (50, 50));
+    }
+
+    #[test]
+    fn rows_of_clutter_do_not_count_but_a_line_beside_a_speck_does() {
+        let (w, h) = (40, 50);
+        let mut m = mask_with_lines(&[10, 31], 0);
+        // Gravel: the rows 0..20 of the left window are filled across it.
+        for y in 0..20 {
+            for x in (6..15).step_by(2) {
+                m[y * w + x] = 255;
+            }
+        }
+        // A speck one pixel from the right line keeps its rows a stripe.
+        for y in 0..h {
+            m[y * w + 32] = 255;
+        }
+        let p = SearchParams {
+            max_row_spread: 1.5,
+            ..params()
+        };
+        let (l, r) = search_around(&m, (w, h), (&[0.0, 0.0, 10.0], &[0.0, 0.0, 31.0]), 4.0, 1.5);
+        assert_eq!(l.pixels(), 30, "only the 30 clean rows of the left line");
+        assert_eq!(r.pixels(), 100);
+        let (l, _) = sliding_windows(&m, w, h, (10, 31), &p, None);
+        assert_eq!(l.pixels(), 30);
+    }
+
+    #[test]
+    fn a_line_leaving_the_side_is_followed_to_the_edge_only() {
+        // The right line runs off the right side 20 rows up; a wall of pixels stands along the
+        // edge above that. The windows stop where the line leaves and never reach the wall.
+        let (w, h) = (40, 50);
+        let mut m = vec![0u8; w * h];
+        for y in 0..h {
+            let x = 30 + (h - 1 - y) / 2;
+            if x < w {
+                m[y * w + x] = 255;
+            }
+            if y < 18 {
+                m[y * w + w - 1] = 255;
+            }
+        }
+        let mut trace = SearchTrace::default();
+        let (_, r) = sliding_windows(&m, w, h, (10, 30), &params(), Some(&mut trace));
+        let rf = r.solve().unwrap();
+        assert!(
+            (fit_x(&rf.fit, 40.0) - 34.5).abs() < 1.0,
+            "the fit follows the line: {:?}",
+            rf.fit
+        );
+        let right_windows = trace.windows.iter().filter(|w| !w.left).count();
+        assert!(right_windows < 5, "{right_windows} windows");
     }
 }

@@ -1,3 +1,4 @@
+use super::stripe::stripe_contrast;
 use super::*;
 use crate::color::Matrix;
 

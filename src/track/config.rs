@@ -124,6 +124,14 @@ pub struct TrackerConfig {
     /// is given up and started again from it: a wrong lock is left within a fraction of a
     /// second. Default `5`; `0` never switches.
     pub switch_frames: u32,
+    /// Seconds without an accepted measurement after which a checked pair that the gate rejects
+    /// (the second such pair since the last accepted one) ends the track, which starts again
+    /// from that pair. A coasting prediction that checked measurements keep contradicting is
+    /// the wrong one, even while those measurements do not agree with each other well enough
+    /// to win as a second hypothesis. Default `0.8`, longer than a burst of outliers that a gate
+    /// should ride out, shorter than the 1 s in which a wrong lock must be left; at least
+    /// `coast_timeout_s` never gives up early.
+    pub contradicted_after_s: f64,
     /// Plausible lane widths, metres; a pair outside this cannot start a track. Defaults `2.5`
     /// and `5.0`.
     pub min_lane_width_m: f64,
@@ -143,6 +151,7 @@ impl Default for TrackerConfig {
             coast_timeout_s: 2.0,
             confirm_frames: 3,
             switch_frames: 5,
+            contradicted_after_s: 0.8,
             min_lane_width_m: 2.5,
             max_lane_width_m: 5.0,
             acceptance_time_constant_s: 0.5,
@@ -162,7 +171,7 @@ impl TrackerConfig {
         let t = Section("tracker");
         // Ranges are generous: they exclude what breaks the maths (zero or negative variances,
         // overflow when squared), not what is merely unusual.
-        let checks: [(&'static str, f64, f64, f64); 20] = [
+        let checks: [(&'static str, f64, f64, f64); 21] = [
             ("speed_mps", self.speed_mps, 0.0, 100.0),
             ("process.centre_psd", p.centre_psd, 1e-12, 1e3),
             ("process.slope_psd", p.slope_psd, 1e-14, 1.0),
@@ -195,6 +204,7 @@ impl TrackerConfig {
             ("initial.width_m", i.width_m, 1e-4, 10.0),
             ("gate_chi2", self.gate_chi2, 0.1, 1e6),
             ("coast_timeout_s", self.coast_timeout_s, 0.0, 60.0),
+            ("contradicted_after_s", self.contradicted_after_s, 0.0, 60.0),
             ("min_lane_width_m", self.min_lane_width_m, 0.5, 20.0),
             ("max_lane_width_m", self.max_lane_width_m, 0.5, 20.0),
             (

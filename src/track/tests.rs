@@ -707,6 +707,7 @@ fn a_wrong_lock_is_given_up_within_a_second() {
     let mut t = Tracker::new(
         TrackerConfig {
             switch_frames: 0,
+            contradicted_after_s: 60.0,
             ..TrackerConfig::default()
         },
         BirdsEyeScale::UDACITY,
@@ -726,4 +727,52 @@ fn a_steady_true_lane_is_never_switched_away_from() {
     let frames = generate(&Scenario::default(), &BirdsEyeScale::UDACITY);
     let (_, out) = run(&frames);
     assert!(out.iter().all(|o| !o.restarted));
+}
+
+/// The wrong lock of the test above, then the true lane measured with a jitter of ±0.45 m from
+/// frame to frame: too unsteady to win as a second hypothesis, but checked, and refused by the
+/// wrong prediction every time. The track gives up within a second all the same, and is not
+/// drawn again until the new start is confirmed.
+#[test]
+fn a_prediction_that_unsteady_checked_lanes_keep_refusing_is_given_up_within_a_second() {
+    let wrong = 75;
+    let mut frames = wrong_lock_then_truth(wrong, 1.3);
+    let jitter_px = 0.45 / BirdsEyeScale::UDACITY.xm_per_px;
+    for f in frames.iter_mut().skip(wrong) {
+        let sign = if f.index % 2 == 0 { 1.0 } else { -1.0 };
+        for line in [&mut f.obs.left, &mut f.obs.right].into_iter().flatten() {
+            line.fit[2] += sign * jitter_px;
+        }
+    }
+    let drive = |config: TrackerConfig| {
+        let mut t = Tracker::new(config, BirdsEyeScale::UDACITY).unwrap();
+        frames
+            .iter()
+            .map(|f| t.step(f.pts_s, &f.obs))
+            .collect::<Vec<_>>()
+    };
+    let out = drive(TrackerConfig::default());
+    assert_eq!(out[wrong - 1].status, TrackStatus::Tracking);
+    let restart = out[wrong..]
+        .iter()
+        .position(|o| o.restarted)
+        .expect("the refused prediction was never given up");
+    eprintln!("restarted {restart} frames after the true lane came back");
+    assert!(restart <= 25, "gave up after {restart} frames (> 1 s)");
+    assert_eq!(
+        out[wrong + restart].status,
+        TrackStatus::Acquiring,
+        "a new start is not drawn before it is confirmed"
+    );
+
+    // The second hypothesis alone does not do it: the jitter keeps it from agreeing with itself.
+    let out = drive(TrackerConfig {
+        contradicted_after_s: 60.0,
+        ..TrackerConfig::default()
+    });
+    let restart = out[wrong..].iter().position(|o| o.restarted);
+    assert!(
+        restart.is_none_or(|r| r > 25),
+        "restarted after {restart:?} frames without the rule: the test would not tell"
+    );
 }

@@ -189,6 +189,8 @@ pub struct Tracker {
     /// widens by it (up to [`MAX_GATE_SCALE`]), so a filter that underrates its own error
     /// does not lock itself out.
     nis_ratio: f64,
+    /// Frames since the last accepted one whose checked lines the gate rejected.
+    contradictions: u32,
 }
 
 /// A checked lane that the gate rejected, and for how many frames in a row it has agreed with
@@ -220,6 +222,7 @@ impl Tracker {
             acceptance: 0.0,
             challenger: None,
             nis_ratio: 1.0,
+            contradictions: 0,
         })
     }
 
@@ -262,6 +265,7 @@ impl Tracker {
         self.acceptance = 0.0;
         self.challenger = None;
         self.nis_ratio = 1.0;
+        self.contradictions = 0;
     }
 
     /// Seconds from the latest timestamp to `pts_s`; zero when that is not a forward step.
@@ -311,6 +315,15 @@ impl Tracker {
                 report.restarted = true;
                 // Already confirmed by the frames it agreed over.
                 self.consecutive_accepted = frames.max(self.config.confirm_frames);
+            }
+        } else if self.belief.is_some() && self.contradicted(now, &left, &right) {
+            // An old prediction that checked measurements keep refusing: give it up and start
+            // again from this frame's pair, unconfirmed (not drawn until the next frames agree).
+            self.challenger = None;
+            self.belief = None;
+            if self.try_start(&left, &right, &mut report) {
+                accepted = true;
+                report.restarted = true;
             }
         }
         let accepted =
@@ -452,6 +465,22 @@ impl Tracker {
             frames,
         });
         frames >= self.config.switch_frames
+    }
+
+    /// Count this frame's rejected checked lines; true when the track has gone
+    /// `contradicted_after_s` without an accepted measurement and this is at least the second
+    /// contradicting frame since then.
+    fn contradicted(
+        &mut self,
+        now: f64,
+        left: &Option<LineObservation>,
+        right: &Option<LineObservation>,
+    ) -> bool {
+        if left.is_none() && right.is_none() {
+            return false;
+        }
+        self.contradictions = self.contradictions.saturating_add(1);
+        self.contradictions >= 2 && now - self.last_accepted >= self.config.contradicted_after_s
     }
 
     /// The gate in force: the configured bound, widened while the accepted innovations say the
@@ -607,6 +636,7 @@ impl Tracker {
     ) -> bool {
         if accepted {
             self.last_accepted = now;
+            self.contradictions = 0;
             self.consecutive_accepted = self.consecutive_accepted.saturating_add(1);
             self.status = match self.status {
                 TrackStatus::Acquiring | TrackStatus::Lost
@@ -645,6 +675,7 @@ impl Tracker {
         self.consecutive_accepted = 0;
         self.challenger = None;
         self.nis_ratio = 1.0;
+        self.contradictions = 0;
     }
 
     fn usable(&self, line: &LineObservation) -> bool {

@@ -56,6 +56,18 @@ pub struct MaskParams {
 }
 
 impl MaskParams {
+    /// These thresholds with the absolute floors (`white_min_step`, `yellow_min_step`,
+    /// `gradient_min`) multiplied by `f` (the light adaptation's percentile scale); the
+    /// contrast ratios are relative already and stay.
+    pub fn with_floors_scaled(&self, f: f64) -> MaskParams {
+        MaskParams {
+            white_min_step: (self.white_min_step as f64 * f).round() as u32,
+            yellow_min_step: (self.yellow_min_step as f64 * f).round() as i32,
+            gradient_min: (self.gradient_min as f64 * f).round() as i32,
+            ..self.clone()
+        }
+    }
+
     /// Integer thresholds for a bird's-eye view of `xm_per_px` metres per pixel across.
     pub fn new(cfg: &MaskConfig, xm_per_px: f64) -> Self {
         let px = |m: f64| ((m / xm_per_px).round() as usize).max(1);

@@ -1,0 +1,51 @@
+//! Is a fitted line a painted stripe? Paint is a band 10–30 cm wide with road on both sides, so
+//! its mask pixels are dense on the fit and sparse beside it; noise, blur and textured road
+//! fill the line's surroundings alike.
+
+use super::fit::{fit_x, Fit};
+use super::masks::Masks;
+
+/// Half the width of the band around a fit that counts as "on the line": half the widest line
+/// paint (0.3 m) plus a fit error.
+const STRIPE_HALF_WIDTH_M: f64 = 0.2;
+/// The bands beside the line that count as "the road next to it": clear of a double line's
+/// partner (at most ~0.35 m away) and inside the lane.
+const BESIDE_M: (f64, f64) = (0.4, 0.9);
+
+/// How many times denser `m.combined` is within [`STRIPE_HALF_WIDTH_M`] of `fit` than in the
+/// [`BESIDE_M`] bands on both sides, per unit width, over every row of the view. A painted
+/// stripe on road is far above one; noise, blur and texture that fill a whole region score
+/// about one. Pixels beside the line are counted with one pixel added, so a clean road gives a
+/// large, finite number rather than a division by zero.
+pub(super) fn stripe_contrast(m: &Masks, fit: &Fit, xm: f64) -> f64 {
+    let on_half = (STRIPE_HALF_WIDTH_M / xm).max(1.0);
+    let (b0, b1) = (BESIDE_M.0 / xm, BESIDE_M.1 / xm);
+    let (mut on, mut beside) = (0u64, 0u64);
+    let (mut on_w, mut beside_w) = (0u64, 0u64);
+    let w = m.width as i64;
+    for (y, row) in m.combined.chunks_exact(m.width).enumerate() {
+        let x = fit_x(fit, y as f64);
+        if !x.is_finite() {
+            continue;
+        }
+        let count = |lo: f64, hi: f64, n: &mut u64, width: &mut u64| {
+            let (lo, hi) = (lo.ceil() as i64, hi.floor() as i64);
+            let (lo, hi) = (lo.max(0), hi.min(w - 1));
+            if lo > hi {
+                return;
+            }
+            let cells = &row[lo as usize..=hi as usize];
+            *n += cells.iter().filter(|&&v| v != 0).count() as u64;
+            *width += cells.len() as u64;
+        };
+        count(x - on_half, x + on_half, &mut on, &mut on_w);
+        count(x - b1, x - b0, &mut beside, &mut beside_w);
+        count(x + b0, x + b1, &mut beside, &mut beside_w);
+    }
+    if on_w == 0 || beside_w == 0 {
+        return 0.0;
+    }
+    let on_density = on as f64 / on_w as f64;
+    let beside_density = (beside + 1) as f64 / beside_w as f64;
+    on_density / beside_density
+}
