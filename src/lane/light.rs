@@ -17,12 +17,15 @@
 //!   road, over which haze hardly changes): airlight `A` = the 99.5th percentile, transmission
 //!   `t = 1 − ω·dark/A` from the 1st percentile, and `J = A − (A − I)/t`;
 //! - **CLAHE**: tile means across the view that differ by more than [`UNEVEN_RATIO`] (10th to
-//!   90th percentile), or more than [`GLARE_SHARE`] of it near white → 8x8 tiles, clip limit
-//!   [`CLAHE_CLIP`];
+//!   90th percentile) → 8x8 tiles, clip limit [`CLAHE_CLIP`], on the tiles darker than the
+//!   median tile only (the shade); more than [`GLARE_SHARE`] of the view near white → on every
+//!   tile;
 //! - **percentile thresholds**: a spread (1st–99th percentile, after the steps above) below
 //!   [`REFERENCE_SPREAD`] scales the masks' absolute floors down with it (to half at most).
 //!
-//! Gamma and de-hazing are one lookup table, applied in one pass.
+//! Gamma and de-hazing are one lookup table, applied in one pass. Whatever changed the luma, the
+//! caller then scales the chroma by the same gain ([`keep_chromaticity`]): the colour tests
+//! judge saturation from luma and chroma together, and luma lifted alone reads as paler colour.
 
 use serde::{Deserialize, Serialize};
 
@@ -69,9 +72,12 @@ pub const GLARE_SHARE: f64 = 0.15;
 const CLAHE_TILES: usize = 8;
 /// CLAHE clip limit, as a multiple of a flat histogram's bin height.
 pub const CLAHE_CLIP: f64 = 2.5;
-/// The 1st–99th percentile spread of a well-lit road view with paint on it; below it the masks'
-/// absolute floors shrink with the spread.
-pub const REFERENCE_SPREAD: f64 = 120.0;
+/// The 1st–99th percentile spread below which the masks' absolute floors shrink with the
+/// spread: a view dimmer than dusk. The floors guard against noise and texture, which do not
+/// dim with the light; at 120 (a well-lit view's spread) a still darkened to 30 %, whose paint
+/// still stood 30 levels above the road, had its floors halved and took concrete texture for
+/// its right line.
+pub const REFERENCE_SPREAD: f64 = 80.0;
 /// Sampling stride of the histogram (columns and rows): 1/16 of the pixels is plenty for
 /// percentiles and keeps the decision cheap on frames that need nothing.
 const SAMPLE_STRIDE: usize = 4;
@@ -122,6 +128,10 @@ impl LightReport {
 pub struct LightScratch {
     tiles: Vec<u8>,
     cols: Vec<(u16, u16, u16)>,
+    /// The luma as it was before the first step that changed it (for [`keep_chromaticity`]).
+    pub before: Vec<u8>,
+    /// CLAHE's tile means, in tile order.
+    means: Vec<f64>,
 }
 
 /// A sampled histogram of `y` (`w` wide).
@@ -239,6 +249,8 @@ pub fn adapt(
         }
     }
     if report.gamma != 1.0 || report.transmission != 1.0 {
+        s.before.clear();
+        s.before.extend_from_slice(&y[..w * h]);
         let table = table(&lut);
         for v in y[..w * h].iter_mut() {
             *v = table[*v as usize];
@@ -249,7 +261,16 @@ pub fn adapt(
     let uneven = || tile_ratio(&y[..w * h], w, h) > UNEVEN_RATIO;
     let needed = cfg.clahe == Adaptive::Auto && (glare || uneven());
     if cfg.clahe.runs(needed) {
-        clahe(&mut y[..w * h], w, h, s);
+        // Shade beside sun: only the shaded tiles need lifting. Equalising the sunlit ones too
+        // raised the texture of bright concrete into line-like blobs (Udacity's test4 with a
+        // band of shade near the car: the right line drawn 33 px off). Glare bleaches the lit
+        // road itself, so then every tile is equalised.
+        let shade_only = !glare;
+        if report.gamma == 1.0 && report.transmission == 1.0 {
+            s.before.clear();
+            s.before.extend_from_slice(&y[..w * h]);
+        }
+        clahe(&mut y[..w * h], w, h, shade_only, s);
         report.clahe = true;
         if let Some(t) = trace {
             t.push(("clahe", y[..w * h].to_vec()));
@@ -262,24 +283,74 @@ pub fn adapt(
     report
 }
 
+impl LightReport {
+    /// Whether any step changed the luma (then [`LightScratch::before`] holds it as it was).
+    pub fn changed_luma(&self) -> bool {
+        self.gamma != 1.0 || self.transmission != 1.0 || self.clahe
+    }
+}
+
+/// Scale each chroma sample's distance from grey by the gain the light adaptation gave the
+/// luma of its 2x2 pixels (`before` → `view.y`), so the colour tests see the saturation the
+/// camera recorded. Brightening luma alone would make every colour look paler: yellow paint
+/// at dusk fell below the yellow test's saturation, and grey asphalt passed the white test's
+/// "low saturation" more easily (on Udacity's stills darkened to 30 %, lines drawn up to 49 px
+/// off the paint).
+pub fn keep_chromaticity(before: &[u8], view: &mut crate::frame::Yuv420) {
+    let (w, h) = (view.width, view.height);
+    let (cw, ch) = (view.chroma_width(), view.chroma_height());
+    if before.len() < w * h || w == 0 || h == 0 {
+        return;
+    }
+    for cy in 0..ch {
+        let rows = [(2 * cy).min(h - 1), (2 * cy + 1).min(h - 1)];
+        for cx in 0..cw {
+            let cols = [(2 * cx).min(w - 1), (2 * cx + 1).min(w - 1)];
+            let (mut b, mut a) = (0u32, 0u32);
+            for r in rows {
+                for c in cols {
+                    b += u32::from(before[r * w + c]);
+                    a += u32::from(view.y[r * w + c]);
+                }
+            }
+            // +8 (two levels a pixel): black stays black instead of dividing by nothing.
+            let gain = ((a + 8) as f32 / (b + 8) as f32).min(8.0);
+            if gain == 1.0 {
+                continue;
+            }
+            let i = cy * cw + cx;
+            for plane in [&mut view.u, &mut view.v] {
+                let d = f32::from(plane[i]) - 128.0;
+                plane[i] = (128.0 + d * gain).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
+}
+
 /// Contrast-limited adaptive histogram equalisation of `y` in place: each of 8x8 tiles gets an
 /// equalising table from its clipped histogram, and each pixel blends the tables of the four
-/// tiles whose centres surround it (bilinear), so no tile border shows.
-pub fn clahe(y: &mut [u8], w: usize, h: usize, s: &mut LightScratch) {
+/// tiles whose centres surround it (bilinear), so no tile border shows. With `shade_only`,
+/// tiles whose mean is at or above the median tile mean keep their levels (an identity table,
+/// blended like the others), so only the darker half of the view is equalised.
+pub fn clahe(y: &mut [u8], w: usize, h: usize, shade_only: bool, s: &mut LightScratch) {
     let (nx, ny) = (CLAHE_TILES.min(w), CLAHE_TILES.min(h));
     let (tw, th) = (w.div_ceil(nx), h.div_ceil(ny));
     s.tiles.resize(nx * ny * 256, 0);
+    s.means.clear();
     for ty in 0..ny {
         for tx in 0..nx {
             let (x0, x1) = (tx * tw, ((tx + 1) * tw).min(w));
             let (y0, y1) = (ty * th, ((ty + 1) * th).min(h));
             let mut hist = [0u32; 256];
+            let mut sum = 0u64;
             for row in y[y0 * w..y1 * w].chunks_exact(w) {
                 for &v in &row[x0..x1] {
                     hist[v as usize] += 1;
+                    sum += u64::from(v);
                 }
             }
             let npx = ((x1 - x0) * (y1 - y0)).max(1) as u32;
+            s.means.push(sum as f64 / f64::from(npx));
             let limit = ((CLAHE_CLIP * npx as f64 / 256.0).ceil() as u32).max(1);
             let mut excess = 0u32;
             for c in hist.iter_mut() {
@@ -297,6 +368,18 @@ pub fn clahe(y: &mut [u8], w: usize, h: usize, s: &mut LightScratch) {
             for (v, c) in hist.iter().enumerate() {
                 acc += c + add;
                 table[v] = ((acc as u64 * 255) / npx as u64).min(255) as u8;
+            }
+        }
+    }
+    if shade_only {
+        let mut sorted = s.means.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        for (t, &m) in s.means.iter().enumerate() {
+            if m >= median {
+                for (v, o) in s.tiles[t * 256..][..256].iter_mut().enumerate() {
+                    *o = v as u8;
+                }
             }
         }
     }
@@ -474,7 +557,7 @@ mod tests {
     fn clahe_keeps_a_flat_picture_flat_and_a_ramp_rising() {
         let mut y: Vec<u8> = (0..W * H).map(|i| ((i % W) / 4) as u8 + 60).collect();
         let mut s = LightScratch::default();
-        clahe(&mut y, W, H, &mut s);
+        clahe(&mut y, W, H, false, &mut s);
         // Neighbours blend the tables of their tiles with slightly different weights, so equal
         // inputs may come out a level or two apart; the ramp still rises across the row.
         for row in y.chunks_exact(W) {
@@ -482,7 +565,7 @@ mod tests {
             assert!(row[W - 1] as i32 - row[0] as i32 > 40, "{row:?}");
         }
         let mut flat = vec![90u8; W * H];
-        clahe(&mut flat, W, H, &mut s);
+        clahe(&mut flat, W, H, false, &mut s);
         assert!(flat.iter().all(|&v| v == flat[0]));
     }
 }

@@ -395,6 +395,9 @@ impl LaneFinder {
             &mut buffers.light_scratch,
             trace.map(|t| &mut t.steps),
         );
+        if buffers.light.changed_luma() {
+            light::keep_chromaticity(&buffers.light_scratch.before, v);
+        }
         let scale = buffers.light.threshold_scale;
         let scaled;
         let params = if scale == 1.0 {
