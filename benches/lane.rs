@@ -151,17 +151,29 @@ fn light_steps(c: &mut Criterion, frame: &lanetrack::frame::Yuv420) {
             c.masks.percentile_thresholds = Adaptive::On
         }),
     ];
-    for (name, set) in cases {
-        let mut cfg = off(LaneConfig::default());
-        set(&mut cfg);
-        let finder = LaneFinder::new(&cfg, 1280, 720, Some(&*UDACITY)).expect("finder");
-        let mut buffers = BirdsEyeBuffers::default();
-        g.bench_function(format!("prepare+windows, {name}"), |b| {
-            b.iter(|| {
-                finder.prepare(frame, &mut buffers);
-                finder.measure(&buffers, None)
-            })
-        });
+    // A forced step is a no-op where its curve is the identity (gamma on a lit frame), so each
+    // case also runs on the same frame at dusk (30 % of the light, colours kept), where the
+    // `auto` steps fire.
+    let mut dusk = frame.clone();
+    dusk.y
+        .iter_mut()
+        .for_each(|v| *v = (f32::from(*v) * 0.3) as u8);
+    for c in dusk.u.iter_mut().chain(dusk.v.iter_mut()) {
+        *c = (128.0 + (f32::from(*c) - 128.0) * 0.3) as u8;
+    }
+    for (light, picture) in [("lit", frame), ("dusk", &dusk)] {
+        for (name, set) in cases {
+            let mut cfg = off(LaneConfig::default());
+            set(&mut cfg);
+            let finder = LaneFinder::new(&cfg, 1280, 720, Some(&*UDACITY)).expect("finder");
+            let mut buffers = BirdsEyeBuffers::default();
+            g.bench_function(format!("prepare+windows, {light}, {name}"), |b| {
+                b.iter(|| {
+                    finder.prepare(picture, &mut buffers);
+                    finder.measure(&buffers, None)
+                })
+            });
+        }
     }
     g.finish();
 }
