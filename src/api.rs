@@ -65,7 +65,8 @@ pub struct RunSummary {
     /// Where the JSON Lines report went, when one was asked for.
     pub report: Option<PathBuf>,
     /// The bird's-eye view the run used (`None` for the straight-lane detector): with the run's
-    /// other `[warp]` settings, what `--save-warp` writes.
+    /// other `[warp]` settings, what `--save-warp` writes. When the camera moved during the
+    /// file, the view of its beginning (the later ones are in `summary.warp.reestimated`).
     pub warp: Option<crate::lane::config::WarpConfig>,
 }
 
@@ -420,8 +421,8 @@ impl<'a> Pipeline<'a> {
         };
         let detector = self.detector.unwrap_or(config.hough.detector);
         let mut config = config;
-        let warp_record = if detector == DetectorKind::Birdseye {
-            Some(warp::choose_warp(
+        let (warp_record, later_views) = if detector == DetectorKind::Birdseye {
+            let (record, later) = warp::choose_warp(
                 self.warp_mode,
                 &self.auto_opts,
                 &self.input,
@@ -429,11 +430,15 @@ impl<'a> Pipeline<'a> {
                 camera.as_ref(),
                 &info,
                 &mut warnings,
-            )?)
+            )?;
+            (Some(record), later)
         } else {
-            None
+            (None, Vec::new())
         };
         let mut processing = Processing::new(&info, camera.as_ref(), &config, detector, self.view)
+            .and_then(|p| {
+                p.with_later_views(&info, camera.as_ref(), &config, detector, &later_views)
+            })
             .map_err(|source| RunError::Processing {
                 input: self.input.clone(),
                 source,

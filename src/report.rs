@@ -314,6 +314,26 @@ pub struct WarpRecord {
     pub estimate_s: Option<f64>,
     /// Why the estimate failed, when it did.
     pub note: Option<String>,
+    /// The views estimated again because the camera moved for good during the file, in order
+    /// (left out of the summary when it never did): each is used from its `from_s` on.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub reestimated: Vec<Reestimate>,
+}
+
+/// A view estimated again after the camera moved (`warp.reestimated` in the summary).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Reestimate {
+    /// The view is used for frames from this time on (seconds of the stream): half way between
+    /// the samples around the move.
+    pub from_s: f64,
+    /// The sampled frames between which the camera moved, seconds.
+    pub moved_between_s: [f64; 2],
+    /// How far the vanishing point moved (the median after minus the median before), x and y,
+    /// frame pixels.
+    pub vp_shift_px: [f64; 2],
+    /// The view from there on (its `estimate_s` is null: the estimate's time is the first
+    /// record's).
+    pub view: WarpRecord,
 }
 
 impl WarpRecord {
@@ -334,7 +354,27 @@ impl WarpRecord {
             frames_used: None,
             estimate_s: None,
             note: None,
+            reestimated: Vec::new(),
         }
+    }
+
+    /// One line for the screen per view estimated again (none when the camera never moved).
+    pub fn reestimate_lines(&self) -> Vec<String> {
+        self.reestimated
+            .iter()
+            .map(|r| {
+                format!(
+                    "the camera moved between {:.1} s and {:.1} s (vanishing point moved by \
+                     {:+.0}, {:+.0} px): the view is estimated again from {:.1} s; {}",
+                    r.moved_between_s[0],
+                    r.moved_between_s[1],
+                    r.vp_shift_px[0],
+                    r.vp_shift_px[1],
+                    r.from_s,
+                    r.view.one_line()
+                )
+            })
+            .collect()
     }
 
     /// One line for the screen.

@@ -1,13 +1,15 @@
 //! Which bird's-eye view a run uses: the configured one, or one estimated from the video
-//! before the first frame ([`crate::view`]), and the summary's record of it.
+//! before the first frame ([`crate::view`]; another from each place the camera moved for good),
+//! and the summary's record of it.
 
 use std::path::Path;
 
 use super::RunError;
 use crate::camera::CameraModel;
 use crate::config::Config;
-use crate::report::{WarpOrigin, WarpRecord};
-use crate::view::{estimate_video_warp, AutoWarp, AutoWarpOptions, SamplePlan, ViewError};
+use crate::lane::config::WarpConfig;
+use crate::report::{Reestimate, WarpOrigin, WarpRecord};
+use crate::view::{estimate_video_views, AutoWarp, AutoWarpOptions, SamplePlan, ViewError};
 
 /// Which bird's-eye view a run uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -32,9 +34,14 @@ impl std::str::FromStr for WarpMode {
     }
 }
 
+/// The views a run uses after its first, each from its start time (seconds of the stream), in
+/// order: one per place where the camera moved for good.
+pub(super) type LaterViews = Vec<(f64, WarpConfig)>;
+
 /// Settle the run's bird's-eye view in `config`: the configured one, or one estimated from
 /// the video before the first frame (so the lane is there from the first frame on; nothing
-/// needs processing twice). An estimate that finds no road falls back to the built-in view
+/// needs processing twice), with the views estimated again where the camera moved (each
+/// announced in `warnings`). An estimate that finds no road falls back to the built-in view
 /// and says so in `warnings` and the record.
 pub(super) fn choose_warp(
     mode: WarpMode,
@@ -44,7 +51,7 @@ pub(super) fn choose_warp(
     camera: Option<&CameraModel>,
     info: &crate::video::VideoInfo,
     warnings: &mut Vec<String>,
-) -> Result<WarpRecord, RunError> {
+) -> Result<(WarpRecord, LaterViews), RunError> {
     let auto = match mode {
         WarpMode::Auto => true,
         WarpMode::Config => false,
@@ -52,7 +59,7 @@ pub(super) fn choose_warp(
     };
     if !auto {
         let origin = WarpOrigin::Config;
-        return Ok(WarpRecord::fixed(origin, &config.lane.warp));
+        return Ok((WarpRecord::fixed(origin, &config.lane.warp), Vec::new()));
     }
     if !crate::video::VideoReader::can_reopen(input) {
         // Standard input, a pipe or a FIFO is read once: nothing can be sampled ahead of the
@@ -67,14 +74,24 @@ pub(super) fn choose_warp(
         ));
         let mut r = WarpRecord::fixed(WarpOrigin::BuiltIn, &config.lane.warp);
         r.note = Some(why.to_string());
-        return Ok(r);
+        return Ok((r, Vec::new()));
     }
     let started = std::time::Instant::now();
     let opts = AutoWarpOptions {
         lane_width_m: config.lane.warp.lane_width_m,
         ..auto_opts.clone()
     };
-    let estimate = estimate_video_warp(
+    // A trapezoid reaching outside the picture cannot be warped from: treat it as no road
+    // rather than failing the run on a range check of a view the user never wrote.
+    let inside = |est: &AutoWarp| {
+        let src = est.warp.src;
+        if src.iter().flatten().all(|v| (0.0..=1.0).contains(v)) {
+            Ok(())
+        } else {
+            Err(ViewError::OutsidePicture(src))
+        }
+    };
+    let estimate = estimate_video_views(
         input,
         (info.width, info.height),
         camera,
@@ -85,22 +102,44 @@ pub(super) fn choose_warp(
             ..SamplePlan::default()
         },
         &opts,
+        &inside,
     );
     let secs = started.elapsed().as_secs_f64();
-    // A trapezoid reaching outside the picture cannot be warped from: treat it as no road
-    // rather than failing the run on a range check of a view the user never wrote.
-    let estimate = estimate.and_then(|est| {
-        let src = est.warp.src;
-        if src.iter().flatten().all(|v| (0.0..=1.0).contains(v)) {
-            Ok(est)
-        } else {
-            Err(ViewError::OutsidePicture(src))
-        }
-    });
     match estimate {
-        Ok(est) => {
-            config.lane.warp = est.warp.clone();
-            Ok(auto_record(&est, secs))
+        Ok(segments) => {
+            let mut later = Vec::new();
+            let mut record = None::<WarpRecord>;
+            for seg in segments {
+                match (&mut record, seg.moved) {
+                    (Some(first), Some(m)) => {
+                        first.reestimated.push(Reestimate {
+                            from_s: seg.from_s,
+                            moved_between_s: [m.between_s.0, m.between_s.1],
+                            vp_shift_px: [m.shift_px.0, m.shift_px.1],
+                            view: WarpRecord {
+                                estimate_s: None,
+                                ..auto_record(&seg.estimate, secs)
+                            },
+                        });
+                        later.push((seg.from_s, seg.estimate.warp));
+                    }
+                    _ => {
+                        config.lane.warp = seg.estimate.warp.clone();
+                        record = Some(auto_record(&seg.estimate, secs));
+                    }
+                }
+            }
+            let record = record.ok_or(RunError::View {
+                input: input.to_path_buf(),
+                source: ViewError::NoFrames,
+            })?;
+            warnings.extend(
+                record
+                    .reestimate_lines()
+                    .into_iter()
+                    .map(|l| format!("{}: {l}", input.display())),
+            );
+            Ok((record, later))
         }
         Err(ViewError::Video(source)) => Err(RunError::View {
             input: input.to_path_buf(),
@@ -116,7 +155,7 @@ pub(super) fn choose_warp(
             let mut r = WarpRecord::fixed(WarpOrigin::BuiltIn, &config.lane.warp);
             r.note = Some(e.to_string());
             r.estimate_s = Some(secs);
-            Ok(r)
+            Ok((r, Vec::new()))
         }
     }
 }

@@ -191,6 +191,7 @@ fn run_video(args: &CalibrateWarpArgs, mut config: Config) -> anyhow::Result<Exi
         from,
         to,
         stream: Some(info.stream_index),
+        ..SamplePlan::default()
     };
     let mut opts = AutoWarpOptions {
         lane_width_m: config.lane.warp.lane_width_m,

@@ -436,7 +436,7 @@ fn track_stage(
             fault::check(&shared.opts.fault, "track", item.index)?;
             let (record, lane) = shared
                 .budget
-                .run(|| busy.time(|| processing.sequential(state.as_mut(), &mut item)));
+                .run(|| busy.time(|| processing.sequential(&mut state, &mut item)));
             if let Some(r) = report.as_deref_mut() {
                 r.frame(&record).map_err(PipelineError::Report)?;
             }

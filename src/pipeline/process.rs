@@ -17,6 +17,7 @@ pub(crate) use crate::detector::WorkerScratch;
 use crate::detector::{Detector, DetectorError, FrameLane, Scratch, State};
 use crate::frame::{Planes, Yuv420};
 use crate::hough::DetectorKind;
+use crate::lane::config::WarpConfig;
 use crate::lane::Target;
 use crate::overlay::Hud;
 use crate::remap::Yuv420Remap;
@@ -109,6 +110,13 @@ impl LazyUndistort {
     }
 }
 
+/// What the in-order stage carries from frame to frame: the detector's state, and which of the
+/// run's views it belongs to.
+pub(crate) struct Sequential {
+    view: usize,
+    state: Option<State>,
+}
+
 /// The processing chosen for a run, built once before the first frame and shared read-only.
 pub(crate) struct Processing {
     /// The lens correction of the picture that is drawn on (the undistorted view with a camera).
@@ -118,6 +126,11 @@ pub(crate) struct Processing {
     undistort_luma: Option<LazyUndistort>,
     /// `None`: frames too small for lane processing pass through unchanged.
     detector: Option<Detector>,
+    /// The detectors for the views estimated again after the camera moved, each with the
+    /// stream time (seconds) from which it takes over, in order. Every stage picks a frame's
+    /// detector by its timestamp, so the worker, the tracker and the renderer of one frame all
+    /// use the same one.
+    later: Vec<(f64, Detector)>,
     hud: Hud,
     /// Draw the frame number and throughput in a corner.
     pub show_stats: bool,
@@ -156,14 +169,53 @@ impl Processing {
             undistort,
             undistort_luma,
             detector,
+            later: Vec::new(),
             hud: Hud::for_frame_height(info.height),
             show_stats: true,
             debug_view: false,
         })
     }
 
-    pub(super) fn new_sequential_state(&self) -> Option<State> {
-        self.detector.as_ref().map(Detector::new_state)
+    /// The same with the bird's-eye views the camera's moves made (`later`: each view with the
+    /// stream time from which it is used, in order), each built from `config` with its view.
+    ///
+    /// # Errors
+    /// A view that cannot work for this video.
+    pub fn with_later_views(
+        mut self,
+        info: &VideoInfo,
+        camera: Option<&CameraModel>,
+        config: &Config,
+        kind: DetectorKind,
+        later: &[(f64, WarpConfig)],
+    ) -> Result<Self, DetectorError> {
+        if self.detector.is_none() {
+            return Ok(self);
+        }
+        for (from_s, warp) in later {
+            let mut config = config.clone();
+            config.lane.warp = warp.clone();
+            if let Some(d) = Detector::new(kind, info.width, info.height, camera, &config)? {
+                self.later.push((*from_s, d));
+            }
+        }
+        Ok(self)
+    }
+
+    /// The detector for a frame at `pts_s`, and which view it is (0 the first, then each later
+    /// one in order).
+    fn detector_at(&self, pts_s: f64) -> (usize, Option<&Detector>) {
+        match self.later.partition_point(|(from, _)| *from <= pts_s) {
+            0 => (0, self.detector.as_ref()),
+            k => (k, Some(&self.later[k - 1].1)),
+        }
+    }
+
+    pub(super) fn new_sequential_state(&self) -> Sequential {
+        Sequential {
+            view: 0,
+            state: self.detector.as_ref().map(Detector::new_state),
+        }
     }
 
     /// Stateless per-frame work (runs on any worker, in any order) on the item's decoded frame:
@@ -179,7 +231,7 @@ impl Processing {
                 item.index
             );
         };
-        let detector = self.detector.as_ref();
+        let (_, detector) = self.detector_at(item.time.pts_s);
         let reads_picture = detector.is_some_and(Detector::needs_picture);
         let in_worker = self.picture_in_worker(picture);
         if in_worker {
@@ -242,11 +294,18 @@ impl Processing {
     /// In-order work: sees frames strictly by index.
     pub fn sequential(
         &self,
-        state: Option<&mut State>,
+        seq: &mut Sequential,
         item: &mut WorkItem,
     ) -> (FrameRecord, FrameLane) {
         let mut record = FrameRecord::new(item.index, item.time.pts_s);
-        let lane = match (&self.detector, state) {
+        let (view, detector) = self.detector_at(item.time.pts_s);
+        if view != seq.view {
+            // Another view measures in another scale and place: the track (and the departure
+            // warning's history) start again from this frame, as at the start of a run.
+            seq.view = view;
+            seq.state = detector.map(Detector::new_state);
+        }
+        let lane = match (detector, seq.state.as_mut()) {
             (Some(d), Some(s)) => d.sequential(s, &item.scratch, &mut record, self.debug_view),
             _ => FrameLane::None,
         };
@@ -260,7 +319,7 @@ impl Processing {
         } else {
             Target::Decoded
         };
-        if let Some(d) = &self.detector {
+        if let (_, Some(d)) = self.detector_at(item.time.pts_s) {
             let (frame, scratch) = (&mut item.frame, &item.scratch);
             d.render(
                 frame,

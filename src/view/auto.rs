@@ -162,21 +162,7 @@ pub fn estimate_auto_warp(
     };
     let bonnet = bonnet_row(&samples, sw, sh);
     let (fsw, fsh) = (sw as f64, sh as f64);
-    let bottom = (bonnet - NEAR_EDGE_ABOVE_BONNET * fsh).min(NEAR_EDGE_MAX * fsh);
-    // The first search: wide, below a third of the height, wider at the bottom; the only
-    // assumption is that the road is ahead and below the horizon.
-    let wide = [
-        [0.25, 0.45],
-        [0.75, 0.45],
-        [1.0, bottom / fsh],
-        [0.0, bottom / fsh],
-    ];
-    let sample_cfg = HoughConfig {
-        roi: wide,
-        // Samples are already reduced to about the detector's working resolution.
-        downscale: if scale >= 2.0 { 1 } else { 2 },
-        ..hough.clone()
-    };
+    let (bottom, sample_cfg) = first_search(bonnet, sh, scale, hough);
     let first_pass = detect_all(&samples, &sample_cfg, sw, sh, bottom)?;
     let Some(c1) = consensus(&first_pass, fsw) else {
         return Err(no_road(first_pass.iter().flatten().count()));
@@ -274,6 +260,65 @@ pub fn estimate_auto_warp(
             0
         },
     })
+}
+
+/// The first search's near edge (sample rows) and its line finder: wide, below a third of the
+/// height, wider at the bottom; the only assumption is that the road is ahead and below the
+/// horizon.
+fn first_search(bonnet: f64, sh: usize, scale: f64, hough: &HoughConfig) -> (f64, HoughConfig) {
+    let fsh = sh as f64;
+    let bottom = (bonnet - NEAR_EDGE_ABOVE_BONNET * fsh).min(NEAR_EDGE_MAX * fsh);
+    let wide = [
+        [0.25, 0.45],
+        [0.75, 0.45],
+        [1.0, bottom / fsh],
+        [0.0, bottom / fsh],
+    ];
+    let cfg = HoughConfig {
+        roi: wide,
+        // Samples are already reduced to about the detector's working resolution.
+        downscale: if scale >= 2.0 { 1 } else { 2 },
+        ..hough.clone()
+    };
+    (bottom, cfg)
+}
+
+/// Each sample's own vanishing point from the first (wide) search, in frame pixels, with the
+/// sideways shift its bend gave it taken back where that could be measured; `None` where the
+/// sample showed no plausible pair of lane lines. In the samples' order: what
+/// [`super::moves`] looks at to tell a camera that moved from one that did not.
+///
+/// # Errors
+/// The line finder cannot be set up for samples this size.
+pub(super) fn sample_vanishing_points(
+    samples: &[LumaSample],
+    hough: &HoughConfig,
+) -> Result<Vec<Option<(f64, f64)>>, ViewError> {
+    let Some(first) = samples.first() else {
+        return Ok(Vec::new());
+    };
+    let (sw, sh, scale) = (first.width, first.height, first.scale);
+    let same: Vec<&LumaSample> = samples
+        .iter()
+        .filter(|s| s.width == sw && s.height == sh && s.y.len() >= sw * sh)
+        .collect();
+    if same.len() != samples.len() {
+        // Samples of another size (a stream that changed size): not comparable, so nothing
+        // is said to have moved.
+        return Ok(vec![None; samples.len()]);
+    }
+    let bonnet = bonnet_row(&same, sw, sh);
+    let (bottom, cfg) = first_search(bonnet, sh, scale, hough);
+    let to_frame = |v: f64| v * scale + (scale - 1.0) / 2.0;
+    Ok(detect_all(&same, &cfg, sw, sh, bottom)?
+        .into_iter()
+        .map(|p| {
+            p.map(|p| {
+                let x = p.vp.0 - p.bend_bias.unwrap_or(0.0);
+                (to_frame(x), to_frame(p.vp.1))
+            })
+        })
+        .collect())
 }
 
 /// One frame's pair of lines: the vanishing point and where each crosses row `bottom`.

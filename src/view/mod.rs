@@ -9,6 +9,7 @@ mod bend;
 mod bonnet;
 mod dashes;
 pub mod estimate;
+pub mod moves;
 pub mod sample;
 pub mod video;
 
@@ -16,5 +17,6 @@ pub use auto::{
     estimate_auto_warp, AutoWarp, AutoWarpOptions, LengthSource, LumaSample, ViewError,
 };
 pub use estimate::{estimate_warp, measure_dashes, AutoWarpError, DashMeasurement, WarpEstimate};
+pub use moves::Move;
 pub use sample::{sample_video, SamplePlan, Sampled};
-pub use video::{estimate_picture_warp, estimate_video_warp};
+pub use video::{estimate_picture_warp, estimate_video_views, estimate_video_warp, ViewSegment};

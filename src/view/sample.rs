@@ -25,6 +25,10 @@ pub struct SamplePlan {
     /// The video stream to sample (its index in the file); `None`: the one with the most pixels,
     /// as the run picks by default. A run given `--stream N` samples that stream.
     pub stream: Option<usize>,
+    /// On a long stretch, at least one point this many seconds apart (more than `points`, up
+    /// to [`MAX_POINTS`]), so a camera that moved is seen within that long ([`super::moves`]);
+    /// 0: `points` whatever the length.
+    pub every_s: f64,
 }
 
 impl Default for SamplePlan {
@@ -38,9 +42,19 @@ impl Default for SamplePlan {
             from: 0.0,
             to: 1.0,
             stream: None,
+            every_s: POINT_EVERY_S,
         }
     }
 }
+
+/// A run's points on a long file: one every 5 s (a 2-minute clip keeps its 24). A point costs a
+/// seek and a keyframe decoded (and its share of the line search): one frame more decoded per
+/// 125-150 of the run's at 25-30 fps, spread over the cores before the first frame.
+pub const POINT_EVERY_S: f64 = 5.0;
+/// At most this many points (8 minutes at one per 5 s), so the samples held stay small (each is
+/// at most 640x360 luma, 230 kB: 22 MB in all) whatever the length of the file; on a longer
+/// one a move is seen within a 96th of it.
+pub const MAX_POINTS: usize = 96;
 
 /// Frames wanted in all: a short clip has fewer keyframes to land on than points, so each
 /// landing gives more frames instead.
@@ -81,6 +95,16 @@ pub fn sample_video(
     let mut samples = Vec::new();
     let mut decoded = 0usize;
     let mut spread = false;
+    let stretch_s = duration.map_or(0.0, |d| d * (plan.to - plan.from));
+    let plan = &SamplePlan {
+        points: if plan.every_s > 0.0 {
+            let dense = (stretch_s / plan.every_s).ceil() as usize;
+            plan.points.max(dense.min(MAX_POINTS))
+        } else {
+            plan.points
+        },
+        ..*plan
+    };
     if let Some(d) = duration {
         // Keyframes are rarely closer than a second apart: a short clip has fewer of them than
         // points, so each gives more frames.

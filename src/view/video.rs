@@ -1,6 +1,7 @@
 //! The automatic view of one video file: sample it ([`super::sample`]), then estimate
 //! ([`super::auto`]). What `lanetrack run` does before the first frame when no `[warp] src` is
-//! configured, and what `calibrate-warp` does on a video.
+//! configured (one view per stretch between the camera's moves, [`super::moves`]), and what
+//! `calibrate-warp` does on a video (one view).
 
 use std::path::Path;
 
@@ -8,7 +9,10 @@ use crate::camera::CameraModel;
 use crate::hough::HoughConfig;
 use crate::lane::config::WarpConfig;
 
-use super::auto::{estimate_auto_warp, AutoWarp, AutoWarpOptions, ViewError};
+use super::auto::{
+    estimate_auto_warp, sample_vanishing_points, AutoWarp, AutoWarpOptions, LumaSample, ViewError,
+};
+use super::moves::{find_moves, Move};
 use super::sample::{sample_video, SamplePlan};
 
 /// Estimate the view of the camera that filmed `path` from frames spread over it, for frames
@@ -33,6 +37,84 @@ pub fn estimate_video_warp(
         ..opts.clone()
     };
     estimate_auto_warp(&sampled.samples, size.0, size.1, base, hough, &opts)
+}
+
+/// One stretch of a file seen from one mount, and its view.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewSegment {
+    /// The move that starts it (`None` for the first stretch, which starts at the beginning).
+    pub moved: Option<Move>,
+    /// Where the stretch begins, seconds of the stream: half way between the samples before
+    /// and after the move (so within half their spacing of it); minus infinity for the first.
+    pub from_s: f64,
+    pub estimate: AutoWarp,
+}
+
+/// Estimate the views of the camera that filmed `path`, as [`estimate_video_warp`] does, but
+/// one per stretch between the places where the camera moved for good ([`super::moves`]): the
+/// first from the beginning, each later one from half way between the samples around its move.
+/// A file sampled from its first seconds only (it cannot seek) gets one view. `accept` says
+/// whether a view can be used (its trapezoid lies inside the picture); a later stretch whose
+/// view cannot be found or used is taken as part of the stretch before it.
+///
+/// # Errors
+/// As [`estimate_video_warp`], for a file in which no view is found at all (or the first
+/// stretch's cannot be used: then [`ViewError::OutsidePicture`]).
+#[allow(clippy::too_many_arguments)]
+pub fn estimate_video_views(
+    path: &Path,
+    size: (usize, usize),
+    camera: Option<&CameraModel>,
+    base: &WarpConfig,
+    hough: &HoughConfig,
+    plan: &SamplePlan,
+    opts: &AutoWarpOptions,
+    accept: &dyn Fn(&AutoWarp) -> Result<(), ViewError>,
+) -> Result<Vec<ViewSegment>, ViewError> {
+    let sampled = sample_video(path, plan, camera)?;
+    let opts = AutoWarpOptions {
+        focal_px: opts.focal_px.or(camera.map(|c| c.fx)),
+        ..opts.clone()
+    };
+    let estimate = |s: &[LumaSample]| {
+        let e = estimate_auto_warp(s, size.0, size.1, base, hough, &opts)?;
+        accept(&e).map(|()| e)
+    };
+    let samples = &sampled.samples;
+    let mut moves = if sampled.spread {
+        let vps = sample_vanishing_points(samples, hough)?;
+        let times: Vec<f64> = samples.iter().map(|s| s.pts_s).collect();
+        find_moves(&vps, &times, size.0)
+    } else {
+        Vec::new()
+    };
+    'again: loop {
+        let mut out = Vec::with_capacity(moves.len() + 1);
+        let starts = std::iter::once(0).chain(moves.iter().map(|m| m.at));
+        let ends = moves
+            .iter()
+            .map(|m| m.at)
+            .chain(std::iter::once(samples.len()));
+        for (i, (a, b)) in starts.zip(ends).enumerate() {
+            let moved = i.checked_sub(1).map(|k| moves[k]);
+            match (estimate(&samples[a..b]), moved) {
+                (Ok(estimate), _) => out.push(ViewSegment {
+                    moved,
+                    from_s: moved
+                        .map_or(f64::NEG_INFINITY, |m| (m.between_s.0 + m.between_s.1) / 2.0),
+                    estimate,
+                }),
+                // The first stretch, or the whole file, without a view: nothing to fall back on.
+                (Err(e), None) if moves.is_empty() => return Err(e),
+                // The stretch joins the one before it (the first joins the second).
+                (Err(_), _) => {
+                    moves.remove(i.saturating_sub(1));
+                    continue 'again;
+                }
+            }
+        }
+        return Ok(out);
+    }
 }
 
 /// The automatic view from one picture (`lanetrack frame` without a configured warp): the

@@ -79,6 +79,9 @@ fn project_video_with_no_flags_is_detected_at_the_right_width() {
     );
     assert!(r.detected >= 0.98, "detected {:.3}", r.detected);
     assert!(r.width_ok >= 0.95, "width ok {:.3}", r.width_ok);
+    // Issue 16: the view estimates itself again at most once on this one-camera drive.
+    let again = &done.summary.warp.as_ref().unwrap().reestimated;
+    assert!(again.len() <= 1, "{again:#?}");
 }
 
 #[test]
@@ -122,6 +125,8 @@ fn the_bundled_sample_gets_its_own_view_and_a_configured_one_wins() {
     let clip = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sample.mp4");
     let (recs, done) = run_plain(&clip);
     check_auto(&done);
+    // One camera: its view is not estimated again.
+    assert!(done.summary.warp.as_ref().unwrap().reestimated.is_empty());
     let r = rates(&recs);
     assert!(r.detected >= 0.9, "detected {:.3}", r.detected);
     assert!(r.first_lane.is_some_and(|f| f < 25), "{:?}", r.first_lane);

@@ -24,6 +24,7 @@ mod lane_images;
 mod lanes;
 mod library;
 mod long_run;
+mod reestimate;
 mod reliability;
 mod reports;
 mod run;
