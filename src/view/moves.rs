@@ -6,17 +6,22 @@
 //! around one place; a camera that moved has a second place. A split of the samples into a
 //! before and an after is a move when the two sides' medians lie far apart (further than any
 //! mount's wander: [`MOVE_SHARE`] of the width, and [`SPREAD_FACTOR`] times either side's own
-//! spread), when most of each side lies nearer its own median than the other's (so it is two
-//! places, not one smear), and when each side has [`MIN_RUN`] samples over at least
-//! [`MIN_STAY_S`] (a lane change or a long bend comes back; a move stays). Binary segmentation
-//! finds more than one move: each side of an accepted split is searched again.
+//! spread), when more than three quarters of each side lie nearer its own median than the
+//! other's (so it is two places, not one smear), and when each side has [`MIN_RUN`] samples over
+//! at least [`MIN_STAY_S`] (a lane change or a long bend comes back; a move stays). Binary
+//! segmentation finds more than one move: each side of an accepted split is searched again. A
+//! split is only accepted when both sides are tight, so of two moves in one file both are found
+//! only when the first split leaves each side tight (one move much larger, or far apart in time);
+//! otherwise neither is, and the file keeps one view, as it did before this check.
 
 use super::auto::median;
 
 /// The least distance between the two sides' median vanishing points, as a share of the frame
 /// width: 5 % is 64 px at 1280 (3.3° of yaw with the Udacity camera's 1156 px focal length).
-/// The largest median-to-median distance found on footage from one mount (the Udacity clips,
-/// `solidWhiteRight`, the synthetic scenarios; numbers in docs/accuracy.md) is well under it.
+/// On footage from one mount the best split's medians lie 6-29 px apart (project_video, the
+/// sample, challenge, `solidWhiteRight`); winding roads reach 95-182 px (harder_challenge, the
+/// synthetic `curvy`), and are stopped by [`SPREAD_FACTOR`] and the three-quarters rule instead
+/// (numbers in docs/accuracy.md).
 pub const MOVE_SHARE: f64 = 0.05;
 /// The distance must also be this many times either side's own spread (1.4826 · median absolute
 /// deviation, x and y together): a wandering mount with a wide spread needs a larger jump.

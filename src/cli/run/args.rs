@@ -91,7 +91,8 @@ pub struct RunArgs {
     #[arg(long, value_name = "DEG")]
     pub fov: Option<f64>,
     /// Write the view the run used as a config file later runs can take with --config (the
-    /// rest of --config, or the built-in settings, kept).
+    /// rest of --config, or the built-in settings, kept; the first view when the camera moved
+    /// during the file).
     #[arg(long, value_name = "FILE.toml")]
     pub save_warp: Option<PathBuf>,
     /// Picture the video shows: `original` (the footage as recorded, the lane drawn through the
