@@ -99,8 +99,9 @@ bench_clip() { # label input
     echo "per-stage ms/frame ($f, last run):"
     python3 -c "import json,sys; s=json.load(open(sys.argv[1])); [print(f'  {k:10s} {v[\"ms_per_frame\"]:8.2f}') for k,v in s['stages'].items()]; print(f'  fps        {s[\"fps\"]:8.1f}')" "$TMP/$f.json" 2>/dev/null || grep -o '"[a-z-]*": {[^}]*ms_per_frame[^,]*' "$TMP/$f.json"
   done
-  SUMMARY+=("$(printf '| %s | %s | %s | %s | %s / %s | %s | %s / %s |' "$label" \
+  SUMMARY+=("$(printf '| %s | %s | %s | %s | %s | %s | %s / %s | %s | %s | %s / %s |' "$label" \
     "$(ratio ffmpeg_transcode lanetrack_run)" "$(cpu_ratio ffmpeg_transcode lanetrack_run)" \
+    "$(ratio ffmpeg_transcode lanetrack_run_saved)" "$(echo "scale=1; 100 * $est / $run" | bc -l) %" \
     "$(ratio ffmpeg_decode lanetrack_no_video)" "$(rss_mb lanetrack_run)" "$(rss_mb ffmpeg_transcode)" \
     "$(rss_mb lanetrack_no_video)" "$(ratio ffmpeg_transcode lanetrack_undistorted)" "$(rss_mb lanetrack_undistorted)" "$(rss_mb ffmpeg_transcode)")")
 }
@@ -114,7 +115,7 @@ else
   bench_clip "$(basename "$IN")" "$IN"
 fi
 echo
-echo "| clip | run / transcode, speed | CPU | --no-video / decode, speed | peak RSS run / transcode (MB) | --no-video peak RSS (MB) | undistorted view / transcode, speed | its peak RSS / transcode (MB) |"
-echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
+echo "| clip | run / transcode, speed | CPU | the same with the view given (--config) | the view's estimate, share of the run | --no-video / decode, speed | peak RSS run / transcode (MB) | --no-video peak RSS (MB) | undistorted view / transcode, speed | its peak RSS / transcode (MB) |"
+echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
 printf '%s\n' "${SUMMARY[@]}"
 echo "load at the end: $(cut -d' ' -f1-3 /proc/loadavg)"

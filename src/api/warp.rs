@@ -105,6 +105,7 @@ pub(super) fn choose_warp(
         &inside,
     );
     let secs = started.elapsed().as_secs_f64();
+    release_freed_memory();
     match estimate {
         Ok(segments) => {
             let mut later = Vec::new();
@@ -180,4 +181,17 @@ pub fn auto_record(est: &AutoWarp, estimate_s: f64) -> WarpRecord {
     r.frames_used = Some(est.frames_used);
     r.estimate_s = Some(estimate_s);
     r
+}
+
+/// Hand the memory the sampling freed back to the system before the run allocates its own.
+/// The sampling readers decode on threads of their own, and glibc keeps what a thread freed in
+/// that thread's arena, where the run's threads do not reuse it. Measured on the project video
+/// writing video, three alternating runs each: peak RSS 199.0–200.5 MB with this, 199.5–209.1 MB
+/// without (the bench script quotes the largest of its runs), CPU time the same within noise.
+fn release_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim only walks glibc's own free lists; it has no preconditions.
+    unsafe {
+        libc::malloc_trim(0);
+    }
 }
