@@ -5,6 +5,7 @@
 # Prints a Markdown table; docs/accuracy.md keeps the latest one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/lib/scored.sh
 BIN=./target/release/lanetrack
 [ -x "$BIN" ] || cargo build --release --locked
 OUT=${1:-$(mktemp -d)}
@@ -12,10 +13,7 @@ mkdir -p "$OUT"
 echo "| scenario | detection | offset RMS (m) | offset p95 (m) | curvature RMS (1/m) | radius rel. err (median, \|r\|<2 km) | TuSimple acc | FP | FN | lane IoU | F1 |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for sc in straight gentle sharp shadows worn dropout lane-change; do
-  "$BIN" synth -o "$OUT/$sc.mp4" --scenario "$sc" --frames 300 --seed 1 2>/dev/null
-  "$BIN" run "$OUT/$sc.mp4" --camera "$OUT/$sc.camera.toml" --config "$OUT/$sc.config.toml" \
-    --no-video --quiet --report "$OUT/$sc.jsonl"
-  "$BIN" eval --report "$OUT/$sc.jsonl" --truth "$OUT/$sc.truth.jsonl" --json "$OUT/$sc.eval.json" >/dev/null
+  scored "$OUT/$sc" "$sc" 300 1
   python3 - "$sc" "$OUT/$sc.eval.json" <<'PY'
 import json, sys
 sc, e = sys.argv[1], json.load(open(sys.argv[2]))

@@ -7,6 +7,7 @@
 # Prints Markdown tables; docs/accuracy.md keeps the latest ones.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/lib/scored.sh
 OUT=${1:-$(mktemp -d)}
 BIN=${2:-./target/release/lanetrack}
 [ -x "$BIN" ] || cargo build --release --locked
@@ -25,10 +26,7 @@ e = json.load(open(sys.argv[1]))
 print(f"| sharp stills (300, no tracker) | found (detection) / TuSimple acc | {e['detection_rate']:.3f} / {e['tusimple']['accuracy']:.3f} |")
 PY
 for sc in night shadows curvy; do
-  "$BIN" synth -o "$OUT/$sc.mp4" --scenario "$sc" --frames 150 --seed 1 2>/dev/null
-  "$BIN" run "$OUT/$sc.mp4" --camera "$OUT/$sc.camera.toml" --config "$OUT/$sc.config.toml" \
-    --no-video --quiet --report "$OUT/$sc.jsonl"
-  "$BIN" eval --report "$OUT/$sc.jsonl" --truth "$OUT/$sc.truth.jsonl" --json "$OUT/$sc.eval.json" >/dev/null
+  scored "$OUT/$sc" "$sc" 150 1
   python3 - "$sc" "$OUT/$sc.eval.json" <<'PY'
 import json, sys
 sc, e = sys.argv[1], json.load(open(sys.argv[2]))

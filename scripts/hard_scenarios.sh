@@ -6,6 +6,7 @@
 # Prints a Markdown table; docs/accuracy.md keeps the latest one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/lib/scored.sh
 BIN=./target/release/lanetrack
 [ -x "$BIN" ] || cargo build --release --locked
 OUT=${1:-$(mktemp -d)}
@@ -14,10 +15,7 @@ mkdir -p "$OUT"
 echo "| scenario | frames | detected | shown tracking | tracking/acquiring/coasting/lost | departure warned | TuSimple acc | FP | FN | lane IoU | offset RMS (m) |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for sc in noise blur night double-yellow curvy; do
-  "$BIN" synth -o "$OUT/$sc.mp4" --scenario "$sc" --frames "$FRAMES" --seed 1 2>/dev/null
-  "$BIN" run "$OUT/$sc.mp4" --camera "$OUT/$sc.camera.toml" --config "$OUT/$sc.config.toml" \
-    --no-video --quiet --report "$OUT/$sc.jsonl"
-  "$BIN" eval --report "$OUT/$sc.jsonl" --truth "$OUT/$sc.truth.jsonl" --json "$OUT/$sc.eval.json" >/dev/null
+  scored "$OUT/$sc" "$sc" "$FRAMES" 1
   python3 - "$sc" "$OUT/$sc.eval.json" "$OUT/$sc.jsonl" <<'PY'
 import json, sys
 from collections import Counter

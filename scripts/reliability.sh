@@ -7,6 +7,7 @@
 # Prints a Markdown table; docs/accuracy.md keeps the latest one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/lib/scored.sh
 BIN=./target/release/lanetrack
 [ -x "$BIN" ] || cargo build --release --locked
 OUT=${1:-$(mktemp -d)}
@@ -16,11 +17,7 @@ mkdir -p "$OUT"
 SCENARIOS=(straight gentle sharp shadows worn dropout lane-change noise blur night double-yellow curvy)
 for sc in "${SCENARIOS[@]}"; do
   for seed in $(seq 1 "$SEEDS"); do
-    base="$OUT/$sc-$seed"
-    "$BIN" synth -o "$base.mp4" --scenario "$sc" --frames "$FRAMES" --seed "$seed" 2>/dev/null
-    "$BIN" run "$base.mp4" --camera "$base.camera.toml" --config "$base.config.toml" \
-      --no-video --quiet --report "$base.jsonl"
-    "$BIN" eval --report "$base.jsonl" --truth "$base.truth.jsonl" --json "$base.eval.json" >/dev/null
+    scored "$OUT/$sc-$seed" "$sc" "$FRAMES" "$seed"
   done
 done
 python3 - "$OUT" "${SCENARIOS[@]}" <<'PY'

@@ -308,23 +308,16 @@ impl Tracker {
         } else if self.belief.is_some() && self.challenger_wins(&left, &right) {
             // The lane the finder keeps checking and the gate keeps refusing has agreed with
             // itself long enough: the track, not the measurements, is wrong.
-            let frames = self.challenger.take().map_or(0, |c| c.frames);
-            self.belief = None;
-            if self.try_start(&left, &right, &mut report) {
+            let frames = self.challenger.map_or(0, |c| c.frames);
+            if self.restart_from(&left, &right, &mut report) {
                 accepted = true;
-                report.restarted = true;
                 // Already confirmed by the frames it agreed over.
                 self.consecutive_accepted = frames.max(self.config.confirm_frames);
             }
         } else if self.belief.is_some() && self.contradicted(now, &left, &right) {
             // An old prediction that checked measurements keep refusing: give it up and start
             // again from this frame's pair, unconfirmed (not drawn until the next frames agree).
-            self.challenger = None;
-            self.belief = None;
-            if self.try_start(&left, &right, &mut report) {
-                accepted = true;
-                report.restarted = true;
-            }
+            accepted = self.restart_from(&left, &right, &mut report);
         }
         let accepted =
             accepted || (self.belief.is_none() && self.try_start(&left, &right, &mut report));
@@ -465,6 +458,21 @@ impl Tracker {
             frames,
         });
         frames >= self.config.switch_frames
+    }
+
+    /// Drop the track and start it again from this frame's pair (`restarted` in the report when
+    /// it could); returns whether it started.
+    fn restart_from(
+        &mut self,
+        left: &Option<LineObservation>,
+        right: &Option<LineObservation>,
+        report: &mut FrameReport,
+    ) -> bool {
+        self.challenger = None;
+        self.belief = None;
+        let started = self.try_start(left, right, report);
+        report.restarted = started;
+        started
     }
 
     /// Count this frame's rejected checked lines; true when the track has gone

@@ -32,10 +32,7 @@ pub fn estimate_video_warp(
     opts: &AutoWarpOptions,
 ) -> Result<AutoWarp, ViewError> {
     let sampled = sample_video(path, plan, camera)?;
-    let opts = AutoWarpOptions {
-        focal_px: opts.focal_px.or(camera.map(|c| c.fx)),
-        ..opts.clone()
-    };
+    let opts = with_camera_focal(opts, camera);
     estimate_auto_warp(&sampled.samples, size.0, size.1, base, hough, &opts)
 }
 
@@ -72,10 +69,7 @@ pub fn estimate_video_views(
     accept: &dyn Fn(&AutoWarp) -> Result<(), ViewError>,
 ) -> Result<Vec<ViewSegment>, ViewError> {
     let sampled = sample_video(path, plan, camera)?;
-    let opts = AutoWarpOptions {
-        focal_px: opts.focal_px.or(camera.map(|c| c.fx)),
-        ..opts.clone()
-    };
+    let opts = with_camera_focal(opts, camera);
     let estimate = |s: &[LumaSample]| {
         let e = estimate_auto_warp(s, size.0, size.1, base, hough, &opts)?;
         accept(&e).map(|()| e)
@@ -132,9 +126,14 @@ pub fn estimate_picture_warp(
     opts: &AutoWarpOptions,
 ) -> Result<AutoWarp, ViewError> {
     let sample = super::sample::reduce(frame, 0.0);
-    let opts = AutoWarpOptions {
+    let opts = with_camera_focal(opts, camera);
+    estimate_auto_warp(&[sample], frame.width, frame.height, base, hough, &opts)
+}
+
+/// `opts` with the camera model's focal length where none was given.
+fn with_camera_focal(opts: &AutoWarpOptions, camera: Option<&CameraModel>) -> AutoWarpOptions {
+    AutoWarpOptions {
         focal_px: opts.focal_px.or(camera.map(|c| c.fx)),
         ..opts.clone()
-    };
-    estimate_auto_warp(&[sample], frame.width, frame.height, base, hough, &opts)
+    }
 }
