@@ -1,5 +1,5 @@
 //! All lane stages on a real 1280x720 frame: warp + masks, search + fit + checks + geometry,
-//! drawing, and the whole chain; the straight-lane detector (`--detector hough`) per frame on the
+//! the report's points (the lines followed past the view), drawing, and the whole chain; the straight-lane detector (`--detector hough`) per frame on the
 //! same frame, for the ratio; the stages at 1920x1080; and the RGB round trip the YUV-domain
 //! design avoids; and the light-adaptation steps (`[masks] gamma`, `dehaze`, `clahe`,
 //! `percentile_thresholds`) each forced on and all forced off, against `auto`. Run with
@@ -55,6 +55,13 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("measure (prior)", |b| {
         b.iter(|| finder.measure(&buffers, meas.fits()))
+    });
+    // The report's points of both lines, followed in the picture past the view's far edge.
+    let rows = lanetrack::report::h_samples(720);
+    g.bench_function("report points (both lines, followed past the view)", |b| {
+        b.iter(|| {
+            [meas.left_fit, meas.right_fit].map(|fit| finder.line_points(&buffers, &fit, &rows))
+        })
     });
     g.bench_function("draw", |b| {
         b.iter(|| lanetrack::overlay::draw_measurement(&mut out, &finder, &meas))

@@ -119,11 +119,11 @@ impl Birdseye {
             (track.left_fit, track.right_fit, track.status.shows_lane())
         {
             // Points in the decoded picture, as labelled datasets (and `lanetrack synth`) give them.
-            let warp = &self.finder.warp;
+            let finder = &self.finder;
             record.h_samples = self.h_samples.clone();
             record.lanes = vec![
-                warp.curve_at_rows(Target::Decoded, &lf, &self.h_samples),
-                warp.curve_at_rows(Target::Decoded, &rf, &self.h_samples),
+                finder.line_points(buffers, &lf, &self.h_samples),
+                finder.line_points(buffers, &rf, &self.h_samples),
             ];
         }
         Frame { track, trace }

@@ -19,7 +19,7 @@ use super::tusimple::{score_lanes, LaneCounts, LaneSet, TusimpleParams};
 use super::{EvalError, TusimpleScores};
 use crate::camera::CameraModel;
 use crate::lane::still::{yuv420_from_rgb, STILL_COLOR};
-use crate::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder, Target};
+use crate::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
 
 /// One line of a TuSimple label file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -199,11 +199,7 @@ pub fn evaluate_stills(
         let truth = label.ego_lines(img.width());
         let lanes = if meas.detected {
             [&meas.left_fit, &meas.right_fit]
-                .map(|fit| {
-                    finder
-                        .warp
-                        .curve_at_rows(Target::Decoded, fit, &label.h_samples)
-                })
+                .map(|fit| finder.line_points(&buffers, fit, &label.h_samples))
                 .to_vec()
         } else {
             Vec::new()

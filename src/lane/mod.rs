@@ -17,6 +17,7 @@
 mod checks;
 pub mod config;
 pub mod double;
+pub mod far;
 pub mod fit;
 pub mod geometry;
 pub mod light;
@@ -32,6 +33,7 @@ use crate::camera::CameraModel;
 use crate::color::ColorInfo;
 use crate::frame::{Planes, Yuv420};
 use crate::range::RangeError;
+use far::{FarBand, FarGeometry};
 
 pub use config::LaneConfig;
 pub use fit::{fit_x, Fit};
@@ -215,6 +217,8 @@ pub struct BirdsEyeBuffers {
     pub masks: Masks,
     /// What the light adaptation did to this frame.
     pub light: LightReport,
+    /// The picture's rows past the view's far edge, where the lines are followed.
+    pub far: FarBand,
     scratch: MaskScratch,
     light_scratch: LightScratch,
 }
@@ -225,6 +229,7 @@ impl Default for BirdsEyeBuffers {
             view: Yuv420::new(0, 0, ColorInfo::default()),
             masks: Masks::default(),
             light: LightReport::default(),
+            far: FarBand::default(),
             scratch: MaskScratch::default(),
             light_scratch: LightScratch::default(),
         }
@@ -256,6 +261,7 @@ impl BirdsEyeBuffers {
         let (m, f) = (&mut self.masks, &from.masks);
         (m.width, m.height) = (f.width, f.height);
         m.combined.clone_from(&f.combined);
+        self.far.clone_from(&from.far);
         if view {
             self.view.clone_from(&from.view);
         }
@@ -287,6 +293,7 @@ pub struct LaneFinder {
     light: LightConfig,
     search: SearchParams,
     checks: CheckParams,
+    far: FarGeometry,
 }
 
 /// `Send` is required: measurements cross from the sequential stage to the overlay/encoder.
@@ -336,6 +343,7 @@ impl LaneFinder {
                 min_pixels: (config.checks.min_line_pixel_fraction * area as f64).ceil() as usize,
                 cfg: config.checks.clone(),
             },
+            far: FarGeometry::new(&warp, xm, scale.ym),
             warp,
             scale,
         })
@@ -382,6 +390,8 @@ impl LaneFinder {
         scratch: &mut MaskScratch,
         mut trace: Option<&mut LightTrace>,
     ) {
+        let frame = frame.into();
+        self.far.copy_band(&frame, &mut buffers.far);
         self.warp.remap.apply(frame, &mut buffers.view);
         if let Some(t) = trace.as_deref_mut() {
             t.raw = buffers.view.clone();
@@ -414,6 +424,12 @@ impl LaneFinder {
     /// sliding-window search from the histogram is tried.
     pub fn measure(&self, buffers: &BirdsEyeBuffers, prior: Option<(Fit, Fit)>) -> LaneMeasurement {
         self.measure_traced(buffers, prior, None)
+    }
+
+    /// The line `fit` at rows `rows` of the decoded frame, followed in the picture past the
+    /// view's far edge ([`far::line_points`]).
+    pub fn line_points(&self, buffers: &BirdsEyeBuffers, fit: &Fit, rows: &[u32]) -> Vec<f64> {
+        far::line_points(&self.warp, &self.far, &buffers.far, fit, rows)
     }
 
     /// [`LaneFinder::measure`], also recording the search windows into `trace` (debug pictures).

@@ -199,6 +199,23 @@ impl BirdsEyeWarp {
         }
     }
 
+    /// [`Self::to_target`] for a bird's-eye point anywhere on the road plane, also outside the
+    /// view: `None` for a point on or past the horizon, or behind the camera.
+    pub fn ground_point(&self, onto: Target, x: f64, y: f64) -> Option<(f64, f64)> {
+        // A bird's-eye point is in front of the camera when its homogeneous depth has the sign
+        // the view's own points have; beyond the horizon (or behind the car) it flips, and the
+        // projected point would land on the wrong side of the picture.
+        let m = &self.undistorted_from_birdseye.m;
+        let depth = |x: f64, y: f64| m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)];
+        let (cx, h) = (self.width as f64 / 2.0, (self.height - 1) as f64);
+        let front = depth(cx, h / 2.0).signum();
+        // A margin keeps points right at the horizon (huge coordinates) out.
+        if depth(x, y) * front <= 1e-6 * depth(cx, h).abs() {
+            return None;
+        }
+        self.to_target(onto, x, y)
+    }
+
     /// Frame x where the bird's-eye curve `x = fit(y)` crosses each frame row of `rows`
     /// (TuSimple layout: `-2` where the curve does not reach that row). `onto` picks which
     /// picture's rows and columns.
@@ -243,20 +260,7 @@ impl BirdsEyeWarp {
         const STEPS: usize = 144;
         let h = (self.height - 1) as f64;
         let step = h / STEPS as f64;
-        // A bird's-eye point is in front of the camera when its homogeneous depth has the sign
-        // the view's own points have; beyond the horizon (or behind the car) it flips, and the
-        // projected point would land on the wrong side of the picture.
-        let m = &self.undistorted_from_birdseye.m;
-        let depth = |x: f64, y: f64| m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)];
-        let front = depth(self.width as f64 / 2.0, h / 2.0).signum();
-        let at = |y: f64| {
-            let x = fit[0] * y * y + fit[1] * y + fit[2];
-            // A margin keeps points right at the horizon (huge coordinates) out.
-            if depth(x, y) * front <= 1e-6 * depth(self.width as f64 / 2.0, h).abs() {
-                return None;
-            }
-            self.to_target(onto, x, y)
-        };
+        let at = |y: f64| self.ground_point(onto, fit[0] * y * y + fit[1] * y + fit[2], y);
         let far_steps = (FAR_EXTENSION * STEPS as f64).round() as usize;
         let mut pts: Vec<(f64, f64)> = Vec::with_capacity(far_steps + STEPS * 2);
         // From the far end inwards, a point joins only if it lies below the previous one.

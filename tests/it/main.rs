@@ -14,6 +14,7 @@ mod container;
 mod dashcam;
 mod decode;
 mod eval_cli;
+mod far;
 mod fuzz_parsers;
 mod fuzz_video;
 mod golden_frame;
