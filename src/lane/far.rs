@@ -17,8 +17,8 @@ use super::warp::{BirdsEyeWarp, Target, FAR_EXTENSION};
 use crate::frame::Planes;
 
 /// How far past the far edge, as ground distance, the band reaches into the view: the rows whose
-/// ridges say how clear the line is (two dash periods, so a dashed line shows at least once).
-const REFERENCE_M: f64 = 24.0;
+/// ridges say how clear the line is (a dash period and some, so a dashed line shows at least once).
+const REFERENCE_M: f64 = 13.0;
 /// A ridge is accepted when at least this share of the line's contrast inside the view...
 const KEEP_SHARE: f64 = 0.3;
 /// ...or, as the line fades with distance, this share of the last rows' ridges...
@@ -416,5 +416,31 @@ mod tests {
         // The edge of a bright verge: brighter on one side only.
         let (geo, band) = scene(120, |r, c| (c as f64 > x(r as f64)).then_some(170));
         assert!(geo.follow(&band, &inside(&geo, 160, x)).points.is_empty());
+    }
+}
+
+#[cfg(test)]
+mod band_tests {
+    use super::*;
+    use crate::lane::{birdseye_view, LaneConfig};
+
+    #[test]
+    fn the_band_is_the_rows_around_the_far_edge_only() {
+        let cfg = LaneConfig::default();
+        let camera = crate::synth::udacity_camera();
+        let (warp, scale) = birdseye_view(&cfg, 1280, 720, Some(&camera)).unwrap();
+        let geo = FarGeometry::new(&warp, scale.xm, scale.ym);
+        let rows = geo.rows();
+        // It holds the far edge, with rows on both sides of it, and under a tenth of the picture
+        // (it is copied for every frame in flight).
+        let (_, edge) = warp
+            .ground_point(Target::Decoded, cfg.warp.width as f64 / 2.0, 0.0)
+            .unwrap();
+        let edge = edge.round() as usize;
+        assert!(
+            rows.start + 10 < edge && edge + 10 < rows.end,
+            "{rows:?}, edge {edge}"
+        );
+        assert!(rows.len() < 72, "{rows:?}");
     }
 }
