@@ -15,6 +15,8 @@
 
 use super::bend::bend_bias_px;
 use super::bonnet::bonnet_row;
+pub(super) use super::consensus::median;
+use super::consensus::{car_vanishing_point, consensus, Pair};
 use super::dashes::dash_view_length;
 use crate::hough::{HoughBuffers, HoughConfig, HoughDetector, Line};
 use crate::lane::config::WarpConfig;
@@ -88,7 +90,8 @@ pub struct AutoWarp {
     /// The focal length the view length would have from the camera model, frame pixels.
     pub focal_px: f64,
     pub frames_sampled: usize,
-    /// Frames whose two lines agreed with the consensus (second search).
+    /// Frames the vanishing point came from: those whose lane at the car was traced and agreed
+    /// (else those whose two lines agreed with the consensus of the second search).
     pub frames_used: usize,
     /// Frames whose dashes gave the length (0 when the focal length did).
     pub dash_frames: usize,
@@ -191,17 +194,23 @@ pub fn estimate_auto_warp(
     let second_pass = match HoughDetector::new(&second_cfg, sw, sh) {
         Ok(_) => detect_all(&samples, &second_cfg, sw, sh, bottom)?,
         // A region too thin to search (a very low horizon): the first search stands.
-        Err(_) => first_pass,
+        Err(_) => first_pass.clone(),
     };
-    let c = match consensus(&second_pass, fsw) {
-        Some(c) if c.kept >= needed => c,
-        _ => c1,
+    let (c, pairs) = match consensus(&second_pass, fsw) {
+        Some(c) if c.kept >= needed => (c, &second_pass),
+        _ => (c1, &first_pass),
+    };
+    // The lanes at the car where they can be traced; else the pairs' vanishing point with the
+    // bends' shift taken back as the pieces of their lines measure it.
+    let (vp, spread, used) = match car_vanishing_point(&samples, pairs, &c, bottom) {
+        Some(found) => found,
+        None => (c.vp, c.spread, c.kept),
     };
 
     // Everything below in frame pixels (a sample pixel's centre is `scale` frame pixels'
     // centre).
     let to_frame = |v: f64| v * scale + (scale - 1.0) / 2.0;
-    let (vx, vy) = (to_frame(c.vp.0), to_frame(c.vp.1));
+    let (vx, vy) = (to_frame(vp.0), to_frame(vp.1));
     let near = to_frame(bottom);
     let far = vy + FAR_EDGE_FRACTION * (near - vy);
     let (xl, xr) = (to_frame(c.xl), to_frame(c.xr));
@@ -236,7 +245,7 @@ pub fn estimate_auto_warp(
         None => (focal_length_m, LengthSource::FocalLength),
     };
     warp.view_length_m = length.clamp(5.0, 200.0);
-    let spread = (c.spread.0 * scale, c.spread.1 * scale);
+    let spread = (spread.0 * scale, spread.1 * scale);
     Ok(AutoWarp {
         warp,
         vanishing_point: (vx, vy),
@@ -253,7 +262,7 @@ pub fn estimate_auto_warp(
         length_source,
         focal_px,
         frames_sampled: samples.len(),
-        frames_used: c.kept,
+        frames_used: used,
         dash_frames: if dash_length.is_some() {
             dash_frames
         } else {
@@ -321,16 +330,6 @@ pub(super) fn sample_vanishing_points(
         .collect())
 }
 
-/// One frame's pair of lines: the vanishing point and where each crosses row `bottom`.
-#[derive(Clone, Copy, Debug)]
-struct Pair {
-    vp: (f64, f64),
-    xl: f64,
-    xr: f64,
-    /// How far right a bend has moved `vp` (sample pixels; `None`: not measurable).
-    bend_bias: Option<f64>,
-}
-
 fn detect_all(
     samples: &[&LumaSample],
     cfg: &HoughConfig,
@@ -383,95 +382,6 @@ fn detect_all(
         }
     });
     Ok(out)
-}
-
-/// The consensus of the frames' pairs.
-#[derive(Clone, Copy, Debug)]
-struct Consensus {
-    vp: (f64, f64),
-    /// Median absolute deviations of the kept vanishing points.
-    spread: (f64, f64),
-    xl: f64,
-    xr: f64,
-    kept: usize,
-}
-
-/// Medians over the pairs whose vanishing point lies near the median one (bends and wrong
-/// pairs move it away), and whose bottom crossings agree with the others' (a lane change).
-fn consensus(pairs: &[Option<Pair>], width: f64) -> Option<Consensus> {
-    let all: Vec<Pair> = pairs.iter().flatten().copied().collect();
-    if all.is_empty() {
-        return None;
-    }
-    let (mx, my) = (
-        median(all.iter().map(|p| p.vp.0)),
-        median(all.iter().map(|p| p.vp.1)),
-    );
-    let (dx, dy) = (
-        median(all.iter().map(|p| (p.vp.0 - mx).abs())),
-        median(all.iter().map(|p| (p.vp.1 - my).abs())),
-    );
-    // Three deviations, but never tighter than a small share of the width (a steady camera on
-    // a straight road agrees to a pixel or two) and never looser than a large one.
-    let tol = |d: f64| (3.0 * 1.4826 * d).clamp(0.015 * width, 0.06 * width);
-    let (tx, ty) = (tol(dx), tol(dy));
-    let (ml, mr) = (
-        median(all.iter().map(|p| p.xl)),
-        median(all.iter().map(|p| p.xr)),
-    );
-    let lane = (mr - ml).max(1.0);
-    let kept: Vec<Pair> = all
-        .iter()
-        .filter(|p| {
-            (p.vp.0 - mx).abs() <= tx
-                && (p.vp.1 - my).abs() <= ty
-                && (p.xl - ml).abs() <= 0.25 * lane
-                && (p.xr - mr).abs() <= 0.25 * lane
-        })
-        .copied()
-        .collect();
-    if kept.is_empty() {
-        return None;
-    }
-    // The bends the frames were on moved their vanishing points sideways: taken back by the
-    // median of the biases measured (bends come in stretches, so the frames whose pieces
-    // could not be measured were most likely on the same bends).
-    let biases: Vec<f64> = kept.iter().filter_map(|p| p.bend_bias).collect();
-    let bias = if biases.len() >= MIN_FRAMES {
-        median(biases.iter().copied())
-    } else {
-        0.0
-    };
-    let vp = (
-        median(kept.iter().map(|p| p.vp.0)) - bias,
-        median(kept.iter().map(|p| p.vp.1)),
-    );
-    let mid_x = vp.0 + bias;
-    Some(Consensus {
-        vp,
-        spread: (
-            median(kept.iter().map(|p| (p.vp.0 - mid_x).abs())),
-            median(kept.iter().map(|p| (p.vp.1 - vp.1).abs())),
-        ),
-        xl: median(kept.iter().map(|p| p.xl)),
-        xr: median(kept.iter().map(|p| p.xr)),
-        kept: kept.len(),
-    })
-}
-
-/// The median (mean of the middle two for an even count); NaN for none.
-pub(super) fn median(values: impl Iterator<Item = f64>) -> f64 {
-    let mut v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    }
 }
 
 #[cfg(test)]

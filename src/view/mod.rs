@@ -7,9 +7,11 @@
 pub mod auto;
 mod bend;
 mod bonnet;
+mod consensus;
 mod dashes;
 pub mod estimate;
 pub mod moves;
+mod ridge;
 pub mod sample;
 pub mod video;
 
