@@ -7,9 +7,12 @@
 //!    detector of [`crate::hough`]), one vanishing point per frame, their median, and the frames
 //!    that disagree with it dropped (bends, lane changes, a wrong pair of lines);
 //! 3. a second search in the region the first vanishing point and lines give (not fixed
-//!    fractions), and from it the final vanishing point and the two lines' median crossings of
-//!    the near edge;
-//! 4. the trapezoid on those lines, from just above the bonnet to a fixed share of the way up to
+//!    fractions), and from it the two lines' median crossings of the near edge;
+//! 4. the vanishing point: where each frame's lane points at the car, from its two lines traced
+//!    row by row and fitted with a bend ([`super::ridge`]), averaged over the frames
+//!    ([`super::consensus`]); a view aligned with the bends sampled instead is sheared, and the
+//!    tracker turns the shear into curvature;
+//! 5. the trapezoid on those lines, from just above the bonnet to a fixed share of the way up to
 //!    the horizon, its width the lane-width prior, and its length measured from the dashes where
 //!    they show, else from the focal length (the camera's, or the field of view assumed).
 
@@ -391,20 +394,26 @@ mod tests {
     use crate::frame::Yuv420;
     use crate::synth::{Generator, Mount, Scenario, SynthConfig};
 
-    /// Luma samples of a synthetic straight road seen through `camera` at `mount`, every tenth
+    /// Luma samples of a synthetic `scenario` seen through `camera` at `mount`, every `step`th
     /// frame.
-    fn synth_samples(camera: CameraModel, mount: Mount, n: u32) -> (Vec<LumaSample>, usize, usize) {
+    fn synth_samples(
+        scenario: Scenario,
+        camera: CameraModel,
+        mount: Mount,
+        n: u32,
+        step: u32,
+    ) -> (Vec<LumaSample>, usize, usize) {
         let (w, h) = (camera.image_width as usize, camera.image_height as usize);
-        let mut cfg = SynthConfig::new(Scenario::Straight);
+        let mut cfg = SynthConfig::new(scenario);
         cfg.camera = camera;
         cfg.mount = mount;
-        cfg.frames = 10 * n;
+        cfg.frames = step * n;
         let g = Generator::new(cfg).unwrap();
         let mut f = Yuv420::new(w, h, g.config().color);
         let samples = (0..n)
             .map(|i| {
-                g.render(10 * i, &mut f);
-                super::super::sample::reduce(&f, g.pts_s(10 * i))
+                g.render(step * i, &mut f);
+                super::super::sample::reduce(&f, g.pts_s(step * i))
             })
             .collect();
         (samples, w, h)
@@ -425,7 +434,7 @@ mod tests {
             pitch_rad: -0.05,
             yaw_rad: 0.0,
         };
-        let (samples, w, h) = synth_samples(cam, mount, 24);
+        let (samples, w, h) = synth_samples(Scenario::Straight, cam, mount, 24, 10);
         let opts = AutoWarpOptions {
             focal_px: Some(f),
             ..AutoWarpOptions::default()
@@ -459,6 +468,46 @@ mod tests {
             "view length {got:.1} m ({:?}) vs {truth:.1} m",
             e.length_source
         );
+    }
+
+    #[test]
+    fn a_turned_camera_on_a_bend_is_aligned_with_the_lane_not_the_bend() {
+        // 1280x720, f = 1200 px, 1.5 m up, tilted 0.04 rad up and turned 0.02 rad right, on the
+        // `gentle` scenario's 1 km left bend (the car weaving in its lane): every sample's lines
+        // bend left. One sample every 0.2 s of 5 s, as a run reads a short clip.
+        let (f, cx, cy) = (1200.0, 640.0, 360.0);
+        let cam = CameraModel::pinhole(f, f, cx, cy, 1280, 720);
+        let mount = Mount {
+            height_m: 1.5,
+            pitch_rad: -0.04,
+            yaw_rad: 0.02,
+        };
+        let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 25, 6);
+        let e = estimate_auto_warp(
+            &samples,
+            w,
+            h,
+            &WarpConfig::default(),
+            &HoughConfig::default(),
+            &AutoWarpOptions::default(),
+        )
+        .unwrap();
+        // The road's direction with the car pointing along it: the yaw left of the centre.
+        let truth = (
+            cx - f * mount.yaw_rad.tan() / mount.pitch_rad.cos(),
+            cy - f * mount.pitch_rad.tan(),
+        );
+        let (vx, vy) = e.vanishing_point;
+        // 3 px of 1200 is 0.0025 rad: a view that far off shears the bird's-eye lines enough to
+        // move the tracked radius of this bend by about 15 % (docs/accuracy.md).
+        assert!((vx - truth.0).abs() <= 3.0, "vp x {vx:.1} vs {:.1}", truth.0);
+        assert!((vy - truth.1).abs() <= 2.0, "vp y {vy:.1} vs {:.1}", truth.1);
+        assert!(e.frames_used >= 15, "{e:?}");
+        // The samples' own vanishing points, even with each line's near and far pieces
+        // extrapolated to the car, still lie round the bend.
+        let own = sample_vanishing_points(&samples, &HoughConfig::default()).unwrap();
+        let bent = median(own.iter().flatten().map(|p| p.0));
+        assert!(bent < truth.0 - 6.0, "samples' median {bent:.1} vs {:.1}", truth.0);
     }
 
     #[test]

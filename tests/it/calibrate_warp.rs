@@ -247,15 +247,17 @@ fn five_stretches_of_one_clip_give_the_same_view() {
     let (x0, x1) = range(found.iter().map(|f| f.0 .0).collect());
     let (y0, y1) = range(found.iter().map(|f| f.0 .1).collect());
     let (l0, l1) = range(found.iter().map(|f| f.1).collect());
-    // Each 10 s stretch has bends of its own (before their shift was taken back the columns
-    // spread over 35 px). Measured: columns 629-643, rows 418.7-425.5, 23.0-25.6 m. The
-    // issue's 5 px is not met across yet; these bounds keep what holds.
+    // Each 10 s stretch has bends of its own, and a bend moves the vanishing point of a
+    // straight-line fit round it (columns 619.7-655.3 with nothing taken back, 629.2-643.3
+    // with each line's near and far pieces extrapolated to the car). From the lanes at the car
+    // (src/view/ridge.rs), measured: columns 636.0-640.9, rows 419.3-423.7, 23.4-25.6 m. The
+    // issue's 5 px.
     assert!(
-        x1 - x0 <= 20.0,
+        x1 - x0 <= 5.0,
         "vanishing point columns {x0:.1}..{x1:.1}: {found:?}"
     );
     assert!(
-        y1 - y0 <= 9.0,
+        y1 - y0 <= 5.0,
         "vanishing point rows {y0:.1}..{y1:.1}: {found:?}"
     );
     let mid = (l0 + l1) / 2.0;
