@@ -206,7 +206,7 @@ pub fn estimate_auto_warp(
     // The lanes at the car where they can be traced; else the pairs' vanishing point with the
     // bends' shift taken back as the pieces of their lines measure it.
     let (vp, spread, used) = match car_vanishing_point(&samples, pairs, &c, bottom) {
-        Some(found) => found,
+        Some(found) => (found.vp, found.spread, found.frames),
         None => (c.vp, c.spread, c.kept),
     };
 
@@ -500,14 +500,26 @@ mod tests {
         let (vx, vy) = e.vanishing_point;
         // 3 px of 1200 is 0.0025 rad: a view that far off shears the bird's-eye lines enough to
         // move the tracked radius of this bend by about 15 % (docs/accuracy.md).
-        assert!((vx - truth.0).abs() <= 3.0, "vp x {vx:.1} vs {:.1}", truth.0);
-        assert!((vy - truth.1).abs() <= 2.0, "vp y {vy:.1} vs {:.1}", truth.1);
+        assert!(
+            (vx - truth.0).abs() <= 3.0,
+            "vp x {vx:.1} vs {:.1}",
+            truth.0
+        );
+        assert!(
+            (vy - truth.1).abs() <= 2.0,
+            "vp y {vy:.1} vs {:.1}",
+            truth.1
+        );
         assert!(e.frames_used >= 15, "{e:?}");
         // The samples' own vanishing points, even with each line's near and far pieces
         // extrapolated to the car, still lie round the bend.
         let own = sample_vanishing_points(&samples, &HoughConfig::default()).unwrap();
         let bent = median(own.iter().flatten().map(|p| p.0));
-        assert!(bent < truth.0 - 6.0, "samples' median {bent:.1} vs {:.1}", truth.0);
+        assert!(
+            bent < truth.0 - 6.0,
+            "samples' median {bent:.1} vs {:.1}",
+            truth.0
+        );
     }
 
     #[test]

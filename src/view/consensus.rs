@@ -104,20 +104,29 @@ pub(super) fn median(values: impl Iterator<Item = f64>) -> f64 {
     }
 }
 
+/// Where the lanes at the car point, over the frames (sample pixels).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct CarVanishingPoint {
+    pub vp: (f64, f64),
+    /// Median absolute deviations of the frames' columns and horizon rows.
+    pub spread: (f64, f64),
+    /// Frames it is the mean of.
+    pub frames: usize,
+}
+
 /// The view's vanishing point from the lanes at the car: where the kept frames' lanes point
 /// there ([`car_direction`], each traced from row `bottom` around that frame's own pair of
 /// lines), with the consensus's horizon to start from. The column is the mean of the frames
 /// that agree, not their median: a driver weaves about the lane's direction, and over a part of
 /// a weave the median is the heading of the longer half, the mean the direction itself
-/// (measured on the synthetic drives: a median 3.5 px of 800 off, the mean 0.1). Also the
-/// spread (median absolute deviations) and how many frames gave it; `None` with fewer than
-/// [`MIN_FRAMES`].
+/// (measured on the synthetic drives: a median 3.5 px of 800 off, the mean 0.0-0.6). `None`
+/// with fewer than [`MIN_FRAMES`].
 pub(super) fn car_vanishing_point(
     samples: &[&LumaSample],
     pairs: &[Option<Pair>],
     c: &Consensus,
     bottom: f64,
-) -> Option<((f64, f64), (f64, f64), usize)> {
+) -> Option<CarVanishingPoint> {
     // Every frame whose pair is the consensus's lane (not the next one's after a lane change,
     // not a wrong pair) and meets near its vanishing point: the consensus's own tolerance
     // (three deviations of the pairs' vanishing points) leaves out the frames a bend or a weave
@@ -168,7 +177,11 @@ pub(super) fn car_vanishing_point(
         return None;
     }
     let mean = |f: fn(&(f64, f64)) -> f64| inliers.iter().map(f).sum::<f64>() / n as f64;
-    Some(((mean(|p| p.0), mean(|p| p.1)), (dx, dy), n))
+    Some(CarVanishingPoint {
+        vp: (mean(|p| p.0), mean(|p| p.1)),
+        spread: (dx, dy),
+        frames: n,
+    })
 }
 
 /// A frame whose rows lie further than this from the fitted lane (RMS, sample pixels) was not
