@@ -7,7 +7,7 @@
 //! lane's tangent at the car meets the horizon. `A` is what the bird's-eye view must be aligned
 //! with: a view pointed elsewhere is sheared, every frame shows the lane at a steady angle to
 //! the car, and the tracker, which knows that a driver keeps the car pointing along the lane,
-//! turns that angle into a wrong curvature (measured: 9 px of 1600 px focal length, 0.006 rad,
+//! turns that angle into a wrong curvature (measured: 14.6 px of 1600 px focal length, 0.009 rad,
 //! more than doubled the radius on a 1 km bend). A straight line fitted to the whole of a bent
 //! line points somewhere between the near and far tangents (the vanishing point a bend moves);
 //! straight-line segments (the Hough detector's) of a wide near line also cross from one edge
