@@ -7,14 +7,19 @@
 //!    detector of [`crate::hough`]), one vanishing point per frame, their median, and the frames
 //!    that disagree with it dropped (bends, lane changes, a wrong pair of lines);
 //! 3. a second search in the region the first vanishing point and lines give (not fixed
-//!    fractions), and from it the final vanishing point and the two lines' median crossings of
-//!    the near edge;
-//! 4. the trapezoid on those lines, from just above the bonnet to a fixed share of the way up to
+//!    fractions), and from it the two lines' median crossings of the near edge;
+//! 4. the vanishing point: where each frame's lane points at the car, from its two lines traced
+//!    row by row and fitted with a bend ([`super::ridge`]), averaged over the frames
+//!    ([`super::consensus`]); a view aligned with the bends sampled instead is sheared, and the
+//!    tracker turns the shear into curvature;
+//! 5. the trapezoid on those lines, from just above the bonnet to a fixed share of the way up to
 //!    the horizon, its width the lane-width prior, and its length measured from the dashes where
 //!    they show, else from the focal length (the camera's, or the field of view assumed).
 
 use super::bend::bend_bias_px;
 use super::bonnet::bonnet_row;
+pub(super) use super::consensus::median;
+use super::consensus::{car_vanishing_point, consensus, Pair};
 use super::dashes::dash_view_length;
 use crate::hough::{HoughBuffers, HoughConfig, HoughDetector, Line};
 use crate::lane::config::WarpConfig;
@@ -88,7 +93,8 @@ pub struct AutoWarp {
     /// The focal length the view length would have from the camera model, frame pixels.
     pub focal_px: f64,
     pub frames_sampled: usize,
-    /// Frames whose two lines agreed with the consensus (second search).
+    /// Frames the vanishing point came from: those whose lane at the car was traced and agreed
+    /// (else those whose two lines agreed with the consensus of the second search).
     pub frames_used: usize,
     /// Frames whose dashes gave the length (0 when the focal length did).
     pub dash_frames: usize,
@@ -191,17 +197,23 @@ pub fn estimate_auto_warp(
     let second_pass = match HoughDetector::new(&second_cfg, sw, sh) {
         Ok(_) => detect_all(&samples, &second_cfg, sw, sh, bottom)?,
         // A region too thin to search (a very low horizon): the first search stands.
-        Err(_) => first_pass,
+        Err(_) => first_pass.clone(),
     };
-    let c = match consensus(&second_pass, fsw) {
-        Some(c) if c.kept >= needed => c,
-        _ => c1,
+    let (c, pairs) = match consensus(&second_pass, fsw) {
+        Some(c) if c.kept >= needed => (c, &second_pass),
+        _ => (c1, &first_pass),
+    };
+    // The lanes at the car where they can be traced; else the pairs' vanishing point with the
+    // bends' shift taken back as the pieces of their lines measure it.
+    let (vp, spread, used) = match car_vanishing_point(&samples, pairs, &c, bottom) {
+        Some(found) => (found.vp, found.spread, found.frames),
+        None => (c.vp, c.spread, c.kept),
     };
 
     // Everything below in frame pixels (a sample pixel's centre is `scale` frame pixels'
     // centre).
     let to_frame = |v: f64| v * scale + (scale - 1.0) / 2.0;
-    let (vx, vy) = (to_frame(c.vp.0), to_frame(c.vp.1));
+    let (vx, vy) = (to_frame(vp.0), to_frame(vp.1));
     let near = to_frame(bottom);
     let far = vy + FAR_EDGE_FRACTION * (near - vy);
     let (xl, xr) = (to_frame(c.xl), to_frame(c.xr));
@@ -236,7 +248,7 @@ pub fn estimate_auto_warp(
         None => (focal_length_m, LengthSource::FocalLength),
     };
     warp.view_length_m = length.clamp(5.0, 200.0);
-    let spread = (c.spread.0 * scale, c.spread.1 * scale);
+    let spread = (spread.0 * scale, spread.1 * scale);
     Ok(AutoWarp {
         warp,
         vanishing_point: (vx, vy),
@@ -253,7 +265,7 @@ pub fn estimate_auto_warp(
         length_source,
         focal_px,
         frames_sampled: samples.len(),
-        frames_used: c.kept,
+        frames_used: used,
         dash_frames: if dash_length.is_some() {
             dash_frames
         } else {
@@ -321,16 +333,6 @@ pub(super) fn sample_vanishing_points(
         .collect())
 }
 
-/// One frame's pair of lines: the vanishing point and where each crosses row `bottom`.
-#[derive(Clone, Copy, Debug)]
-struct Pair {
-    vp: (f64, f64),
-    xl: f64,
-    xr: f64,
-    /// How far right a bend has moved `vp` (sample pixels; `None`: not measurable).
-    bend_bias: Option<f64>,
-}
-
 fn detect_all(
     samples: &[&LumaSample],
     cfg: &HoughConfig,
@@ -385,95 +387,6 @@ fn detect_all(
     Ok(out)
 }
 
-/// The consensus of the frames' pairs.
-#[derive(Clone, Copy, Debug)]
-struct Consensus {
-    vp: (f64, f64),
-    /// Median absolute deviations of the kept vanishing points.
-    spread: (f64, f64),
-    xl: f64,
-    xr: f64,
-    kept: usize,
-}
-
-/// Medians over the pairs whose vanishing point lies near the median one (bends and wrong
-/// pairs move it away), and whose bottom crossings agree with the others' (a lane change).
-fn consensus(pairs: &[Option<Pair>], width: f64) -> Option<Consensus> {
-    let all: Vec<Pair> = pairs.iter().flatten().copied().collect();
-    if all.is_empty() {
-        return None;
-    }
-    let (mx, my) = (
-        median(all.iter().map(|p| p.vp.0)),
-        median(all.iter().map(|p| p.vp.1)),
-    );
-    let (dx, dy) = (
-        median(all.iter().map(|p| (p.vp.0 - mx).abs())),
-        median(all.iter().map(|p| (p.vp.1 - my).abs())),
-    );
-    // Three deviations, but never tighter than a small share of the width (a steady camera on
-    // a straight road agrees to a pixel or two) and never looser than a large one.
-    let tol = |d: f64| (3.0 * 1.4826 * d).clamp(0.015 * width, 0.06 * width);
-    let (tx, ty) = (tol(dx), tol(dy));
-    let (ml, mr) = (
-        median(all.iter().map(|p| p.xl)),
-        median(all.iter().map(|p| p.xr)),
-    );
-    let lane = (mr - ml).max(1.0);
-    let kept: Vec<Pair> = all
-        .iter()
-        .filter(|p| {
-            (p.vp.0 - mx).abs() <= tx
-                && (p.vp.1 - my).abs() <= ty
-                && (p.xl - ml).abs() <= 0.25 * lane
-                && (p.xr - mr).abs() <= 0.25 * lane
-        })
-        .copied()
-        .collect();
-    if kept.is_empty() {
-        return None;
-    }
-    // The bends the frames were on moved their vanishing points sideways: taken back by the
-    // median of the biases measured (bends come in stretches, so the frames whose pieces
-    // could not be measured were most likely on the same bends).
-    let biases: Vec<f64> = kept.iter().filter_map(|p| p.bend_bias).collect();
-    let bias = if biases.len() >= MIN_FRAMES {
-        median(biases.iter().copied())
-    } else {
-        0.0
-    };
-    let vp = (
-        median(kept.iter().map(|p| p.vp.0)) - bias,
-        median(kept.iter().map(|p| p.vp.1)),
-    );
-    let mid_x = vp.0 + bias;
-    Some(Consensus {
-        vp,
-        spread: (
-            median(kept.iter().map(|p| (p.vp.0 - mid_x).abs())),
-            median(kept.iter().map(|p| (p.vp.1 - vp.1).abs())),
-        ),
-        xl: median(kept.iter().map(|p| p.xl)),
-        xr: median(kept.iter().map(|p| p.xr)),
-        kept: kept.len(),
-    })
-}
-
-/// The median (mean of the middle two for an even count); NaN for none.
-pub(super) fn median(values: impl Iterator<Item = f64>) -> f64 {
-    let mut v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -481,20 +394,26 @@ mod tests {
     use crate::frame::Yuv420;
     use crate::synth::{Generator, Mount, Scenario, SynthConfig};
 
-    /// Luma samples of a synthetic straight road seen through `camera` at `mount`, every tenth
+    /// Luma samples of a synthetic `scenario` seen through `camera` at `mount`, every `step`th
     /// frame.
-    fn synth_samples(camera: CameraModel, mount: Mount, n: u32) -> (Vec<LumaSample>, usize, usize) {
+    fn synth_samples(
+        scenario: Scenario,
+        camera: CameraModel,
+        mount: Mount,
+        n: u32,
+        step: u32,
+    ) -> (Vec<LumaSample>, usize, usize) {
         let (w, h) = (camera.image_width as usize, camera.image_height as usize);
-        let mut cfg = SynthConfig::new(Scenario::Straight);
+        let mut cfg = SynthConfig::new(scenario);
         cfg.camera = camera;
         cfg.mount = mount;
-        cfg.frames = 10 * n;
+        cfg.frames = step * n;
         let g = Generator::new(cfg).unwrap();
         let mut f = Yuv420::new(w, h, g.config().color);
         let samples = (0..n)
             .map(|i| {
-                g.render(10 * i, &mut f);
-                super::super::sample::reduce(&f, g.pts_s(10 * i))
+                g.render(step * i, &mut f);
+                super::super::sample::reduce(&f, g.pts_s(step * i))
             })
             .collect();
         (samples, w, h)
@@ -515,7 +434,7 @@ mod tests {
             pitch_rad: -0.05,
             yaw_rad: 0.0,
         };
-        let (samples, w, h) = synth_samples(cam, mount, 24);
+        let (samples, w, h) = synth_samples(Scenario::Straight, cam, mount, 24, 10);
         let opts = AutoWarpOptions {
             focal_px: Some(f),
             ..AutoWarpOptions::default()
@@ -548,6 +467,58 @@ mod tests {
             (got - truth).abs() < 0.1 * truth,
             "view length {got:.1} m ({:?}) vs {truth:.1} m",
             e.length_source
+        );
+    }
+
+    #[test]
+    fn a_turned_camera_on_a_bend_is_aligned_with_the_lane_not_the_bend() {
+        // 1280x720, f = 1200 px, 1.5 m up, tilted 0.04 rad up and turned 0.02 rad right, on the
+        // `gentle` scenario's 1 km left bend (the car weaving in its lane): every sample's lines
+        // bend left. One sample every 0.2 s of 5 s, as a run reads a short clip.
+        let (f, cx, cy) = (1200.0, 640.0, 360.0);
+        let cam = CameraModel::pinhole(f, f, cx, cy, 1280, 720);
+        let mount = Mount {
+            height_m: 1.5,
+            pitch_rad: -0.04,
+            yaw_rad: 0.02,
+        };
+        let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 25, 6);
+        let e = estimate_auto_warp(
+            &samples,
+            w,
+            h,
+            &WarpConfig::default(),
+            &HoughConfig::default(),
+            &AutoWarpOptions::default(),
+        )
+        .unwrap();
+        // The road's direction with the car pointing along it: the yaw left of the centre.
+        let truth = (
+            cx - f * mount.yaw_rad.tan() / mount.pitch_rad.cos(),
+            cy - f * mount.pitch_rad.tan(),
+        );
+        let (vx, vy) = e.vanishing_point;
+        // 3 px of 1200 is 0.0025 rad: a view that far off shears the bird's-eye lines enough to
+        // move the tracked radius of this bend by about 15 % (docs/accuracy.md).
+        assert!(
+            (vx - truth.0).abs() <= 3.0,
+            "vp x {vx:.1} vs {:.1}",
+            truth.0
+        );
+        assert!(
+            (vy - truth.1).abs() <= 2.0,
+            "vp y {vy:.1} vs {:.1}",
+            truth.1
+        );
+        assert!(e.frames_used >= 15, "{e:?}");
+        // The samples' own vanishing points, even with each line's near and far pieces
+        // extrapolated to the car, still lie round the bend.
+        let own = sample_vanishing_points(&samples, &HoughConfig::default()).unwrap();
+        let bent = median(own.iter().flatten().map(|p| p.0));
+        assert!(
+            bent < truth.0 - 6.0,
+            "samples' median {bent:.1} vs {:.1}",
+            truth.0
         );
     }
 
