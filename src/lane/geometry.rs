@@ -17,20 +17,14 @@ const MAX_CAMERA_BEHIND_VIEW_M: f64 = 20.0;
 /// trapezoid is not a rectangle on the road.
 const MAX_CAMERA_LINE_TILT: f64 = 0.1;
 
-/// Bird's-eye row of the road point under the camera, or `y_bottom` when the warp does not place
-/// it plausibly behind the view (see [`BirdsEyeWarp::camera_ground_point`]).
-fn camera_row(warp: &BirdsEyeWarp, car_col: f64, y_bottom: f64, ym: f64) -> f64 {
+/// Bird's-eye column and row of the road point under the camera, `None` when the warp does not
+/// place it plausibly behind the view (see [`BirdsEyeWarp::camera_ground_point`]).
+fn camera_point(warp: &BirdsEyeWarp, car_col: f64, y_bottom: f64, ym: f64) -> Option<(f64, f64)> {
     let m = &warp.undistorted_from_birdseye.m;
     // The camera's sideways line in bird's-eye coordinates: m20·x + m21·y + m22 = 0.
     let level = m[(2, 1)].abs() > 1e-12 && (m[(2, 0)] / m[(2, 1)]).abs() < MAX_CAMERA_LINE_TILT;
-    match warp.camera_ground_point(car_col) {
-        Some((_, y))
-            if level && y >= y_bottom && (y - y_bottom) * ym <= MAX_CAMERA_BEHIND_VIEW_M =>
-        {
-            y
-        }
-        _ => y_bottom,
-    }
+    warp.camera_ground_point(car_col)
+        .filter(|&(_, y)| level && y >= y_bottom && (y - y_bottom) * ym <= MAX_CAMERA_BEHIND_VIEW_M)
 }
 
 /// The bird's-eye view of `frame_w x frame_h` frames that `config` describes: the warp and the
@@ -63,12 +57,20 @@ pub fn birdseye_view(
         .camera
         .map(|c| c.cx)
         .unwrap_or(frame_w as f64 / 2.0 - 0.5);
-    let vehicle_x = warp
-        .birdseye_from_undistorted(car_col, frame_h as f64 - 1.0)
-        .map(|p| p.0)
-        .unwrap_or(config.warp.width as f64 / 2.0);
     let y_bottom = (config.warp.height - 1) as f64;
-    let y_camera = camera_row(&warp, car_col, y_bottom, ym);
+    // The car is where the camera is: the road point under it, which a camera turned on its
+    // mount (yaw) does not see at its picture's bottom middle (that is `distance · tan(yaw)`
+    // sideways: 13 cm at 6 m and 0.02 rad). Without a plausible ground point, the picture's
+    // bottom middle and the view's bottom row.
+    let (vehicle_x, y_camera) = match camera_point(&warp, car_col, y_bottom, ym) {
+        Some(p) => p,
+        None => (
+            warp.birdseye_from_undistorted(car_col, frame_h as f64 - 1.0)
+                .map(|p| p.0)
+                .unwrap_or(config.warp.width as f64 / 2.0),
+            y_bottom,
+        ),
+    };
     let scale = ViewScale {
         xm,
         ym,

@@ -136,6 +136,9 @@ const NEAR_EDGE_ABOVE_BONNET: f64 = 0.005;
 const NEAR_EDGE_MAX: f64 = 0.95;
 /// Frames needed to trust a consensus: this share of the samples, and at least `MIN_FRAMES`.
 const MIN_SHARE: f64 = 0.2;
+/// The least share of the way from the horizon to the near edge (as first found) that a view
+/// raised to keep its near corners inside the picture must still span.
+const MIN_VIEW_SHARE: f64 = 0.25;
 pub(super) const MIN_FRAMES: usize = 3;
 
 /// Estimate the bird's-eye view of the camera that took `samples` (undistorted when a camera
@@ -227,6 +230,20 @@ pub fn estimate_auto_warp(
     let (left, right) = (line(xl), line(xr));
     let (fw, fh) = (frame_w as f64, frame_h as f64);
     let pt = |l: &Line, y: f64| [l.x_at(y) / fw, y / fh];
+    // A camera that sees less of the road beside the car than the lane's width (a narrow lens, a
+    // 4:3 picture) has the lane's lines leave the picture's sides above its bottom: the near edge
+    // is raised to where both are inside, so the view is sampled from the picture only (the far
+    // edge stays, so the view is shorter).
+    let near = near_inside(&[left, right], near, vy, fw);
+    if near - far < MIN_VIEW_SHARE * (to_frame(bottom) - vy) {
+        let corners = [
+            pt(&left, far),
+            pt(&right, far),
+            pt(&right, near),
+            pt(&left, near),
+        ];
+        return Err(ViewError::OutsidePicture(corners));
+    }
     let mut warp = base.clone();
     warp.src = [
         pt(&left, far),
@@ -271,6 +288,32 @@ pub fn estimate_auto_warp(
         } else {
             0
         },
+    })
+}
+
+/// The lowest row at or above `near` (and below the horizon `vy`) where every line of `lines` is
+/// at least a pixel inside a picture `width` wide: where a line is outside at the row reached
+/// so far, the row where it crosses that side.
+fn near_inside(lines: &[Line], near: f64, vy: f64, width: f64) -> f64 {
+    let (lo, hi) = (1.0, width - 2.0);
+    lines.iter().fold(near, |row, l| {
+        let x = l.x_at(row);
+        let side = if x < lo {
+            lo
+        } else if x > hi {
+            hi
+        } else {
+            return row;
+        };
+        if l.dxdy.abs() < 1e-12 {
+            return row;
+        }
+        let y = (side - l.x0) / l.dxdy;
+        if y > vy && y < row {
+            y
+        } else {
+            row
+        }
     })
 }
 

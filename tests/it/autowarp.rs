@@ -141,6 +141,37 @@ fn the_bundled_sample_gets_its_own_view_and_a_configured_one_wins() {
     assert_eq!(w.src, lanetrack::lane::config::WarpConfig::default().src);
 }
 
+/// A narrower picture (a 4:3 sensor, a longer lens) has the lane's lines leave its sides above
+/// its bottom: the view is raised to stay inside it, rather than given up for the built-in one
+/// (which drew a wrong lane here: 0 of 125 frames detected, and 13 of 500 frames warned of a
+/// departure on the project video cropped the same way).
+#[test]
+fn a_picture_narrower_than_the_lane_at_the_bonnet_gets_a_view_inside_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sample.mp4");
+    let narrow = dir.path().join("narrow.mp4");
+    crate::common::ffmpeg(&[
+        "-i",
+        clip.to_str().unwrap(),
+        "-vf",
+        "crop=800:720:240:0",
+        "-c:v",
+        "libx264",
+        "-preset",
+        "veryfast",
+        narrow.to_str().unwrap(),
+    ]);
+    let (recs, done) = run_plain(&narrow);
+    check_auto(&done);
+    let w = done.summary.warp.as_ref().unwrap();
+    // Every corner inside the picture, the near edge above the bottom.
+    assert!(w.src.iter().flatten().all(|v| (0.0..=1.0).contains(v)), "{w:?}");
+    let r = rates(&recs);
+    assert!(r.detected >= 0.9, "detected {:.3}", r.detected);
+    assert!(r.width_ok >= 0.9, "width ok {:.3}", r.width_ok);
+    assert!(recs.iter().all(|r| r.departure.is_none()));
+}
+
 #[test]
 fn a_video_with_no_road_says_so_and_still_runs() {
     let dir = tempfile::tempdir().unwrap();

@@ -100,8 +100,11 @@ fn project_video_detection_offset_radius_and_smoothness() {
     );
     let offsets: Vec<f64> = lines.iter().filter_map(|l| f(&l["offset_m"])).collect();
     assert!(offsets.len() >= 1255);
+    // The car drives up to about half a metre left of the lane's centre (measured at the road
+    // point under the camera, which this camera, turned 0.02 rad on its mount, does not see at
+    // its picture's bottom middle).
     assert!(
-        offsets.iter().all(|o| o.abs() <= 0.5),
+        offsets.iter().all(|o| o.abs() <= 0.6),
         "offset range {:?}",
         offsets
             .iter()
