@@ -165,7 +165,10 @@ fn a_picture_narrower_than_the_lane_at_the_bonnet_gets_a_view_inside_it() {
     check_auto(&done);
     let w = done.summary.warp.as_ref().unwrap();
     // Every corner inside the picture, the near edge above the bottom.
-    assert!(w.src.iter().flatten().all(|v| (0.0..=1.0).contains(v)), "{w:?}");
+    assert!(
+        w.src.iter().flatten().all(|v| (0.0..=1.0).contains(v)),
+        "{w:?}"
+    );
     let r = rates(&recs);
     assert!(r.detected >= 0.9, "detected {:.3}", r.detected);
     assert!(r.width_ok >= 0.9, "width ok {:.3}", r.width_ok);
