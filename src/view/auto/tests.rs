@@ -1,0 +1,168 @@
+//! The automatic view on synthetic samples through mounts and lenses of known geometry.
+
+use super::*;
+use crate::camera::CameraModel;
+use crate::frame::Yuv420;
+use crate::synth::{Generator, Mount, Scenario, SynthConfig};
+
+/// Luma samples of a synthetic `scenario` seen through `camera` at `mount`, every `step`th
+/// frame.
+fn synth_samples(
+    scenario: Scenario,
+    camera: CameraModel,
+    mount: Mount,
+    n: u32,
+    step: u32,
+) -> (Vec<LumaSample>, usize, usize) {
+    let (w, h) = (camera.image_width as usize, camera.image_height as usize);
+    let mut cfg = SynthConfig::new(scenario);
+    cfg.camera = camera;
+    cfg.mount = mount;
+    cfg.frames = step * n;
+    let g = Generator::new(cfg).unwrap();
+    let mut f = Yuv420::new(w, h, g.config().color);
+    let samples = (0..n)
+        .map(|i| {
+            g.render(step * i, &mut f);
+            super::super::sample::reduce(&f, g.pts_s(step * i))
+        })
+        .collect();
+    (samples, w, h)
+}
+
+/// Ground distance seen at frame row `y` by a pinhole camera `f`/`cy` at `mount`.
+fn ground_distance(mount: &Mount, f: f64, cy: f64, y: f64) -> f64 {
+    mount.height_m / (mount.pitch_rad + ((y - cy) / f).atan()).tan()
+}
+
+#[test]
+fn a_camera_nobody_tuned_for_gives_its_horizon_bonnet_and_length() {
+    // 960x540, f = 800 px, 1.6 m up, tilted 0.05 rad up: not the Udacity mount.
+    let (f, cx, cy) = (800.0, 480.0, 270.0);
+    let cam = CameraModel::pinhole(f, f, cx, cy, 960, 540);
+    let mount = Mount {
+        height_m: 1.6,
+        pitch_rad: -0.05,
+        yaw_rad: 0.0,
+    };
+    let (samples, w, h) = synth_samples(Scenario::Straight, cam, mount, 24, 10);
+    let opts = AutoWarpOptions {
+        focal_px: Some(f),
+        ..AutoWarpOptions::default()
+    };
+    let e = estimate_auto_warp(
+        &samples,
+        w,
+        h,
+        &WarpConfig::default(),
+        &HoughConfig::default(),
+        &opts,
+    )
+    .unwrap();
+    let horizon = cy - f * mount.pitch_rad.tan();
+    let (vx, vy) = e.vanishing_point;
+    assert!((vy - horizon).abs() < 6.0, "horizon {vy} vs {horizon}");
+    assert!((vx - cx).abs() < 15.0, "vp x {vx}");
+    // The synthetic bonnet's top is 94-97 % of the height.
+    assert!(
+        (0.93 * h as f64..=0.98 * h as f64).contains(&e.bonnet_row),
+        "bonnet {}",
+        e.bonnet_row
+    );
+    assert!(e.near_row < e.bonnet_row);
+    assert!(e.frames_used >= 12, "{e:?}");
+    let truth =
+        ground_distance(&mount, f, cy, e.far_row) - ground_distance(&mount, f, cy, e.near_row);
+    let got = e.warp.view_length_m;
+    assert!(
+        (got - truth).abs() < 0.1 * truth,
+        "view length {got:.1} m ({:?}) vs {truth:.1} m",
+        e.length_source
+    );
+}
+
+#[test]
+fn a_turned_camera_on_a_bend_is_aligned_with_the_lane_not_the_bend() {
+    // 1280x720, f = 1200 px, 1.5 m up, tilted 0.04 rad up and turned 0.02 rad right, on the
+    // `gentle` scenario's 1 km left bend (the car weaving in its lane): every sample's lines
+    // bend left. One sample every 0.2 s of 5 s, as a run reads a short clip.
+    let (f, cx, cy) = (1200.0, 640.0, 360.0);
+    let cam = CameraModel::pinhole(f, f, cx, cy, 1280, 720);
+    let mount = Mount {
+        height_m: 1.5,
+        pitch_rad: -0.04,
+        yaw_rad: 0.02,
+    };
+    let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 25, 6);
+    let e = estimate_auto_warp(
+        &samples,
+        w,
+        h,
+        &WarpConfig::default(),
+        &HoughConfig::default(),
+        &AutoWarpOptions::default(),
+    )
+    .unwrap();
+    // The road's direction with the car pointing along it: the yaw left of the centre.
+    let truth = (
+        cx - f * mount.yaw_rad.tan() / mount.pitch_rad.cos(),
+        cy - f * mount.pitch_rad.tan(),
+    );
+    let (vx, vy) = e.vanishing_point;
+    // 3 px of 1200 is 0.0025 rad: a view that far off shears the bird's-eye lines enough to
+    // move the tracked radius of this bend by about 15 % (docs/accuracy.md).
+    assert!(
+        (vx - truth.0).abs() <= 3.0,
+        "vp x {vx:.1} vs {:.1}",
+        truth.0
+    );
+    assert!(
+        (vy - truth.1).abs() <= 2.0,
+        "vp y {vy:.1} vs {:.1}",
+        truth.1
+    );
+    assert!(e.frames_used >= 15, "{e:?}");
+    // The samples' own vanishing points, even with each line's near and far pieces
+    // extrapolated to the car, still lie round the bend.
+    let own = sample_vanishing_points(&samples, &HoughConfig::default()).unwrap();
+    let bent = median(own.iter().flatten().map(|p| p.0));
+    assert!(
+        bent < truth.0 - 6.0,
+        "samples' median {bent:.1} vs {:.1}",
+        truth.0
+    );
+}
+
+#[test]
+fn frames_without_a_road_say_so() {
+    let samples: Vec<LumaSample> = (0..10)
+        .map(|i| LumaSample {
+            y: vec![60 + i as u8; 640 * 360],
+            width: 640,
+            height: 360,
+            scale: 2.0,
+            pts_s: i as f64,
+        })
+        .collect();
+    let e = estimate_auto_warp(
+        &samples,
+        1280,
+        720,
+        &WarpConfig::default(),
+        &HoughConfig::default(),
+        &AutoWarpOptions::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ViewError::NoRoad {
+                sampled: 10,
+                found: 0,
+                needed: 3
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().starts_with("no road found: 0 of 10"), "{e}");
+}
