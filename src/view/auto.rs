@@ -130,6 +130,9 @@ pub enum ViewError {
 /// horizon in rows: 0.15 puts it about 5.7 near-edge distances ahead (about 30 m for a
 /// car-mounted camera), as the built-in Udacity warp does.
 const FAR_EDGE_FRACTION: f64 = 0.15;
+/// The far edge of the longer view the dashes are looked for in when the view itself shows no
+/// period: about 17 near-edge distances ahead.
+const LONG_DASH_VIEW_FRACTION: f64 = 0.06;
 /// The near edge: just above the bonnet (this share of the frame height above its top edge),
 /// and never below this share of the frame height.
 const NEAR_EDGE_ABOVE_BONNET: f64 = 0.005;
@@ -259,7 +262,25 @@ pub fn estimate_auto_warp(
     let k = right.dxdy - left.dxdy;
     let depth = |y: f64| focal_px * opts.lane_width_m / (k * (y - vy));
     let focal_length_m = depth(far) - depth(near);
-    let (dash_length, dash_frames) = dash_view_length(&samples, &warp, frame_w, frame_h, opts)?;
+    let (dash_length, dash_frames) =
+        match dash_view_length(&samples, &warp, frame_w, frame_h, opts)? {
+            // A wide lens low on the car sees the road near it large, and its view (5.7 near-edge
+            // distances long) can be shorter than one dash and gap: 10 m for 100° at 1.1 m. The
+            // dashes are then looked for in a longer view on the same lines, and its length carried
+            // over to this one: a ground row's distance goes as 1 / (row - horizon).
+            (None, _) => {
+                let far_long = vy + LONG_DASH_VIEW_FRACTION * (near - vy);
+                let mut long = warp.clone();
+                long.src[0] = pt(&left, far_long);
+                long.src[1] = pt(&right, far_long);
+                let span = |f: f64| 1.0 / (f - vy) - 1.0 / (near - vy);
+                match dash_view_length(&samples, &long, frame_w, frame_h, opts)? {
+                    (Some(l), n) => (Some(l * span(far) / span(far_long)), n),
+                    none => none,
+                }
+            }
+            found => found,
+        };
     let (length, length_source) = match dash_length {
         Some(l) => (l, LengthSource::Dashes),
         None => (focal_length_m, LengthSource::FocalLength),

@@ -166,3 +166,35 @@ fn frames_without_a_road_say_so() {
     );
     assert!(e.to_string().starts_with("no road found: 0 of 10"), "{e}");
 }
+
+#[test]
+fn a_wide_lens_low_on_the_car_has_its_length_from_the_dashes() {
+    // 1280x720, f = 800 px (77°), 1.1 m up, level: the view from the bonnet to 5.7 near-edge
+    // distances ahead is 15 m, shorter than a dash period and a quarter, so its own rows show
+    // no period; the focal length assumed (60°) would make it 21 m.
+    let (f, cx, cy) = (800.0, 640.0, 360.0);
+    let cam = CameraModel::pinhole(f, f, cx, cy, 1280, 720);
+    let mount = Mount {
+        height_m: 1.1,
+        pitch_rad: 0.0,
+        yaw_rad: 0.0,
+    };
+    let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 24, 6);
+    let e = estimate_auto_warp(
+        &samples,
+        w,
+        h,
+        &WarpConfig::default(),
+        &HoughConfig::default(),
+        &AutoWarpOptions::default(),
+    )
+    .unwrap();
+    let truth =
+        ground_distance(&mount, f, cy, e.far_row) - ground_distance(&mount, f, cy, e.near_row);
+    let got = e.warp.view_length_m;
+    assert_eq!(e.length_source, LengthSource::Dashes, "{got:.1} m");
+    assert!(
+        (got - truth).abs() < 0.1 * truth,
+        "view length {got:.1} m vs {truth:.1} m"
+    );
+}
