@@ -280,17 +280,16 @@ pub fn line_points(
     fit: &[f64; 3],
     rows: &[u32],
 ) -> Vec<f64> {
-    let mut xs = warp.curve_at_rows(Target::Decoded, fit, rows);
+    // One polyline of the fit, read at the report's rows, the band's and the followed end's.
+    let curve = warp.curve(Target::Decoded, fit);
+    let mut xs = curve.at_rows(rows);
     let Some((_, edge)) = warp.ground_point(Target::Decoded, fit[2], 0.0) else {
         return xs;
     };
     let first = edge.ceil().max(0.0) as usize;
-    let inside_rows: Vec<u32> = (first..geo.rows().end).map(|r| r as u32).collect();
-    let inside: Vec<(usize, f64)> = warp
-        .curve_at_rows(Target::Decoded, fit, &inside_rows)
-        .into_iter()
-        .zip(first..)
-        .map_while(|(x, r)| (x >= 0.0).then_some((r, x)))
+    let inside: Vec<(usize, f64)> = (first..geo.rows().end)
+        .map(|r| (r, curve.x_at(r as u32)))
+        .take_while(|&(_, x)| x >= 0.0)
         .collect();
     let followed = geo.follow(band, &inside);
     let (Some(&(edge_row, edge_x)), Some(&(last_row, last_x))) =
@@ -301,7 +300,7 @@ pub fn line_points(
     // Where the followed line ends: its last point, carried on over a dash gap.
     let reach = last_row - followed.coast_rows;
     let reach_x = last_x + followed.slope * followed.coast_rows as f64;
-    let shift = match warp.curve_at_rows(Target::Decoded, fit, &[reach as u32])[0] {
+    let shift = match curve.x_at(reach as u32) {
         x if x >= 0.0 => Some(reach_x - x),
         _ => None,
     };

@@ -226,30 +226,16 @@ impl BirdsEyeWarp {
     /// horizon; on a 1 km bend the parabola stays within a few pixels there) and towards the
     /// car until it leaves the bottom of the picture.
     pub fn curve_at_rows(&self, onto: Target, fit: &[f64; 3], rows: &[u32]) -> Vec<f64> {
-        let pts = self.curve_polyline(onto, fit);
-        rows.iter()
-            .map(|&r| {
-                let r = r as f64;
-                // The polyline's rows strictly increase, so the segment holding row `r` is found
-                // by bisection (the first point at or below it and the one before), not by a
-                // scan of every segment per row; a row on a vertex takes the segment ending
-                // there, as a scan from the far end would.
-                let i = pts.partition_point(|p| p.1 < r).max(1);
-                let (Some(&(x0, y0)), Some(&(x1, y1))) = (pts.get(i - 1), pts.get(i)) else {
-                    return -2.0;
-                };
-                if r < y0 || r > y1 || (y1 - y0).abs() < 1e-9 {
-                    return -2.0;
-                }
-                let t = (r - y0) / (y1 - y0);
-                let x = x0 + t * (x1 - x0);
-                if x >= 0.0 && x <= (self.frame_width - 1) as f64 {
-                    (x * 100.0).round() / 100.0
-                } else {
-                    -2.0
-                }
-            })
-            .collect()
+        self.curve(onto, fit).at_rows(rows)
+    }
+
+    /// The curve `x = fit(y)` in `onto`'s picture, carried past the view as
+    /// [`Self::curve_at_rows`] says, to be read at any number of rows.
+    pub fn curve(&self, onto: Target, fit: &[f64; 3]) -> PictureCurve {
+        PictureCurve {
+            pts: self.curve_polyline(onto, fit),
+            frame_width: self.frame_width,
+        }
     }
 
     /// A dense polyline of the curve in `onto`'s coordinates, from far to near, with image rows
@@ -316,6 +302,44 @@ impl BirdsEyeWarp {
     /// Bird's-eye column and row of an undistorted frame pixel.
     pub fn birdseye_from_undistorted(&self, u: f64, v: f64) -> Option<(f64, f64)> {
         self.birdseye_from_undistorted.apply(u, v)
+    }
+}
+
+/// A bird's-eye curve drawn into a picture ([`BirdsEyeWarp::curve`]): a dense polyline whose
+/// rows strictly increase.
+#[derive(Clone, Debug)]
+pub struct PictureCurve {
+    pts: Vec<(f64, f64)>,
+    frame_width: usize,
+}
+
+impl PictureCurve {
+    /// x at each of `rows` (TuSimple layout: `-2` where the curve does not reach the row or is
+    /// outside the picture), to the hundredth of a pixel.
+    pub fn at_rows(&self, rows: &[u32]) -> Vec<f64> {
+        rows.iter().map(|&r| self.x_at(r)).collect()
+    }
+
+    /// x at row `r`, as [`Self::at_rows`].
+    pub fn x_at(&self, r: u32) -> f64 {
+        let (pts, r) = (&self.pts, r as f64);
+        // The polyline's rows strictly increase, so the segment holding row `r` is found by
+        // bisection (the first point at or below it and the one before), not by a scan of every
+        // segment per row; a row on a vertex takes the segment ending there, as a scan from the
+        // far end would.
+        let i = pts.partition_point(|p| p.1 < r).max(1);
+        let (Some(&(x0, y0)), Some(&(x1, y1))) = (pts.get(i - 1), pts.get(i)) else {
+            return -2.0;
+        };
+        if r < y0 || r > y1 || (y1 - y0).abs() < 1e-9 {
+            return -2.0;
+        }
+        let x = x0 + (r - y0) / (y1 - y0) * (x1 - x0);
+        if x >= 0.0 && x <= (self.frame_width - 1) as f64 {
+            (x * 100.0).round() / 100.0
+        } else {
+            -2.0
+        }
     }
 }
 

@@ -30,6 +30,23 @@ fn synth_samples(
     (samples, w, h)
 }
 
+/// The view of `samples` with the default warp and line finder.
+fn estimate(
+    samples: &[LumaSample],
+    w: usize,
+    h: usize,
+    opts: &AutoWarpOptions,
+) -> Result<AutoWarp, ViewError> {
+    estimate_auto_warp(
+        samples,
+        w,
+        h,
+        &WarpConfig::default(),
+        &HoughConfig::default(),
+        opts,
+    )
+}
+
 /// Ground distance seen at frame row `y` by a pinhole camera `f`/`cy` at `mount`.
 fn ground_distance(mount: &Mount, f: f64, cy: f64, y: f64) -> f64 {
     mount.height_m / (mount.pitch_rad + ((y - cy) / f).atan()).tan()
@@ -50,15 +67,7 @@ fn a_camera_nobody_tuned_for_gives_its_horizon_bonnet_and_length() {
         focal_px: Some(f),
         ..AutoWarpOptions::default()
     };
-    let e = estimate_auto_warp(
-        &samples,
-        w,
-        h,
-        &WarpConfig::default(),
-        &HoughConfig::default(),
-        &opts,
-    )
-    .unwrap();
+    let e = estimate(&samples, w, h, &opts).unwrap();
     let horizon = cy - f * mount.pitch_rad.tan();
     let (vx, vy) = e.vanishing_point;
     assert!((vy - horizon).abs() < 6.0, "horizon {vy} vs {horizon}");
@@ -94,15 +103,7 @@ fn a_turned_camera_on_a_bend_is_aligned_with_the_lane_not_the_bend() {
         yaw_rad: 0.02,
     };
     let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 25, 6);
-    let e = estimate_auto_warp(
-        &samples,
-        w,
-        h,
-        &WarpConfig::default(),
-        &HoughConfig::default(),
-        &AutoWarpOptions::default(),
-    )
-    .unwrap();
+    let e = estimate(&samples, w, h, &AutoWarpOptions::default()).unwrap();
     // The road's direction with the car pointing along it: the yaw left of the centre.
     let truth = (
         cx - f * mount.yaw_rad.tan() / mount.pitch_rad.cos(),
@@ -144,15 +145,7 @@ fn frames_without_a_road_say_so() {
             pts_s: i as f64,
         })
         .collect();
-    let e = estimate_auto_warp(
-        &samples,
-        1280,
-        720,
-        &WarpConfig::default(),
-        &HoughConfig::default(),
-        &AutoWarpOptions::default(),
-    )
-    .unwrap_err();
+    let e = estimate(&samples, 1280, 720, &AutoWarpOptions::default()).unwrap_err();
     assert!(
         matches!(
             e,
@@ -180,15 +173,7 @@ fn a_wide_lens_low_on_the_car_has_its_length_from_the_dashes() {
         yaw_rad: 0.0,
     };
     let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 24, 6);
-    let e = estimate_auto_warp(
-        &samples,
-        w,
-        h,
-        &WarpConfig::default(),
-        &HoughConfig::default(),
-        &AutoWarpOptions::default(),
-    )
-    .unwrap();
+    let e = estimate(&samples, w, h, &AutoWarpOptions::default()).unwrap();
     let truth =
         ground_distance(&mount, f, cy, e.far_row) - ground_distance(&mount, f, cy, e.near_row);
     let got = e.warp.view_length_m;
