@@ -31,6 +31,14 @@ pub struct ProcessNoise {
     pub curvature_rate_psd: f64,
     /// Change of lane width, m²/s. Default `1e-3`: 3 cm after one second.
     pub width_psd: f64,
+    /// Change of the view's pitch error (`track::model::PITCH`: the road ahead rising or
+    /// falling out of the plane the view was made for), 1/(m²·s). Default `1.5e-5`: with the
+    /// time constant below, a typical excursion of 0.0047 /m (a grade change of about 0.4° seen
+    /// from 1.5 m); larger ones are followed as they last.
+    pub pitch_psd: f64,
+    /// How quickly the pitch error returns to the view's plane, s (the view is estimated on the
+    /// average road). Default `3.0`: a grade change lasts a few seconds of driving.
+    pub pitch_time_constant_s: f64,
 }
 
 impl Default for ProcessNoise {
@@ -42,6 +50,8 @@ impl Default for ProcessNoise {
             curvature_psd: 1e-9,
             curvature_rate_psd: 1e-10,
             width_psd: 1e-3,
+            pitch_psd: 1.5e-5,
+            pitch_time_constant_s: 3.0,
         }
     }
 }
@@ -88,6 +98,8 @@ pub struct InitialSigma {
     pub curvature_rate_per_m2: f64,
     /// Default `0.3` m.
     pub width_m: f64,
+    /// Default `0.005` /m: a track starts on the view's own plane.
+    pub pitch_per_m: f64,
 }
 
 impl Default for InitialSigma {
@@ -98,6 +110,7 @@ impl Default for InitialSigma {
             curvature_per_m: 2e-3,
             curvature_rate_per_m2: 5e-5,
             width_m: 0.3,
+            pitch_per_m: 0.005,
         }
     }
 }
@@ -171,7 +184,7 @@ impl TrackerConfig {
         let t = Section("tracker");
         // Ranges are generous: they exclude what breaks the maths (zero or negative variances,
         // overflow when squared), not what is merely unusual.
-        let checks: [(&'static str, f64, f64, f64); 21] = [
+        let checks: [(&'static str, f64, f64, f64); 24] = [
             ("speed_mps", self.speed_mps, 0.0, 100.0),
             ("process.centre_psd", p.centre_psd, 1e-12, 1e3),
             ("process.slope_psd", p.slope_psd, 1e-14, 1.0),
@@ -189,6 +202,13 @@ impl TrackerConfig {
                 1e-4,
             ),
             ("process.width_psd", p.width_psd, 1e-12, 1e2),
+            ("process.pitch_psd", p.pitch_psd, 1e-20, 1e-2),
+            (
+                "process.pitch_time_constant_s",
+                p.pitch_time_constant_s,
+                0.1,
+                1e3,
+            ),
             ("measurement.sigma_near_px", m.sigma_near_px, 0.01, 1e3),
             ("measurement.sigma_far_px", m.sigma_far_px, 0.01, 1e3),
             ("measurement.reference_pixels", m.reference_pixels, 1.0, 1e9),
@@ -202,6 +222,7 @@ impl TrackerConfig {
                 1.0,
             ),
             ("initial.width_m", i.width_m, 1e-4, 10.0),
+            ("initial.pitch_per_m", i.pitch_per_m, 1e-8, 0.1),
             ("gate_chi2", self.gate_chi2, 0.1, 1e6),
             ("coast_timeout_s", self.coast_timeout_s, 0.0, 60.0),
             ("contradicted_after_s", self.contradicted_after_s, 0.0, 60.0),

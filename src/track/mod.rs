@@ -5,14 +5,16 @@
 //!
 //! The two lines of a lane are not independent: they share heading and curvature and sit one lane
 //! width apart. So the state is the lane's centre line in the car's road frame (`s` metres ahead,
-//! `x` metres to the right of the car) as a cubic, plus the width:
+//! `x` metres to the right of the car) as a cubic, plus the width, plus how far the view's road
+//! plane is off the road's:
 //!
 //! ```text
 //!       ⎡ x_c    ⎤  lateral position of the lane centre at the car, m (offset = −x_c)
 //!       ⎢ x_c'   ⎥  slope dx/ds: tangent of the lane heading relative to the car
 //!   x = ⎢ x_c''  ⎥  curvature (for small slopes), 1/m
 //!       ⎢ x_c''' ⎥  curvature rate along the road (clothoid parameter), 1/m²
-//!       ⎣ w      ⎦  lane width across the lane, m
+//!       ⎢ w      ⎥  lane width across the lane, m
+//!       ⎣ p      ⎦  pitch error of the view, 1/m: its lateral scale grows as 1 + p·s
 //! ```
 //!
 //! with the centre at `x_c(s) = x_c + x_c'·s + x_c''·s²/2 + x_c'''·s³/6`. This is the classic
@@ -21,6 +23,15 @@
 //! updates the shared shape, and a lane change is a shift of `x_c` by one width. Two sets of
 //! parabola coefficients with a shared-shape constraint would say the same with less meaning and
 //! with coefficients whose scales differ by 10⁶.
+//!
+//! The bird's-eye view is made for one road plane. Where the road ahead rises out of it (a grade
+//! change, the car pitching on its springs) the view shows a point `s` metres ahead `p·s` too far
+//! to the side, so the two lines spread apart with distance; on the winding Udacity clip a
+//! constant-width lane then read 4.1–4.4 m and was drawn outside the paint near the car and
+//! inside it far away. `p` ([`model::PITCH`]) is that spread: it moves each boundary sideways by
+//! `p·s` times its own offset at the car ([`model::boundary_in_view`]), so with both lines seen it
+//! is measured by their divergence, and with one it stays near zero, to which it returns on its
+//! own ([`ProcessNoise::pitch_time_constant_s`]).
 //!
 //! "At the car" means at the road point under the camera ([`BirdsEyeScale::car_row_px`], which
 //! the lane finder derives from the warp), several metres before the view's bottom row. It
@@ -34,7 +45,8 @@
 //! * `F`, `Q` — [`model::LaneTransition`]: the car drifts laterally by the slope times the
 //!   distance travelled `v·dt`; the slope decays towards zero (the driver corrects a heading
 //!   error, an Ornstein–Uhlenbeck process with [`ProcessNoise::slope_time_constant_s`]); the
-//!   curvature changes by `curvature_rate · v·dt`; curvature rate and width are random walks.
+//!   curvature changes by `curvature_rate · v·dt`; curvature rate and width are random walks;
+//!   the pitch error decays towards zero, like the slope.
 //!   `v` is [`TrackerConfig::speed_mps`] and `dt` the real interval between timestamps. `Q` is
 //!   the exact discretisation of white noise on the derivatives, densities in [`ProcessNoise`].
 //! * `H`, `R` — [`model::LineModel`]: a measurement is one line's parabola sampled at three

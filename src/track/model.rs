@@ -4,14 +4,14 @@
 
 #![allow(non_snake_case)] // F, H, Q, R, P as in the formulas.
 
-use nalgebra::{Matrix3, Matrix5, SMatrix, SVector, Vector3, Vector5};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use super::config::{MeasurementNoise, ProcessNoise};
 use super::ekf::{ObservationModel, TransitionModel};
 use super::observation::{curvature_of, eval_fit, fit_through, BirdsEyeScale, LineObservation};
 
 /// Number of state variables.
-pub const N: usize = 5;
+pub const N: usize = 6;
 /// Lateral position of the lane centre at the car, metres right of the car.
 pub const CENTRE: usize = 0;
 /// `dx/ds` of the lane centre at the car: tangent of the lane heading relative to the car.
@@ -22,9 +22,17 @@ pub const CURVATURE: usize = 2;
 pub const CURVATURE_RATE: usize = 3;
 /// Lane width across the lane, metres.
 pub const WIDTH: usize = 4;
+/// How fast the view's lateral scale grows with distance, 1/m: the view is made for one road
+/// plane, and where the road ahead rises out of it (a grade change, or the car pitching on its
+/// springs) the far road shows higher in the picture, as if the horizon had moved up by `δ`
+/// rows. The view then places a point `s` metres ahead (from the camera) at `s' = s/(1 − p·s)`
+/// and `p·s'` too wide, with `p = δ/(f·h)` (focal length in pixels, camera height in metres):
+/// about 0.012 /m for a 1° grade change seen from 1.5 m, 35 % too wide at 30 m. Modelling it
+/// keeps the lane's width and shape true while the lines spread apart in the view.
+pub const PITCH: usize = 5;
 
-pub type State = Vector5<f64>;
-pub type Covariance = Matrix5<f64>;
+pub type State = SVector<f64, N>;
+pub type Covariance = SMatrix<f64, N, N>;
 
 /// Rows of the bird's-eye view, as fractions of the bottom row index, at which a parabola fit is
 /// sampled to form a measurement. Three distinct rows carry exactly the information of the three
@@ -57,12 +65,23 @@ pub fn boundary_at(x: &State, side: Side, s: f64) -> f64 {
     pos + side.sign() * 0.5 * x[WIDTH] * (1.0 + slope * slope).sqrt()
 }
 
+/// Where the bird's-eye view shows the boundary of [`boundary_at`], metres right of the car,
+/// `s` metres ahead by the view's own scale (see [`PITCH`]). A point `X` metres to the side at a
+/// true distance `s/(1 + p·s)` shows at `X·(1 + p·s)`; to second order in `s` that is the
+/// boundary moved sideways by `p·s` times its own offset at the car (the curvature term's
+/// changes cancel), so the pitch spreads the two lines apart linearly and leaves the lane's
+/// shape to the other variables. The exact form would let the pitch trade against the
+/// curvature rate on a single line, which it cannot tell apart.
+pub fn boundary_in_view(x: &State, side: Side, s: f64) -> f64 {
+    boundary_at(x, side, s) + x[PITCH] * s * boundary_at(x, side, 0.0)
+}
+
 /// The parabola fits, bird's-eye pixels, that the state draws: the boundary sampled at the
 /// measurement rows and interpolated, so a fit fed back as a measurement has zero innovation.
 pub fn fits_of(x: &State, scale: &BirdsEyeScale) -> ([f64; 3], [f64; 3]) {
     let rows = measurement_rows(scale);
     let fit = |side| {
-        let xs = rows.map(|y| scale.col_of_metres(boundary_at(x, side, scale.s_of_row(y))));
+        let xs = rows.map(|y| scale.col_of_metres(boundary_in_view(x, side, scale.s_of_row(y))));
         fit_through(rows, xs)
     };
     (fit(Side::Left), fit(Side::Right))
@@ -123,13 +142,15 @@ impl TransitionModel<N> for LaneTransition {
         let one_minus_e = -(-dt / tau).exp_m1();
         let e = 1.0 - one_minus_e;
         let drift = v * tau * one_minus_e;
-        Matrix5::new(
-            1.0, drift, 0.0, 0.0, 0.0,
-            0.0, e,     0.0, 0.0, 0.0,
-            0.0, 0.0,   1.0, d,   0.0,
-            0.0, 0.0,   0.0, 1.0, 0.0,
-            0.0, 0.0,   0.0, 0.0, 1.0,
-        )
+        let pitch_e = (-dt / self.noise.pitch_time_constant_s).exp();
+        Covariance::from_row_slice(&[
+            1.0, drift, 0.0, 0.0, 0.0, 0.0,
+            0.0, e,     0.0, 0.0, 0.0, 0.0,
+            0.0, 0.0,   1.0, d,   0.0, 0.0,
+            0.0, 0.0,   0.0, 1.0, 0.0, 0.0,
+            0.0, 0.0,   0.0, 0.0, 1.0, 0.0,
+            0.0, 0.0,   0.0, 0.0, 0.0, pitch_e,
+        ])
     }
 
     #[rustfmt::skip]
@@ -140,13 +161,17 @@ impl TransitionModel<N> for LaneTransition {
         let [cc, ct, tt] = slope_pair_noise(q.slope_psd, self.speed_mps, q.slope_time_constant_s, dt);
         let a = d * d * dt / 3.0;
         let b = d * dt / 2.0;
-        Matrix5::new(
-            qc * dt + cc, ct,  0.0,              0.0,     0.0,
-            ct,           tt,  0.0,              0.0,     0.0,
-            0.0,          0.0, qk * dt + qr * a, qr * b,  0.0,
-            0.0,          0.0, qr * b,           qr * dt, 0.0,
-            0.0,          0.0, 0.0,              0.0,     qw * dt,
-        )
+        // The pitch is an Ornstein–Uhlenbeck process: the road's grade changes and returns.
+        let tau_p = q.pitch_time_constant_s;
+        let qp = q.pitch_psd * tau_p / 2.0 * -(-2.0 * dt / tau_p).exp_m1();
+        Covariance::from_row_slice(&[
+            qc * dt + cc, ct,  0.0,              0.0,     0.0,     0.0,
+            ct,           tt,  0.0,              0.0,     0.0,     0.0,
+            0.0,          0.0, qk * dt + qr * a, qr * b,  0.0,     0.0,
+            0.0,          0.0, qr * b,           qr * dt, 0.0,     0.0,
+            0.0,          0.0, 0.0,              0.0,     qw * dt, 0.0,
+            0.0,          0.0, 0.0,              0.0,     0.0,     qp,
+        ])
     }
 }
 
@@ -240,24 +265,29 @@ impl ObservationModel<N, 3> for LineModel {
     fn h(&self, x: &State) -> Vector3<f64> {
         Vector3::from(
             self.s
-                .map(|s| self.centre_col + boundary_at(x, self.side, s) / self.xm_per_px),
+                .map(|s| self.centre_col + boundary_in_view(x, self.side, s) / self.xm_per_px),
         )
     }
 
     fn H(&self, x: &State) -> SMatrix<f64, 3, N> {
         let sign = self.side.sign();
         let half_w = 0.5 * x[WIDTH];
+        // The boundary at the car, which the pitch term scales: c ± w/2·√(1 + t²).
+        let (t, p) = (x[SLOPE], x[PITCH]);
+        let root0 = (1.0 + t * t).sqrt();
         let mut H = SMatrix::<f64, 3, N>::zeros();
         for (i, &s) in self.s.iter().enumerate() {
             let (_, slope) = centre_at(x, s);
             let root = (1.0 + slope * slope).sqrt();
             // ∂/∂(slope at s) of the width term, times ∂(slope at s)/∂(state) below.
             let g = sign * half_w * slope / root;
-            H[(i, CENTRE)] = 1.0;
-            H[(i, SLOPE)] = s + g;
+            let ps = p * s;
+            H[(i, CENTRE)] = 1.0 + ps;
+            H[(i, SLOPE)] = s + g + ps * sign * half_w * t / root0;
             H[(i, CURVATURE)] = s * s / 2.0 + g * s;
             H[(i, CURVATURE_RATE)] = s * s * s / 6.0 + g * s * s / 2.0;
-            H[(i, WIDTH)] = sign * 0.5 * root;
+            H[(i, WIDTH)] = sign * 0.5 * (root + ps * root0);
+            H[(i, PITCH)] = s * boundary_at(x, self.side, 0.0);
         }
         H / self.xm_per_px
     }
@@ -310,7 +340,7 @@ mod tests {
     use crate::track::observation::RawGeometry;
 
     fn curved_state() -> State {
-        State::from([0.25, 0.02, 1.0 / 900.0, -2e-5, 3.6])
+        State::from([0.25, 0.02, 1.0 / 900.0, -2e-5, 3.6, 0.008])
     }
 
     fn line_model(side: Side) -> LineModel {
@@ -329,7 +359,7 @@ mod tests {
 
     /// Central differences with a step scaled to each variable's magnitude.
     fn numeric_jacobian(model: &LineModel, x: &State) -> SMatrix<f64, 3, N> {
-        let steps = [1e-4, 1e-6, 1e-7, 1e-9, 1e-4];
+        let steps = [1e-4, 1e-6, 1e-7, 1e-9, 1e-4, 1e-7];
         let mut J = SMatrix::<f64, 3, N>::zeros();
         for (j, &eps) in steps.iter().enumerate() {
             let mut up = *x;
@@ -347,7 +377,8 @@ mod tests {
             let model = line_model(side);
             for x in [
                 curved_state(),
-                State::from([-1.0, -0.08, -1.0 / 300.0, 1e-4, 3.2]),
+                State::from([-1.0, -0.08, -1.0 / 300.0, 1e-4, 3.2, -0.01]),
+                State::from([-1.0, -0.08, -1.0 / 300.0, 1e-4, 3.2, 0.0]),
             ] {
                 let analytic = model.H(&x);
                 let numeric = numeric_jacobian(&model, &x);
@@ -374,7 +405,7 @@ mod tests {
     #[test]
     fn fits_of_state_read_back_as_the_same_geometry() {
         let scale = BirdsEyeScale::UDACITY;
-        let x = State::from([0.3, 0.01, 1e-3, 0.0, 3.7]);
+        let x = State::from([0.3, 0.01, 1e-3, 0.0, 3.7, 0.0]);
         let (l, r) = fits_of(&x, &scale);
         let g = RawGeometry::from_pair(&l, &r, &scale);
         // The parabola through three samples of a cubic is not the cubic, but with a zero

@@ -11,7 +11,7 @@
 use crate::rng::SplitMix64;
 use std::ops::Range;
 
-use super::model::{centre_at, State, CENTRE, CURVATURE, CURVATURE_RATE, SLOPE, WIDTH};
+use super::model::{centre_at, State, CENTRE, CURVATURE, CURVATURE_RATE, PITCH, SLOPE, WIDTH};
 use super::observation::{
     curvature_of, fit_through, BirdsEyeScale, LaneObservation, LineObservation,
 };
@@ -37,6 +37,11 @@ pub struct Scenario {
     pub single_line_loss: f64,
     /// `(start time s, duration s, lanes)`: a smooth move of `lanes` lane widths to the right.
     pub lane_change: Option<(f64, f64, f64)>,
+    /// Amplitude of the view's pitch error, 1/m ([`super::model::PITCH`]): a road rolling over
+    /// hills, the grade relative to the car swinging with a 7 s period. The view then shows
+    /// each true point at `s/(1 − p·s)` ahead and `1/(1 − p·s)` times as far to the side, the
+    /// exact projection rather than the tracker's second-order model of it.
+    pub view_pitch_per_m: f64,
 }
 
 impl Default for Scenario {
@@ -54,6 +59,7 @@ impl Default for Scenario {
             outliers: Vec::new(),
             single_line_loss: 0.05,
             lane_change: None,
+            view_pitch_per_m: 0.0,
         }
     }
 }
@@ -167,6 +173,7 @@ fn truth_at(scenario: &Scenario, scale: &BirdsEyeScale, t: f64) -> Truth {
     state[CURVATURE] = k;
     state[CURVATURE_RATE] = dk;
     state[WIDTH] = w;
+    state[PITCH] = scenario.view_pitch_per_m * (std::f64::consts::TAU * t / 7.0).sin();
     Truth {
         offset_m: d,
         curvature_per_m: curvature_of(state[SLOPE], state[CURVATURE]),
@@ -179,7 +186,8 @@ fn truth_at(scenario: &Scenario, scale: &BirdsEyeScale, t: f64) -> Truth {
 /// Least-squares parabola through the exact perpendicular offset of the centre line.
 fn true_fit(x: &State, scale: &BirdsEyeScale, sign: f64) -> [f64; 3] {
     const SAMPLES: usize = 32;
-    let reach = scale.look_ahead_m();
+    // The true distance the view's far edge shows (the view's own reach with no pitch error).
+    let reach = scale.look_ahead_m() / (1.0 + x[PITCH] * scale.look_ahead_m()).max(0.1);
     let half = 0.5 * x[WIDTH];
     // Normal equations of x = a y² + b y + c in a centred, scaled row variable u for conditioning.
     let y_mid = 0.5 * scale.bottom_row();
@@ -192,8 +200,10 @@ fn true_fit(x: &State, scale: &BirdsEyeScale, sign: f64) -> [f64; 3] {
         let root = (1.0 + slope * slope).sqrt();
         let s_off = s - sign * half * slope / root;
         let x_off = pos + sign * half / root;
-        let u = (scale.row_of_s(s_off) - y_mid) / y_scale;
-        let col = scale.col_of_metres(x_off);
+        // Where a view made for another road plane shows the point (1 with no pitch error).
+        let stretch = 1.0 / (1.0 - x[PITCH] * s_off).max(0.1);
+        let u = (scale.row_of_s(s_off * stretch) - y_mid) / y_scale;
+        let col = scale.col_of_metres(x_off * stretch);
         let row = nalgebra::Vector3::new(u * u, u, 1.0);
         ata += row * row.transpose();
         atb += row * col;

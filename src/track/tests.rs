@@ -776,3 +776,44 @@ fn a_prediction_that_unsteady_checked_lanes_keep_refusing_is_given_up_within_a_s
         "restarted after {restart:?} frames without the rule: the test would not tell"
     );
 }
+
+#[test]
+fn a_road_over_hills_keeps_its_width_and_offset() {
+    // The view's pitch error swinging ±0.015 /m (a ±1.3° grade seen from 1.5 m): the lines
+    // spread apart and close up by a third at the far edge. Tracked with the pitch, width and
+    // offset stay true; without it (the pitch held at zero) the width follows the spread.
+    let frames = generate(
+        &Scenario {
+            view_pitch_per_m: 0.015,
+            single_line_loss: 0.0,
+            ..Scenario::default()
+        },
+        &BirdsEyeScale::UDACITY,
+    );
+    let width_rms = |config: TrackerConfig| {
+        let mut t = Tracker::new(config, BirdsEyeScale::UDACITY).unwrap();
+        let out: Vec<_> = frames.iter().map(|f| t.step(f.pts_s, &f.obs)).collect();
+        let width = rms(frames
+            .iter()
+            .zip(&out)
+            .skip(50)
+            .map(|(f, o)| o.lane_width_m.unwrap() - f.truth.state[model::WIDTH]));
+        let offset = rms(frames
+            .iter()
+            .zip(&out)
+            .skip(50)
+            .map(|(f, o)| o.offset_m.unwrap() - f.truth.offset_m));
+        (width, offset)
+    };
+    let with = width_rms(TrackerConfig::default());
+    let mut flat = TrackerConfig::default();
+    flat.process.pitch_psd = 1e-20;
+    flat.initial.pitch_per_m = 1e-8;
+    let without = width_rms(flat);
+    assert!(with.0 < 0.05, "width RMS {} m with the pitch", with.0);
+    assert!(with.1 < 0.05, "offset RMS {} m with the pitch", with.1);
+    assert!(
+        without.0 > 3.0 * with.0,
+        "width RMS {without:?} without, {with:?} with"
+    );
+}

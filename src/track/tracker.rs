@@ -12,7 +12,7 @@ use super::config::TrackerConfig;
 use super::ekf::{self, Gaussian, Innovation};
 use super::model::{
     self, curvature_at_car, fits_of, shifted_to_neighbour, LaneTransition, LineModel, PairModel,
-    Side, State, CENTRE, CURVATURE, CURVATURE_RATE, N, SLOPE, WIDTH,
+    Side, State, CENTRE, CURVATURE, CURVATURE_RATE, N, PITCH, SLOPE, WIDTH,
 };
 use super::observation::{
     BirdsEyeScale, LaneObservation, LineObservation, RawGeometry, ScaleError,
@@ -597,7 +597,14 @@ impl Tracker {
         let g = RawGeometry::from_pair(&l.fit, &r.fit, &self.scale);
         let width_ok =
             (self.config.min_lane_width_m..=self.config.max_lane_width_m).contains(&g.width_m);
-        let x = State::from([g.centre_m, g.slope, g.second_derivative, 0.0, g.width_m]);
+        let x = State::from([
+            g.centre_m,
+            g.slope,
+            g.second_derivative,
+            0.0,
+            g.width_m,
+            0.0,
+        ]);
         if !width_ok || !is_plausible(&x) {
             mark_lines(
                 report,
@@ -615,6 +622,7 @@ impl Tracker {
             i.curvature_per_m,
             i.curvature_rate_per_m2,
             i.width_m,
+            i.pitch_per_m,
         ]);
         self.belief = Some(Gaussian {
             x,
@@ -769,6 +777,8 @@ fn is_plausible(x: &State) -> bool {
         && x[CURVATURE].abs() < 0.2
         && x[CURVATURE_RATE].abs() < 0.1
         && (0.5..20.0).contains(&x[WIDTH])
+        // 0.1 /m is a 5° grade change seen from half a metre up: no road the view could show.
+        && x[PITCH].abs() < 0.1
 }
 
 /// Per-line gating results against one prior.

@@ -102,6 +102,37 @@ fn challenge_video_with_no_flags_is_detected() {
     assert!(r.detected >= 0.90, "detected {:.3}", r.detected);
 }
 
+/// Issue 18 on the winding mountain road, with no flags (the view estimated): detected by the
+/// frames' own checks on at least 85 %, with the lane width 3.0-4.0 m on 95 % of those. Before the
+/// tracker modelled the view's pitch error (`track::model::PITCH`) it was 82.5 % and 57.7 %: the
+/// lines spread apart with distance where the road rises ahead, and a constant-width lane read
+/// 4.1-4.4 m.
+#[test]
+fn the_winding_road_keeps_its_width_over_the_hills() {
+    let Some(p) = shared(
+        "udacity/harder_challenge_video_first9.6s.mp4",
+        "the_winding_road_keeps_its_width_over_the_hills",
+    ) else {
+        return;
+    };
+    let (recs, done) = run_plain(&p);
+    check_auto(&done);
+    let det: Vec<&FrameRecord> = recs.iter().filter(|r| r.detected).collect();
+    let in_range = det
+        .iter()
+        .filter(|r| r.lane_width_m.is_some_and(|w| (3.0..=4.0).contains(&w)))
+        .count();
+    let detected = det.len() as f64 / recs.len() as f64;
+    let width_ok = in_range as f64 / det.len().max(1) as f64;
+    eprintln!(
+        "harder_challenge: detected {:.1} %, width 3.0-4.0 m on {:.1} %",
+        100.0 * detected,
+        100.0 * width_ok
+    );
+    assert!(detected >= 0.85, "detected {detected:.3}");
+    assert!(width_ok >= 0.95, "width 3.0-4.0 m on {width_ok:.3}");
+}
+
 #[test]
 fn another_cars_camera_has_a_lane_from_the_first_second() {
     let Some(p) = shared("lanelines-p1/solidWhiteRight.mp4", "solid_white_right") else {
@@ -175,6 +206,9 @@ fn a_picture_narrower_than_the_lane_at_the_bonnet_gets_a_view_inside_it() {
     assert!(recs.iter().all(|r| r.departure.is_none()));
 }
 
+/// A video whose view finds no road measures no lane (a view made for another camera would
+/// draw one in the wrong place, with wrong metres): every frame undetected with the reason as
+/// its rejection, nothing drawn but the reason, and the summary and warnings say so.
 #[test]
 fn a_video_with_no_road_says_so_and_still_runs() {
     let dir = tempfile::tempdir().unwrap();
@@ -193,16 +227,96 @@ fn a_video_with_no_road_says_so_and_still_runs() {
     let (recs, done) = run_plain(&blank);
     assert_eq!(recs.len(), 50);
     let w = done.summary.warp.as_ref().unwrap();
-    assert_eq!(w.source, WarpOrigin::BuiltIn);
+    assert_eq!(w.source, WarpOrigin::NoRoad);
     assert!(
         w.note
             .as_deref()
             .is_some_and(|n| n.starts_with("no road found")),
         "{w:?}"
     );
+    assert!(w.one_line().contains("NO ROAD FOUND"), "{}", w.one_line());
     assert!(
         done.warnings.iter().any(|m| m.contains("no road found")),
         "{:?}",
         done.warnings
     );
+    for r in &recs {
+        assert!(
+            !r.detected && r.lanes.is_empty() && r.status.is_none(),
+            "{r:?}"
+        );
+        assert!(
+            r.rejection
+                .as_deref()
+                .is_some_and(|j| j.starts_with("no view: no road found")),
+            "{r:?}"
+        );
+    }
+}
+
+/// `--save-warp` writes the view a run found as a config a later run takes as it is; a run
+/// that found no road writes nothing (there is no view to hand on) and says so.
+#[test]
+fn save_warp_keeps_a_found_view_and_refuses_a_missing_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let saved = dir.path().join("view.toml");
+    let summary = dir.path().join("again.json");
+    let clip = crate::common::sample_clip();
+    crate::common::lanetrack()
+        .args([
+            "run",
+            clip.to_str().unwrap(),
+            "--no-video",
+            "-q",
+            "--save-warp",
+        ])
+        .arg(&saved)
+        .assert()
+        .success();
+    let cfg = lanetrack::config::Config::load(&saved).unwrap();
+    assert!(cfg.warp_src_given, "the saved view sets [warp] src");
+    crate::common::lanetrack()
+        .args([
+            "run",
+            clip.to_str().unwrap(),
+            "--no-video",
+            "-q",
+            "--config",
+        ])
+        .arg(&saved)
+        .arg("--summary")
+        .arg(&summary)
+        .assert()
+        .success();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(s["warp"]["source"], "config", "{}", s["warp"]);
+
+    let blank = dir.path().join("blank.mp4");
+    crate::common::ffmpeg(&[
+        "-f",
+        "lavfi",
+        "-i",
+        "color=c=gray:s=640x360:d=1:r=25",
+        "-c:v",
+        "libx264",
+        "-pix_fmt",
+        "yuv420p",
+        blank.to_str().unwrap(),
+    ]);
+    let none = dir.path().join("none.toml");
+    let out = crate::common::lanetrack()
+        .args([
+            "run",
+            blank.to_str().unwrap(),
+            "--no-video",
+            "-q",
+            "--save-warp",
+        ])
+        .arg(&none)
+        .assert()
+        .success();
+    let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    assert!(!none.exists(), "a view was saved for a video with no road");
+    assert!(err.contains("no view to save"), "{err}");
 }
