@@ -444,6 +444,13 @@ impl<'a> Pipeline<'a> {
                 source,
             })?;
         processing.debug_view = self.debug_view;
+        if let Some(w) = warp_record
+            .as_ref()
+            .filter(|w| w.source == crate::report::WarpOrigin::NoRoad)
+        {
+            let why = w.note.as_deref().unwrap_or("no road found");
+            processing = processing.without_lane(format!("no view: {why}"));
+        }
         let opts = RunOptions {
             threads,
             cpu_limit,

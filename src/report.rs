@@ -283,8 +283,11 @@ pub enum WarpOrigin {
     Config,
     /// Estimated from the video itself before the first frame.
     Auto,
-    /// The estimate found no road: the built-in (Udacity) view was used instead.
+    /// The input could not be sampled ahead (a pipe): the built-in (Udacity) view was used.
     BuiltIn,
+    /// The estimate found no road: no lane was measured (a view made for another camera would
+    /// draw one in the wrong place).
+    NoRoad,
 }
 
 /// The summary's `warp` record (`docs/report.md`): the view used, and for an estimated one what
@@ -391,7 +394,12 @@ impl WarpRecord {
                 self.lane_width_m
             ),
             (WarpOrigin::BuiltIn, _) => format!(
-                "warp: NO ROAD FOUND to estimate the view ({}); used the built-in one",
+                "warp: the built-in one ({})",
+                self.note.as_deref().unwrap_or("no reason recorded")
+            ),
+            (WarpOrigin::NoRoad, _) => format!(
+                "warp: NO ROAD FOUND, no lane measured ({}; a [warp] in --config, or \
+                 `lanetrack calibrate-warp`, gives a view)",
                 self.note.as_deref().unwrap_or("no reason recorded")
             ),
             _ => format!("warp: from the config, {len}"),

@@ -41,8 +41,8 @@ pub(super) type LaterViews = Vec<(f64, WarpConfig)>;
 /// Settle the run's bird's-eye view in `config`: the configured one, or one estimated from
 /// the video before the first frame (so the lane is there from the first frame on; nothing
 /// needs processing twice), with the views estimated again where the camera moved (each
-/// announced in `warnings`). An estimate that finds no road falls back to the built-in view
-/// and says so in `warnings` and the record.
+/// announced in `warnings`). An estimate that finds no road says so in `warnings` and the
+/// record ([`WarpOrigin::NoRoad`]), and the run then measures no lane.
 pub(super) fn choose_warp(
     mode: WarpMode,
     auto_opts: &AutoWarpOptions,
@@ -146,14 +146,16 @@ pub(super) fn choose_warp(
             input: input.to_path_buf(),
             source: ViewError::Video(source),
         }),
-        // No road, or a frame too small to look for one: the run goes on with the
-        // built-in view, and says so.
+        // No road, or a frame too small to look for one: the run goes on and measures no lane
+        // (the built-in view, made for the Udacity camera, would draw one with wrong metres on
+        // any other), and says so.
         Err(e) => {
             warnings.push(format!(
-                "{}: {e}; using the built-in bird's-eye view (made for the Udacity camera)",
+                "{}: {e}; no lane is measured (a [warp] in --config, or `lanetrack \
+                 calibrate-warp`, sets the view)",
                 input.display()
             ));
-            let mut r = WarpRecord::fixed(WarpOrigin::BuiltIn, &config.lane.warp);
+            let mut r = WarpRecord::fixed(WarpOrigin::NoRoad, &config.lane.warp);
             r.note = Some(e.to_string());
             r.estimate_s = Some(secs);
             Ok((r, Vec::new()))

@@ -15,6 +15,11 @@ const STRAIGHT_RADIUS_M: f64 = 3000.0;
 /// was given up. Never a number or a "tracking" that nothing measured.
 pub const NO_LANE: &str = "No lane found";
 
+/// What is shown on every frame of a run whose view found no road to measure in: no lane is
+/// looked for in a view made for another camera (its lane would be drawn in the wrong place,
+/// with wrong metres).
+pub const NO_ROAD: &str = "No road found to set the view: no lane measured";
+
 /// Text renderers sized for one video's frames.
 pub struct Hud {
     text: TextRenderer,

@@ -15,7 +15,7 @@ mod text;
 #[cfg(test)]
 mod view_tests;
 
-pub use hud::{offset_line, track_lines, Hud, NO_LANE};
+pub use hud::{offset_line, track_lines, Hud, NO_LANE, NO_ROAD};
 pub use lane::{draw_debug_pip, draw_lane, draw_measurement, status_rgb, OverlayStyle};
 pub use line::{draw_line, draw_line_mapped};
 pub use text::TextRenderer;

@@ -124,8 +124,12 @@ pub(crate) struct Processing {
     /// The lens correction of the luma the detector reads, when it reads the picture but the
     /// picture keeps the lens (the straight-lane detector in the original view).
     undistort_luma: Option<LazyUndistort>,
-    /// `None`: frames too small for lane processing pass through unchanged.
+    /// `None`: frames too small for lane processing pass through unchanged, or the run found no
+    /// road to set its view ([`Self::without_lane`]).
     detector: Option<Detector>,
+    /// Why no lane is measured on any frame ([`Self::without_lane`]): recorded as each frame's
+    /// rejection and shown on the picture.
+    no_lane: Option<String>,
     /// The detectors for the views estimated again after the camera moved, each with the
     /// stream time (seconds) from which it takes over, in order. Every stage picks a frame's
     /// detector by its timestamp, so the worker, the tracker and the renderer of one frame all
@@ -169,6 +173,7 @@ impl Processing {
             undistort,
             undistort_luma,
             detector,
+            no_lane: None,
             later: Vec::new(),
             hud: Hud::for_frame_height(info.height),
             show_stats: true,
@@ -200,6 +205,17 @@ impl Processing {
             }
         }
         Ok(self)
+    }
+
+    /// No lane processing at all, because `why` (the view's estimate found no road): each frame
+    /// is reported undetected with `why` as its rejection and drawn with [`crate::overlay::NO_ROAD`].
+    /// A view made for another camera would put a lane on the picture with the confidence of a
+    /// measured one, in the wrong place and with wrong metres; "no lane" is the honest result.
+    pub fn without_lane(mut self, why: String) -> Self {
+        self.detector = None;
+        self.later.clear();
+        self.no_lane = Some(why);
+        self
     }
 
     /// The detector for a frame at `pts_s`, and which view it is (0 the first, then each later
@@ -307,7 +323,10 @@ impl Processing {
         }
         let lane = match (detector, seq.state.as_mut()) {
             (Some(d), Some(s)) => d.sequential(s, &item.scratch, &mut record, self.debug_view),
-            _ => FrameLane::None,
+            _ => {
+                record.rejection.clone_from(&self.no_lane);
+                FrameLane::None
+            }
         };
         (record, lane)
     }
@@ -330,6 +349,9 @@ impl Processing {
                 &self.hud,
                 self.debug_view,
             );
+        } else if self.no_lane.is_some() {
+            self.hud
+                .draw_text_lines(&mut item.frame, &[crate::overlay::NO_ROAD.to_string()]);
         }
         if self.show_stats {
             self.hud.draw_stats(&mut item.frame, record.frame, fps);

@@ -82,7 +82,22 @@ pub(crate) fn run_one(
         }
     }
     if let (Some(path), Some(warp)) = (&settings.save_warp, &done.warp) {
-        save_warp(path, settings.config.as_deref(), warp, &done.summary)?;
+        let no_road = done
+            .summary
+            .warp
+            .as_ref()
+            .is_some_and(|w| w.source == lanetrack::report::WarpOrigin::NoRoad);
+        if no_road {
+            // A view the run did not find is not one to hand to later runs.
+            eprintln!(
+                "lanetrack: warning: {}: no road found, so there is no view to save; {} not \
+                 written",
+                job.input.display(),
+                path.display()
+            );
+        } else {
+            save_warp(path, settings.config.as_deref(), warp, &done.summary)?;
+        }
     }
     Ok(done)
 }
