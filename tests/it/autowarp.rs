@@ -35,23 +35,29 @@ fn run_plain(input: &Path) -> (Vec<FrameRecord>, RunSummary) {
 
 struct Rates {
     detected: f64,
-    /// Share of the detected frames whose filtered lane width is within 3.4-4.0 m.
+    /// Share of the detected frames whose filtered lane width is within the range asked for.
     width_ok: f64,
     /// Frames until the first one with a lane drawn.
     first_lane: Option<u64>,
 }
 
-fn rates(recs: &[FrameRecord]) -> Rates {
+/// Detection, and the share of detected frames with a lane `width` wide (m).
+fn rates_within(recs: &[FrameRecord], width: std::ops::RangeInclusive<f64>) -> Rates {
     let det: Vec<&FrameRecord> = recs.iter().filter(|r| r.detected).collect();
     let ok = det
         .iter()
-        .filter(|r| r.lane_width_m.is_some_and(|w| (3.4..=4.0).contains(&w)))
+        .filter(|r| r.lane_width_m.is_some_and(|w| width.contains(&w)))
         .count();
     Rates {
         detected: det.len() as f64 / recs.len().max(1) as f64,
         width_ok: ok as f64 / det.len().max(1) as f64,
         first_lane: recs.iter().find(|r| !r.lanes.is_empty()).map(|r| r.frame),
     }
+}
+
+/// [`rates_within`] 3.4-4.0 m, the self-calibrating view's must-hold on the highway.
+fn rates(recs: &[FrameRecord]) -> Rates {
+    rates_within(recs, 3.4..=4.0)
 }
 
 fn check_auto(done: &RunSummary) {
@@ -117,13 +123,9 @@ fn the_winding_road_keeps_its_width_over_the_hills() {
     };
     let (recs, done) = run_plain(&p);
     check_auto(&done);
-    let det: Vec<&FrameRecord> = recs.iter().filter(|r| r.detected).collect();
-    let in_range = det
-        .iter()
-        .filter(|r| r.lane_width_m.is_some_and(|w| (3.0..=4.0).contains(&w)))
-        .count();
-    let detected = det.len() as f64 / recs.len() as f64;
-    let width_ok = in_range as f64 / det.len().max(1) as f64;
+    let Rates {
+        detected, width_ok, ..
+    } = rates_within(&recs, 3.0..=4.0);
     eprintln!(
         "harder_challenge: detected {:.1} %, width 3.0-4.0 m on {:.1} %",
         100.0 * detected,
