@@ -64,7 +64,10 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
         .map(|p| super::load_camera(p, frame.width, frame.height))
         .transpose()?;
     let camera = camera_model.as_ref();
-    let config = picture_view(&args, &full, &frame, camera)?;
+    let config = match picture_view(&args, &full, &frame, camera) {
+        Ok(c) => c,
+        Err(why) => return no_view(&args, frame, &why),
+    };
     let finder = LaneFinder::new(&config, frame.width, frame.height, camera)
         .context("set up lane finder")?;
     let mut buffers = BirdsEyeBuffers::default();
@@ -135,16 +138,31 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// A picture in which no road was found to set the view: written back with the reason on it and
+/// no lane (as `run` does on a video with no road: a view made for another camera would draw a
+/// lane in the wrong place), and the verdict says why.
+fn no_view(args: &FrameArgs, mut frame: Yuv420, why: &str) -> anyhow::Result<ExitCode> {
+    if let Some(dir) = &args.stages {
+        // Nothing was measured: the picture is the only stage there is.
+        std::fs::create_dir_all(dir).with_context(|| format!("create {}", dir.display()))?;
+        save_rgb(&rgb_from_yuv420(&frame), &dir.join("1-undistorted.png"))?;
+    }
+    lanetrack::overlay::Hud::for_frame_height(frame.height)
+        .draw_text_lines(&mut frame, &[lanetrack::overlay::NO_ROAD.to_string()]);
+    save_rgb(&rgb_from_yuv420(&frame), &args.output)?;
+    println!("not detected: no view: {why}");
+    Ok(ExitCode::SUCCESS)
+}
+
 /// The lane config with the bird's-eye view the picture is measured in: the configured one, or
 /// (no `[warp] src`, or `--warp auto`) the automatic view estimated from the picture itself,
-/// as `run` estimates a video's; a picture with no road found keeps the built-in view and
-/// says so.
+/// as `run` estimates a video's. `Err`: no road found to estimate it from (the reason).
 fn picture_view(
     args: &FrameArgs,
     full: &lanetrack::config::Config,
     frame: &Yuv420,
     camera: Option<&lanetrack::camera::CameraModel>,
-) -> anyhow::Result<LaneConfig> {
+) -> Result<LaneConfig, String> {
     use lanetrack::view::{estimate_picture_warp, AutoWarpOptions};
     use lanetrack::WarpMode;
     let mut config = full.lane.clone();
@@ -184,14 +202,17 @@ fn picture_view(
                 est.warp.view_length_m, est.focal_px, est.warp.lane_width_m
             );
             config.warp = est.warp;
+            Ok(config)
         }
-        Err(e) => eprintln!(
-            "lanetrack: warning: {}: {e}; using the built-in bird's-eye view (made for the \
-             Udacity camera)",
-            args.image.display()
-        ),
+        Err(e) => {
+            eprintln!(
+                "lanetrack: warning: {}: {e}; no lane is measured (a [warp] in --config, or \
+                 `--warp config` for the built-in Udacity view, sets the view)",
+                args.image.display()
+            );
+            Err(e.to_string())
+        }
     }
-    Ok(config)
 }
 
 fn save_rgb(img: &image::RgbImage, path: &Path) -> anyhow::Result<()> {

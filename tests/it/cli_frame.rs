@@ -115,3 +115,39 @@ fn a_still_from_a_camera_nobody_tuned_for_gets_its_own_view() {
     let (_, err) = run(&["--warp", "config"]);
     assert!(!err.contains("view estimated"), "{err}");
 }
+
+#[test]
+fn a_still_with_no_road_gets_no_lane_and_says_why() {
+    // A grey picture: nothing to estimate a view from, so nothing is measured (the built-in
+    // view, made for another camera, is used only when asked for with `--warp config`).
+    let dir = tempfile::tempdir().unwrap();
+    let img = dir.path().join("grey.png");
+    image::RgbImage::from_pixel(640, 360, image::Rgb([128, 128, 128]))
+        .save(&img)
+        .unwrap();
+    let out = dir.path().join("out.png");
+    let stages = dir.path().join("stages");
+    let a = Command::cargo_bin("lanetrack")
+        .unwrap()
+        .arg("frame")
+        .arg(&img)
+        .arg("-o")
+        .arg(&out)
+        .arg("--stages")
+        .arg(&stages)
+        .assert()
+        .success();
+    let stdout = String::from_utf8_lossy(&a.get_output().stdout).to_string();
+    let stderr = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    assert!(
+        stdout.starts_with("not detected: no view: no road found"),
+        "{stdout}"
+    );
+    assert!(stderr.contains("no lane is measured"), "{stderr}");
+    // The picture comes back with the reason drawn on it (its top-left corner is no longer grey).
+    let png = image::open(&out).unwrap().to_rgb8();
+    assert_eq!(png.dimensions(), (640, 360));
+    assert_ne!(png.get_pixel(12, 12), &image::Rgb([128, 128, 128]));
+    assert!(stages.join("1-undistorted.png").is_file());
+    assert!(!stages.join("7-windows-fits.png").exists());
+}
