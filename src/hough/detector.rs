@@ -118,6 +118,9 @@ pub struct HoughDetector {
     y_ref: f64,
     /// Lines must meet above this frame row.
     max_vp_y: f64,
+    /// The paint test's far sample as a share of the region's width at its row
+    /// ([`PAINT_FAR_OF_SPAN`] unless [`HoughDetector::with_region_lanes`] says otherwise).
+    paint_far_of_span: f64,
 }
 
 impl HoughDetector {
@@ -179,7 +182,21 @@ impl HoughDetector {
             params,
             y_ref,
             max_vp_y: top + 0.25 * (y_ref - top),
+            paint_far_of_span: PAINT_FAR_OF_SPAN,
         })
+    }
+
+    /// The same detector for a region about `times` as wide, in lane widths, as the default
+    /// (which spans about 1.4 lanes): the paint test then expects paint `times` narrower than
+    /// the region's width says. A wide region over a road that is small in the picture (a long
+    /// lens, a horizon low in the frame) is several lanes wide at every row, and paint as wide
+    /// as the default expects there is wider than the lane's own lines.
+    #[must_use]
+    pub fn with_region_lanes(mut self, times: f64) -> Self {
+        if times.is_finite() && times > 0.0 {
+            self.paint_far_of_span = PAINT_FAR_OF_SPAN / times;
+        }
+        self
     }
 
     /// The region of interest's top and bottom rows (frame pixels).
@@ -306,7 +323,7 @@ impl HoughDetector {
             // follows: the far sample at ~2 paint widths, the near one inside the paint.
             let row = (y.round() as usize).min(self.spans.len() - 1);
             let (a, b) = self.spans[row];
-            let far = (PAINT_FAR_OF_SPAN * b.saturating_sub(a) as f64).max(3.0);
+            let far = (self.paint_far_of_span * b.saturating_sub(a) as f64).max(3.0);
             let near = (far / 8.0).max(1.0);
             let side = |d: f64| at(x + d * nx, y + d * ny);
             let (Some(p_near), Some(m_near), Some(p_far), Some(m_far)) =

@@ -19,7 +19,7 @@
 use super::bend::bend_bias_px;
 use super::bonnet::bonnet_row;
 pub(super) use super::consensus::median;
-use super::consensus::{car_vanishing_point, consensus, Pair};
+use super::consensus::{car_vanishing_point, consensus, Consensus, Pair};
 use super::dashes::dash_view_length;
 use crate::hough::{HoughBuffers, HoughConfig, HoughDetector, Line};
 use crate::lane::config::WarpConfig;
@@ -174,16 +174,15 @@ pub fn estimate_auto_warp(
     };
     let bonnet = bonnet_row(&samples, sw, sh);
     let (fsw, fsh) = (sw as f64, sh as f64);
-    let (bottom, sample_cfg) = first_search(bonnet, sh, scale, hough);
-    let first_pass = detect_all(&samples, &sample_cfg, sw, sh, bottom)?;
-    let Some(c1) = consensus(&first_pass, fsw) else {
-        return Err(no_road(first_pass.iter().flatten().count()));
+    let (bottom, first_cfg, first_pass, c1) = first_pass(&samples, bonnet, scale, hough, needed)?;
+    let Some(c1) = c1 else {
+        return Err(no_road(first_pass.pairs.iter().flatten().count()));
     };
     if c1.kept < needed {
         return Err(no_road(c1.kept));
     }
     // The second search: the region the consensus lines give, half a lane wider on each side,
-    // from a little below the horizon.
+    // from a little below the horizon (about two lanes wide: the paint test's own assumption).
     let (vx, vy) = c1.vp;
     let lane_b = c1.xr - c1.xl;
     let top = vy + 0.08 * (bottom - vy);
@@ -196,25 +195,29 @@ pub fn estimate_auto_warp(
         [clamp_x(br), bottom / fsh],
         [clamp_x(bl), bottom / fsh],
     ];
-    let second_cfg = HoughConfig {
-        roi,
-        ..sample_cfg.clone()
+    let second_cfg = Search {
+        cfg: HoughConfig {
+            roi,
+            ..first_cfg.cfg.clone()
+        },
+        region_lanes: 1.0,
     };
-    let second_pass = match HoughDetector::new(&second_cfg, sw, sh) {
+    let second_pass = match HoughDetector::new(&second_cfg.cfg, sw, sh) {
         Ok(_) => detect_all(&samples, &second_cfg, sw, sh, bottom)?,
         // A region too thin to search (a very low horizon): the first search stands.
         Err(_) => first_pass.clone(),
     };
-    let (c, pairs) = match consensus(&second_pass, fsw) {
+    let (c, pass) = match consensus(&second_pass.pairs, fsw) {
         Some(c) if c.kept >= needed => (c, &second_pass),
         _ => (c1, &first_pass),
     };
     // The lanes at the car where they can be traced; else the pairs' vanishing point with the
     // bends' shift taken back as the pieces of their lines measure it.
-    let (vp, spread, used) = match car_vanishing_point(&samples, pairs, &c, bottom) {
-        Some(found) => (found.vp, found.spread, found.frames),
-        None => (c.vp, c.spread, c.kept),
-    };
+    let (vp, spread, used) =
+        match car_vanishing_point(&samples, &pass.pairs, &pass.lines, &c, bottom) {
+            Some(found) => (found.vp, found.spread, found.frames),
+            None => (c.vp, c.spread, c.kept),
+        };
 
     // Everything below in frame pixels (a sample pixel's centre is `scale` frame pixels'
     // centre).
@@ -338,10 +341,39 @@ fn near_inside(lines: &[Line], near: f64, vy: f64, width: f64) -> f64 {
     })
 }
 
-/// The first search's near edge (sample rows) and its line finder: wide, below a third of the
+/// One search for the two lane lines: the line finder's settings, and how many times as many
+/// lanes as the default its region spans (what the paint test expects the paint's width from).
+#[derive(Clone, Debug)]
+struct Search {
+    cfg: HoughConfig,
+    region_lanes: f64,
+}
+
+/// Every sample's pair of lines (where they make a plausible lane) and the two lines found, as
+/// the line finder gave them, whether or not they made a pair.
+#[derive(Clone, Debug)]
+struct Pass {
+    pairs: Vec<Option<Pair>>,
+    lines: Vec<[Option<Line>; 2]>,
+}
+
+/// How much narrower than the first search's assumption the retry for a road small in the
+/// picture takes the lane to be: the wide region is about 1.4 lanes across where the road
+/// fills the bottom of the picture (a dashcam's usual framing) and 3-5 where it does not (a
+/// 34° lens tilted up sees its lane 220-360 px wide of 960 at the near edge).
+const SMALL_ROAD_LANES: f64 = 3.0;
+
+/// The first search's near edge (sample rows) and its line finders: wide, below a third of the
 /// height, wider at the bottom; the only assumption is that the road is ahead and below the
-/// horizon.
-fn first_search(bonnet: f64, sh: usize, scale: f64, hough: &HoughConfig) -> (f64, HoughConfig) {
+/// horizon. Two of them: the usual one, at about the detector's working resolution and with
+/// paint as wide as a road that fills the bottom of the picture has; and one for a road small
+/// in the picture (a long lens, a camera tilted up): every sample pixel, and paint a third as
+/// wide. Measured on a 34° lens tilted 0.08 rad up at 960x540, 1.8 and 1.1 m up (the lane
+/// 220-360 px wide at the near edge, the nearest dash 10-16 rows long), samples with a pair of
+/// lines: the usual search 0 and 2 of 25; every pixel with the usual paint test 0 and 4; half
+/// resolution with paint half as wide 0 and 5; every pixel with paint half as wide, enough for
+/// a road on both (6 and 16 agreeing).
+fn first_searches(bonnet: f64, sh: usize, scale: f64, hough: &HoughConfig) -> (f64, [Search; 2]) {
     let fsh = sh as f64;
     let bottom = (bonnet - NEAR_EDGE_ABOVE_BONNET * fsh).min(NEAR_EDGE_MAX * fsh);
     let wide = [
@@ -350,13 +382,62 @@ fn first_search(bonnet: f64, sh: usize, scale: f64, hough: &HoughConfig) -> (f64
         [1.0, bottom / fsh],
         [0.0, bottom / fsh],
     ];
-    let cfg = HoughConfig {
+    let usual = HoughConfig {
         roi: wide,
         // Samples are already reduced to about the detector's working resolution.
         downscale: if scale >= 2.0 { 1 } else { 2 },
         ..hough.clone()
     };
-    (bottom, cfg)
+    let small = HoughConfig {
+        downscale: 1,
+        ..usual.clone()
+    };
+    (
+        bottom,
+        [
+            Search {
+                cfg: usual,
+                region_lanes: 1.0,
+            },
+            Search {
+                cfg: small,
+                region_lanes: SMALL_ROAD_LANES,
+            },
+        ],
+    )
+}
+
+/// The first search that finds the road in `needed` samples (its consensus keeps that many):
+/// the usual one, else the one for a road small in the picture, which costs four times as much
+/// and is only run where the usual one found no road. Where neither does, the one whose
+/// consensus kept more.
+fn first_pass(
+    samples: &[&LumaSample],
+    bonnet: f64,
+    scale: f64,
+    hough: &HoughConfig,
+    needed: usize,
+) -> Result<(f64, Search, Pass, Option<Consensus>), ViewError> {
+    let Some(first) = samples.first() else {
+        return Err(ViewError::NoFrames);
+    };
+    let (sw, sh) = (first.width, first.height);
+    let (bottom, searches) = first_searches(bonnet, sh, scale, hough);
+    let mut best: Option<(Search, Pass, Option<Consensus>)> = None;
+    for search in searches {
+        let pass = detect_all(samples, &search, sw, sh, bottom)?;
+        let c = consensus(&pass.pairs, sw as f64);
+        let kept = |c: &Option<Consensus>| c.as_ref().map_or(0, |c| c.kept);
+        let found = kept(&c) >= needed;
+        if best.as_ref().is_none_or(|b| kept(&c) > kept(&b.2)) {
+            best = Some((search, pass, c));
+        }
+        if found {
+            break;
+        }
+    }
+    let (search, pass, c) = best.ok_or(ViewError::NoFrames)?;
+    Ok((bottom, search, pass, c))
 }
 
 /// Each sample's own vanishing point from the first (wide) search, in frame pixels, with the
@@ -384,9 +465,11 @@ pub(super) fn sample_vanishing_points(
         return Ok(vec![None; samples.len()]);
     }
     let bonnet = bonnet_row(&same, sw, sh);
-    let (bottom, cfg) = first_search(bonnet, sh, scale, hough);
+    let needed = ((MIN_SHARE * same.len() as f64).ceil() as usize).max(MIN_FRAMES.min(same.len()));
+    let (_, _, pass, _) = first_pass(&same, bonnet, scale, hough, needed)?;
     let to_frame = |v: f64| v * scale + (scale - 1.0) / 2.0;
-    Ok(detect_all(&same, &cfg, sw, sh, bottom)?
+    Ok(pass
+        .pairs
         .into_iter()
         .map(|p| {
             p.map(|p| {
@@ -399,36 +482,40 @@ pub(super) fn sample_vanishing_points(
 
 fn detect_all(
     samples: &[&LumaSample],
-    cfg: &HoughConfig,
+    search: &Search,
     sw: usize,
     sh: usize,
     bottom: f64,
-) -> Result<Vec<Option<Pair>>, ViewError> {
-    let detector = HoughDetector::new(cfg, sw, sh)?;
+) -> Result<Pass, ViewError> {
+    let detector = HoughDetector::new(&search.cfg, sw, sh)?.with_region_lanes(search.region_lanes);
     let (fsw, fsh) = (sw as f64, sh as f64);
     // Near and far pieces of each line: below and above the middle of the searched rows.
     let split = {
         let (top, bottom) = detector.roi_rows();
         (top + bottom) / 2.0
     };
-    let pair = |s: &LumaSample, buf: &mut HoughBuffers| {
+    let look = |s: &LumaSample, buf: &mut HoughBuffers| {
         let m = detector.detect(&s.y, buf);
-        let (l, r) = (m.lines.left?, m.lines.right?);
-        let (vx, vy) = l.intersection(&r)?;
-        let (xl, xr) = (l.x_at(bottom), r.x_at(bottom));
-        // A pair of lane lines meets above the road, well up from the near edge, roughly
-        // ahead, and is a plausible lane apart at the bottom.
-        let ok = vy.is_finite()
-            && vy > 0.1 * fsh
-            && vy < bottom - 0.15 * fsh
-            && (-0.25 * fsw..1.25 * fsw).contains(&vx)
-            && xr - xl > 0.15 * fsw;
-        ok.then(|| Pair {
-            vp: (vx, vy),
-            xl,
-            xr,
-            bend_bias: bend_bias_px(&m.lines.segments, split, vy, [&l, &r]),
-        })
+        let lines = [m.lines.left, m.lines.right];
+        let pair = (|| {
+            let (l, r) = (m.lines.left?, m.lines.right?);
+            let (vx, vy) = l.intersection(&r)?;
+            let (xl, xr) = (l.x_at(bottom), r.x_at(bottom));
+            // A pair of lane lines meets above the road, well up from the near edge, roughly
+            // ahead, and is a plausible lane apart at the bottom.
+            let ok = vy.is_finite()
+                && vy > 0.1 * fsh
+                && vy < bottom - 0.15 * fsh
+                && (-0.25 * fsw..1.25 * fsw).contains(&vx)
+                && xr - xl > 0.15 * fsw;
+            ok.then(|| Pair {
+                vp: (vx, vy),
+                xl,
+                xr,
+                bend_bias: bend_bias_px(&m.lines.segments, split, vy, [&l, &r]),
+            })
+        })();
+        (pair, lines)
     };
     // The frames are independent: one thread per core (the run has not started yet), so the
     // estimate holds up the first frame as little as it can.
@@ -436,19 +523,20 @@ fn detect_all(
         .map_or(1, |n| n.get())
         .min(samples.len().max(1));
     let chunk = samples.len().div_ceil(threads).max(1);
-    let mut out = vec![None; samples.len()];
+    let mut out = vec![(None, [None; 2]); samples.len()];
     std::thread::scope(|scope| {
         for (part, slots) in samples.chunks(chunk).zip(out.chunks_mut(chunk)) {
-            let pair = &pair;
+            let look = &look;
             scope.spawn(move || {
                 let mut buf = HoughBuffers::default();
                 for (s, slot) in part.iter().zip(slots) {
-                    *slot = pair(s, &mut buf);
+                    *slot = look(s, &mut buf);
                 }
             });
         }
     });
-    Ok(out)
+    let (pairs, lines) = out.into_iter().unzip();
+    Ok(Pass { pairs, lines })
 }
 
 #[cfg(test)]

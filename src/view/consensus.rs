@@ -3,7 +3,8 @@
 //! frames' lanes at the car ([`super::ridge`]).
 
 use super::auto::{LumaSample, MIN_FRAMES};
-use super::ridge::car_direction;
+use super::ridge::{car_direction, CarDirection};
+use crate::hough::Line;
 
 /// One frame's pair of lines: the vanishing point and where each crosses row `bottom`.
 #[derive(Clone, Copy, Debug)]
@@ -114,75 +115,143 @@ pub(super) struct CarVanishingPoint {
     pub frames: usize,
 }
 
-/// The view's vanishing point from the lanes at the car: where the kept frames' lanes point
-/// there ([`car_direction`], each traced from row `bottom` around that frame's own pair of
-/// lines), with the consensus's horizon to start from. The column is the mean of the frames
-/// that agree, not their median: a driver weaves about the lane's direction, and over a part of
-/// a weave the median is the heading of the longer half, the mean the direction itself
-/// (measured on the synthetic drives: a median 3.5 px of 800 off, the mean 0.0-0.6). `None`
-/// with fewer than [`MIN_FRAMES`].
+/// The view's vanishing point from the lanes at the car: where the sampled frames' lanes point
+/// there ([`car_direction`], each traced from row `bottom` around that frame's own lines), with
+/// the consensus's horizon to start from. The column is the mean of the frames that agree, not
+/// their median: a driver weaves about the lane's direction, and over a part of a weave the
+/// median is the heading of the longer half, the mean the direction itself (measured on the
+/// synthetic drives: a median 3.5 px of 800 off, the mean 0.0-0.6). `None` with fewer than
+/// [`MIN_FRAMES`].
+///
+/// A mean over the weave is only the lane's direction if the frames are not chosen by it, so
+/// every frame is traced that shows the consensus's lane, not only those whose two lines the
+/// line finder found ([`frame_chords`]). A dashed line seen small (a camera high up, a long
+/// lens) is missed by the line finder in a third to a half of the frames, depending on where
+/// its dashes fall, and those happen to be one part of the weave: on a 5 s synthetic drive, 11
+/// of 24 frames kept put the mean 2.7 px (of 1600 px focal length) left of the lane, and turned
+/// a 1 km bend into 1.2 km.
 pub(super) fn car_vanishing_point(
     samples: &[&LumaSample],
     pairs: &[Option<Pair>],
+    lines: &[[Option<Line>; 2]],
     c: &Consensus,
     bottom: f64,
 ) -> Option<CarVanishingPoint> {
-    // Every frame whose pair is the consensus's lane (not the next one's after a lane change,
-    // not a wrong pair) and meets near its vanishing point: the consensus's own tolerance
-    // (three deviations of the pairs' vanishing points) leaves out the frames a bend or a weave
-    // moved furthest, and with them one side of the weave.
-    let lane = (c.xr - c.xl).max(1.0);
-    let width = samples.first().map_or(0.0, |s| s.width as f64);
-    let found: Vec<(f64, f64)> = pairs
+    let found: Vec<CarDirection> = samples
         .iter()
         .enumerate()
-        .filter_map(|(i, p)| {
-            let p = (*p)?;
-            let same_lane =
-                (p.xl - c.xl).abs() <= 0.25 * lane && (p.xr - c.xr).abs() <= 0.25 * lane;
-            let near_vp =
-                (p.vp.0 - c.vp.0).abs() <= 0.06 * width && (p.vp.1 - c.vp.1).abs() <= 0.06 * width;
-            if !(same_lane && near_vp) {
-                return None;
-            }
-            let chord = |xb: f64| {
-                let dxdy = (xb - p.vp.0) / (bottom - p.vp.1);
-                (p.vp.0 - dxdy * p.vp.1, dxdy)
-            };
-            let d = car_direction(samples[i], [chord(p.xl), chord(p.xr)], c.vp.1, bottom)?;
-            (d.rms_px <= MAX_RMS_PX).then_some((d.column, d.horizon))
+        .filter_map(|(i, s)| {
+            let own = pairs.get(i).copied().flatten();
+            let found = lines.get(i).copied().unwrap_or([None; 2]);
+            let chords = frame_chords(own, found, c, bottom, s.width as f64)?;
+            let d = car_direction(s, chords, c.vp.1, bottom)?;
+            (d.rms_px <= MAX_RMS_PX).then_some(d)
         })
         .collect();
     if found.len() < MIN_FRAMES {
         return None;
     }
     let (mx, my) = (
-        median(found.iter().map(|p| p.0)),
-        median(found.iter().map(|p| p.1)),
+        median(found.iter().map(|d| d.column)),
+        median(found.iter().map(|d| d.horizon)),
     );
     let (dx, dy) = (
-        median(found.iter().map(|p| (p.0 - mx).abs())),
-        median(found.iter().map(|p| (p.1 - my).abs())),
+        median(found.iter().map(|d| (d.column - mx).abs())),
+        median(found.iter().map(|d| (d.horizon - my).abs())),
     );
-    // A weave spreads the columns evenly over its width; a frame far outside it is a wrong
-    // trace (a line's neighbour followed, a car over it).
+    let rms = median(found.iter().map(|d| d.rms_px));
+    let lane = |d: &CarDirection| (d.b[0] != 0.0 && d.b[1] != 0.0).then(|| d.b[1] - d.b[0]);
+    let lane_b = median(found.iter().filter_map(lane));
+    let width = samples.first().map_or(0.0, |s| s.width as f64);
+    // A wrong trace (a line's neighbour followed, a car over it) shows in what is the same in
+    // every frame of one camera: the horizon, the lane's width in `B` (the lane's width over the
+    // camera's height), and how cleanly the rows fit. Not in the column: that is the weave
+    // itself, which on a short drive is not spread evenly about the lane (a 5 s synthetic drive
+    // turned up to 28 px right of it for 1.6 s, up to 18 px left for the rest), and a cut at
+    // three deviations of the columns left out the right-turned side (6 of 25 samples: the
+    // mean 9.8 px left of the lane at 1600 px focal length, 7.8 px of it from the cut).
     let tol = |d: f64| (3.0 * 1.4826 * d).max(1.0);
-    let inliers: Vec<(f64, f64)> = found
+    let inliers: Vec<&CarDirection> = found
         .iter()
-        .filter(|p| (p.0 - mx).abs() <= tol(dx) && (p.1 - my).abs() <= tol(dy))
-        .copied()
+        .filter(|d| {
+            (d.horizon - my).abs() <= tol(dy)
+                && d.rms_px <= RMS_FACTOR * rms.max(MIN_RMS_PX)
+                && lane(d).is_none_or(|l| (l - lane_b).abs() <= LANE_TOLERANCE * lane_b.abs())
+                && (d.column - mx).abs() <= NEAR_VP_SHARE * width
+        })
         .collect();
     let n = inliers.len();
     if n < MIN_FRAMES {
         return None;
     }
-    let mean = |f: fn(&(f64, f64)) -> f64| inliers.iter().map(f).sum::<f64>() / n as f64;
+    let mean = |f: fn(&CarDirection) -> f64| inliers.iter().map(|d| f(d)).sum::<f64>() / n as f64;
     Some(CarVanishingPoint {
-        vp: (mean(|p| p.0), mean(|p| p.1)),
+        vp: (mean(|d| d.column), mean(|d| d.horizon)),
         spread: (dx, dy),
         frames: n,
     })
 }
+
+/// A frame's trace fits its rows this many times worse (RMS) than the frames' median, or
+/// worse: a wrong trace (measured: 1.38 px against a median 0.12 on a clean synthetic drive).
+const RMS_FACTOR: f64 = 4.0;
+/// The median RMS is taken as at least this (sample pixels): paint's own noise on a clean road.
+const MIN_RMS_PX: f64 = 0.1;
+/// A frame's lane width `B_right - B_left` differs from the frames' median by more than this
+/// share: a neighbour's line followed (one lane more is 100 %). The frames of a synthetic drive
+/// agree within 0.3 %; real footage spreads more (challenge_video's, with its lens distortion
+/// left in and the car bouncing, ±15 %, and a 5 % limit left out half of its good frames).
+const LANE_TOLERANCE: f64 = 0.25;
+
+/// Straight lines `(x0, dxdy)` near one frame's two lane lines to trace them along: its own pair
+/// where that is the consensus's lane (not the next one's after a lane change, not a wrong
+/// pair) and meets near its vanishing point; else the one line the line finder found that is
+/// one of the consensus's (crossing row `bottom` within a quarter lane of it, and the horizon
+/// within the pairs' largest tolerance of its column), with the other line through the same
+/// point of the horizon, a consensus lane away at `bottom`: a weave turns both lines about the
+/// same point of the horizon and moves both alike at the near edge. `None` when neither is.
+fn frame_chords(
+    own: Option<Pair>,
+    found: [Option<Line>; 2],
+    c: &Consensus,
+    bottom: f64,
+    width: f64,
+) -> Option<[(f64, f64); 2]> {
+    let lane = (c.xr - c.xl).max(1.0);
+    let near_vp = |vp: (f64, f64)| {
+        (vp.0 - c.vp.0).abs() <= NEAR_VP_SHARE * width
+            && (vp.1 - c.vp.1).abs() <= NEAR_VP_SHARE * width
+    };
+    let through = |top: (f64, f64), xb: f64| {
+        let dxdy = (xb - top.0) / (bottom - top.1);
+        (top.0 - dxdy * top.1, dxdy)
+    };
+    if let Some(p) = own {
+        let same_lane = (p.xl - c.xl).abs() <= 0.25 * lane && (p.xr - c.xr).abs() <= 0.25 * lane;
+        if same_lane && near_vp(p.vp) {
+            return Some([through(p.vp, p.xl), through(p.vp, p.xr)]);
+        }
+    }
+    let at_consensus = [c.xl, c.xr];
+    let (side, line) = found.iter().enumerate().find_map(|(side, l)| {
+        let l = (*l)?;
+        let agrees = (l.x_at(bottom) - at_consensus[side]).abs() <= 0.25 * lane
+            && near_vp((l.x_at(c.vp.1), c.vp.1));
+        agrees.then_some((side, l))
+    })?;
+    let top = (line.x_at(c.vp.1), c.vp.1);
+    let xb = line.x_at(bottom);
+    let other = if side == 0 { xb + lane } else { xb - lane };
+    let chords = [through(top, xb), through(top, other)];
+    Some(if side == 0 {
+        chords
+    } else {
+        [chords[1], chords[0]]
+    })
+}
+
+/// A frame's lines must meet within this share of the width of the consensus's vanishing point.
+const NEAR_VP_SHARE: f64 = 0.06;
 
 /// A frame whose rows lie further than this from the fitted lane (RMS, sample pixels) was not
 /// traced cleanly (a clothoid the model does not hold on, a neighbour line in the band).

@@ -183,3 +183,78 @@ fn a_wide_lens_low_on_the_car_has_its_length_from_the_dashes() {
         "view length {got:.1} m vs {truth:.1} m"
     );
 }
+
+/// The truth's vanishing point of a pinhole camera `f`/`cx`/`cy` at `mount`: the car's
+/// direction of travel.
+fn car_axis(mount: &Mount, f: f64, cx: f64, cy: f64) -> (f64, f64) {
+    (
+        cx - f * mount.yaw_rad.tan() / mount.pitch_rad.cos(),
+        cy - f * mount.pitch_rad.tan(),
+    )
+}
+
+#[test]
+fn a_long_lens_tilted_up_finds_the_road_in_the_bottom_of_the_picture() {
+    // 960x540, f = 1600 px (33°), 1.8 m up, tilted 0.08 rad up and turned 0.03 rad right: the
+    // horizon at row 398, the bonnet at 507, the lane 220 px wide at the near edge (27 m ahead)
+    // and its nearest dash 10 rows long. The usual first search (half resolution, paint as
+    // wide as where the road fills the picture's bottom) finds no right line in any sample
+    // (before the search for a road small in the picture: `NoRoad`).
+    let (f, cx, cy) = (1600.0, 480.0, 270.0);
+    let cam = CameraModel::pinhole(f, f, cx, cy, 960, 540);
+    let mount = Mount {
+        height_m: 1.8,
+        pitch_rad: -0.08,
+        yaw_rad: 0.03,
+    };
+    let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 24, 6);
+    let e = estimate(&samples, w, h, &AutoWarpOptions::default()).unwrap();
+    let truth = car_axis(&mount, f, cx, cy);
+    let (vx, vy) = e.vanishing_point;
+    // Measured 4.2 px right (2.6 mrad): from 2.8 s on, the rows traced 27-225 m ahead reach the
+    // end of the bend, which the model of one curvature does not fit, and those samples' lanes
+    // are left out (or, two of them, kept a little wrong); they are the left half of the weave.
+    assert!(
+        (vx - truth.0).abs() <= 6.0 && (vy - truth.1).abs() <= 1.5,
+        "vp ({vx:.1}, {vy:.1}) vs ({:.1}, {:.1})",
+        truth.0,
+        truth.1
+    );
+    let width_px = |l: &Line, r: &Line, y: f64| r.x_at(y) - l.x_at(y);
+    let lane = width_px(&e.left, &e.right, e.near_row);
+    let z = ground_distance(&mount, f, cy, e.near_row);
+    let truth_lane = f * 3.7 / z;
+    assert!(
+        (lane - truth_lane).abs() < 0.05 * truth_lane,
+        "lane {lane:.0} px at row {:.0} vs {truth_lane:.0}",
+        e.near_row
+    );
+}
+
+#[test]
+fn a_high_camera_on_a_bend_is_aligned_with_the_whole_weave() {
+    // 1280x720, f = 1600 px, 1.8 m up, tilted 0.08 rad up, turned 0.03 rad right, on the
+    // `gentle` bend, one sample every 0.2 s of 5 s. The car points up to 28 px (of 1600) right
+    // of the lane for its first 1.6 s and up to 18 px left for the rest: the mean of every sample's
+    // lane at the car is the lane, a mean of those the line finder happened to find both lines
+    // in (its dashes are small this far ahead), or of those near the median, is not.
+    let (f, cx, cy) = (1600.0, 640.0, 360.0);
+    let cam = CameraModel::pinhole(f, f, cx, cy, 1280, 720);
+    let mount = Mount {
+        height_m: 1.8,
+        pitch_rad: -0.08,
+        yaw_rad: 0.03,
+    };
+    let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 25, 6);
+    let e = estimate(&samples, w, h, &AutoWarpOptions::default()).unwrap();
+    let truth = car_axis(&mount, f, cx, cy);
+    let (vx, _) = e.vanishing_point;
+    // 3 px of 1600 is 0.0019 rad (about 15 % of this bend's radius on this view). Before every
+    // sample was traced and the cut by column was dropped: 585.0, 6.8 px left.
+    assert!(
+        (vx - truth.0).abs() <= 3.0,
+        "vp x {vx:.1} vs {:.1}",
+        truth.0
+    );
+    assert!(e.frames_used >= 20, "{e:?}");
+}
