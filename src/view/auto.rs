@@ -408,9 +408,9 @@ fn first_searches(bonnet: f64, sh: usize, scale: f64, hough: &HoughConfig) -> (f
 }
 
 /// The first search that finds the road in `needed` samples (its consensus keeps that many):
-/// the usual one, else the one for a road small in the picture, which costs four times as much
-/// and is only run where the usual one found no road. Where neither does, the one whose
-/// consensus kept more.
+/// the usual one, else the one for a road small in the picture, which costs up to four times as
+/// much (frames narrower than 1280, whose usual search is at half resolution) and is only run
+/// where the usual one found no road. Where neither does, the usual one's.
 fn first_pass(
     samples: &[&LumaSample],
     bonnet: f64,
@@ -424,12 +424,25 @@ fn first_pass(
     let (sw, sh) = (first.width, first.height);
     let (bottom, searches) = first_searches(bonnet, sh, scale, hough);
     let mut best: Option<(Search, Pass, Option<Consensus>)> = None;
-    for search in searches {
+    for (i, search) in searches.into_iter().enumerate() {
+        // The small-road search's paint test is looser (more edges pass for paint), so what it
+        // finds is only taken where several frames agree on it: never on fewer than
+        // `MIN_FRAMES` pictures (on one Udacity still, test1.jpg, where the usual search finds
+        // no road, it found a wrong one, its vanishing point 30 rows above the horizon of the project
+        // video, taken by the same camera).
+        let wanted = if i == 0 {
+            needed
+        } else {
+            needed.max(MIN_FRAMES)
+        };
+        if samples.len() < wanted {
+            break;
+        }
         let pass = detect_all(samples, &search, sw, sh, bottom)?;
         let c = consensus(&pass.pairs, sw as f64);
         let kept = |c: &Option<Consensus>| c.as_ref().map_or(0, |c| c.kept);
-        let found = kept(&c) >= needed;
-        if best.as_ref().is_none_or(|b| kept(&c) > kept(&b.2)) {
+        let found = kept(&c) >= wanted;
+        if best.is_none() || found {
             best = Some((search, pass, c));
         }
         if found {

@@ -126,10 +126,11 @@ pub(super) struct CarVanishingPoint {
 /// A mean over the weave is only the lane's direction if the frames are not chosen by it, so
 /// every frame is traced that shows the consensus's lane, not only those whose two lines the
 /// line finder found ([`frame_chords`]). A dashed line seen small (a camera high up, a long
-/// lens) is missed by the line finder in a third to a half of the frames, depending on where
-/// its dashes fall, and those happen to be one part of the weave: on a 5 s synthetic drive, 11
-/// of 24 frames kept put the mean 2.7 px (of 1600 px focal length) left of the lane, and turned
-/// a 1 km bend into 1.2 km.
+/// lens) is missed by the line finder in many frames, depending on where its dashes fall, and
+/// those need not be spread over the weave: on a 5 s synthetic drive (1280x720, 1600 px, 1.8 m
+/// up) it found both lines in 15 of 25 samples, and with the cut by column below the mean was
+/// 8.9 px left of the car's axis (a 1 km bend tracked as 1.2 km); every sample traced and no cut
+/// by column, 1.2 px.
 pub(super) fn car_vanishing_point(
     samples: &[&LumaSample],
     pairs: &[Option<Pair>],
