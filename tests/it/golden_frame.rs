@@ -48,13 +48,13 @@ fn differences(got: &RgbImage, want: &RgbImage) -> (usize, u8) {
     (changed, max)
 }
 
-/// Run `lanetrack frame` on `image` with `flags` (each a flag and its file) and compare with
-/// golden `name`.
-fn check(name: &str, image: &Path, flags: &[(&str, PathBuf)]) {
+/// Run `lanetrack frame` on `image` with `flags` (each a flag and its file) and `extra` plain
+/// arguments, and compare with golden `name`.
+fn check(name: &str, image: &Path, flags: &[(&str, PathBuf)], extra: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out.png");
     let mut cmd = lanetrack();
-    cmd.arg("frame").arg(image).arg("-o").arg(&out);
+    cmd.arg("frame").arg(image).arg("-o").arg(&out).args(extra);
     for (flag, path) in flags {
         cmd.arg(flag).arg(path);
     }
@@ -91,6 +91,9 @@ fn overlay_on_a_udacity_still_matches_the_golden_picture() {
         "test1",
         &root.join("assets/test_images/test1.jpg"),
         &[("--camera", root.join("assets/udacity_camera.toml"))],
+        // The built-in view is the Udacity camera's, and one picture of this bend shows the
+        // estimator no road (it then measures no lane: `cli_frame.rs`).
+        &["--warp", "config"],
     );
 }
 
@@ -113,5 +116,6 @@ fn overlay_on_a_synthetic_road_matches_the_golden_picture() {
             ("--camera", stills.join("camera.toml")),
             ("--config", stills.join("config.toml")),
         ],
+        &[],
     );
 }
