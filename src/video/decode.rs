@@ -244,7 +244,14 @@ pub struct VideoReader {
     video_read_s: f64,
     /// Things that did not stop decoding and are not damage to the video (audio trouble).
     warnings: Vec<String>,
+    /// [`Self::decode_only`]'s choice of frames, and the decoder's `skip_frame` as last set.
+    wanted: Option<WantedFrames>,
+    skip: ffmpeg::codec::discard::Discard,
 }
+
+/// Which frames a reader decodes besides the reference frames ([`VideoReader::decode_only`]):
+/// asked with each video packet's time (seconds; `None`: the packet has none).
+pub type WantedFrames = Box<dyn FnMut(Option<f64>) -> bool + Send>;
 
 /// Where the audio packets come from.
 enum AudioSide {
@@ -491,6 +498,8 @@ impl VideoReader {
             decoded_size,
             video_read_s: f64::NEG_INFINITY,
             warnings,
+            wanted: None,
+            skip: ffmpeg::codec::discard::Discard::Default,
         })
     }
 
@@ -547,11 +556,32 @@ impl VideoReader {
     /// costs next to nothing), or every frame again (`false`). For readers that sample a file.
     pub fn keyframes_only(&mut self, on: bool) {
         use ffmpeg::codec::discard::Discard;
-        self.decoder.skip_frame(if on {
+        self.set_skip(if on {
             Discard::NonKey
         } else {
             Discard::Default
         });
+    }
+
+    /// Decode only the frames `wanted` asks for (called with each video packet's time in
+    /// seconds, `None` when the packet has none) and those other frames are predicted from;
+    /// the rest (non-reference frames, such as most B-frames of a stream that has them) are
+    /// read and dropped undecoded. The frames that are decoded are exactly what a full decode
+    /// gives them, since nothing decoded depends on what is skipped. For a reader that takes
+    /// frames spread through a file it cannot seek in (the automatic view on a short clip):
+    /// on a stream with B-frames (x264's defaults) about half the frames need no decoding, on
+    /// one without (most dashcams) every frame is still decoded. `None`: every frame again.
+    /// Not to be combined with [`Self::keyframes_only`].
+    pub fn decode_only(&mut self, wanted: Option<WantedFrames>) {
+        self.wanted = wanted;
+        self.set_skip(ffmpeg::codec::discard::Discard::Default);
+    }
+
+    fn set_skip(&mut self, skip: ffmpeg::codec::discard::Discard) {
+        if self.skip != skip {
+            self.decoder.skip_frame(skip);
+            self.skip = skip;
+        }
     }
 
     /// Decode the next frame into `out` (reshaped to the stream's size), a packed copy of
@@ -647,6 +677,19 @@ impl VideoReader {
                         }
                         self.pump_audio(self.video_read_s + AUDIO_LEAD_S, on_audio);
                         let pos = (packet.position() >= 0).then_some(packet.position() as u64);
+                        // Set per packet: with frame threads FFmpeg copies `skip_frame` to
+                        // the thread that decodes this packet when it is sent.
+                        let t = packet.pts().map(|p| p as f64 * tb);
+                        if let Some(skip) = self.wanted.as_mut().map(|wanted| {
+                            use ffmpeg::codec::discard::Discard;
+                            if wanted(t) {
+                                Discard::Default
+                            } else {
+                                Discard::NonReference
+                            }
+                        }) {
+                            self.set_skip(skip);
+                        }
                         match self.decoder.send_packet(&packet) {
                             Ok(()) => return Ok(()),
                             Err(ffmpeg::Error::InvalidData) => {

@@ -16,7 +16,9 @@ use std::path::{Path, PathBuf};
 
 use ffmpeg_next as ffmpeg;
 
-pub use decode::{DamageKind, DecodedFrame, FrameTime, InputDamage, VideoInfo, VideoReader};
+pub use decode::{
+    DamageKind, DecodedFrame, FrameTime, InputDamage, VideoInfo, VideoReader, WantedFrames,
+};
 pub use encode::{EncodeSettings, VideoWriter, X264_PRESETS};
 pub use log::init;
 

@@ -6,9 +6,9 @@
 use std::path::Path;
 
 use crate::camera::CameraModel;
-use crate::frame::Yuv420;
+use crate::frame::{Planes, Yuv420};
 use crate::remap::Yuv420Remap;
-use crate::video::{VideoError, VideoReader};
+use crate::video::{DecodedFrame, VideoError, VideoReader};
 
 use super::auto::LumaSample;
 
@@ -168,13 +168,13 @@ pub fn sample_video(
     if !spread {
         // From the start, one frame every `gap` (at least a fifth of a second).
         let mut reader = VideoReader::open_stream(path, 2, plan.stream)?;
-        let mut frame = Yuv420::new(info.width, info.height, info.color);
+        let mut frame = DecodedFrame::new();
         let mut corrected = Yuv420::new(0, 0, info.color);
         samples.clear();
         let every = plan.gap.max((fps / 5.0).round() as usize).max(1);
         let want = WANTED.max(plan.points * plan.per_point);
         // The chosen stretch still counts (`calibrate-warp --start` on a short clip): frames
-        // before it are decoded and passed over (a seek would land on the one keyframe at 0).
+        // before it are passed over (a seek would land on the one keyframe at 0).
         // (The whole file, the usual case, is not cut by a duration that may be a little off.)
         let (from_s, to_s) = match duration {
             Some(d) => (
@@ -191,9 +191,31 @@ pub fn sample_video(
             ),
             None => (f64::NEG_INFINITY, f64::INFINITY),
         };
-        let mut n = 0usize;
+        // Frame slots from the first frame of the stretch, by the frames' times.
+        let slot_of = move |origin: f64, t: f64| ((t - origin) * fps).round();
+        // Most of the frames in between are never taken, and those nothing else is predicted
+        // from need not be decoded at all: on the bench's x264 clips (B-frames) that is half of
+        // them (docs/benchmarks.md); a stream without B-frames still decodes every frame. The
+        // frames on the samples' grid are decoded whatever they are. Its origin here is the
+        // first packet of the stretch, which in decoding order is the frame a stream starts
+        // with, so the frames taken are the ones a full decode gives; where it is not (a
+        // stretch starting mid-stream on a B-frame) the samples are the decoded frames next to
+        // the grid's.
+        let mut first_packet = None::<f64>;
+        reader.decode_only(Some(Box::new(move |t: Option<f64>| {
+            // A packet without a time may be anything: decode it.
+            let Some(t) = t else { return true };
+            if t < from_s {
+                return false;
+            }
+            let slot = slot_of(*first_packet.get_or_insert(t), t);
+            slot < 0.0 || (slot as usize).is_multiple_of(every)
+        })));
+        // A frame is taken at or after each `every`-th slot (counted by time, so the skipped
+        // frames, and any missing from the stream, count too), from the first frame shown.
+        let (mut origin, mut due) = (None::<f64>, 0usize);
         while samples.len() < want {
-            let Some(time) = reader.next_frame(&mut frame, &mut |_| {})? else {
+            let Some(time) = reader.next_decoded(&mut frame, &mut |_| {})? else {
                 break;
             };
             decoded += 1;
@@ -203,10 +225,16 @@ pub fn sample_video(
             if time.pts_s > to_s {
                 break;
             }
-            if n.is_multiple_of(every) {
-                samples.push(keep(undistort.as_ref(), &frame, &mut corrected, time.pts_s));
+            let slot = slot_of(*origin.get_or_insert(time.pts_s), time.pts_s).max(0.0) as usize;
+            if slot >= due {
+                samples.extend(keep(
+                    undistort.as_ref(),
+                    &mut frame,
+                    &mut corrected,
+                    time.pts_s,
+                ));
+                due = (slot / every + 1) * every;
             }
-            n += 1;
         }
     }
     Ok(Sampled {
@@ -221,20 +249,26 @@ const MAX_READERS: usize = 4;
 /// A reader gets at least this many points (opening one costs about a seek).
 const MIN_POINTS_PER_READER: usize = 6;
 
-/// The frame reduced for the estimator, undistorted first when there is a map.
+/// The frame decoded into `f` reduced for the estimator, undistorted first when there is a
+/// map; FFmpeg's picture is read where it lies (only the frames kept are read at all: copying
+/// every decoded 4K frame was 3 % of a read-through's time) and released.
+/// `None` only if the reader gave no 4:2:0 picture (it converts every other format, so never).
 fn keep(
     undistort: Option<&Yuv420Remap>,
-    f: &Yuv420,
+    f: &mut DecodedFrame,
     corrected: &mut Yuv420,
     pts_s: f64,
-) -> LumaSample {
-    match undistort {
+) -> Option<LumaSample> {
+    let planes = f.planes()?;
+    let sample = match undistort {
         Some(map) => {
-            map.apply(f, corrected);
-            reduce(corrected, pts_s)
+            map.apply(planes, corrected);
+            reduce(&*corrected, pts_s)
         }
-        None => reduce(f, pts_s),
-    }
+        None => reduce(planes, pts_s),
+    };
+    f.release();
+    Some(sample)
 }
 
 /// What every reader of one file shares: the plan and the file's timing.
@@ -263,7 +297,7 @@ impl Stretch<'_> {
     ) -> Result<Part, VideoError> {
         let (plan, d, fps) = (self.plan, self.duration, self.fps);
         let info = reader.info().clone();
-        let mut frame = Yuv420::new(info.width, info.height, info.color);
+        let mut frame = DecodedFrame::new();
         let mut corrected = Yuv420::new(0, 0, info.color);
         let mut part = Part {
             samples: Vec::new(),
@@ -286,7 +320,7 @@ impl Stretch<'_> {
             }
             reader.keyframes_only(true);
             let landing = loop {
-                let Some(time) = reader.next_frame(&mut frame, &mut |_| {})? else {
+                let Some(time) = reader.next_decoded(&mut frame, &mut |_| {})? else {
                     break 'points;
                 };
                 part.decoded += 1;
@@ -295,22 +329,30 @@ impl Stretch<'_> {
                     break time;
                 }
             };
-            part.samples
-                .push(keep(self.undistort, &frame, &mut corrected, landing.pts_s));
+            part.samples.extend(keep(
+                self.undistort,
+                &mut frame,
+                &mut corrected,
+                landing.pts_s,
+            ));
             pos = landing.pts_s;
             reader.keyframes_only(false);
             let mut since = 0usize;
             let mut taken = 1;
             while taken < self.per_point {
-                let Some(time) = reader.next_frame(&mut frame, &mut |_| {})? else {
+                let Some(time) = reader.next_decoded(&mut frame, &mut |_| {})? else {
                     break 'points;
                 };
                 part.decoded += 1;
                 pos = time.pts_s;
                 since += 1;
                 if since >= plan.gap {
-                    part.samples
-                        .push(keep(self.undistort, &frame, &mut corrected, time.pts_s));
+                    part.samples.extend(keep(
+                        self.undistort,
+                        &mut frame,
+                        &mut corrected,
+                        time.pts_s,
+                    ));
                     taken += 1;
                     since = 0;
                 }
@@ -320,13 +362,20 @@ impl Stretch<'_> {
     }
 }
 
-/// The luma of `f` at about 640 px wide: halved (2x2 means) for frames 1280 wide and more, as
-/// it is.
-pub fn reduce(f: &Yuv420, pts_s: f64) -> LumaSample {
-    let (w, h) = (f.width, f.height);
+/// The luma of `f` (a [`Yuv420`], or a decoded frame's [`Planes`] read in place) at about 640
+/// px wide: halved (2x2 means) for frames 1280 wide and more, as it is.
+pub fn reduce<'a>(f: impl Into<Planes<'a>>, pts_s: f64) -> LumaSample {
+    let f = f.into();
+    let (w, h) = (f.width(), f.height());
+    let (luma, stride) = f.y();
+    let row = |r: usize| &luma[r * stride..][..w];
     if w < 1280 {
+        let mut y = Vec::with_capacity(w * h);
+        for r in 0..h {
+            y.extend_from_slice(row(r));
+        }
         return LumaSample {
-            y: f.y.clone(),
+            y,
             width: w,
             height: h,
             scale: 1.0,
@@ -336,7 +385,7 @@ pub fn reduce(f: &Yuv420, pts_s: f64) -> LumaSample {
     let (rw, rh) = (w / 2, h / 2);
     let mut y = vec![0u8; rw * rh];
     for r in 0..rh {
-        let (a, b) = (&f.y[2 * r * w..][..w], &f.y[(2 * r + 1) * w..][..w]);
+        let (a, b) = (row(2 * r), row(2 * r + 1));
         for (c, out) in y[r * rw..(r + 1) * rw].iter_mut().enumerate() {
             let s = u32::from(a[2 * c])
                 + u32::from(a[2 * c + 1])

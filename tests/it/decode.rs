@@ -99,3 +99,65 @@ fn decoding_in_place_gives_the_planes_the_copy_gives() {
     );
     assert_eq!(compare(&yuv444, None).0, 25);
 }
+
+/// A clip with B-frames and a single keyframe (x264's defaults, as the bench's larger clips):
+/// the automatic view's sampler reads it through instead of seeking.
+fn b_frame_clip(dir: &std::path::Path) -> std::path::PathBuf {
+    from_sample(
+        dir,
+        "bframes.mp4",
+        &[
+            "-an", "-c:v", "libx264", "-preset", "veryfast", "-g", "1000",
+        ],
+    )
+}
+
+#[test]
+fn decoding_only_wanted_frames_gives_them_as_a_full_decode_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = b_frame_clip(dir.path());
+    let mut full = VideoReader::open_with_threads(&clip, 2).unwrap();
+    let mut packed = Yuv420::new(0, 0, Default::default());
+    let mut all = std::collections::BTreeMap::new();
+    while let Some(t) = full.next_frame(&mut packed, &mut |_| {}).unwrap() {
+        all.insert(t.pts, packed.clone());
+    }
+    assert_eq!(all.len(), 125);
+    // Every fifth frame wanted, as the sampler asks for on a 25 fps clip; frame threads too.
+    let wanted = |t: Option<f64>| t.is_none_or(|t| ((t * 25.0).round() as i64) % 5 == 0);
+    let mut sparse = VideoReader::open_with_threads(&clip, 2).unwrap();
+    sparse.decode_only(Some(Box::new(wanted)));
+    let mut decoded = DecodedFrame::new();
+    let mut got = Vec::new();
+    while let Some(t) = sparse.next_decoded(&mut decoded, &mut |_| {}).unwrap() {
+        let p = decoded.planes().expect("a decoded picture");
+        let want = all.get(&t.pts).expect("a frame a full decode also gives");
+        assert_same(&p, want, &format!("frame at {} s", t.pts_s));
+        got.push(t.pts_s);
+    }
+    for k in 0..25 {
+        let t = k as f64 * 0.2;
+        assert!(
+            got.iter().any(|g| (g - t).abs() < 0.01),
+            "the wanted frame at {t} s was not decoded"
+        );
+    }
+    // The non-reference frames in between were skipped (x264 veryfast: about half of them).
+    assert!(got.len() < 100, "{} of 125 frames decoded", got.len());
+    assert!(sparse.damage().is_empty(), "{:?}", sparse.damage());
+}
+
+#[test]
+fn a_clip_read_through_is_sampled_every_fifth_of_a_second() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = b_frame_clip(dir.path());
+    let plan = lanetrack::view::SamplePlan::default();
+    let sampled = lanetrack::view::sample_video(&clip, &plan, None).unwrap();
+    assert!(!sampled.spread, "one keyframe: read through");
+    let times: Vec<f64> = sampled.samples.iter().map(|s| s.pts_s).collect();
+    let grid: Vec<f64> = (0..24).map(|k| k as f64 * 0.2).collect();
+    assert_eq!(times.len(), grid.len(), "{times:?}");
+    for (t, g) in times.iter().zip(&grid) {
+        assert!((t - g).abs() < 0.01, "sampled at {times:?}");
+    }
+}
