@@ -158,6 +158,28 @@ pub fn estimate_auto_warp(
     hough: &HoughConfig,
     opts: &AutoWarpOptions,
 ) -> Result<AutoWarp, ViewError> {
+    estimate_auto_warp_after(samples, frame_w, frame_h, base, hough, opts, None)
+}
+
+/// The first (wide) search's pair of lane lines in each of a set of samples, as
+/// [`estimate_auto_warp`] finds them on the same samples ([`sample_vanishing_points`] makes
+/// it): a file's move check and the estimate of a file without moves both need it, and it is
+/// a third of the estimate's line searches.
+#[derive(Clone, Debug)]
+pub(super) struct FirstPass(Vec<Option<Pair>>);
+
+/// [`estimate_auto_warp`], given the first search's pairs when they were already found on
+/// exactly these samples (`first`; `None`: found here).
+pub(super) fn estimate_auto_warp_after(
+    samples: &[LumaSample],
+    frame_w: usize,
+    frame_h: usize,
+    base: &WarpConfig,
+    hough: &HoughConfig,
+    opts: &AutoWarpOptions,
+    first: Option<&FirstPass>,
+) -> Result<AutoWarp, ViewError> {
+    let first_found = first;
     let first = samples.first().ok_or(ViewError::NoFrames)?;
     let (sw, sh, scale) = (first.width, first.height, first.scale);
     let samples: Vec<&LumaSample> = samples
@@ -175,7 +197,12 @@ pub fn estimate_auto_warp(
     let bonnet = bonnet_row(&samples, sw, sh);
     let (fsw, fsh) = (sw as f64, sh as f64);
     let (bottom, sample_cfg) = first_search(bonnet, sh, scale, hough);
-    let first_pass = detect_all(&samples, &sample_cfg, sw, sh, bottom)?;
+    let first_pass = match first_found {
+        // Found on every one of these samples (none was of another size), with the same
+        // bonnet row and so the same search.
+        Some(f) if f.0.len() == samples.len() => f.0.clone(),
+        _ => detect_all(&samples, &sample_cfg, sw, sh, bottom)?,
+    };
     let Some(c1) = consensus(&first_pass, fsw) else {
         return Err(no_road(first_pass.iter().flatten().count()));
     };
@@ -366,12 +393,14 @@ fn first_search(bonnet: f64, sh: usize, scale: f64, hough: &HoughConfig) -> (f64
 ///
 /// # Errors
 /// The line finder cannot be set up for samples this size.
+/// Also returns the first search's pairs, for [`estimate_auto_warp_after`] on the same samples
+/// (`None` when the samples are of different sizes).
 pub(super) fn sample_vanishing_points(
     samples: &[LumaSample],
     hough: &HoughConfig,
-) -> Result<Vec<Option<(f64, f64)>>, ViewError> {
+) -> Result<(Vec<Option<(f64, f64)>>, Option<FirstPass>), ViewError> {
     let Some(first) = samples.first() else {
-        return Ok(Vec::new());
+        return Ok((Vec::new(), None));
     };
     let (sw, sh, scale) = (first.width, first.height, first.scale);
     let same: Vec<&LumaSample> = samples
@@ -381,20 +410,22 @@ pub(super) fn sample_vanishing_points(
     if same.len() != samples.len() {
         // Samples of another size (a stream that changed size): not comparable, so nothing
         // is said to have moved.
-        return Ok(vec![None; samples.len()]);
+        return Ok((vec![None; samples.len()], None));
     }
     let bonnet = bonnet_row(&same, sw, sh);
     let (bottom, cfg) = first_search(bonnet, sh, scale, hough);
     let to_frame = |v: f64| v * scale + (scale - 1.0) / 2.0;
-    Ok(detect_all(&same, &cfg, sw, sh, bottom)?
-        .into_iter()
+    let pairs = detect_all(&same, &cfg, sw, sh, bottom)?;
+    let vps = pairs
+        .iter()
         .map(|p| {
-            p.map(|p| {
+            p.as_ref().map(|p| {
                 let x = p.vp.0 - p.bend_bias.unwrap_or(0.0);
                 (to_frame(x), to_frame(p.vp.1))
             })
         })
-        .collect())
+        .collect();
+    Ok((vps, Some(FirstPass(pairs))))
 }
 
 fn detect_all(

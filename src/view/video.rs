@@ -10,7 +10,8 @@ use crate::hough::HoughConfig;
 use crate::lane::config::WarpConfig;
 
 use super::auto::{
-    estimate_auto_warp, sample_vanishing_points, AutoWarp, AutoWarpOptions, LumaSample, ViewError,
+    estimate_auto_warp, estimate_auto_warp_after, sample_vanishing_points, AutoWarp,
+    AutoWarpOptions, LumaSample, ViewError,
 };
 use super::moves::{find_moves, Move};
 use super::sample::{sample_video, SamplePlan};
@@ -70,17 +71,20 @@ pub fn estimate_video_views(
 ) -> Result<Vec<ViewSegment>, ViewError> {
     let sampled = sample_video(path, plan, camera)?;
     let opts = with_camera_focal(opts, camera);
-    let estimate = |s: &[LumaSample]| {
-        let e = estimate_auto_warp(s, size.0, size.1, base, hough, &opts)?;
-        accept(&e).map(|()| e)
-    };
     let samples = &sampled.samples;
-    let mut moves = if sampled.spread {
-        let vps = sample_vanishing_points(samples, hough)?;
+    let (mut moves, first_pass) = if sampled.spread {
+        let (vps, first_pass) = sample_vanishing_points(samples, hough)?;
         let times: Vec<f64> = samples.iter().map(|s| s.pts_s).collect();
-        find_moves(&vps, &times, size.0)
+        (find_moves(&vps, &times, size.0), first_pass)
     } else {
-        Vec::new()
+        (Vec::new(), None)
+    };
+    let estimate = |s: &[LumaSample]| {
+        // The move check's line search is the estimate's first on the whole file (the usual
+        // case, no move); a stretch has its own bonnet row and so its own search.
+        let first = first_pass.as_ref().filter(|_| s.len() == samples.len());
+        let e = estimate_auto_warp_after(s, size.0, size.1, base, hough, &opts, first)?;
+        accept(&e).map(|()| e)
     };
     'again: loop {
         let mut out = Vec::with_capacity(moves.len() + 1);

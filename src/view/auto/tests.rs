@@ -125,13 +125,18 @@ fn a_turned_camera_on_a_bend_is_aligned_with_the_lane_not_the_bend() {
     assert!(e.frames_used >= 15, "{e:?}");
     // The samples' own vanishing points, even with each line's near and far pieces
     // extrapolated to the car, still lie round the bend.
-    let own = sample_vanishing_points(&samples, &HoughConfig::default()).unwrap();
+    let (own, first) = sample_vanishing_points(&samples, &HoughConfig::default()).unwrap();
     let bent = median(own.iter().flatten().map(|p| p.0));
     assert!(
         bent < truth.0 - 6.0,
         "samples' median {bent:.1} vs {:.1}",
         truth.0
     );
+    // The move check's line search handed on to the estimate changes nothing.
+    let (base, hough) = (WarpConfig::default(), HoughConfig::default());
+    let opts = AutoWarpOptions::default();
+    let after = estimate_auto_warp_after(&samples, w, h, &base, &hough, &opts, first.as_ref());
+    assert_eq!(after.unwrap(), e);
 }
 
 #[test]
