@@ -168,6 +168,9 @@ pub fn estimate_auto_warp(
 #[derive(Clone, Debug)]
 pub(super) struct FirstPass(Vec<Option<Pair>>);
 
+/// A sample's own vanishing point (x, y), frame pixels.
+pub(super) type VanishingPoint = (f64, f64);
+
 /// [`estimate_auto_warp`], given the first search's pairs when they were already found on
 /// exactly these samples (`first`; `None`: found here).
 pub(super) fn estimate_auto_warp_after(
@@ -398,7 +401,7 @@ fn first_search(bonnet: f64, sh: usize, scale: f64, hough: &HoughConfig) -> (f64
 pub(super) fn sample_vanishing_points(
     samples: &[LumaSample],
     hough: &HoughConfig,
-) -> Result<(Vec<Option<(f64, f64)>>, Option<FirstPass>), ViewError> {
+) -> Result<(Vec<Option<VanishingPoint>>, Option<FirstPass>), ViewError> {
     let Some(first) = samples.first() else {
         return Ok((Vec::new(), None));
     };
