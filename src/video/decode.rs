@@ -552,6 +552,32 @@ impl VideoReader {
         true
     }
 
+    /// How many keyframes the container's index lists for the video stream (MP4 and MOV list
+    /// every frame when the file is opened), or `None` when it lists none (no index: a stream
+    /// such as MPEG-TS, which is only known by reading it). For readers that sample a file:
+    /// seeking is no use in a file with one keyframe.
+    pub fn indexed_keyframes(&self) -> Option<usize> {
+        let stream = self.input.stream(self.stream_index)?;
+        // SAFETY: `st` is a stream of `self.input`, which outlives this call and is not used
+        // by anything else during it; each entry is read at once, before any other call on
+        // the context could move the index. `avformat_index_get_entry` only reads the stream
+        // (its `*mut` parameter is FFmpeg's older API, not a write).
+        unsafe {
+            let st = stream.as_ptr();
+            let n = ffi::avformat_index_get_entries_count(st);
+            if n <= 0 {
+                return None;
+            }
+            let keyframes = (0..n)
+                .filter(|&i| {
+                    let e = ffi::avformat_index_get_entry(st.cast_mut(), i);
+                    !e.is_null() && (*e).flags() & ffi::AVINDEX_KEYFRAME != 0
+                })
+                .count();
+            Some(keyframes)
+        }
+    }
+
     /// Decode keyframes only (`true`: every other packet is read and dropped undecoded, which
     /// costs next to nothing), or every frame again (`false`). For readers that sample a file.
     pub fn keyframes_only(&mut self, on: bool) {

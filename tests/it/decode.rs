@@ -148,6 +148,22 @@ fn decoding_only_wanted_frames_gives_them_as_a_full_decode_does() {
 }
 
 #[test]
+fn the_index_gives_the_keyframes() {
+    let dir = tempfile::tempdir().unwrap();
+    let sample = VideoReader::open(&sample_clip()).unwrap();
+    assert_eq!(sample.indexed_keyframes(), Some(5));
+    let one = VideoReader::open(&b_frame_clip(dir.path())).unwrap();
+    assert_eq!(one.indexed_keyframes(), Some(1));
+    // MPEG-TS has no index: only reading it would tell.
+    let ts = from_sample(
+        dir.path(),
+        "sample.ts",
+        &["-t", "1", "-an", "-c:v", "copy", "-f", "mpegts"],
+    );
+    assert_eq!(VideoReader::open(&ts).unwrap().indexed_keyframes(), None);
+}
+
+#[test]
 fn a_clip_read_through_is_sampled_every_fifth_of_a_second() {
     let dir = tempfile::tempdir().unwrap();
     let clip = b_frame_clip(dir.path());
