@@ -77,6 +77,7 @@ pub(super) fn choose_warp(
         return Ok((r, Vec::new()));
     }
     let started = std::time::Instant::now();
+    hand_large_blocks_back();
     let opts = AutoWarpOptions {
         lane_width_m: config.lane.warp.lane_width_m,
         ..auto_opts.clone()
@@ -181,6 +182,22 @@ pub fn auto_record(est: &AutoWarp, estimate_s: f64) -> WarpRecord {
     r.frames_used = Some(est.frames_used);
     r.estimate_s = Some(estimate_s);
     r
+}
+
+/// Keep glibc's threshold for serving a block by `mmap` at its default (128 KiB) instead of
+/// letting it rise. glibc raises it to the size of each `mmap`ed block freed (up to 32 MiB):
+/// once the sampling's readers free their pictures, the run's pictures and FFmpeg's frame
+/// pools come from the heap arenas instead, where freed memory stays resident. Measured with
+/// video written (two alternating runs each, GNU time, load 6-12): peak RSS on project_video
+/// 205.9 / 209.6 MB without this, 201.0 / 201.2 with it; on the bench's 1080p25 clip 383.9 /
+/// 386.7 against 362.8 / 361.5 MB; CPU time the same within noise (docs/benchmarks.md).
+/// Process-wide, like the trim below: it only stops the threshold from moving.
+fn hand_large_blocks_back() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets a glibc tuning parameter; it has no preconditions.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 128 * 1024);
+    }
 }
 
 /// Hand the memory the sampling freed back to the system before the run allocates its own.
