@@ -6,9 +6,9 @@
 use std::path::Path;
 
 use crate::camera::CameraModel;
-use crate::frame::Yuv420;
+use crate::frame::{Planes, Yuv420};
 use crate::remap::Yuv420Remap;
-use crate::video::{VideoError, VideoReader};
+use crate::video::{DecodedFrame, VideoError, VideoReader};
 
 use super::auto::LumaSample;
 
@@ -105,7 +105,11 @@ pub fn sample_video(
         },
         ..*plan
     };
-    if let Some(d) = duration {
+    // A file whose index lists one keyframe (a short clip encoded with x264's defaults) gives
+    // at most one landing's frames, too few (below): it is read through at once, rather than
+    // after the landing's frames were decoded for nothing (about a sixth of a 4 s 4K clip).
+    let one_keyframe = reader.indexed_keyframes().is_some_and(|k| k <= 1);
+    if let Some(d) = duration.filter(|_| !one_keyframe) {
         // Keyframes are rarely closer than a second apart: a short clip has fewer of them than
         // points, so each gives more frames.
         let likely_landings = plan.points.min(d.ceil() as usize).max(1);
@@ -168,13 +172,13 @@ pub fn sample_video(
     if !spread {
         // From the start, one frame every `gap` (at least a fifth of a second).
         let mut reader = VideoReader::open_stream(path, 2, plan.stream)?;
-        let mut frame = Yuv420::new(info.width, info.height, info.color);
+        let mut frame = DecodedFrame::new();
         let mut corrected = Yuv420::new(0, 0, info.color);
         samples.clear();
         let every = plan.gap.max((fps / 5.0).round() as usize).max(1);
         let want = WANTED.max(plan.points * plan.per_point);
         // The chosen stretch still counts (`calibrate-warp --start` on a short clip): frames
-        // before it are decoded and passed over (a seek would land on the one keyframe at 0).
+        // before it are passed over (a seek would land on the one keyframe at 0).
         // (The whole file, the usual case, is not cut by a duration that may be a little off.)
         let (from_s, to_s) = match duration {
             Some(d) => (
@@ -191,9 +195,31 @@ pub fn sample_video(
             ),
             None => (f64::NEG_INFINITY, f64::INFINITY),
         };
-        let mut n = 0usize;
+        // Frame slots from the first frame of the stretch, by the frames' times.
+        let slot_of = move |origin: f64, t: f64| ((t - origin) * fps).round();
+        // Most of the frames in between are never taken, and those nothing else is predicted
+        // from need not be decoded at all: on the bench's x264 clips (B-frames) that is half of
+        // them (docs/benchmarks.md); a stream without B-frames still decodes every frame. The
+        // frames on the samples' grid are decoded whatever they are. Its origin here is the
+        // first packet of the stretch, which in decoding order is the frame a stream starts
+        // with, so the frames taken are the ones a full decode gives; where it is not (a
+        // stretch starting mid-stream on a B-frame) the samples are the decoded frames next to
+        // the grid's.
+        let mut first_packet = None::<f64>;
+        reader.decode_only(Some(Box::new(move |t: Option<f64>| {
+            // A packet without a time may be anything: decode it.
+            let Some(t) = t else { return true };
+            if t < from_s {
+                return false;
+            }
+            let slot = slot_of(*first_packet.get_or_insert(t), t);
+            slot < 0.0 || (slot as usize).is_multiple_of(every)
+        })));
+        // A frame is taken at or after each `every`-th slot (counted by time, so the skipped
+        // frames, and any missing from the stream, count too), from the first frame shown.
+        let (mut origin, mut due) = (None::<f64>, 0usize);
         while samples.len() < want {
-            let Some(time) = reader.next_frame(&mut frame, &mut |_| {})? else {
+            let Some(time) = reader.next_decoded(&mut frame, &mut |_| {})? else {
                 break;
             };
             decoded += 1;
@@ -203,10 +229,16 @@ pub fn sample_video(
             if time.pts_s > to_s {
                 break;
             }
-            if n.is_multiple_of(every) {
-                samples.push(keep(undistort.as_ref(), &frame, &mut corrected, time.pts_s));
+            let slot = slot_of(*origin.get_or_insert(time.pts_s), time.pts_s).max(0.0) as usize;
+            if slot >= due {
+                samples.extend(keep(
+                    undistort.as_ref(),
+                    &mut frame,
+                    &mut corrected,
+                    time.pts_s,
+                ));
+                due = (slot / every + 1) * every;
             }
-            n += 1;
         }
     }
     Ok(Sampled {
@@ -221,20 +253,26 @@ const MAX_READERS: usize = 4;
 /// A reader gets at least this many points (opening one costs about a seek).
 const MIN_POINTS_PER_READER: usize = 6;
 
-/// The frame reduced for the estimator, undistorted first when there is a map.
+/// The frame decoded into `f` reduced for the estimator, undistorted first when there is a
+/// map; FFmpeg's picture is read where it lies (only the frames kept are read at all: copying
+/// every decoded 4K frame was 3 % of a read-through's time) and released.
+/// `None` only if the reader gave no 4:2:0 picture (it converts every other format, so never).
 fn keep(
     undistort: Option<&Yuv420Remap>,
-    f: &Yuv420,
+    f: &mut DecodedFrame,
     corrected: &mut Yuv420,
     pts_s: f64,
-) -> LumaSample {
-    match undistort {
+) -> Option<LumaSample> {
+    let planes = f.planes()?;
+    let sample = match undistort {
         Some(map) => {
-            map.apply(f, corrected);
-            reduce(corrected, pts_s)
+            map.apply(planes, corrected);
+            reduce(&*corrected, pts_s)
         }
-        None => reduce(f, pts_s),
-    }
+        None => reduce(planes, pts_s),
+    };
+    f.release();
+    Some(sample)
 }
 
 /// What every reader of one file shares: the plan and the file's timing.
@@ -263,7 +301,7 @@ impl Stretch<'_> {
     ) -> Result<Part, VideoError> {
         let (plan, d, fps) = (self.plan, self.duration, self.fps);
         let info = reader.info().clone();
-        let mut frame = Yuv420::new(info.width, info.height, info.color);
+        let mut frame = DecodedFrame::new();
         let mut corrected = Yuv420::new(0, 0, info.color);
         let mut part = Part {
             samples: Vec::new(),
@@ -286,7 +324,7 @@ impl Stretch<'_> {
             }
             reader.keyframes_only(true);
             let landing = loop {
-                let Some(time) = reader.next_frame(&mut frame, &mut |_| {})? else {
+                let Some(time) = reader.next_decoded(&mut frame, &mut |_| {})? else {
                     break 'points;
                 };
                 part.decoded += 1;
@@ -295,22 +333,30 @@ impl Stretch<'_> {
                     break time;
                 }
             };
-            part.samples
-                .push(keep(self.undistort, &frame, &mut corrected, landing.pts_s));
+            part.samples.extend(keep(
+                self.undistort,
+                &mut frame,
+                &mut corrected,
+                landing.pts_s,
+            ));
             pos = landing.pts_s;
             reader.keyframes_only(false);
             let mut since = 0usize;
             let mut taken = 1;
             while taken < self.per_point {
-                let Some(time) = reader.next_frame(&mut frame, &mut |_| {})? else {
+                let Some(time) = reader.next_decoded(&mut frame, &mut |_| {})? else {
                     break 'points;
                 };
                 part.decoded += 1;
                 pos = time.pts_s;
                 since += 1;
                 if since >= plan.gap {
-                    part.samples
-                        .push(keep(self.undistort, &frame, &mut corrected, time.pts_s));
+                    part.samples.extend(keep(
+                        self.undistort,
+                        &mut frame,
+                        &mut corrected,
+                        time.pts_s,
+                    ));
                     taken += 1;
                     since = 0;
                 }
@@ -320,36 +366,99 @@ impl Stretch<'_> {
     }
 }
 
-/// The luma of `f` at about 640 px wide: halved (2x2 means) for frames 1280 wide and more, as
-/// it is.
-pub fn reduce(f: &Yuv420, pts_s: f64) -> LumaSample {
-    let (w, h) = (f.width, f.height);
-    if w < 1280 {
+/// The luma of `f` (a [`Yuv420`], or a decoded frame's [`Planes`] read in place) at 640-1279 px
+/// wide: means of 2x2 pixels for frames 1280-2559 wide, 4x4 from 2560 (4K: 960x540, as a
+/// 1080p frame gives; its 1920x1080 half cost the estimate's line search 4x as much for no
+/// better view, docs/benchmarks.md), and so on; narrower frames as they are.
+pub fn reduce<'a>(f: impl Into<Planes<'a>>, pts_s: f64) -> LumaSample {
+    let f = f.into();
+    let (w, h) = (f.width(), f.height());
+    let (luma, stride) = f.y();
+    let row = |r: usize| &luma[r * stride..][..w];
+    let mut k = 1usize;
+    while w / (2 * k) >= 640 && h / (2 * k) > 0 {
+        k *= 2;
+    }
+    if k == 1 {
+        let mut y = Vec::with_capacity(w * h);
+        for r in 0..h {
+            y.extend_from_slice(row(r));
+        }
         return LumaSample {
-            y: f.y.clone(),
+            y,
             width: w,
             height: h,
             scale: 1.0,
             pts_s,
         };
     }
-    let (rw, rh) = (w / 2, h / 2);
+    let (rw, rh) = (w / k, h / k);
     let mut y = vec![0u8; rw * rh];
-    for r in 0..rh {
-        let (a, b) = (&f.y[2 * r * w..][..w], &f.y[(2 * r + 1) * w..][..w]);
-        for (c, out) in y[r * rw..(r + 1) * rw].iter_mut().enumerate() {
-            let s = u32::from(a[2 * c])
-                + u32::from(a[2 * c + 1])
-                + u32::from(b[2 * c])
-                + u32::from(b[2 * c + 1]);
-            *out = ((s + 2) / 4) as u8;
+    let mut sums = vec![0u32; rw];
+    let (area, half) = ((k * k) as u32, (k * k / 2) as u32);
+    for (r, out) in y.chunks_exact_mut(rw).enumerate() {
+        sums.fill(0);
+        for src in (k * r..k * (r + 1)).map(row) {
+            for (sum, px) in sums.iter_mut().zip(src.chunks_exact(k)) {
+                *sum += px.iter().map(|&p| u32::from(p)).sum::<u32>();
+            }
+        }
+        for (o, &sum) in out.iter_mut().zip(&sums) {
+            *o = ((sum + half) / area) as u8;
         }
     }
     LumaSample {
         y,
         width: rw,
         height: rh,
-        scale: 2.0,
+        scale: k as f64,
         pts_s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::color::ColorInfo;
+
+    /// A frame whose luma at (x, y) is `x % 7 * 30 + y % 5`.
+    fn frame(w: usize, h: usize) -> Yuv420 {
+        let mut f = Yuv420::new(w, h, ColorInfo::default());
+        for (i, p) in f.y.iter_mut().enumerate() {
+            *p = ((i % w) % 7 * 30 + (i / w) % 5) as u8;
+        }
+        f
+    }
+
+    /// The rounded mean of the `k x k` block at block (bx, by).
+    fn block_mean(f: &Yuv420, k: usize, bx: usize, by: usize) -> u8 {
+        let sum: u32 = (0..k * k)
+            .map(|i| u32::from(f.y[(by * k + i / k) * f.width + bx * k + i % k]))
+            .sum();
+        ((sum + (k * k / 2) as u32) / (k * k) as u32) as u8
+    }
+
+    #[test]
+    fn samples_are_640_to_1279_wide_in_means_of_whole_blocks() {
+        for (w, k) in [
+            (960, 1),
+            (1279, 1),
+            (1280, 2),
+            (1920, 2),
+            (2560, 4),
+            (3840, 4),
+        ] {
+            let f = frame(w, 24);
+            let s = reduce(&f, 0.0);
+            assert_eq!(
+                (s.width, s.height, s.scale),
+                (w / k, 24 / k, k as f64),
+                "{w}"
+            );
+            for (i, &v) in s.y.iter().enumerate() {
+                let (bx, by) = (i % s.width, i / s.width);
+                assert_eq!(v, block_mean(&f, k, bx, by), "{w} wide, at ({bx}, {by})");
+            }
+        }
     }
 }
