@@ -16,12 +16,11 @@
 //!    the horizon, its width the lane-width prior, and its length measured from the dashes where
 //!    they show, else from the focal length (the camera's, or the field of view assumed).
 
-use super::bend::bend_bias_px;
 use super::bonnet::bonnet_row;
 pub(super) use super::consensus::median;
-use super::consensus::{car_vanishing_point, consensus, Consensus, Pair};
+use super::consensus::{car_vanishing_point, consensus};
 use super::dashes::dash_view_length;
-use crate::hough::{HoughBuffers, HoughConfig, HoughDetector, Line};
+use crate::hough::{HoughConfig, HoughDetector, Line};
 use crate::lane::config::WarpConfig;
 
 /// One sampled frame's luma, possibly reduced: `scale` frame pixels per sample pixel.
@@ -160,23 +159,6 @@ pub fn estimate_auto_warp(
 ) -> Result<AutoWarp, ViewError> {
     estimate_auto_warp_after(samples, frame_w, frame_h, base, hough, opts, None)
 }
-
-/// The first (wide) search's pair of lane lines in each of a set of samples, as
-/// [`estimate_auto_warp`] finds them on the same samples ([`sample_vanishing_points`] makes
-/// it): a file's move check and the estimate of a file without moves both need it, and it is
-/// a third of the estimate's line searches.
-#[derive(Clone, Debug)]
-pub(super) struct FirstPass {
-    /// How many samples it was found on (all of them, of one size).
-    samples: usize,
-    bottom: f64,
-    search: Search,
-    pass: Pass,
-    consensus: Option<Consensus>,
-}
-
-/// A sample's own vanishing point (x, y), frame pixels.
-pub(super) type VanishingPoint = (f64, f64);
 
 /// [`estimate_auto_warp`], given the first search's pairs when they were already found on
 /// exactly these samples (`first`; `None`: found here).
@@ -383,228 +365,9 @@ fn near_inside(lines: &[Line], near: f64, vy: f64, width: f64) -> f64 {
     })
 }
 
-/// One search for the two lane lines: the line finder's settings, and how many times as many
-/// lanes as the default its region spans (what the paint test expects the paint's width from).
-#[derive(Clone, Debug)]
-struct Search {
-    cfg: HoughConfig,
-    region_lanes: f64,
-}
-
-/// Every sample's pair of lines (where they make a plausible lane) and the two lines found, as
-/// the line finder gave them, whether or not they made a pair.
-#[derive(Clone, Debug)]
-struct Pass {
-    pairs: Vec<Option<Pair>>,
-    lines: Vec<[Option<Line>; 2]>,
-}
-
-/// How much narrower than the first search's assumption the retry for a road small in the
-/// picture takes the lane to be: the wide region is about 1.4 lanes across where the road
-/// fills the bottom of the picture (a dashcam's usual framing) and 3-5 where it does not (a
-/// 34° lens tilted up sees its lane 220-360 px wide of 960 at the near edge).
-const SMALL_ROAD_LANES: f64 = 3.0;
-
-/// The first search's near edge (sample rows) and its line finders: wide, below a third of the
-/// height, wider at the bottom; the only assumption is that the road is ahead and below the
-/// horizon. Two of them: the usual one, at about the detector's working resolution and with
-/// paint as wide as a road that fills the bottom of the picture has; and one for a road small
-/// in the picture (a long lens, a camera tilted up): every sample pixel, and paint a third as
-/// wide. Measured on a 34° lens tilted 0.08 rad up at 960x540, 1.8 and 1.1 m up (the lane
-/// 220-360 px wide at the near edge, the nearest dash 10-16 rows long), samples with a pair of
-/// lines: the usual search 0 and 2 of 25; every pixel with the usual paint test 0 and 4; half
-/// resolution with paint half as wide 0 and 5; every pixel with paint half as wide, enough for
-/// a road on both (6 and 16 agreeing).
-fn first_searches(bonnet: f64, sh: usize, scale: f64, hough: &HoughConfig) -> (f64, [Search; 2]) {
-    let fsh = sh as f64;
-    let bottom = (bonnet - NEAR_EDGE_ABOVE_BONNET * fsh).min(NEAR_EDGE_MAX * fsh);
-    let wide = [
-        [0.25, 0.45],
-        [0.75, 0.45],
-        [1.0, bottom / fsh],
-        [0.0, bottom / fsh],
-    ];
-    let usual = HoughConfig {
-        roi: wide,
-        // Samples are already reduced to about the detector's working resolution.
-        downscale: if scale >= 2.0 { 1 } else { 2 },
-        ..hough.clone()
-    };
-    let small = HoughConfig {
-        downscale: 1,
-        ..usual.clone()
-    };
-    (
-        bottom,
-        [
-            Search {
-                cfg: usual,
-                region_lanes: 1.0,
-            },
-            Search {
-                cfg: small,
-                region_lanes: SMALL_ROAD_LANES,
-            },
-        ],
-    )
-}
-
-/// The first search that finds the road in `needed` samples (its consensus keeps that many):
-/// the usual one, else the one for a road small in the picture, which costs up to four times as
-/// much (frames narrower than 1280, whose usual search is at half resolution) and is only run
-/// where the usual one found no road. Where neither does, the usual one's.
-fn first_pass(
-    samples: &[&LumaSample],
-    bonnet: f64,
-    scale: f64,
-    hough: &HoughConfig,
-    needed: usize,
-) -> Result<(f64, Search, Pass, Option<Consensus>), ViewError> {
-    let Some(first) = samples.first() else {
-        return Err(ViewError::NoFrames);
-    };
-    let (sw, sh) = (first.width, first.height);
-    let (bottom, searches) = first_searches(bonnet, sh, scale, hough);
-    let mut best: Option<(Search, Pass, Option<Consensus>)> = None;
-    for (i, search) in searches.into_iter().enumerate() {
-        // The small-road search's paint test is looser (more edges pass for paint), so what it
-        // finds is only taken where several frames agree on it: never on fewer than
-        // `MIN_FRAMES` pictures (on one Udacity still, test1.jpg, where the usual search finds
-        // no road, it found a wrong one, its vanishing point 30 rows above the horizon of the project
-        // video, taken by the same camera).
-        let wanted = if i == 0 {
-            needed
-        } else {
-            needed.max(MIN_FRAMES)
-        };
-        if samples.len() < wanted {
-            break;
-        }
-        let pass = detect_all(samples, &search, sw, sh, bottom)?;
-        let c = consensus(&pass.pairs, sw as f64);
-        let kept = |c: &Option<Consensus>| c.as_ref().map_or(0, |c| c.kept);
-        let found = kept(&c) >= wanted;
-        if best.is_none() || found {
-            best = Some((search, pass, c));
-        }
-        if found {
-            break;
-        }
-    }
-    let (search, pass, c) = best.ok_or(ViewError::NoFrames)?;
-    Ok((bottom, search, pass, c))
-}
-
-/// Each sample's own vanishing point from the first (wide) search, in frame pixels, with the
-/// sideways shift its bend gave it taken back where that could be measured; `None` where the
-/// sample showed no plausible pair of lane lines. In the samples' order: what
-/// [`super::moves`] looks at to tell a camera that moved from one that did not.
-///
-/// # Errors
-/// The line finder cannot be set up for samples this size.
-/// Also returns the first search's pairs, for [`estimate_auto_warp_after`] on the same samples
-/// (`None` when the samples are of different sizes).
-pub(super) fn sample_vanishing_points(
-    samples: &[LumaSample],
-    hough: &HoughConfig,
-) -> Result<(Vec<Option<VanishingPoint>>, Option<FirstPass>), ViewError> {
-    let Some(first) = samples.first() else {
-        return Ok((Vec::new(), None));
-    };
-    let (sw, sh, scale) = (first.width, first.height, first.scale);
-    let same: Vec<&LumaSample> = samples
-        .iter()
-        .filter(|s| s.width == sw && s.height == sh && s.y.len() >= sw * sh)
-        .collect();
-    if same.len() != samples.len() {
-        // Samples of another size (a stream that changed size): not comparable, so nothing
-        // is said to have moved.
-        return Ok((vec![None; samples.len()], None));
-    }
-    let bonnet = bonnet_row(&same, sw, sh);
-    let needed = ((MIN_SHARE * same.len() as f64).ceil() as usize).max(MIN_FRAMES.min(same.len()));
-    let (bottom, search, pass, consensus) = first_pass(&same, bonnet, scale, hough, needed)?;
-    let to_frame = |v: f64| v * scale + (scale - 1.0) / 2.0;
-    let vps = pass
-        .pairs
-        .iter()
-        .map(|p| {
-            p.as_ref().map(|p| {
-                let x = p.vp.0 - p.bend_bias.unwrap_or(0.0);
-                (to_frame(x), to_frame(p.vp.1))
-            })
-        })
-        .collect();
-    Ok((
-        vps,
-        Some(FirstPass {
-            samples: same.len(),
-            bottom,
-            search,
-            pass,
-            consensus,
-        }),
-    ))
-}
-
-fn detect_all(
-    samples: &[&LumaSample],
-    search: &Search,
-    sw: usize,
-    sh: usize,
-    bottom: f64,
-) -> Result<Pass, ViewError> {
-    let detector = HoughDetector::new(&search.cfg, sw, sh)?.with_region_lanes(search.region_lanes);
-    let (fsw, fsh) = (sw as f64, sh as f64);
-    // Near and far pieces of each line: below and above the middle of the searched rows.
-    let split = {
-        let (top, bottom) = detector.roi_rows();
-        (top + bottom) / 2.0
-    };
-    let look = |s: &LumaSample, buf: &mut HoughBuffers| {
-        let m = detector.detect(&s.y, buf);
-        let lines = [m.lines.left, m.lines.right];
-        let pair = (|| {
-            let (l, r) = (m.lines.left?, m.lines.right?);
-            let (vx, vy) = l.intersection(&r)?;
-            let (xl, xr) = (l.x_at(bottom), r.x_at(bottom));
-            // A pair of lane lines meets above the road, well up from the near edge, roughly
-            // ahead, and is a plausible lane apart at the bottom.
-            let ok = vy.is_finite()
-                && vy > 0.1 * fsh
-                && vy < bottom - 0.15 * fsh
-                && (-0.25 * fsw..1.25 * fsw).contains(&vx)
-                && xr - xl > 0.15 * fsw;
-            ok.then(|| Pair {
-                vp: (vx, vy),
-                xl,
-                xr,
-                bend_bias: bend_bias_px(&m.lines.segments, split, vy, [&l, &r]),
-            })
-        })();
-        (pair, lines)
-    };
-    // The frames are independent: one thread per core (the run has not started yet), so the
-    // estimate holds up the first frame as little as it can.
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(samples.len().max(1));
-    let chunk = samples.len().div_ceil(threads).max(1);
-    let mut out = vec![(None, [None; 2]); samples.len()];
-    std::thread::scope(|scope| {
-        for (part, slots) in samples.chunks(chunk).zip(out.chunks_mut(chunk)) {
-            let look = &look;
-            scope.spawn(move || {
-                let mut buf = HoughBuffers::default();
-                for (s, slot) in part.iter().zip(slots) {
-                    *slot = look(s, &mut buf);
-                }
-            });
-        }
-    });
-    let (pairs, lines) = out.into_iter().unzip();
-    Ok(Pass { pairs, lines })
-}
+mod search;
+use search::{detect_all, first_pass, Search};
+pub(in crate::view) use search::{sample_vanishing_points, FirstPass};
 
 #[cfg(test)]
 mod tests;
