@@ -161,7 +161,7 @@ pub fn estimate_auto_warp(
 }
 
 /// [`estimate_auto_warp`], given the first search's pairs when they were already found on
-/// exactly these samples (`first`; `None`: found here).
+/// exactly these samples (`handed`; `None`: found here).
 pub(super) fn estimate_auto_warp_after(
     samples: &[LumaSample],
     frame_w: usize,
@@ -169,9 +169,8 @@ pub(super) fn estimate_auto_warp_after(
     base: &WarpConfig,
     hough: &HoughConfig,
     opts: &AutoWarpOptions,
-    first: Option<&FirstPass>,
+    handed: Option<&FirstPass>,
 ) -> Result<AutoWarp, ViewError> {
-    let first_found = first;
     let first = samples.first().ok_or(ViewError::NoFrames)?;
     let (sw, sh, scale) = (first.width, first.height, first.scale);
     let samples: Vec<&LumaSample> = samples
@@ -188,7 +187,7 @@ pub(super) fn estimate_auto_warp_after(
     };
     let bonnet = bonnet_row(&samples, sw, sh);
     let (fsw, fsh) = (sw as f64, sh as f64);
-    let (bottom, first_cfg, first_pass, c1) = match first_found {
+    let (bottom, first_cfg, first_pass, c1) = match handed {
         // Found on every one of these samples (none was of another size), with the same
         // bonnet row and so the same searches.
         Some(f) if f.samples == samples.len() => (

@@ -69,13 +69,21 @@ fn check_auto(done: &RunSummary) {
     );
 }
 
-#[test]
-fn project_video_with_no_flags_is_detected_at_the_right_width() {
-    let Some(p) = shared("udacity/project_video.mp4", "project_video_with_no_flags") else {
-        return;
-    };
+/// `../shared/data/<rel>` run with nothing but the defaults, its view checked to be estimated;
+/// `None` (said plainly) when the footage is not there.
+fn run_shared(rel: &str, test: &str) -> Option<(Vec<FrameRecord>, RunSummary)> {
+    let p = shared(rel, test)?;
     let (recs, done) = run_plain(&p);
     check_auto(&done);
+    Some((recs, done))
+}
+
+#[test]
+fn project_video_with_no_flags_is_detected_at_the_right_width() {
+    let Some((recs, done)) = run_shared("udacity/project_video.mp4", "project_video_with_no_flags")
+    else {
+        return;
+    };
     let r = rates(&recs);
     eprintln!(
         "project_video: detected {:.1} %, width 3.4-4.0 m on {:.1} %, {}",
@@ -92,14 +100,12 @@ fn project_video_with_no_flags_is_detected_at_the_right_width() {
 
 #[test]
 fn challenge_video_with_no_flags_is_detected() {
-    let Some(p) = shared(
+    let Some((recs, _)) = run_shared(
         "udacity/challenge_video_first6s.mp4",
         "challenge_with_no_flags",
     ) else {
         return;
     };
-    let (recs, done) = run_plain(&p);
-    check_auto(&done);
     let r = rates(&recs);
     eprintln!(
         "challenge_video_first6s: detected {:.1} %",
@@ -115,14 +121,12 @@ fn challenge_video_with_no_flags_is_detected() {
 /// 4.1-4.4 m.
 #[test]
 fn the_winding_road_keeps_its_width_over_the_hills() {
-    let Some(p) = shared(
+    let Some((recs, _)) = run_shared(
         "udacity/harder_challenge_video_first9.6s.mp4",
         "the_winding_road_keeps_its_width_over_the_hills",
     ) else {
         return;
     };
-    let (recs, done) = run_plain(&p);
-    check_auto(&done);
     let Rates {
         detected, width_ok, ..
     } = rates_within(&recs, 3.0..=4.0);
@@ -137,11 +141,10 @@ fn the_winding_road_keeps_its_width_over_the_hills() {
 
 #[test]
 fn another_cars_camera_has_a_lane_from_the_first_second() {
-    let Some(p) = shared("lanelines-p1/solidWhiteRight.mp4", "solid_white_right") else {
+    let Some((recs, _)) = run_shared("lanelines-p1/solidWhiteRight.mp4", "solid_white_right")
+    else {
         return;
     };
-    let (recs, done) = run_plain(&p);
-    check_auto(&done);
     let r = rates(&recs);
     eprintln!(
         "solidWhiteRight: detected {:.1} %, first lane at frame {:?}",
