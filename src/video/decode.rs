@@ -247,6 +247,9 @@ pub struct VideoReader {
     /// [`Self::decode_only`]'s choice of frames, and the decoder's `skip_frame` as last set.
     wanted: Option<WantedFrames>,
     skip: ffmpeg::codec::discard::Discard,
+    /// [`Self::skip_to_keyframe_after`]: video packets are dropped until a keyframe after this
+    /// time (seconds).
+    key_after: Option<f64>,
 }
 
 /// Which frames a reader decodes besides the reference frames ([`VideoReader::decode_only`]):
@@ -500,6 +503,7 @@ impl VideoReader {
             warnings,
             wanted: None,
             skip: ffmpeg::codec::discard::Discard::Default,
+            key_after: None,
         })
     }
 
@@ -578,15 +582,23 @@ impl VideoReader {
         }
     }
 
-    /// Decode keyframes only (`true`: every other packet is read and dropped undecoded, which
-    /// costs next to nothing), or every frame again (`false`). For readers that sample a file.
-    pub fn keyframes_only(&mut self, on: bool) {
-        use ffmpeg::codec::discard::Discard;
-        self.set_skip(if on {
-            Discard::NonKey
-        } else {
-            Discard::Default
-        });
+    /// Read on to the first keyframe whose time is after `seconds`, dropping the video packets
+    /// before it undecoded (which costs next to nothing), and decode every frame from there.
+    /// For readers that sample a file: the frames still in the decoder are dropped, so the next
+    /// frame decoded is that keyframe.
+    ///
+    /// Packets are dropped here rather than by the decoder's `skip_frame`: a decoder that
+    /// reorders frames (a stream with B-frames) gives a keyframe only after the packets that
+    /// follow it are sent, so a decoder told to skip non-keyframes until it gives one had
+    /// already dropped the frames after it, and the next frames decoded came from the next
+    /// keyframes on (measured on x264's defaults: a landing's "next" frames were a second
+    /// further on, where another sampling reader had landed).
+    pub fn skip_to_keyframe_after(&mut self, seconds: f64) {
+        // The frames still in the decoder come before the jump: none of them is wanted (nor
+        // drained at the end of the file if no keyframe follows), and the keyframe must come
+        // out first.
+        self.decoder.flush();
+        self.key_after = Some(seconds);
     }
 
     /// Decode only the frames `wanted` asks for (called with each video packet's time in
@@ -597,7 +609,6 @@ impl VideoReader {
     /// frames spread through a file it cannot seek in (the automatic view on a short clip):
     /// on a stream with B-frames (x264's defaults) about half the frames need no decoding, on
     /// one without (most dashcams) every frame is still decoded. `None`: every frame again.
-    /// Not to be combined with [`Self::keyframes_only`].
     pub fn decode_only(&mut self, wanted: Option<WantedFrames>) {
         self.wanted = wanted;
         self.set_skip(ffmpeg::codec::discard::Discard::Default);
@@ -706,6 +717,13 @@ impl VideoReader {
                         // Set per packet: with frame threads FFmpeg copies `skip_frame` to
                         // the thread that decodes this packet when it is sent.
                         let t = packet.pts().map(|p| p as f64 * tb);
+                        if let Some(after) = self.key_after {
+                            // A keyframe without a time may be the one wanted: take it.
+                            if !(packet.is_key() && t.is_none_or(|t| t > after)) {
+                                continue;
+                            }
+                            self.key_after = None;
+                        }
                         if let Some(skip) = self.wanted.as_mut().map(|wanted| {
                             use ffmpeg::codec::discard::Discard;
                             if wanted(t) {

@@ -5,6 +5,8 @@
 
 use std::path::Path;
 
+use crossbeam_channel::{bounded, Receiver, Sender};
+
 use crate::camera::CameraModel;
 use crate::frame::{Planes, Yuv420};
 use crate::remap::Yuv420Remap;
@@ -134,18 +136,29 @@ pub fn sample_video(
             .min(plan.points / MIN_POINTS_PER_READER)
             .max(1);
         let share = plan.points.div_ceil(readers);
+        // Reader k tells reader k - 1 where its first landing is: every frame from that
+        // keyframe on is reader k's, so reader k - 1 stops there instead of decoding a
+        // landing's frames only to have them dropped as duplicates (on a short clip, whose
+        // points are closer together than its keyframes, that was a whole landing, up to 16
+        // frames decoded, and it left the first reader more to do than the others).
+        let (handoffs, landed): (Vec<_>, Vec<_>) = (1..readers).map(|_| bounded(1)).unzip();
+        let mut landed = landed.into_iter().map(Some).chain(std::iter::once(None));
         let parts: Vec<Result<Part, VideoError>> = std::thread::scope(|scope| {
             let stretch = &stretch;
+            let first_next = landed.next().flatten();
             let others: Vec<_> = (1..readers)
-                .map(|k| {
+                .zip(handoffs)
+                .map(|(k, handoff)| {
                     let points = k * share..((k + 1) * share).min(plan.points);
+                    let next = landed.next().flatten();
                     scope.spawn(move || {
                         let reader = VideoReader::open_stream(path, 1, plan.stream)?;
-                        stretch.sample(reader, points)
+                        stretch.sample(reader, points, Some(handoff), next)
                     })
                 })
                 .collect();
-            let mut parts = vec![stretch.sample(reader, 0..share.min(plan.points))];
+            let first_points = 0..share.min(plan.points);
+            let mut parts = vec![stretch.sample(reader, first_points, None, first_next)];
             parts.extend(
                 others
                     .into_iter()
@@ -294,10 +307,15 @@ struct Part {
 
 impl Stretch<'_> {
     /// The frames at `points` (of `plan.points`), read by `reader` in order.
+    /// `handoff` is told the time of this reader's first landing (the previous reader stops
+    /// there); `next_landing` gives the next reader's (this one stops there). A reader that
+    /// lands nowhere drops its `handoff` unsent, which lifts the previous reader's limit.
     fn sample(
         &self,
         mut reader: VideoReader,
         points: std::ops::Range<usize>,
+        mut handoff: Option<Sender<f64>>,
+        next_landing: Option<Receiver<f64>>,
     ) -> Result<Part, VideoError> {
         let (plan, d, fps) = (self.plan, self.duration, self.fps);
         let info = reader.info().clone();
@@ -310,6 +328,9 @@ impl Stretch<'_> {
         };
         // Time of the last frame decoded.
         let mut pos = f64::NEG_INFINITY;
+        // Where the next reader's frames begin, asked for at this reader's first landing (the
+        // next reader lands at once, so this rarely waits).
+        let mut limit = None::<f64>;
         'points: for i in points {
             let t = d * (plan.from + (plan.to - plan.from) * (i as f64 + 0.5) / plan.points as f64);
             // The keyframe taken last already stands for this point.
@@ -322,7 +343,7 @@ impl Stretch<'_> {
                 part.spread = false;
                 break;
             }
-            reader.keyframes_only(true);
+            reader.skip_to_keyframe_after(pos + 0.5 / fps);
             let landing = loop {
                 let Some(time) = reader.next_decoded(&mut frame, &mut |_| {})? else {
                     break 'points;
@@ -333,6 +354,17 @@ impl Stretch<'_> {
                     break time;
                 }
             };
+            if let Some(tx) = handoff.take() {
+                // The receiver is gone only if the previous reader has finished.
+                let _ = tx.send(landing.pts_s);
+            }
+            let limit = *limit.get_or_insert_with(|| {
+                let next = next_landing.as_ref().and_then(|rx| rx.recv().ok());
+                next.unwrap_or(f64::INFINITY)
+            });
+            if landing.pts_s >= limit - 0.5 / fps {
+                break;
+            }
             part.samples.extend(keep(
                 self.undistort,
                 &mut frame,
@@ -340,7 +372,6 @@ impl Stretch<'_> {
                 landing.pts_s,
             ));
             pos = landing.pts_s;
-            reader.keyframes_only(false);
             let mut since = 0usize;
             let mut taken = 1;
             while taken < self.per_point {

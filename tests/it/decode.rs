@@ -177,3 +177,68 @@ fn a_clip_read_through_is_sampled_every_fifth_of_a_second() {
         assert!((t - g).abs() < 0.01, "sampled at {times:?}");
     }
 }
+
+/// A keyframe a second: x264's B-frames, as an encoder set for seeking (dashcams) gives them.
+fn keyframe_a_second_clip(dir: &std::path::Path) -> std::path::PathBuf {
+    from_sample(
+        dir,
+        "gop25.mp4",
+        &[
+            "-an",
+            "-c:v",
+            "libx264",
+            "-preset",
+            "veryfast",
+            "-g",
+            "25",
+            "-keyint_min",
+            "25",
+            "-sc_threshold",
+            "0",
+        ],
+    )
+}
+
+#[test]
+fn skipping_to_a_keyframe_then_decodes_the_frames_after_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = keyframe_a_second_clip(dir.path());
+    let mut r = VideoReader::open_with_threads(&clip, 1).unwrap();
+    let mut f = DecodedFrame::new();
+    let first = r.next_decoded(&mut f, &mut |_| {}).unwrap().unwrap();
+    assert!(first.pts_s.abs() < 0.01, "{first:?}");
+    r.skip_to_keyframe_after(first.pts_s + 0.02);
+    // The next keyframe, then the frames that follow it, one after another: a decoder that
+    // reorders frames (these B-frames) must not have lost them while it waited to give the
+    // keyframe.
+    let times: Vec<f64> = (0..6)
+        .map(|_| r.next_decoded(&mut f, &mut |_| {}).unwrap().unwrap().pts_s)
+        .collect();
+    for (k, t) in times.iter().enumerate() {
+        assert!((t - (1.0 + 0.04 * k as f64)).abs() < 0.005, "{times:?}");
+    }
+}
+
+#[test]
+fn a_clip_with_a_keyframe_a_second_is_sampled_from_each_keyframe_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = keyframe_a_second_clip(dir.path());
+    let plan = lanetrack::view::SamplePlan::default();
+    let sampled = lanetrack::view::sample_video(&clip, &plan, None).unwrap();
+    assert!(sampled.spread, "five keyframes: spread over the clip");
+    let times: Vec<f64> = sampled.samples.iter().map(|s| s.pts_s).collect();
+    // Five landings (one per keyframe, none taken twice), each giving five frames three apart.
+    let want: Vec<f64> = (0..5)
+        .flat_map(|k| (0..5).map(move |i| k as f64 + 0.12 * i as f64))
+        .collect();
+    assert_eq!(times.len(), want.len(), "sampled at {times:?}");
+    for (t, w) in times.iter().zip(&want) {
+        assert!((t - w).abs() < 0.005, "sampled at {times:?}");
+    }
+    // Each frame decoded once at most: the landings and the frames between those taken.
+    assert!(
+        sampled.decoded <= 5 * 13 + 2,
+        "{} frames decoded",
+        sampled.decoded
+    );
+}
