@@ -4,7 +4,8 @@
 #   scripts/bench.sh --all [RUNS]       every figure of docs/benchmarks.md's table: 720p (the
 #                                       project video), 1080p at 25 and 60 fps and 2160p (4K), the
 #                                       larger clips made from the project video with the ffmpeg
-#                                       CLI into $BENCH_DIR (default: ${TMPDIR:-/tmp}/lanetrack-bench)
+#                                       CLI into $BENCH_DIR (default: ${TMPDIR:-/tmp}/lanetrack-bench),
+#                                       a keyframe every $GOP_S seconds (default 1)
 #   ONLY="720p25 2160p25" scripts/bench.sh --all [RUNS]    only those clips of --all
 #   UNDISTORTED=0 ...                   leave out the `--view undistorted` runs
 # Prints, per clip, the median wall time, median CPU time (user + sys; far less disturbed than
@@ -31,15 +32,20 @@ TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 
 # The larger clips, made once: scaled (bicubic) and, for 60 fps, frames repeated by the fps
-# filter, encoded as a dashcam would (H.264). Short, so one round stays minutes long at 4K on a
-# shared 2-core machine; peak memory is reached within the first second (x264's look-ahead).
+# filter, encoded as a dashcam would (H.264, a keyframe every GOP_S seconds, default 1: the
+# clips in ../shared/data have one every 0.5-0.6 s; GOP_S=10 gives x264's default of 250
+# frames, one keyframe in these clips, the automatic view's worst case). Short, so one round
+# stays minutes long at 4K on a shared 2-core machine; peak memory is reached within the first
+# second (x264's look-ahead).
 BENCH_DIR=${BENCH_DIR:-${TMPDIR:-/tmp}/lanetrack-bench}
-make_clip() { # name seconds filter
-  local out="$BENCH_DIR/$1.mp4"
+GOP_S=${GOP_S:-1}
+make_clip() { # name seconds filter fps
+  local out="$BENCH_DIR/$1-gop${GOP_S}s.mp4"
   if [ ! -s "$out" ]; then
     mkdir -p "$BENCH_DIR"
     echo "bench: making $out" >&2
-    ffmpeg -nostdin -y -v error -i "$PROJECT" -t "$2" -vf "$3" -c:v libx264 -preset veryfast -crf 18 -an "$out.tmp.mp4"
+    ffmpeg -nostdin -y -v error -i "$PROJECT" -t "$2" -vf "$3" -c:v libx264 -preset veryfast -crf 18 \
+      -g "$(( $4 * GOP_S ))" -keyint_min "$(( $4 * GOP_S ))" -sc_threshold 0 -an "$out.tmp.mp4"
     mv "$out.tmp.mp4" "$out"
   fi
   echo "$out"
@@ -56,8 +62,10 @@ measure() { # name cmd...
 }
 median() { tr ' ' '\n' | grep -v '^$' | sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
 maxof() { tr ' ' '\n' | grep -v '^$' | sort -g | tail -1; }
-ratio() { echo "scale=3; $(echo "${TIMES[$1]}" | median) / $(echo "${TIMES[$2]}" | median)" | bc -l; }
-cpu_ratio() { echo "scale=3; $(echo "${CPU[$1]}" | median) / $(echo "${CPU[$2]}" | median)" | bc -l; }
+# "n/a" for a command left out (UNDISTORTED=0 records it as 0).
+div() { if [ "$(echo "$2 == 0" | bc -l)" = 1 ]; then echo n/a; else echo "scale=3; $1 / $2" | bc -l; fi; }
+ratio() { div "$(echo "${TIMES[$1]}" | median)" "$(echo "${TIMES[$2]}" | median)"; }
+cpu_ratio() { div "$(echo "${CPU[$1]}" | median)" "$(echo "${CPU[$2]}" | median)"; }
 rss_mb() { echo "scale=1; $(echo "${RSS[$1]}" | maxof) / 1024" | bc -l; }
 rss_ratio() { echo "scale=3; $(echo "${RSS[$1]}" | maxof) / $(echo "${RSS[$2]}" | maxof)" | bc -l; }
 
@@ -108,9 +116,9 @@ bench_clip() { # label input
 
 if [ "$ALL" = 1 ]; then
   bench_clip "720p25, 50 s" "$PROJECT"
-  bench_clip "1080p25, 10 s" "$(make_clip 1080p25-10s 10 scale=1920:1080:flags=bicubic)"
-  bench_clip "1080p60, 5 s" "$(make_clip 1080p60-5s 5 scale=1920:1080:flags=bicubic,fps=60)"
-  bench_clip "2160p25, 4 s" "$(make_clip 2160p25-4s 4 scale=3840:2160:flags=bicubic)"
+  bench_clip "1080p25, 10 s" "$(make_clip 1080p25-10s 10 scale=1920:1080:flags=bicubic 25)"
+  bench_clip "1080p60, 5 s" "$(make_clip 1080p60-5s 5 scale=1920:1080:flags=bicubic,fps=60 60)"
+  bench_clip "2160p25, 4 s" "$(make_clip 2160p25-4s 4 scale=3840:2160:flags=bicubic 25)"
 else
   bench_clip "$(basename "$IN")" "$IN"
 fi

@@ -11,6 +11,7 @@
 //! the view is followed only up to where it leaves (the fit rests on the rows below).
 
 use super::fit::{fit_x, Fit, FitAccumulator};
+use multiversion::multiversion;
 
 /// The widest bird's-eye view the stack-allocated histogram supports.
 pub const MAX_WIDTH: usize = 4096;
@@ -56,6 +57,42 @@ pub struct SearchTrace {
 /// Add the set pixels of `mask` row `y` within columns `x0..x1` to `acc` when they form a
 /// stripe (their columns' standard deviation at most `max_spread`); returns the count added.
 #[inline]
+/// The count, Σx and Σx² of the set pixels of `row`, whose first column is `x0`.
+///
+/// Branch-free, in chunks whose sums fit `u32` (64 columns below 8192: Σx² < 64·2²⁶ = 2³²),
+/// and compiled for AVX2 too, so that it is vectorised: the set pixels of a band are
+/// scattered, and a branch on each was most of the tracking search's time (`search_around`,
+/// 2.7 % of a `--no-video` run). Integer sums: the same totals as one pixel at a time.
+#[multiversion(targets("x86_64+avx2"))]
+fn row_sums(row: &[u8], x0: usize) -> (u32, u64, u64) {
+    const CHUNK: usize = 64;
+    let (mut n, mut sx, mut sxx) = (0u32, 0u64, 0u64);
+    for (c, chunk) in row.chunks(CHUNK).enumerate() {
+        let base = x0 + c * CHUNK;
+        if base + CHUNK > 8192 {
+            // Wider than any bird's-eye view: the plain sums.
+            for (i, &m) in chunk.iter().enumerate() {
+                let (b, x) = (u64::from(m != 0), (base + i) as u64);
+                n += b as u32;
+                sx += b * x;
+                sxx += b * x * x;
+            }
+            continue;
+        }
+        let (mut cn, mut csx, mut csxx) = (0u32, 0u32, 0u32);
+        for (i, &m) in chunk.iter().enumerate() {
+            let (b, x) = (u32::from(m != 0), (base + i) as u32);
+            cn += b;
+            csx += b * x;
+            csxx += b * x * x;
+        }
+        n += cn;
+        sx += u64::from(csx);
+        sxx += u64::from(csxx);
+    }
+    (n, sx, sxx)
+}
+
 fn add_run(
     mask: &[u8],
     w: usize,
@@ -65,15 +102,7 @@ fn add_run(
     acc: &mut FitAccumulator,
 ) -> u32 {
     let row = &mask[y * w + x0..y * w + x1];
-    let (mut n, mut sx, mut sxx) = (0u32, 0u64, 0u64);
-    for (i, &m) in row.iter().enumerate() {
-        if m != 0 {
-            let x = (x0 + i) as u64;
-            n += 1;
-            sx += x;
-            sxx += x * x;
-        }
-    }
+    let (n, sx, sxx) = row_sums(row, x0);
     if n == 0 {
         return 0;
     }
