@@ -105,7 +105,8 @@ bench_clip() { # label input
   echo "automatic view: estimate median ${est} s = $(echo "scale=2; 100 * $est / $run" | bc -l) % of lanetrack run; speed ratio run estimating it / run with the saved view: $(ratio lanetrack_run_saved lanetrack_run) (1 = free) (CPU time: $(cpu_ratio lanetrack_run_saved lanetrack_run))"
   for f in run novideo; do
     echo "per-stage ms/frame ($f, last run):"
-    python3 -c "import json,sys; s=json.load(open(sys.argv[1])); [print(f'  {k:10s} {v[\"ms_per_frame\"]:8.2f}') for k,v in s['stages'].items()]; print(f'  fps        {s[\"fps\"]:8.1f}')" "$TMP/$f.json" 2>/dev/null || grep -o '"[a-z-]*": {[^}]*ms_per_frame[^,]*' "$TMP/$f.json"
+    # (No backslashes inside the f-strings: Python before 3.12 refuses them.)
+    python3 -c "import json,sys; s=json.load(open(sys.argv[1])); [print('  %-10s %8.2f' % (k, v['ms_per_frame'])) for k,v in s['stages'].items()]; print('  fps        %8.1f' % s['fps'])" "$TMP/$f.json"
   done
   SUMMARY+=("$(printf '| %s | %s | %s | %s | %s | %s | %s / %s | %s | %s | %s / %s |' "$label" \
     "$(ratio ffmpeg_transcode lanetrack_run)" "$(cpu_ratio ffmpeg_transcode lanetrack_run)" \

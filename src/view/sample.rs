@@ -344,6 +344,19 @@ impl Stretch<'_> {
                 break;
             }
             reader.skip_to_keyframe_after(pos + 0.5 / fps);
+            // From the keyframe on, only the frames taken (every `gap`-th, up to `per_point`)
+            // and those they are predicted from are decoded: on a stream with B-frames about
+            // half of the frames in between need none; without (most dashcams), all do.
+            let (gap, per_point) = (plan.gap.max(1), self.per_point);
+            let mut origin = None::<f64>;
+            reader.decode_only(Some(Box::new(move |t: Option<f64>| {
+                // A packet without a time may be anything: decode it. The first packet is the
+                // keyframe's (those before it were dropped).
+                let Some(t) = t else { return true };
+                let slot = ((t - *origin.get_or_insert(t)) * fps).round();
+                slot <= 0.0
+                    || (slot as usize).is_multiple_of(gap) && (slot as usize) < gap * per_point
+            })));
             let landing = loop {
                 let Some(time) = reader.next_decoded(&mut frame, &mut |_| {})? else {
                     break 'points;
@@ -372,7 +385,9 @@ impl Stretch<'_> {
                 landing.pts_s,
             ));
             pos = landing.pts_s;
-            let mut since = 0usize;
+            // The frames `gap`, 2·`gap`, ... after the keyframe, by their times (the frames in
+            // between that were decoded are reference frames, not taken).
+            let mut due = gap;
             let mut taken = 1;
             while taken < self.per_point {
                 let Some(time) = reader.next_decoded(&mut frame, &mut |_| {})? else {
@@ -380,8 +395,8 @@ impl Stretch<'_> {
                 };
                 part.decoded += 1;
                 pos = time.pts_s;
-                since += 1;
-                if since >= plan.gap {
+                let slot = ((time.pts_s - landing.pts_s) * fps).round().max(0.0) as usize;
+                if slot >= due {
                     part.samples.extend(keep(
                         self.undistort,
                         &mut frame,
@@ -389,7 +404,7 @@ impl Stretch<'_> {
                         time.pts_s,
                     ));
                     taken += 1;
-                    since = 0;
+                    due = (slot / gap + 1) * gap;
                 }
             }
         }

@@ -235,10 +235,8 @@ fn a_clip_with_a_keyframe_a_second_is_sampled_from_each_keyframe_on() {
     for (t, w) in times.iter().zip(&want) {
         assert!((t - w).abs() < 0.005, "sampled at {times:?}");
     }
-    // Each frame decoded once at most: the landings and the frames between those taken.
-    assert!(
-        sampled.decoded <= 5 * 13 + 2,
-        "{} frames decoded",
-        sampled.decoded
-    );
+    // The landings and, between the frames taken, only the frames they are predicted from:
+    // decoding every frame from each keyframe to its last frame taken would be 5 x 13; x264's
+    // non-reference B-frames need no decoding.
+    assert!(sampled.decoded <= 50, "{} frames decoded", sampled.decoded);
 }
