@@ -8,6 +8,7 @@
 #                                       a keyframe every $GOP_S seconds (default 1)
 #   ONLY="720p25 2160p25" scripts/bench.sh --all [RUNS]    only those clips of --all
 #   UNDISTORTED=0 ...                   leave out the `--view undistorted` runs
+#   LONG=1 ...                          --all's larger clips dashcam-file long (60/30/20 s)
 # Prints, per clip, the median wall time, median CPU time (user + sys; far less disturbed than
 # wall time when the machine is shared) and peak RSS (GNU time) of each command, and the ratios
 #   transcode: lanetrack run --no-audio   vs  ffmpeg -c:v libx264 -preset veryfast -crf 20 -an
@@ -117,9 +118,13 @@ bench_clip() { # label input
 
 if [ "$ALL" = 1 ]; then
   bench_clip "720p25, 50 s" "$PROJECT"
-  bench_clip "1080p25, 10 s" "$(make_clip 1080p25-10s 10 scale=1920:1080:flags=bicubic 25)"
-  bench_clip "1080p60, 5 s" "$(make_clip 1080p60-5s 5 scale=1920:1080:flags=bicubic,fps=60 60)"
-  bench_clip "2160p25, 4 s" "$(make_clip 2160p25-4s 4 scale=3840:2160:flags=bicubic 25)"
+  # LONG=1: the larger clips as long as a dashcam's files (a minute at 1080p, 20 s at 4K), so
+  # the view's estimate, a cost per file, weighs as it does there; the short ones (default)
+  # keep a round of --all within minutes.
+  if [ "${LONG:-0}" = 1 ]; then L1=60 L2=30 L3=20; else L1=10 L2=5 L3=4; fi
+  bench_clip "1080p25, $L1 s" "$(make_clip "1080p25-${L1}s" "$L1" scale=1920:1080:flags=bicubic 25)"
+  bench_clip "1080p60, $L2 s" "$(make_clip "1080p60-${L2}s" "$L2" scale=1920:1080:flags=bicubic,fps=60 60)"
+  bench_clip "2160p25, $L3 s" "$(make_clip "2160p25-${L3}s" "$L3" scale=3840:2160:flags=bicubic 25)"
 else
   bench_clip "$(basename "$IN")" "$IN"
 fi
