@@ -129,6 +129,11 @@ pub enum ViewError {
 /// horizon in rows: 0.15 puts it about 5.7 near-edge distances ahead (about 30 m for a
 /// car-mounted camera), as the built-in Udacity warp does.
 const FAR_EDGE_FRACTION: f64 = 0.15;
+/// The least width of a line's paint at the view's far edge, picture pixels: a stripe narrower
+/// than two pixels is not resolved (it blurs into the road beside it).
+const MIN_FAR_PAINT_PX: f64 = 2.0;
+/// A painted line is about this share of the lane's width (15 cm of 3.7 m).
+const PAINT_SHARE: f64 = 0.04;
 /// The far edge of the longer view the dashes are looked for in when the view itself shows no
 /// period: about 17 near-edge distances ahead.
 const LONG_DASH_VIEW_FRACTION: f64 = 0.06;
@@ -142,6 +147,10 @@ const MIN_SHARE: f64 = 0.2;
 /// raised to keep its near corners inside the picture must still span.
 const MIN_VIEW_SHARE: f64 = 0.25;
 pub(super) const MIN_FRAMES: usize = 3;
+/// The view lengths an estimate may give, metres (the dashes' shortest lag is one period in the
+/// longest).
+const MIN_VIEW_LENGTH_M: f64 = 5.0;
+pub(super) const MAX_VIEW_LENGTH_M: f64 = 200.0;
 
 /// Estimate the bird's-eye view of the camera that took `samples` (undistorted when a camera
 /// model is known), for frames of `frame_w x frame_h`. `base` gives the view's size and margin;
@@ -236,10 +245,10 @@ pub(super) fn estimate_auto_warp_after(
     };
     // The lanes at the car where they can be traced; else the pairs' vanishing point with the
     // bends' shift taken back as the pieces of their lines measure it.
-    let (vp, spread, used) =
+    let (vp, spread, used, traces) =
         match car_vanishing_point(&samples, &pass.pairs, &pass.lines, &c, bottom) {
-            Some(found) => (found.vp, found.spread, found.frames),
-            None => (c.vp, c.spread, c.kept),
+            Some(found) => (found.vp, found.spread, found.frames, found.traces),
+            None => (c.vp, c.spread, c.kept, Vec::new()),
         };
 
     // Everything below in frame pixels (a sample pixel's centre is `scale` frame pixels'
@@ -247,7 +256,6 @@ pub(super) fn estimate_auto_warp_after(
     let to_frame = |v: f64| v * scale + (scale - 1.0) / 2.0;
     let (vx, vy) = (to_frame(vp.0), to_frame(vp.1));
     let near = to_frame(bottom);
-    let far = vy + FAR_EDGE_FRACTION * (near - vy);
     let (xl, xr) = (to_frame(c.xl), to_frame(c.xr));
     let line = |xb: f64| {
         let dxdy = (xb - vx) / (near - vy);
@@ -257,6 +265,7 @@ pub(super) fn estimate_auto_warp_after(
         }
     };
     let (left, right) = (line(xl), line(xr));
+    let far = far_row(vy, near, right.dxdy - left.dxdy);
     let (fw, fh) = (frame_w as f64, frame_h as f64);
     let pt = |l: &Line, y: f64| [l.x_at(y) / fw, y / fh];
     // A camera that sees less of the road beside the car than the lane's width (a narrow lens, a
@@ -289,7 +298,7 @@ pub(super) fn estimate_auto_warp_after(
     let depth = |y: f64| focal_px * opts.lane_width_m / (k * (y - vy));
     let focal_length_m = depth(far) - depth(near);
     let (dash_length, dash_frames) =
-        match dash_view_length(&samples, &warp, frame_w, frame_h, opts)? {
+        match dash_view_length(&samples, &traces, &warp, frame_w, frame_h, opts)? {
             // A wide lens low on the car sees the road near it large, and its view (5.7 near-edge
             // distances long) can be shorter than one dash and gap: 10 m for 100° at 1.1 m. The
             // dashes are then looked for in a longer view on the same lines, and its length carried
@@ -300,7 +309,7 @@ pub(super) fn estimate_auto_warp_after(
                 long.src[0] = pt(&left, far_long);
                 long.src[1] = pt(&right, far_long);
                 let span = |f: f64| 1.0 / (f - vy) - 1.0 / (near - vy);
-                match dash_view_length(&samples, &long, frame_w, frame_h, opts)? {
+                match dash_view_length(&samples, &traces, &long, frame_w, frame_h, opts)? {
                     (Some(l), n) => (Some(l * span(far) / span(far_long)), n),
                     none => none,
                 }
@@ -311,7 +320,7 @@ pub(super) fn estimate_auto_warp_after(
         Some(l) => (l, LengthSource::Dashes),
         None => (focal_length_m, LengthSource::FocalLength),
     };
-    warp.view_length_m = length.clamp(5.0, 200.0);
+    warp.view_length_m = length.clamp(MIN_VIEW_LENGTH_M, MAX_VIEW_LENGTH_M);
     let spread = (spread.0 * scale, spread.1 * scale);
     Ok(AutoWarp {
         warp,
@@ -336,6 +345,23 @@ pub(super) fn estimate_auto_warp_after(
             0
         },
     })
+}
+
+/// The trapezoid's far edge for a horizon at row `vy`, its near edge at `near`, and a lane
+/// `lane_per_row` pixels wider per row below the horizon: `FAR_EDGE_FRACTION` of the way up,
+/// but never where the lane's paint is narrower than `MIN_FAR_PAINT_PX` in the picture. Where
+/// the road fills the picture's bottom (a dashcam's usual framing) that share is the binding
+/// one; a road small in the picture (a long lens, a camera tilted up) would have its view reach
+/// where paint is a pixel wide and a picture row covers ten metres of road (a 34° lens 1.8 m up
+/// and tilted 0.08 rad up: 170 m ahead), rows the lane finder cannot see a stripe in. The far
+/// edge is raised no further than half way down to the near edge.
+fn far_row(vy: f64, near: f64, lane_per_row: f64) -> f64 {
+    let share = vy + FAR_EDGE_FRACTION * (near - vy);
+    if lane_per_row <= 0.0 {
+        return share;
+    }
+    let resolved = vy + MIN_FAR_PAINT_PX / PAINT_SHARE / lane_per_row;
+    share.max(resolved.min(vy + 0.5 * (near - vy)))
 }
 
 /// The lowest row at or above `near` (and below the horizon `vy`) where every line of `lines` is

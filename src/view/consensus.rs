@@ -106,13 +106,16 @@ pub(super) fn median(values: impl Iterator<Item = f64>) -> f64 {
 }
 
 /// Where the lanes at the car point, over the frames (sample pixels).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub(super) struct CarVanishingPoint {
     pub vp: (f64, f64),
     /// Median absolute deviations of the frames' columns and horizon rows.
     pub spread: (f64, f64),
     /// Frames it is the mean of.
     pub frames: usize,
+    /// Those frames' traced lanes, by sample (`None` for the samples left out): where each
+    /// sample's lines really are, bend and weave included (the dashes are read along them).
+    pub traces: Vec<Option<CarDirection>>,
 }
 
 /// The view's vanishing point from the lanes at the car: where the sampled frames' lanes point
@@ -138,7 +141,7 @@ pub(super) fn car_vanishing_point(
     c: &Consensus,
     bottom: f64,
 ) -> Option<CarVanishingPoint> {
-    let found: Vec<CarDirection> = samples
+    let found: Vec<(usize, CarDirection)> = samples
         .iter()
         .enumerate()
         .filter_map(|(i, s)| {
@@ -146,23 +149,23 @@ pub(super) fn car_vanishing_point(
             let found = lines.get(i).copied().unwrap_or([None; 2]);
             let chords = frame_chords(own, found, c, bottom, s.width as f64)?;
             let d = car_direction(s, chords, c.vp.1, bottom)?;
-            (d.rms_px <= MAX_RMS_PX).then_some(d)
+            (d.rms_px <= MAX_RMS_PX).then_some((i, d))
         })
         .collect();
     if found.len() < MIN_FRAMES {
         return None;
     }
     let (mx, my) = (
-        median(found.iter().map(|d| d.column)),
-        median(found.iter().map(|d| d.horizon)),
+        median(found.iter().map(|(_, d)| d.column)),
+        median(found.iter().map(|(_, d)| d.horizon)),
     );
     let (dx, dy) = (
-        median(found.iter().map(|d| (d.column - mx).abs())),
-        median(found.iter().map(|d| (d.horizon - my).abs())),
+        median(found.iter().map(|(_, d)| (d.column - mx).abs())),
+        median(found.iter().map(|(_, d)| (d.horizon - my).abs())),
     );
-    let rms = median(found.iter().map(|d| d.rms_px));
+    let rms = median(found.iter().map(|(_, d)| d.rms_px));
     let lane = |d: &CarDirection| (d.b[0] != 0.0 && d.b[1] != 0.0).then(|| d.b[1] - d.b[0]);
-    let lane_b = median(found.iter().filter_map(lane));
+    let lane_b = median(found.iter().filter_map(|(_, d)| lane(d)));
     let width = samples.first().map_or(0.0, |s| s.width as f64);
     // A wrong trace (a line's neighbour followed, a car over it) shows in what is the same in
     // every frame of one camera: the horizon, the lane's width in `B` (the lane's width over the
@@ -172,9 +175,9 @@ pub(super) fn car_vanishing_point(
     // three deviations of the columns left out the right-turned side (6 of 25 samples: the
     // mean 9.8 px left of the lane at 1600 px focal length, 7.8 px of it from the cut).
     let tol = |d: f64| (3.0 * 1.4826 * d).max(1.0);
-    let inliers: Vec<&CarDirection> = found
+    let inliers: Vec<&(usize, CarDirection)> = found
         .iter()
-        .filter(|d| {
+        .filter(|(_, d)| {
             (d.horizon - my).abs() <= tol(dy)
                 && d.rms_px <= RMS_FACTOR * rms.max(MIN_RMS_PX)
                 && lane(d).is_none_or(|l| (l - lane_b).abs() <= LANE_TOLERANCE * lane_b.abs())
@@ -185,11 +188,17 @@ pub(super) fn car_vanishing_point(
     if n < MIN_FRAMES {
         return None;
     }
-    let mean = |f: fn(&CarDirection) -> f64| inliers.iter().map(|d| f(d)).sum::<f64>() / n as f64;
+    let mean =
+        |f: fn(&CarDirection) -> f64| inliers.iter().map(|(_, d)| f(d)).sum::<f64>() / n as f64;
+    let mut traces = vec![None; samples.len()];
+    for &&(i, d) in &inliers {
+        traces[i] = Some(d);
+    }
     Some(CarVanishingPoint {
         vp: (mean(|d| d.column), mean(|d| d.horizon)),
         spread: (dx, dy),
         frames: n,
+        traces,
     })
 }
 

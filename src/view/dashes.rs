@@ -4,7 +4,8 @@
 use crate::lane::config::WarpConfig;
 use crate::lane::warp::Homography;
 
-use super::auto::{AutoWarpOptions, LumaSample, ViewError, MIN_FRAMES};
+use super::auto::{AutoWarpOptions, LumaSample, ViewError, MAX_VIEW_LENGTH_M, MIN_FRAMES};
+use super::ridge::CarDirection;
 
 /// The view's length from the dashes seen in the samples' bird's-eye views.
 ///
@@ -15,8 +16,17 @@ use super::auto::{AutoWarpOptions, LumaSample, ViewError, MIN_FRAMES};
 /// up. The autocorrelation is not normalised by the overlap, so the period itself beats its
 /// multiples. A line counts as dashed when it is paint on at most `DASH_MAX_ON` of the rows;
 /// `None` when neither is, or the peak is weak.
+///
+/// Each profile is read along where the sample's line is: its traced lane (`traces`, by
+/// sample, [`super::ridge`]) where it has one, else the view's column for that line. A view's
+/// columns are the lane's lines only near the car: the car weaves (a heading of ±0.015 rad is
+/// ±0.75 m at 50 m) and the road bends (a 1 km bend is 1 m aside 45 m ahead), and the band read
+/// is 0.2 m wide; in a long view the dashes beyond the first few are not under its columns
+/// (measured: a 34° lens 1.8 m up, its view 25-170 m ahead, showed one or two dashes per sample
+/// at its near edge and no period).
 pub(super) fn dash_view_length(
     samples: &[&LumaSample],
+    traces: &[Option<CarDirection>],
     warp: &WarpConfig,
     frame_w: usize,
     frame_h: usize,
@@ -37,9 +47,17 @@ pub(super) fn dash_view_length(
         (xl, bh as f64 - 1.0),
     ];
     let frame_from_view = Homography::from_points(dst, src)?;
+    let view_from_frame = Homography::from_points(src, dst)?;
     let band = (bw / 40).max(2) as i64;
-    // Lags from a tenth of the view (a 12 m period in a 120 m view) to three quarters.
-    let (lag_lo, lag_hi) = ((bh / 10).max(4), bh * 3 / 4);
+    // Lags from the period in the longest view there is (a 12 m period in 200 m: 29 rows of
+    // 480) to three quarters of the view. (A floor of a tenth, a 120 m view, missed the 40-row
+    // period of a 145 m view and took its double instead: the length half the truth.)
+    let lag_lo = ((opts.dash_period_m / MAX_VIEW_LENGTH_M * bh as f64).floor() as usize).max(4);
+    let lag_hi = bh * 3 / 4;
+    // The frame row of every view row (the trapezoid's rows are the picture's rows).
+    let frame_rows: Vec<Option<f64>> = (0..bh)
+        .map(|r| frame_from_view.apply(xl, r as f64).map(|p| p.1))
+        .collect();
     let mut ac = [vec![0.0f64; lag_hi + 1], vec![0.0f64; lag_hi + 1]];
     let mut dashed_frames = [0usize; 2];
     // The profiles read only the columns within three bands of each line: those are looked up
@@ -55,18 +73,38 @@ pub(super) fn dash_view_length(
         None => Vec::new(),
     };
     let mut strip = Vec::new();
-    for s in samples {
+    for (i, s) in samples.iter().enumerate() {
+        let trace = traces.get(i).copied().flatten();
         for (side, look) in lookups.iter().enumerate() {
-            look.gather(s, &mut strip);
-            let at = |y: usize, x: i64| i32::from(strip[y * look.cols + (x - look.lo) as usize]);
-            let c = centres[side];
-            let profile: Vec<f64> = (0..bh)
-                .map(|y| {
-                    let paint = (c - band..=c + band).map(|x| at(y, x)).max().unwrap_or(0);
-                    let road = at(y, c - 3 * band).min(at(y, c + 3 * band));
-                    f64::from((paint - road).max(0))
-                })
-                .collect();
+            let along = trace.and_then(|d| {
+                let half = (s.scale - 1.0) / 2.0;
+                let cols: Vec<Option<f64>> = frame_rows
+                    .iter()
+                    .map(|&y| {
+                        let y = y?;
+                        let u = d.column_at(side, (y - half) / s.scale)?;
+                        view_from_frame.apply(u * s.scale + half, y).map(|p| p.0)
+                    })
+                    .collect();
+                // A side not fitted in this sample: its view column as for the others.
+                cols.iter().any(Option::is_some).then_some(cols)
+            });
+            let profile: Vec<f64> = match along {
+                Some(cols) => traced_profile(s, &frame_from_view, &cols, band),
+                None => {
+                    look.gather(s, &mut strip);
+                    let at =
+                        |y: usize, x: i64| i32::from(strip[y * look.cols + (x - look.lo) as usize]);
+                    let c = centres[side];
+                    (0..bh)
+                        .map(|y| {
+                            let paint = (c - band..=c + band).map(|x| at(y, x)).max().unwrap_or(0);
+                            let road = at(y, c - 3 * band).min(at(y, c + 3 * band));
+                            f64::from((paint - road).max(0))
+                        })
+                        .collect()
+                }
+            };
             let on = profile.iter().filter(|&&p| p > DASH_CONTRAST).count();
             // A solid line (on nearly everywhere) or no line (never on) has no period.
             if on as f64 > DASH_MAX_ON * bh as f64 || on < bh / 20 {
@@ -122,6 +160,45 @@ pub(super) fn dash_view_length(
         }
         None => (None, 0),
     })
+}
+
+/// The paint contrast of each view row of `s` at the view column `cols[row]` (0 where that is
+/// `None` or outside the sample): the brightest pixel within `band` view columns of it over
+/// the darker of the road three bands either side, as the fixed columns' profile has it.
+fn traced_profile(
+    s: &LumaSample,
+    frame_from_view: &Homography,
+    cols: &[Option<f64>],
+    band: i64,
+) -> Vec<f64> {
+    let half = (s.scale - 1.0) / 2.0;
+    let at = |c: f64, r: usize| -> i32 {
+        frame_from_view
+            .apply(c, r as f64)
+            .and_then(|(x, y)| {
+                let (sx, sy) = (
+                    ((x - half) / s.scale).round(),
+                    ((y - half) / s.scale).round(),
+                );
+                (sx >= 0.0 && sy >= 0.0 && (sx as usize) < s.width && (sy as usize) < s.height)
+                    .then(|| s.y.get(sy as usize * s.width + sx as usize).copied())
+                    .flatten()
+            })
+            .map_or(0, i32::from)
+    };
+    cols.iter()
+        .enumerate()
+        .map(|(r, c)| {
+            let Some(c) = *c else { return 0.0 };
+            let c = c.round();
+            let paint = (-band..=band)
+                .map(|d| at(c + d as f64, r))
+                .max()
+                .unwrap_or(0);
+            let road = at(c - 3.0 * band as f64, r).min(at(c + 3.0 * band as f64, r));
+            f64::from((paint - road).max(0))
+        })
+        .collect()
 }
 
 /// Paint is this many levels brighter than the road beside it.

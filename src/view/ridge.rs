@@ -25,8 +25,21 @@ pub(super) struct CarDirection {
     pub horizon: f64,
     /// The two lines' offsets `B` (sample pixels of column per row below the horizon).
     pub b: [f64; 2],
+    /// The bend term: each line's column is `column + bend·100/t + b·t` at `t` rows below
+    /// `horizon` (the `C` of the model, scaled as [`model`] scales it).
+    pub bend: f64,
     /// RMS distance of the rows kept from the fitted lines, sample pixels.
     pub rms_px: f64,
+}
+
+impl CarDirection {
+    /// Where the fitted line `side` (0 left, 1 right) is at sample row `y`: `None` for a side
+    /// traced on too few rows to be fitted (its `b` is 0), or at or above the horizon.
+    pub fn column_at(&self, side: usize, y: f64) -> Option<f64> {
+        let t = y - self.horizon;
+        (self.b[side] != 0.0 && t >= 1.0)
+            .then(|| self.column + self.bend * 100.0 / t + self.b[side] * t)
+    }
 }
 
 /// A painted line is about this share of the lane's width (15 cm of 3.7 m; 10-15 cm is usual).
@@ -152,6 +165,7 @@ fn fit(points: &mut Vec<(usize, f64, f64)>, vy: f64, near: f64) -> Option<CarDir
                 column: p[0],
                 horizon,
                 b: [p[2] / 100.0, p[3] / 100.0],
+                bend: p[1],
                 rms_px: rms,
             });
         }
@@ -289,6 +303,14 @@ mod tests {
             (d.b[0] - b[0]).abs() < 0.01 && (d.b[1] - b[1]).abs() < 0.01,
             "{d:?}"
         );
+        // The fitted lines follow the bend up the picture (what the dashes are read along).
+        for y in [120.0, 200.0, 330.0] {
+            for (side, bs) in b.iter().enumerate() {
+                let truth = a + bs * (y - 100.0) + c / (y - 100.0);
+                let got = d.column_at(side, y).unwrap();
+                assert!((got - truth).abs() < 0.5, "row {y}: {got:.2} vs {truth:.2}");
+            }
+        }
         // The chords meet well left of it: the vanishing point the bend moved.
         let (l, r) = (ch[0], ch[1]);
         let y = (r.0 - l.0) / (l.1 - r.1);

@@ -263,3 +263,36 @@ fn a_high_camera_on_a_bend_is_aligned_with_the_whole_weave() {
     );
     assert!(e.frames_used >= 20, "{e:?}");
 }
+
+#[test]
+fn a_long_lens_tilted_up_has_its_length_from_the_dashes_and_a_far_edge_it_resolves() {
+    // 960x540, f = 1600 px (33°), 1.8 m up, tilted 0.08 rad up, turned 0.03 rad right, on the
+    // `gentle` bend: the road is in the picture's bottom third, from 25 m ahead. Before, the
+    // view reached 170 m ahead (the lane 35 px wide and its paint 1.4 px at the far edge, a
+    // picture row 10 m of road), the dashes were read down the view's two columns, which the
+    // weave and the bend leave within 10 m of the near edge, and the 40-row period was below
+    // the shortest lag looked at: no period, the length from the 60° assumed, 74 m of 145.
+    let (f, cx, cy) = (1600.0, 480.0, 270.0);
+    let cam = CameraModel::pinhole(f, f, cx, cy, 960, 540);
+    let mount = Mount {
+        height_m: 1.8,
+        pitch_rad: -0.08,
+        yaw_rad: 0.03,
+    };
+    let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 24, 6);
+    let e = estimate(&samples, w, h, &AutoWarpOptions::default()).unwrap();
+    let truth =
+        ground_distance(&mount, f, cy, e.far_row) - ground_distance(&mount, f, cy, e.near_row);
+    let got = e.warp.view_length_m;
+    assert_eq!(e.length_source, LengthSource::Dashes, "{got:.1} m");
+    assert!(
+        (got - truth).abs() < 0.03 * truth,
+        "view length {got:.1} m vs {truth:.1} m"
+    );
+    // The far edge where the paint is still two pixels wide (a lane of 50 px), not further.
+    let lane_far = e.right.x_at(e.far_row) - e.left.x_at(e.far_row);
+    assert!(
+        (48.0..=56.0).contains(&lane_far),
+        "lane {lane_far:.1} px at the far edge"
+    );
+}
