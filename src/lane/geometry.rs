@@ -8,9 +8,14 @@ use super::fit::{fit_slope, fit_x, Fit};
 use super::{BirdsEyeWarp, LaneConfig, LaneError};
 use crate::camera::CameraModel;
 
-/// A camera further than this behind the start of the view is not a dashcam looking at the road
-/// ahead; the warp is then taken to be a hand-drawn trapezoid with no metric meaning beyond the
-/// view, and measurements stay at the view's bottom row.
+/// A camera further than this behind the start of the view, and further than the view is long,
+/// is not a dashcam looking at the road ahead; the warp is then taken to be a hand-drawn
+/// trapezoid with no metric meaning beyond the view, and measurements stay at the view's bottom
+/// row. The view's own length counts too because a long lens sees the road only from further
+/// ahead: a 34° lens 1.8 m up and tilted 0.08 rad up sees it from 20 m (its picture's bottom
+/// row) and has its view from 25 to 120 m; held to 20 m, its offset was read at the picture's
+/// bottom middle 20 m ahead instead of under the camera, which a camera turned 0.03 rad on its
+/// mount sees 0.6 m aside (and the car's own heading moved it by 25 m × the heading).
 const MAX_CAMERA_BEHIND_VIEW_M: f64 = 20.0;
 /// Largest tilt, across the view, of the bird's-eye line through the camera's ground point (the
 /// camera's sideways direction): beyond it the camera looks well off the road's direction, or the
@@ -23,8 +28,10 @@ fn camera_point(warp: &BirdsEyeWarp, car_col: f64, y_bottom: f64, ym: f64) -> Op
     let m = &warp.undistorted_from_birdseye.m;
     // The camera's sideways line in bird's-eye coordinates: m20·x + m21·y + m22 = 0.
     let level = m[(2, 1)].abs() > 1e-12 && (m[(2, 0)] / m[(2, 1)]).abs() < MAX_CAMERA_LINE_TILT;
-    warp.camera_ground_point(car_col)
-        .filter(|&(_, y)| level && y >= y_bottom && (y - y_bottom) * ym <= MAX_CAMERA_BEHIND_VIEW_M)
+    warp.camera_ground_point(car_col).filter(|&(_, y)| {
+        let behind_m = (y - y_bottom) * ym;
+        level && y >= y_bottom && behind_m <= MAX_CAMERA_BEHIND_VIEW_M.max(y_bottom * ym)
+    })
 }
 
 /// The bird's-eye view of `frame_w x frame_h` frames that `config` describes: the warp and the
