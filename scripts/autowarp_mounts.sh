@@ -12,7 +12,9 @@
 # seed 1. Then what no camera model costs: the default synthetic camera (Udacity intrinsics and
 # lens distortion) with --camera and without, both with the automatic view, against the exact
 # warp `synth` writes.
-# Prints Markdown tables (docs/accuracy.md keeps the latest).
+# Prints Markdown tables (docs/accuracy.md keeps the latest). With REUSE=1, a clip already in
+# OUTDIR from an earlier run (same mount, with FRAMES frames of truth) is not rendered again:
+# `synth` is deterministic and most of the time, so a new build is scored on the same clips.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=./target/release/lanetrack
@@ -62,8 +64,13 @@ k3 = 0.0
 image_width = $w
 image_height = $ht
 EOF
-  "$BIN" synth -o "$OUT/$name.mp4" --scenario gentle --frames "$FRAMES" --seed 1 --camera "$OUT/$name.cam.toml" \
-    --camera-height "$h" --camera-pitch "$p" --camera-yaw "$y" 2>/dev/null
+  if [ "${REUSE:-0}" = 1 ] && [ -f "$OUT/$name.mp4" ] \
+    && [ "$(wc -l <"$OUT/$name.truth.jsonl" 2>/dev/null || echo 0)" -eq "$FRAMES" ]; then
+    :
+  else
+    "$BIN" synth -o "$OUT/$name.mp4" --scenario gentle --frames "$FRAMES" --seed 1 --camera "$OUT/$name.cam.toml" \
+      --camera-height "$h" --camera-pitch "$p" --camera-yaw "$y" 2>/dev/null
+  fi
   "$BIN" run "$OUT/$name.mp4" --no-video --quiet --report "$OUT/$name.jsonl" --summary "$OUT/$name.summary.json"
   "$BIN" eval --report "$OUT/$name.jsonl" --truth "$OUT/$name.truth.jsonl" --json "$OUT/$name.eval.json" >/dev/null
   row "$size, f $f, $h m, pitch $p, yaw $y" "$OUT/$name.eval.json" "$OUT/$name.summary.json"

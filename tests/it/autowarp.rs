@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
+use lanetrack::camera::{CameraFile, CameraModel};
 use lanetrack::report::{FrameRecord, WarpOrigin};
 use lanetrack::{Pipeline, RunSummary, WarpMode};
 
@@ -324,4 +325,69 @@ fn save_warp_keeps_a_found_view_and_refuses_a_missing_one() {
     let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
     assert!(!none.exists(), "a view was saved for a video with no road");
     assert!(err.contains("no view to save"), "{err}");
+}
+
+/// A 34° lens tilted 0.08 rad up and turned 0.03 rad on a camera 1.8 m up (960x540, f 1600 px:
+/// the road only in the picture's bottom third, from 25 m ahead), rendered by `synth` and run
+/// with no flags, is measured within issue 16's targets. Before: no dash period was found (the
+/// dashes were read down fixed columns the bend and the weave leave, the period below the
+/// shortest lag), the length came from the 60° assumed (74 m of 145), the view reached where
+/// paint is 1.4 px wide (detected 23 %), and with the near edge more than 20 m ahead the offset
+/// was read at the picture's bottom middle (0.51 m RMS, radius 67 % off).
+#[test]
+fn a_long_lens_tilted_up_is_measured_at_the_car_with_its_length_from_the_dashes() {
+    let dir = tempfile::tempdir().unwrap();
+    let (f, w, h) = (1600.0, 960u32, 540u32);
+    let cam = dir.path().join("lens.toml");
+    let model = CameraModel::pinhole(f, f, w as f64 / 2.0, h as f64 / 2.0, w, h);
+    CameraFile::from_model(model).save(&cam).unwrap();
+    let base = dir.path().join("long");
+    let file = |ext: &str| base.with_extension(ext);
+    crate::common::lanetrack()
+        .args([
+            "synth",
+            "--scenario",
+            "gentle",
+            "--frames",
+            "150",
+            "--seed",
+            "1",
+        ])
+        .args(["--camera-height", "1.8", "--camera-pitch", "-0.08"])
+        .args(["--camera-yaw", "0.03", "--camera"])
+        .arg(&cam)
+        .arg("-o")
+        .arg(file("mp4"))
+        .assert()
+        .success();
+    crate::common::lanetrack()
+        .arg("run")
+        .arg(file("mp4"))
+        .args(["--no-video", "--quiet", "--report"])
+        .arg(file("jsonl"))
+        .arg("--summary")
+        .arg(file("summary.json"))
+        .assert()
+        .success();
+    crate::common::lanetrack()
+        .args(["eval", "--report"])
+        .arg(file("jsonl"))
+        .arg("--truth")
+        .arg(file("truth.jsonl"))
+        .arg("--json")
+        .arg(file("eval.json"))
+        .assert()
+        .success();
+    let read = |ext: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(file(ext)).unwrap()).unwrap()
+    };
+    let (e, warp) = (read("eval.json"), read("summary.json")["warp"].clone());
+    let get = |k: &str| e[k].as_f64().unwrap_or(f64::INFINITY);
+    let summary = format!("{warp} {e}");
+    assert_eq!(warp["source"], "auto", "{summary}");
+    assert_eq!(warp["length_from"], "dashes", "{summary}");
+    assert!(get("detection_rate") >= 0.9, "{summary}");
+    assert!(get("lane_width_rms_m") / 3.7 <= 0.05, "{summary}");
+    assert!(get("offset_rms_m") <= 0.10, "{summary}");
+    assert!(get("radius_rel_err_median") <= 0.15, "{summary}");
 }
