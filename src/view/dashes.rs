@@ -17,35 +17,15 @@ use super::ridge::CarDirection;
 /// multiples. A line counts as dashed when it is paint on at most `DASH_MAX_ON` of the rows;
 /// `None` when neither is, or the peak is weak.
 ///
-/// The profiles are read down the view's two columns first; where those show no period, again
-/// along where each sample's lines are: its traced lane (`traces`, by sample, from
-/// [`super::ridge`]) where it has one, else the view's column for that line. A view's columns
-/// are the lane's lines only near the car: the car weaves (a heading of ±0.015 rad is ±0.75 m at
-/// 50 m) and the road bends (a 1 km bend is 1 m aside 45 m ahead), and the band read is 0.2 m
-/// wide; in a long view the dashes beyond the first few are not under its columns (measured: a
-/// 34° lens 1.8 m up, its view 25-170 m ahead, showed one or two dashes per sample at its near
-/// edge and no period). In a view of a few tens of metres the columns and the traces read the
-/// same dashes, and a view whose columns show a period keeps it (its length within 1-2 % of
-/// the traces' on the real clips, and byte for byte the outputs recorded before).
+/// Each profile is read along where the sample's line is: its traced lane (`traces`, by
+/// sample, from [`super::ridge`]) where it has one, else the view's column for that line. A
+/// view's columns are the lane's lines only near the car: the car weaves (a heading of ±0.015
+/// rad is ±0.75 m at 50 m) and the road bends (a 1 km bend is 1 m aside 45 m ahead), and the
+/// band read is 0.2 m wide; in a long view the dashes beyond the first few are not under its
+/// columns (measured: a 34° lens 1.8 m up, its view 25-170 m ahead, showed one or two dashes per
+/// sample at its near edge and no period in the video's samples, and a wrong one, 20.7 m of
+/// 96.6, in the same drive's frames as rendered).
 pub(super) fn dash_view_length(
-    samples: &[&LumaSample],
-    traces: &[Option<CarDirection>],
-    warp: &WarpConfig,
-    frame_w: usize,
-    frame_h: usize,
-    opts: &AutoWarpOptions,
-) -> Result<(Option<f64>, usize), ViewError> {
-    match view_length_along(samples, &[], warp, frame_w, frame_h, opts)? {
-        (None, _) if traces.iter().any(Option::is_some) => {
-            view_length_along(samples, traces, warp, frame_w, frame_h, opts)
-        }
-        found => Ok(found),
-    }
-}
-
-/// [`dash_view_length`] with each sample's profiles read along `traces` where it has one
-/// (none: down the view's columns).
-fn view_length_along(
     samples: &[&LumaSample],
     traces: &[Option<CarDirection>],
     warp: &WarpConfig,
