@@ -127,14 +127,12 @@ pub fn sample_video(
             undistort: undistort.as_ref(),
         };
         // Decoding the keyframes is most of the estimate's cost, and it holds up the first
-        // frame, when the run's other cores are idle: the points are split between one reader
-        // per core (at most `MAX_READERS`), each seeking through its own share. The first reader
-        // is the one already open.
-        let readers = std::thread::available_parallelism()
-            .map_or(1, |n| n.get())
-            .min(MAX_READERS)
-            .min(plan.points / MIN_POINTS_PER_READER)
-            .max(1);
+        // frame, when the run's other cores are idle: the points are split between `READERS`
+        // readers, each seeking through its own share. The first reader is the one already open.
+        // As many whatever the machine: where a share starts changes which keyframes are landed
+        // on, and so the view (calibrate-warp on project_video: 64 or 66 of 80 frames agreeing
+        // on one core or two), which must not depend on the cores a run was given.
+        let readers = (plan.points / MIN_POINTS_PER_READER).clamp(1, READERS);
         let share = plan.points.div_ceil(readers);
         // Reader k tells reader k - 1 where its first landing is: every frame from that
         // keyframe on is reader k's, so reader k - 1 stops there instead of decoding a
@@ -261,8 +259,10 @@ pub fn sample_video(
     })
 }
 
-/// At most this many readers sample a file at once.
-const MAX_READERS: usize = 4;
+/// Readers that sample a file at once (fewer on a plan of few points): two, this machine's
+/// cores. A machine with more decodes the samples no faster than this one, the price of a view
+/// that is the same on every machine (the estimate is 1-3 % of a run on a dashcam's file).
+const READERS: usize = 2;
 /// A reader gets at least this many points (opening one costs about a seek).
 const MIN_POINTS_PER_READER: usize = 6;
 
