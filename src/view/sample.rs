@@ -139,19 +139,26 @@ pub fn sample_video(
         // landing's frames only to have them dropped as duplicates (on a short clip, whose
         // points are closer together than its keyframes, that was a whole landing, up to 16
         // frames decoded, and it left the first reader more to do than the others).
-        let (handoffs, landed): (Vec<_>, Vec<_>) = (1..readers).map(|_| bounded(1)).unzip();
-        let mut landed = landed.into_iter().map(Some).chain(std::iter::once(None));
+        // Reader k's end of its own channel (to tell), and of the next reader's (to ask).
+        let mut tell: Vec<Option<Sender<f64>>> = vec![None];
+        let mut ask: Vec<Option<Receiver<f64>>> = Vec::new();
+        for _ in 1..readers {
+            let (tx, rx) = bounded(1);
+            tell.push(Some(tx));
+            ask.push(Some(rx));
+        }
+        ask.push(None);
+        let mut ends = tell.into_iter().zip(ask);
+        let (_, first_next) = ends.next().expect("one reader at least");
         let parts: Vec<Result<Part, VideoError>> = std::thread::scope(|scope| {
             let stretch = &stretch;
-            let first_next = landed.next().flatten();
             let others: Vec<_> = (1..readers)
-                .zip(handoffs)
-                .map(|(k, handoff)| {
+                .zip(ends)
+                .map(|(k, (handoff, next))| {
                     let points = k * share..((k + 1) * share).min(plan.points);
-                    let next = landed.next().flatten();
                     scope.spawn(move || {
                         let reader = VideoReader::open_stream(path, 1, plan.stream)?;
-                        stretch.sample(reader, points, Some(handoff), next)
+                        stretch.sample(reader, points, handoff, next)
                     })
                 })
                 .collect();
@@ -337,8 +344,9 @@ impl Stretch<'_> {
             if t <= pos {
                 continue;
             }
-            // Far ahead: seek (to the keyframe at or before `t`). Near: read on, decoding
-            // keyframes only, which is cheaper than a seek that may land where we were.
+            // Far ahead: seek (to the keyframe at or before `t`). Near: read on to the next
+            // keyframe, dropping the packets before it undecoded, rather than seek to one that
+            // may be where we were.
             if t - pos > SEEK_AHEAD_S && !reader.seek_to(t) {
                 part.spread = false;
                 break;

@@ -369,19 +369,10 @@ fn a_long_lens_tilted_up_is_measured_at_the_car_with_its_length_from_the_dashes(
         .arg(file("summary.json"))
         .assert()
         .success();
-    crate::common::lanetrack()
-        .args(["eval", "--report"])
-        .arg(file("jsonl"))
-        .arg("--truth")
-        .arg(file("truth.jsonl"))
-        .arg("--json")
-        .arg(file("eval.json"))
-        .assert()
-        .success();
-    let read = |ext: &str| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(file(ext)).unwrap()).unwrap()
-    };
-    let (e, warp) = (read("eval.json"), read("summary.json")["warp"].clone());
+    let e = crate::common::eval_json(&file("jsonl"), &file("truth.jsonl"), &file("eval.json"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(file("summary.json")).unwrap()).unwrap();
+    let warp = summary["warp"].clone();
     let get = |k: &str| e[k].as_f64().unwrap_or(f64::INFINITY);
     let summary = format!("{warp} {e}");
     assert_eq!(warp["source"], "auto", "{summary}");

@@ -209,3 +209,17 @@ pub fn run_status(input: &Path, output: &Path, extra: &[&str]) -> (Option<i32>, 
         String::from_utf8_lossy(&o.stderr).into_owned(),
     )
 }
+
+/// `lanetrack eval` of `report` against `truth`, its JSON written to `json` and returned.
+pub fn eval_json(report: &Path, truth: &Path, json: &Path) -> serde_json::Value {
+    lanetrack()
+        .args(["eval", "--report"])
+        .arg(report)
+        .arg("--truth")
+        .arg(truth)
+        .arg("--json")
+        .arg(json)
+        .assert()
+        .success();
+    serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
+}

@@ -73,17 +73,7 @@ fn winding_road_lines_are_followed_past_the_view() {
         .arg(file("jsonl"))
         .assert()
         .success();
-    lanetrack()
-        .args(["eval", "--report"])
-        .arg(file("jsonl"))
-        .arg("--truth")
-        .arg(file("truth.jsonl"))
-        .arg("--json")
-        .arg(file("eval.json"))
-        .assert()
-        .success();
-    let eval: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(file("eval.json")).unwrap()).unwrap();
+    let eval = eval_json(&file("jsonl"), &file("truth.jsonl"), &file("eval.json"));
     let acc = num(&eval["tusimple"]["accuracy"]);
     // The parabola carried on gave 0.926 here, and half the points past the view.
     assert!(acc >= 0.95, "TuSimple accuracy {acc:.3}");

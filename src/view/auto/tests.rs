@@ -52,6 +52,15 @@ fn ground_distance(mount: &Mount, f: f64, cy: f64, y: f64) -> f64 {
     mount.height_m / (mount.pitch_rad + ((y - cy) / f).atan()).tan()
 }
 
+/// The truth's vanishing point of a pinhole camera `f`/`cx`/`cy` at `mount`: the car's
+/// direction of travel.
+fn car_axis(mount: &Mount, f: f64, cx: f64, cy: f64) -> (f64, f64) {
+    (
+        cx - f * mount.yaw_rad.tan() / mount.pitch_rad.cos(),
+        cy - f * mount.pitch_rad.tan(),
+    )
+}
+
 #[test]
 fn a_camera_nobody_tuned_for_gives_its_horizon_bonnet_and_length() {
     // 960x540, f = 800 px, 1.6 m up, tilted 0.05 rad up: not the Udacity mount.
@@ -105,10 +114,7 @@ fn a_turned_camera_on_a_bend_is_aligned_with_the_lane_not_the_bend() {
     let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 25, 6);
     let e = estimate(&samples, w, h, &AutoWarpOptions::default()).unwrap();
     // The road's direction with the car pointing along it: the yaw left of the centre.
-    let truth = (
-        cx - f * mount.yaw_rad.tan() / mount.pitch_rad.cos(),
-        cy - f * mount.pitch_rad.tan(),
-    );
+    let truth = car_axis(&mount, f, cx, cy);
     let (vx, vy) = e.vanishing_point;
     // 3 px of 1200 is 0.0025 rad: a view that far off shears the bird's-eye lines enough to
     // move the tracked radius of this bend by about 15 % (docs/accuracy.md).
@@ -187,15 +193,6 @@ fn a_wide_lens_low_on_the_car_has_its_length_from_the_dashes() {
         (got - truth).abs() < 0.1 * truth,
         "view length {got:.1} m vs {truth:.1} m"
     );
-}
-
-/// The truth's vanishing point of a pinhole camera `f`/`cx`/`cy` at `mount`: the car's
-/// direction of travel.
-fn car_axis(mount: &Mount, f: f64, cx: f64, cy: f64) -> (f64, f64) {
-    (
-        cx - f * mount.yaw_rad.tan() / mount.pitch_rad.cos(),
-        cy - f * mount.pitch_rad.tan(),
-    )
 }
 
 #[test]
