@@ -7,19 +7,23 @@
 
 mod audio;
 mod decode;
+mod decoded;
 mod encode;
+mod info;
 mod log;
 mod rotate;
+mod source;
+mod stream;
 mod tags;
 
 use std::path::{Path, PathBuf};
 
 use ffmpeg_next as ffmpeg;
 
-pub use decode::{
-    DamageKind, DecodedFrame, FrameTime, InputDamage, VideoInfo, VideoReader, WantedFrames,
-};
+pub use decode::{VideoReader, WantedFrames};
+pub use decoded::DecodedFrame;
 pub use encode::{EncodeSettings, VideoWriter, X264_PRESETS};
+pub use info::{DamageKind, FrameTime, InputDamage, VideoInfo};
 pub use log::init;
 
 /// Re-exported so callers can pass audio packets between threads without naming ffmpeg-next.

@@ -10,21 +10,30 @@
 //! demuxer, which goes by time across streams, ends at the first audio sample past the cut.
 //! Streams that are not used at all are discarded, so they cannot stop the video either.
 //!
-//! Over 600 lines: the reader's state (demuxer, decoder, scaler, frame count and damage log) is
-//! used by every step of reading a packet; apart, each step would need all of it.
+//! The audio side (`audio_side`) and the conversion of pictures to what the stages read
+//! (`conform`) are modules of their own; the rest, over 600 lines, stays together: the reader's
+//! state (demuxer, decoder, frame count, damage log, skipping) is used by every step of reading
+//! a packet, and apart each step would need all of it.
 
 use std::path::{Path, PathBuf};
 
 use ffmpeg::codec::threading;
-use ffmpeg::format::Pixel;
-use ffmpeg::software::scaling;
-use ffmpeg::{ffi, media, Rational};
+use ffmpeg::{ffi, media};
 use ffmpeg_next as ffmpeg;
 
-use super::rotate::{rotate_plane, Rotation};
-use super::{log, VideoError};
-use crate::color::{ColorInfo, Matrix};
-use crate::frame::{Planes, Yuv420};
+use super::rotate::Rotation;
+use super::source::{check_readable_file, Source};
+use super::stream::{
+    choose_video_stream, color_info, describe_stream, describe_streams, display_matrix,
+    is_attached_picture, set_discard,
+};
+use super::{log, DamageKind, DecodedFrame, FrameTime, InputDamage, VideoError, VideoInfo};
+use crate::frame::Yuv420;
+
+mod audio_side;
+mod conform;
+use audio_side::AudioSide;
+use conform::Scaler;
 
 /// Consecutive unreadable packets after which we stop reading instead of hoping for more.
 const MAX_CONSECUTIVE_READ_ERRORS: usize = 64;
@@ -34,188 +43,6 @@ const MAX_DAMAGE_RECORDS: usize = 100;
 /// interleave, little enough that audio waiting for its video stays small. Audio more than this
 /// past the last video frame is not read: there is no picture to go with it.
 const AUDIO_LEAD_S: f64 = 1.0;
-
-/// What the video stream is, as far as the rest of the pipeline needs to know.
-#[derive(Clone, Debug)]
-pub struct VideoInfo {
-    pub width: usize,
-    pub height: usize,
-    /// The stream's real base frame rate (`r_frame_rate`), used as the encoder's time base.
-    pub frame_rate: Rational,
-    pub avg_frame_rate: Rational,
-    /// Time base of the input stream's timestamps.
-    pub time_base: Rational,
-    /// Frame count from the container, when it says (for progress only: edit lists hide packets
-    /// it counts, and fragmented files have none).
-    pub frames_hint: Option<u64>,
-    /// Index of the decoded video stream in the input.
-    pub stream_index: usize,
-    /// That stream as the summary names it: "stream 1: h264 1280x720".
-    pub stream_description: String,
-    /// The video stream's first timestamp (input time base), when the container says.
-    pub start_pts: Option<i64>,
-    /// When the video should end, in seconds of stream time (its start plus its duration), when
-    /// the container says: what the truncation check compares the last frame against.
-    pub expected_end_s: Option<f64>,
-    pub duration_s: Option<f64>,
-    pub color: ColorInfo,
-    /// The stream's display matrix, to be copied to the output: only one that is not a plain
-    /// turn by a multiple of 90° (a turn is applied to the frames instead, see `rotation`).
-    pub display_matrix: Option<[i32; 9]>,
-    /// Degrees (clockwise) every frame was turned by to show it upright, as the stream's display
-    /// matrix asked; `width` and `height` are the upright picture's.
-    pub rotation: u32,
-    /// Indices of the input's audio streams, for stream copy.
-    pub audio_streams: Vec<usize>,
-    pub codec_name: String,
-}
-
-impl VideoInfo {
-    /// A constant-rate stream of generated frames (no input file): frame `i` has pts `i`.
-    pub fn generated(width: usize, height: usize, fps: f64, color: ColorInfo) -> Self {
-        // Whole rates stay whole; others (29.97) keep three decimals, plenty for a time base.
-        let frame_rate = if (fps - fps.round()).abs() < 1e-9 {
-            Rational::new(fps.round() as i32, 1)
-        } else {
-            Rational::new((fps * 1000.0).round() as i32, 1000).reduce()
-        };
-        VideoInfo {
-            width,
-            height,
-            frame_rate,
-            avg_frame_rate: frame_rate,
-            time_base: frame_rate.invert(),
-            frames_hint: None,
-            stream_index: 0,
-            stream_description: String::new(),
-            start_pts: None,
-            expected_end_s: None,
-            duration_s: None,
-            color,
-            display_matrix: None,
-            rotation: 0,
-            audio_streams: Vec::new(),
-            codec_name: String::new(),
-        }
-    }
-}
-
-/// When a decoded frame is to be shown.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FrameTime {
-    /// Timestamp in the input stream's time base.
-    pub pts: i64,
-    /// The same in seconds.
-    pub pts_s: f64,
-}
-
-/// What kind of damage was met; callers decide on this, never on the message's wording.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DamageKind {
-    /// A video packet the decoder refused as invalid data; it was skipped.
-    CorruptPacket,
-    /// A video packet the decoder refused for another reason; it was skipped.
-    RejectedPacket,
-    /// A frame the decoder could not finish.
-    DecodeFailed,
-    /// Invalid data met while flushing the decoder at the end of the stream.
-    CorruptAtEnd,
-    /// The container could not be read at some point (an I/O or demuxer error).
-    ReadError,
-    /// The container promised more frames than it delivered: the file was cut off.
-    EndsEarly,
-}
-
-impl DamageKind {
-    /// The input could not be read to its end: what was read was processed and kept, but the
-    /// run is not a success. Skipped packets in the middle are not this.
-    pub fn cuts_input_short(self) -> bool {
-        matches!(self, DamageKind::ReadError | DamageKind::EndsEarly)
-    }
-}
-
-/// Something wrong with the input that did not stop decoding.
-#[derive(Clone, Debug)]
-pub struct InputDamage {
-    pub kind: DamageKind,
-    /// Index of the next frame to be returned when the damage was met.
-    pub at_frame: u64,
-    /// Byte position of the packet in the file, when known.
-    pub byte_pos: Option<u64>,
-    pub message: String,
-}
-
-/// A `SwsContext` wrapper that may move between threads.
-struct Scaler {
-    ctx: scaling::Context,
-    key: (Pixel, u32, u32),
-}
-// SAFETY: an SwsContext holds no thread-local state; we only ever use it from one thread at a
-// time (the reader is owned by the decode thread), which is all FFmpeg requires.
-unsafe impl Send for Scaler {}
-
-/// A decoded picture as FFmpeg returned it: reference-counted, rows padded to FFmpeg's strides,
-/// always 8-bit 4:2:0 at the stream's size (the reader converts other formats). Stages read it
-/// where it lies ([`Self::planes`]) instead of a packed copy (1.4 MB per 720p frame), and give
-/// it back ([`Self::release`]) as soon as they are done, so FFmpeg's buffer pool stays small.
-pub struct DecodedFrame {
-    frame: ffmpeg::frame::Video,
-    color: ColorInfo,
-}
-
-impl DecodedFrame {
-    /// A frame with no picture yet, to decode into.
-    pub fn new() -> Self {
-        DecodedFrame {
-            frame: ffmpeg::frame::Video::empty(),
-            color: ColorInfo::default(),
-        }
-    }
-
-    /// The picture, or `None` before a decode and after [`Self::release`].
-    pub fn planes(&self) -> Option<Planes<'_>> {
-        let f = &self.frame;
-        if !matches!(f.format(), Pixel::YUV420P | Pixel::YUVJ420P) || f.planes() < 3 {
-            return None;
-        }
-        let (w, h) = (f.width() as usize, f.height() as usize);
-        // ffmpeg-next sizes `data(i)` as stride × plane height, which `Planes::new` checks
-        // covers every row (and that no stride is narrower than its plane).
-        Some(Planes::new(
-            w,
-            h,
-            self.color,
-            (f.data(0), f.stride(0)),
-            (f.data(1), f.stride(1)),
-            (f.data(2), f.stride(2)),
-        ))
-    }
-
-    /// Drop the reference to the picture's buffer (back to FFmpeg's pool); the frame stays
-    /// ready for the next decode.
-    pub fn release(&mut self) {
-        // A fresh AVFrame rather than `av_frame_unref` through the FFI: ffmpeg-next has no safe
-        // unref, and the allocation of a few hundred bytes is nothing next to a frame's work.
-        self.frame = ffmpeg::frame::Video::empty();
-    }
-}
-
-impl Default for DecodedFrame {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl std::fmt::Debug for DecodedFrame {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("DecodedFrame")
-            .field("format", &self.frame.format())
-            .field("width", &self.frame.width())
-            .field("height", &self.frame.height())
-            .field("color", &self.color)
-            .finish()
-    }
-}
 
 /// An open input file with its video decoder.
 pub struct VideoReader {
@@ -255,29 +82,6 @@ pub struct VideoReader {
 /// Which frames a reader decodes besides the reference frames ([`VideoReader::decode_only`]):
 /// asked with each video packet's time (seconds; `None`: the packet has none).
 pub type WantedFrames = Box<dyn FnMut(Option<f64>) -> bool + Send>;
-
-/// Where the audio packets come from.
-enum AudioSide {
-    /// Audio wanted; its demuxer is opened on the first read (a run that drops the audio says so
-    /// before that, and then never pays for a second open).
-    Pending,
-    /// A demuxer of its own, so the video never waits on it or stops with it.
-    Split(Box<AudioDemuxer>),
-    /// The video's demuxer (the input could not be opened a second time).
-    Shared,
-    /// No audio wanted, or none there.
-    Off,
-}
-
-struct AudioDemuxer {
-    input: ffmpeg::format::context::Input,
-    /// Time base of each audio stream, by stream index.
-    time_bases: Vec<(usize, Rational)>,
-    /// Time of the latest audio packet read (seconds).
-    last_s: f64,
-    done: bool,
-    read_errors: usize,
-}
 
 impl VideoReader {
     /// Open `path` and its best video stream, with frame-threaded decoding on every core.
@@ -778,84 +582,6 @@ impl VideoReader {
         }
     }
 
-    /// Open the audio's own demuxer, or fall back to reading it with the video.
-    fn start_audio(&mut self) {
-        match self.open_audio_demuxer() {
-            Some(a) => {
-                let video = self.stream_index;
-                set_discard(&mut self.input, |i| i == video);
-                self.audio = AudioSide::Split(Box::new(a));
-            }
-            None => self.audio = AudioSide::Shared,
-        }
-    }
-
-    fn open_audio_demuxer(&self) -> Option<AudioDemuxer> {
-        let _opening = log::opening();
-        let input = ffmpeg::format::input(&self.path).ok();
-        // Lines logged by this second open are not about anything the user asked for.
-        log::clear();
-        let mut input = input?;
-        // The same file opened again has the same streams; checked anyway, since the writer
-        // maps audio packets to its streams by index.
-        let mut time_bases = Vec::new();
-        for &i in &self.info.audio_streams {
-            let (a, b) = (input.stream(i)?, self.input.stream(i)?);
-            if a.parameters().id() != b.parameters().id() {
-                return None;
-            }
-            time_bases.push((i, a.time_base()));
-        }
-        let audio = &self.info.audio_streams;
-        set_discard(&mut input, |i| audio.contains(&i));
-        Some(AudioDemuxer {
-            input,
-            time_bases,
-            last_s: f64::NEG_INFINITY,
-            done: false,
-            read_errors: 0,
-        })
-    }
-
-    /// Hand over audio packets until the audio is `until_s` seconds in (or ends). Audio trouble
-    /// is a warning: it never stops the video.
-    fn pump_audio(&mut self, until_s: f64, on_audio: &mut dyn FnMut(ffmpeg::Packet)) {
-        let AudioSide::Split(a) = &mut self.audio else {
-            return;
-        };
-        while !a.done && a.last_s <= until_s {
-            let mut packet = ffmpeg::Packet::empty();
-            match packet.read(&mut a.input) {
-                Ok(()) => {
-                    a.read_errors = 0;
-                    let Some(&(_, tb)) = a.time_bases.iter().find(|(i, _)| *i == packet.stream())
-                    else {
-                        continue;
-                    };
-                    if let Some(t) = packet.dts().or(packet.pts()) {
-                        a.last_s = a.last_s.max(t as f64 * f64::from(tb));
-                    }
-                    on_audio(packet);
-                }
-                Err(ffmpeg::Error::Eof) => a.done = true,
-                Err(e) => {
-                    a.read_errors += 1;
-                    if a.read_errors >= MAX_CONSECUTIVE_READ_ERRORS {
-                        a.done = true;
-                        let at = if a.last_s.is_finite() {
-                            format!("after {:.2} s", a.last_s.max(0.0))
-                        } else {
-                            "from the start".to_string()
-                        };
-                        self.warnings.push(format!(
-                            "audio could not be read {at} ({e}); the video goes on without it"
-                        ));
-                    }
-                }
-            }
-        }
-    }
-
     fn send_eof(&mut self) -> Result<(), VideoError> {
         self.eof_sent = true;
         match self.decoder.send_eof() {
@@ -930,88 +656,6 @@ impl VideoReader {
             pts_s: pts as f64 * tb,
         }
     }
-
-    /// Leave `out` 4:2:0 at the stream's size: as decoded when it is (no copy), else converted
-    /// (other pixel formats, mid-stream size changes) into a picture of its own.
-    fn conform(&mut self, out: &mut DecodedFrame) -> Result<(), VideoError> {
-        out.color = self.info.color;
-        self.conform_format(out)?;
-        if self.rotation != Rotation::None {
-            self.turn_upright(out);
-        }
-        Ok(())
-    }
-
-    /// Turn `out` (4:2:0 at the decoded size) by the stream's rotation, into a new picture.
-    fn turn_upright(&mut self, out: &mut DecodedFrame) {
-        let src = std::mem::replace(&mut out.frame, ffmpeg::frame::Video::empty());
-        let (w, h) = (src.width() as usize, src.height() as usize);
-        let (dw, dh) = self.rotation.size(w, h);
-        let mut dst = ffmpeg::frame::Video::new(src.format(), dw as u32, dh as u32);
-        for p in 0..3 {
-            let (pw, ph) = (src.plane_width(p) as usize, src.plane_height(p) as usize);
-            let (ss, ds) = (src.stride(p), dst.stride(p));
-            rotate_plane(src.data(p), ss, pw, ph, dst.data_mut(p), ds, self.rotation);
-        }
-        dst.set_pts(src.pts());
-        out.frame = dst;
-    }
-
-    /// Leave `out` 4:2:0 at the decoded size (before any rotation).
-    fn conform_format(&mut self, out: &mut DecodedFrame) -> Result<(), VideoError> {
-        let (w, h) = self.decoded_size;
-        let raw = &out.frame;
-        let fmt = raw.format();
-        let same_size = raw.width() as usize == w && raw.height() as usize == h;
-        if same_size && matches!(fmt, Pixel::YUV420P | Pixel::YUVJ420P) {
-            return Ok(());
-        }
-        let target = if self.info.color.full_range {
-            Pixel::YUVJ420P
-        } else {
-            Pixel::YUV420P
-        };
-        let key = (fmt, raw.width(), raw.height());
-        if self.scaler.as_ref().is_none_or(|s| s.key != key) {
-            let ctx = scaling::Context::get(
-                fmt,
-                key.1,
-                key.2,
-                target,
-                w as u32,
-                h as u32,
-                scaling::Flags::BILINEAR,
-            )
-            .map_err(|e| VideoError::ffmpeg(&self.path, "set up pixel format conversion", e))?;
-            self.scaler = Some(Scaler { ctx, key });
-        }
-        // The decoded picture is the source; `out` gets a new one, allocated by the scaler
-        // (rare formats only: the common case above returns before this).
-        let raw = std::mem::replace(&mut out.frame, ffmpeg::frame::Video::empty());
-        if let Some(s) = self.scaler.as_mut() {
-            s.ctx
-                .run(&raw, &mut out.frame)
-                .map_err(|e| VideoError::ffmpeg(&self.path, "convert pixel format", e))?;
-        }
-        Ok(())
-    }
-}
-
-/// Demux only the streams `keep` says (the others are skipped without being read where the
-/// container allows, and can neither stop nor slow the ones used).
-fn set_discard(input: &mut ffmpeg::format::context::Input, keep: impl Fn(usize) -> bool) {
-    for i in 0..input.nb_streams() as usize {
-        if let Some(mut s) = input.stream_mut(i) {
-            let d = if keep(i) {
-                ffi::AVDiscard::AVDISCARD_DEFAULT
-            } else {
-                ffi::AVDiscard::AVDISCARD_ALL
-            };
-            // SAFETY: the stream belongs to `input`, held mutably; `discard` is a plain field
-            // the demuxer reads before each packet.
-            unsafe { (*s.as_mut_ptr()).discard = d };
-        }
-    }
 }
 
 fn nominal_step(info: &VideoInfo) -> i64 {
@@ -1026,197 +670,4 @@ fn nominal_step(info: &VideoInfo) -> i64 {
     // One frame in stream time-base units, at least 1.
     let step = f64::from(rate.invert()) / f64::from(info.time_base);
     (step.round() as i64).max(1)
-}
-
-/// "stream 1: h264 1280x720", "stream 2: audio aac".
-fn describe_stream(s: &ffmpeg::format::stream::Stream) -> String {
-    let par = s.parameters();
-    let codec = par.id().name();
-    // SAFETY: the parameters belong to the stream, valid while `s` is.
-    let (w, h) = unsafe { ((*par.as_ptr()).width, (*par.as_ptr()).height) };
-    match par.medium() {
-        media::Type::Video => format!("stream {}: {codec} {w}x{h}", s.index()),
-        m => format!(
-            "stream {}: {} {codec}",
-            s.index(),
-            format!("{m:?}").to_lowercase()
-        ),
-    }
-}
-
-fn describe_streams(input: &ffmpeg::format::context::Input) -> String {
-    let all: Vec<String> = input.streams().map(|s| describe_stream(&s)).collect();
-    if all.is_empty() {
-        "no streams".into()
-    } else {
-        all.join(", ")
-    }
-}
-
-/// A cover picture stored as a video stream (MP4/MKV artwork), never the video.
-fn is_attached_picture(s: &ffmpeg::format::stream::Stream) -> bool {
-    s.disposition()
-        .contains(ffmpeg::format::stream::Disposition::ATTACHED_PIC)
-}
-
-/// The video stream to decode: `wanted` if it is one; else, as FFmpeg's command line chooses,
-/// the one with the most pixels (a dashcam's thumbnail track may come first), ties going to
-/// FFmpeg's best-stream pick, then to the first.
-fn choose_video_stream(
-    input: &ffmpeg::format::context::Input,
-    wanted: Option<usize>,
-) -> Option<usize> {
-    let is_video = |s: &ffmpeg::format::stream::Stream| {
-        s.parameters().medium() == media::Type::Video && !is_attached_picture(s)
-    };
-    if let Some(n) = wanted {
-        return input.stream(n).filter(is_video).map(|s| s.index());
-    }
-    let pixels = |s: &ffmpeg::format::stream::Stream| {
-        let par = s.parameters();
-        // SAFETY: the parameters belong to the stream, valid while `s` is.
-        let (w, h) = unsafe { ((*par.as_ptr()).width, (*par.as_ptr()).height) };
-        i64::from(w.max(0)) * i64::from(h.max(0))
-    };
-    let best = input.streams().best(media::Type::Video).map(|s| s.index());
-    let most = input.streams().filter(is_video).map(|s| pixels(&s)).max()?;
-    let tied: Vec<usize> = input
-        .streams()
-        .filter(|s| is_video(s) && pixels(s) == most)
-        .map(|s| s.index())
-        .collect();
-    match best {
-        Some(b) if tied.contains(&b) => Some(b),
-        _ => tied.first().copied(),
-    }
-}
-
-/// What kind of input a path names.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Source {
-    /// `-`: standard input.
-    Stdin,
-    /// `scheme://...`: FFmpeg's own protocols (http, https, rtsp, ...).
-    Url,
-    /// A path: a file, a pipe or FIFO, a device.
-    Local,
-}
-
-impl Source {
-    fn of(path: &Path) -> Source {
-        let s = path.to_string_lossy();
-        if s == "-" {
-            return Source::Stdin;
-        }
-        // A URL scheme: letters, digits, `+ - .`, starting with a letter, before `://`.
-        match s.split_once("://") {
-            Some((scheme, _))
-                if scheme.len() > 1
-                    && scheme.starts_with(|c: char| c.is_ascii_alphabetic())
-                    && scheme
-                        .chars()
-                        .all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c)) =>
-            {
-                Source::Url
-            }
-            _ => Source::Local,
-        }
-    }
-
-    /// The name to hand FFmpeg.
-    fn ffmpeg_name(self, path: &Path) -> PathBuf {
-        match self {
-            Source::Stdin => PathBuf::from("pipe:0"),
-            Source::Url | Source::Local => path.to_path_buf(),
-        }
-    }
-}
-
-/// Check a local input before FFmpeg sees it (its errors say less); `Ok(true)` for a regular
-/// file, which may be opened a second time (for its audio), `Ok(false)` for a pipe, FIFO or
-/// device, which is read once, as it comes.
-fn check_readable_file(path: &Path) -> Result<bool, VideoError> {
-    let meta = match std::fs::metadata(path) {
-        Ok(m) => m,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(VideoError::NotFound(path.to_path_buf()))
-        }
-        Err(e) => {
-            return Err(VideoError::Unreadable {
-                path: path.to_path_buf(),
-                source: e,
-            })
-        }
-    };
-    if meta.is_dir() {
-        return Err(VideoError::IsDirectory(path.to_path_buf()));
-    }
-    let unreadable = |source| VideoError::Unreadable {
-        path: path.to_path_buf(),
-        source,
-    };
-    if !meta.is_file() {
-        // Opening a FIFO blocks until its writer comes, and closing it again could make the
-        // writer fail: ask for permission instead. Its size says nothing (always 0).
-        let c = std::ffi::CString::new(path.as_os_str().as_encoded_bytes())
-            .map_err(|e| unreadable(std::io::Error::new(std::io::ErrorKind::InvalidInput, e)))?;
-        // SAFETY: access(2) reads the NUL-terminated path and touches nothing else.
-        if unsafe { libc::access(c.as_ptr(), libc::R_OK) } != 0 {
-            return Err(unreadable(std::io::Error::last_os_error()));
-        }
-        return Ok(false);
-    }
-    if meta.len() == 0 {
-        return Err(VideoError::Empty(path.to_path_buf()));
-    }
-    // Open it ourselves first: FFmpeg reports permission problems as a bare errno.
-    std::fs::File::open(path).map_err(unreadable)?;
-    Ok(true)
-}
-
-fn color_info(fmt: Pixel, space: ffmpeg::color::Space, range: ffmpeg::color::Range) -> ColorInfo {
-    use ffmpeg::color::{Range, Space};
-    let matrix = match space {
-        Space::BT709 => Matrix::Bt709,
-        Space::BT2020NCL | Space::BT2020CL => Matrix::Bt2020,
-        // Untagged and everything else: BT.601, as FFmpeg itself assumes.
-        _ => Matrix::Bt601,
-    };
-    let jpeg_format = matches!(
-        fmt,
-        Pixel::YUVJ420P | Pixel::YUVJ422P | Pixel::YUVJ444P | Pixel::YUVJ440P
-    );
-    ColorInfo {
-        matrix,
-        full_range: jpeg_format || range == Range::JPEG,
-    }
-}
-
-/// The stream's display matrix side data, if any (phone video's rotation lives there).
-fn display_matrix(stream: &ffmpeg::format::stream::Stream) -> Option<[i32; 9]> {
-    // Read through the FFI: ffmpeg-next's side-data iterator panics on side-data kinds it does
-    // not know, and all we need is one well-defined kind.
-    // SAFETY: the stream pointer is valid for the life of `stream`; FFmpeg guarantees
-    // `side_data` has `nb_side_data` entries and each entry's `data` has `size` bytes.
-    unsafe {
-        let st = stream.as_ptr();
-        let n = (*st).nb_side_data.max(0) as usize;
-        for i in 0..n {
-            let sd = &*(*st).side_data.add(i);
-            if sd.type_ == ffi::AVPacketSideDataType::AV_PKT_DATA_DISPLAYMATRIX && sd.size >= 36 {
-                let bytes = std::slice::from_raw_parts(sd.data, 36);
-                let mut m = [0i32; 9];
-                for (k, v) in m.iter_mut().enumerate() {
-                    *v = i32::from_ne_bytes([
-                        bytes[4 * k],
-                        bytes[4 * k + 1],
-                        bytes[4 * k + 2],
-                        bytes[4 * k + 3],
-                    ]);
-                }
-                return Some(m);
-            }
-        }
-    }
-    None
 }

@@ -1,0 +1,89 @@
+//! What an input path names (a file, standard input, a URL) and whether a local one can be read,
+//! checked before FFmpeg sees it.
+
+use std::path::{Path, PathBuf};
+
+use super::VideoError;
+
+/// What kind of input a path names.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Source {
+    /// `-`: standard input.
+    Stdin,
+    /// `scheme://...`: FFmpeg's own protocols (http, https, rtsp, ...).
+    Url,
+    /// A path: a file, a pipe or FIFO, a device.
+    Local,
+}
+
+impl Source {
+    pub(super) fn of(path: &Path) -> Source {
+        let s = path.to_string_lossy();
+        if s == "-" {
+            return Source::Stdin;
+        }
+        // A URL scheme: letters, digits, `+ - .`, starting with a letter, before `://`.
+        match s.split_once("://") {
+            Some((scheme, _))
+                if scheme.len() > 1
+                    && scheme.starts_with(|c: char| c.is_ascii_alphabetic())
+                    && scheme
+                        .chars()
+                        .all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c)) =>
+            {
+                Source::Url
+            }
+            _ => Source::Local,
+        }
+    }
+
+    /// The name to hand FFmpeg.
+    pub(super) fn ffmpeg_name(self, path: &Path) -> PathBuf {
+        match self {
+            Source::Stdin => PathBuf::from("pipe:0"),
+            Source::Url | Source::Local => path.to_path_buf(),
+        }
+    }
+}
+
+/// Check a local input before FFmpeg sees it (its errors say less); `Ok(true)` for a regular
+/// file, which may be opened a second time (for its audio), `Ok(false)` for a pipe, FIFO or
+/// device, which is read once, as it comes.
+pub(super) fn check_readable_file(path: &Path) -> Result<bool, VideoError> {
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(VideoError::NotFound(path.to_path_buf()))
+        }
+        Err(e) => {
+            return Err(VideoError::Unreadable {
+                path: path.to_path_buf(),
+                source: e,
+            })
+        }
+    };
+    if meta.is_dir() {
+        return Err(VideoError::IsDirectory(path.to_path_buf()));
+    }
+    let unreadable = |source| VideoError::Unreadable {
+        path: path.to_path_buf(),
+        source,
+    };
+    if !meta.is_file() {
+        // Opening a FIFO blocks until its writer comes, and closing it again could make the
+        // writer fail: ask for permission instead. Its size says nothing (always 0).
+        let c = std::ffi::CString::new(path.as_os_str().as_encoded_bytes())
+            .map_err(|e| unreadable(std::io::Error::new(std::io::ErrorKind::InvalidInput, e)))?;
+        // SAFETY: access(2) reads the NUL-terminated path and touches nothing else.
+        if unsafe { libc::access(c.as_ptr(), libc::R_OK) } != 0 {
+            return Err(unreadable(std::io::Error::last_os_error()));
+        }
+        return Ok(false);
+    }
+    if meta.len() == 0 {
+        return Err(VideoError::Empty(path.to_path_buf()));
+    }
+    // Open it ourselves first: FFmpeg reports permission problems as a bare errno.
+    std::fs::File::open(path).map_err(unreadable)?;
+    Ok(true)
+}
