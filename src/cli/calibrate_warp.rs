@@ -10,10 +10,11 @@ use anyhow::Context;
 use clap::Args;
 use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::config::Config;
+use lanetrack::lane::config::WarpConfig;
 use lanetrack::lane::still::yuv420_from_rgb;
 use lanetrack::lane::BirdsEyeWarp;
 use lanetrack::output::PendingFile;
-use lanetrack::view::{estimate_warp, measure_dashes};
+use lanetrack::view::{estimate_warp, measure_dashes, DASH_PROFILE_ROWS};
 
 #[derive(Args, Debug)]
 #[command(
@@ -93,7 +94,13 @@ pub fn run(args: CalibrateWarpArgs) -> anyhow::Result<ExitCode> {
     // Metres along the road: from the dashes seen in the new bird's-eye view when there are
     // enough of them, else the starting config's value stands (and says so).
     let warp = &mut config.lane.warp;
-    let birdseye = BirdsEyeWarp::new(warp, frame.width, frame.height, None)
+    // Read at the video estimate's profile height, not the lane finder's: a row is the
+    // period's resolution.
+    let profile = WarpConfig {
+        height: DASH_PROFILE_ROWS,
+        ..warp.clone()
+    };
+    let birdseye = BirdsEyeWarp::new(&profile, frame.width, frame.height, None)
         .with_context(|| format!("{}: the warp found is unusable", args.image.display()))?;
     let mut view = lanetrack::frame::Yuv420::new(0, 0, frame.color);
     birdseye.remap.apply(&frame, &mut view);

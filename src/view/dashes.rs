@@ -7,6 +7,12 @@ use crate::lane::warp::Homography;
 use super::auto::{AutoWarpOptions, LumaSample, ViewError, MAX_VIEW_LENGTH_M, MIN_FRAMES};
 use super::ridge::CarDirection;
 
+/// Rows of the bird's-eye profiles the dashes are read in, whatever the height the lane finder
+/// works at: the period is found to a row, so a finer profile measures the length finer (a
+/// 12 m period in a 25 m view is 230 of these rows), and the view estimated does not depend on
+/// the processing size.
+pub const DASH_PROFILE_ROWS: usize = 480;
+
 /// The view's length from the dashes seen in the samples' bird's-eye views.
 ///
 /// Along each of the two lines, a profile of paint contrast per bird's-eye row; its
@@ -33,7 +39,7 @@ pub(super) fn dash_view_length(
     frame_h: usize,
     opts: &AutoWarpOptions,
 ) -> Result<(Option<f64>, usize), ViewError> {
-    let (bw, bh) = (warp.width, warp.height);
+    let (bw, bh) = (warp.width, DASH_PROFILE_ROWS);
     let src = warp
         .src
         .map(|p| (p[0] * frame_w as f64, p[1] * frame_h as f64));

@@ -18,6 +18,7 @@ pub mod video;
 pub use auto::{
     estimate_auto_warp, AutoWarp, AutoWarpOptions, LengthSource, LumaSample, ViewError,
 };
+pub use dashes::DASH_PROFILE_ROWS;
 pub use estimate::{estimate_warp, measure_dashes, AutoWarpError, DashMeasurement, WarpEstimate};
 pub use moves::Move;
 pub use sample::{sample_video, SamplePlan, Sampled};

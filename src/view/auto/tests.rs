@@ -293,3 +293,30 @@ fn a_long_lens_tilted_up_has_its_length_from_the_dashes_and_a_far_edge_it_resolv
         "lane {lane_far:.1} px at the far edge"
     );
 }
+
+#[test]
+fn the_view_does_not_depend_on_the_height_the_lane_finder_works_at() {
+    // A user who halves the bird's-eye height for speed (`[warp] height = 240`) gets the same
+    // road: the dashes are read in profiles of their own height.
+    let cam = CameraModel::pinhole(1000.0, 1000.0, 640.0, 360.0, 1280, 720);
+    let mount = Mount {
+        height_m: 1.4,
+        pitch_rad: -0.03,
+        yaw_rad: 0.01,
+    };
+    let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 24, 6);
+    let view = |height| {
+        let base = WarpConfig {
+            height,
+            ..WarpConfig::default()
+        };
+        let opts = AutoWarpOptions::default();
+        estimate_auto_warp(&samples, w, h, &base, &HoughConfig::default(), &opts).unwrap()
+    };
+    let (full, half) = (view(480), view(240));
+    assert_eq!(full.length_source, LengthSource::Dashes);
+    assert_eq!(half.length_source, LengthSource::Dashes);
+    assert_eq!(half.warp.height, 240);
+    assert_eq!(half.warp.src, full.warp.src);
+    assert_eq!(half.warp.view_length_m, full.warp.view_length_m);
+}
