@@ -102,17 +102,16 @@ pub mod config;
 pub mod ekf;
 pub mod model;
 pub mod observation;
+mod output;
 mod side;
 pub mod sim;
 mod tracker;
 
 pub use config::{InitialSigma, MeasurementNoise, ProcessNoise, TrackerConfig};
 pub use observation::{BirdsEyeScale, LaneObservation, LineObservation, RawGeometry, ScaleError};
+pub use output::{LaneChange, LineReport, LineVerdict, TrackOutput, TrackStatus, TrackerError};
 pub use side::Side;
-pub use tracker::{
-    LaneChange, LineReport, LineVerdict, TrackOutput, TrackStatus, Tracker, TrackerError,
-    MAX_RADIUS_M,
-};
+pub use tracker::{Tracker, MAX_RADIUS_M};
 
 #[cfg(test)]
 mod tests;

@@ -1,12 +1,11 @@
 //! The per-frame tracker: validation of the lane finder's fits, gating, the EKF step, lane-change
-//! relabelling and the `acquiring → tracking → coasting → lost` state machine.
+//! relabelling and the `acquiring → tracking → coasting → lost` state machine (what it answers
+//! is in `output.rs`).
 //!
 //! Over 600 lines: the gate, the relabelling and the state machine are steps of one
 //! [`Tracker::step`] that share its private state; apart, each would need the others' internals.
 
 #![allow(non_snake_case)] // P as in the formulas.
-
-use serde::{Deserialize, Serialize};
 
 use super::config::TrackerConfig;
 use super::ekf::{self, Gaussian, Innovation};
@@ -14,128 +13,8 @@ use super::model::{
     self, curvature_at_car, fits_of, shifted_to_neighbour, LaneTransition, LineModel, PairModel,
     Side, State, CENTRE, CURVATURE, CURVATURE_RATE, N, PITCH, SLOPE, WIDTH,
 };
-use super::observation::{
-    BirdsEyeScale, LaneObservation, LineObservation, RawGeometry, ScaleError,
-};
-use crate::range::RangeError;
-
-/// Why a [`Tracker`] cannot be built.
-#[derive(Clone, Debug, thiserror::Error, PartialEq)]
-pub enum TrackerError {
-    #[error("tracker configuration")]
-    Config(#[from] RangeError),
-    #[error("bird's-eye scale")]
-    Scale(#[from] ScaleError),
-}
-
-/// Where the track is in its life. The one spelling of each state: the report's `status`, the
-/// CSV column and the overlay text all use [`TrackStatus::name`] (or serde, which agrees).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TrackStatus {
-    /// No confirmed lane yet: waiting for a plausible pair, or confirming one.
-    Acquiring,
-    /// Measurements are being accepted.
-    Tracking,
-    /// No accepted measurement lately: the estimate is a prediction whose covariance grows.
-    Coasting,
-    /// The track was given up; the caller should search the whole image.
-    Lost,
-}
-
-impl TrackStatus {
-    /// `acquiring`, `tracking`, `coasting` or `lost`, as the report spells it.
-    /// Whether a lane is shown in this state: green while `tracking` (a measurement accepted
-    /// this frame), amber while `coasting` (a prediction, for at most `coast_timeout_s`). An
-    /// `acquiring` track is not confirmed yet and a `lost` one is gone: neither is drawn.
-    pub fn shows_lane(self) -> bool {
-        matches!(self, TrackStatus::Tracking | TrackStatus::Coasting)
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            TrackStatus::Acquiring => "acquiring",
-            TrackStatus::Tracking => "tracking",
-            TrackStatus::Coasting => "coasting",
-            TrackStatus::Lost => "lost",
-        }
-    }
-}
-
-impl std::fmt::Display for TrackStatus {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// What became of one line's fit this frame.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum LineVerdict {
-    /// The lane finder gave no fit.
-    Absent,
-    /// The fit was unusable before any comparison: non-finite numbers, too few pixels, or a line
-    /// far outside the view.
-    Invalid,
-    /// Inside the gate and folded into the estimate (or used to start a track).
-    Accepted,
-    /// Outside the gate: reported, not averaged in.
-    Rejected,
-    /// Valid, but there was no track to compare it with and it could not start one alone.
-    Unused,
-}
-
-/// One line's fate, with its Mahalanobis distance from the prediction when one was computed.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct LineReport {
-    pub verdict: LineVerdict,
-    pub innovation: Option<f64>,
-}
-
-/// The direction of a detected lane change: the car moved into the lane on this side.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum LaneChange {
-    Left,
-    Right,
-}
-
-/// The tracker's answer for one frame.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct TrackOutput {
-    pub pts_s: f64,
-    pub status: TrackStatus,
-    /// 0 (no idea) to 1 (sure): recent acceptance times a factor from the lateral uncertainty.
-    pub confidence: f64,
-    /// At least one line was accepted this frame.
-    pub measurement_accepted: bool,
-    /// Mahalanobis distance `√(yᵀS⁻¹y)` of all valid lines together from the prediction
-    /// (relabelled, on a lane-change frame); `None` when there was no prediction or no valid line.
-    /// Its square is chi-square with 3 (one line) or 6 (two) degrees of freedom.
-    pub innovation: Option<f64>,
-    pub left: LineReport,
-    pub right: LineReport,
-    /// Set on the frame where the track was relabelled onto a neighbouring lane.
-    pub lane_change: Option<LaneChange>,
-    /// Filtered left boundary `[a, b, c]`, bird's-eye px.
-    pub left_fit: Option<[f64; 3]>,
-    pub right_fit: Option<[f64; 3]>,
-    /// Signed radius of the lane centre at the car, metres, positive = bending right; its
-    /// magnitude is capped at [`MAX_RADIUS_M`] so that a straight road stays a finite number.
-    pub radius_m: Option<f64>,
-    /// Signed curvature at the car, 1/m, positive = bending right.
-    pub curvature_per_m: Option<f64>,
-    /// Car offset from the lane centre, metres, positive = car right of centre.
-    pub offset_m: Option<f64>,
-    pub lane_width_m: Option<f64>,
-    /// Standard deviation of the lane-centre position at the car, metres.
-    pub offset_sigma_m: Option<f64>,
-    /// Seconds since a measurement was last accepted (`None` before the first).
-    pub since_accepted_s: Option<f64>,
-    /// The track was started again this frame from the second hypothesis (see
-    /// `TrackerConfig::switch_frames`).
-    pub restarted: bool,
-}
+use super::observation::{BirdsEyeScale, LaneObservation, LineObservation, RawGeometry};
+use super::output::{LaneChange, LineReport, LineVerdict, TrackOutput, TrackStatus, TrackerError};
 
 /// Radii beyond this are reported as this: the road is straight for any drawing purpose.
 pub const MAX_RADIUS_M: f64 = 100_000.0;
