@@ -2,7 +2,7 @@
 //!
 //! It opens the input, creates the outputs as [`PendingFile`]s (so a failed run leaves nothing
 //! behind), loads the camera and the config, sets up the processing (the run's
-//! [`crate::detector`]), runs the threaded pipeline and moves the finished files into place. Each frame's [`FrameRecord`] can be
+//! `crate::detector`), runs the threaded pipeline and moves the finished files into place. Each frame's [`FrameRecord`] can be
 //! handed to a closure or any [`FrameSink`] as it is produced, in frame order. The binary is a
 //! thin layer over this: flags, signals, progress bars and exit codes stay there.
 

@@ -24,19 +24,17 @@ pub mod hough;
 pub mod lane;
 /// `--inputs-from` manifests: one input a line (public for the binary's batch runs).
 pub mod manifest;
-/// Writing outputs so that a failed run leaves nothing behind (public because the binary's
-/// subcommands write their files through it too).
+// Public because the binary's subcommands write their files through it too. (Its docs are all
+// inside it: rustdoc resolves the links of a module documented in both places from here.)
 pub mod output;
 pub mod overlay;
 pub(crate) mod pipeline;
 pub mod plot;
 pub mod range;
 pub(crate) mod remap;
-/// `s3://` URLs and, with the `s3` feature, the object store that batches read and write.
 pub mod remote;
 pub mod report;
 pub mod rng;
-/// Which inputs task I of N runs (`--shard`), from the scheduler's variables.
 pub mod shard;
 pub mod synth;
 pub mod track;

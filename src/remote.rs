@@ -1,4 +1,5 @@
-//! Inputs and outputs in object storage: `s3://bucket/key` URLs.
+//! Inputs and outputs in object storage: `s3://bucket/key` URLs and, with the `s3` feature, the
+//! object store that batches read and write.
 //!
 //! The pipeline reads and writes local files only; a batch with URLs downloads each input to
 //! scratch, processes it, then uploads its outputs ([`Store`]). The per-file summary, the

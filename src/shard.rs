@@ -1,4 +1,5 @@
-//! Splitting a batch among the tasks of a cluster job: which inputs belong to task I of N.
+//! Splitting a batch among the tasks of a cluster job: which inputs belong to task I of N
+//! (`--shard`), from the scheduler's variables.
 //!
 //! lanetrack runs no scheduler of its own. A Slurm array, a Kubernetes Indexed Job, an AWS Batch
 //! array job (or HTCondor and Argo, which pass the index on the command line) starts N copies of

@@ -54,7 +54,7 @@ pub const NO_ANGLE: u8 = 255;
 
 /// For each edge pixel of the last [`canny`] run (`scratch` as it left it), the direction of
 /// the gradient modulo 180°, in whole degrees (0..=179, y down: the angle of the edge's normal,
-/// which is also the Hough normal of the line through it); [`NO_ANGLE`] elsewhere. Only edge
+/// which is also the Hough normal of the line through it); `NO_ANGLE` elsewhere. Only edge
 /// pixels pay for the `atan2`.
 pub fn normal_angles(edges: &[u8], w: usize, scratch: &CannyScratch, out: &mut Vec<u8>) {
     out.clear();

@@ -5,7 +5,7 @@
 //! poor guide there: on a 100 m bend it is a metre or more off 20 m past a 30 m view. The
 //! picture still shows the line a few pixels wide. So each line is followed up the picture, row
 //! by row, from where its fit meets the far edge: at each row the clearest ridge (a stripe
-//! brighter than both its sides, the paint test of [`super::stripe`] in picture form) near where
+//! brighter than both its sides, the paint test of `lane::stripe` in picture form) near where
 //! the rows below say it goes, accepted only if it is about as clear as the line was inside the
 //! view. A gap longer than a dash gap, a line turning too flat to follow by rows, or the edge of
 //! the picture ends it.
@@ -63,7 +63,7 @@ pub struct FarBand {
 impl FarGeometry {
     /// Measure the band on the road straight ahead of the view's middle column, from
     /// [`FAR_EXTENSION`] view lengths past the far edge (where the report stops) to
-    /// [`REFERENCE_M`] inside it. Empty (nothing is followed) when the view is too short to
+    /// `REFERENCE_M` inside it. Empty (nothing is followed) when the view is too short to
     /// hold that reference, or the map folds over.
     /// `xm`, `ym`: the view's metres per pixel across and along.
     pub fn new(warp: &BirdsEyeWarp, xm: f64, ym: f64) -> Self {

@@ -2,7 +2,7 @@
 //! distortion into one remap table per video.
 //!
 //! Coordinates are pixel centres throughout (pixel `(0, 0)` is at `(0.0, 0.0)`), matching
-//! [`crate::remap`]. Three spaces are involved: the *frame* (as decoded, distorted), the
+//! `crate::remap`. Three spaces are involved: the *frame* (as decoded, distorted), the
 //! *undistorted* frame (ideal pinhole; where the source trapezoid is defined) and the
 //! *bird's-eye* view.
 

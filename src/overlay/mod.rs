@@ -1,4 +1,4 @@
-//! Everything drawn on [`Yuv420`](crate::frame::Yuv420) frames, in place: translucent boxes
+//! Everything drawn on [`Yuv420`] frames, in place: translucent boxes
 //! (here), polygons (`polygon`), the bird's-eye lane and the debug thumbnails (`lane`), straight
 //! lines (`line`), text (`text`) and the on-screen numbers (`hud`). Stages call these; they do
 //! not draw for themselves.

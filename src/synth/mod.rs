@@ -4,7 +4,7 @@
 //! yellow left line and a dashed white right line, seen by a pinhole camera with Brown–Conrady
 //! distortion at a known height and pitch ([`view`]), while the vehicle drifts in its lane
 //! ([`scenario`]). Each frame comes with a [`TruthRecord`]: radius, offset, and the ego lines'
-//! pixel positions at the rows of [`h_samples`]. Besides daylight, a scenario's look can be
+//! pixel positions at the rows of `h_samples`. Besides daylight, a scenario's look can be
 //! night ([`night`]: headlights, streetlamps, oncoming traffic), or a picture degraded after
 //! shading ([`post`]: blur, contrast and noise, or no scene at all but grey noise).
 //!
