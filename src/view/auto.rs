@@ -14,7 +14,9 @@
 //!    tracker turns the shear into curvature;
 //! 5. the trapezoid on those lines, from just above the bonnet to a fixed share of the way up to
 //!    the horizon, its width the lane-width prior, and its length measured from the dashes where
-//!    they show, else from the focal length (the camera's, or the field of view assumed).
+//!    they show, else from the focal length (the camera's, or the field of view assumed);
+//! 6. where that share leaves the view shorter than two dash periods (a wide lens low on the
+//!    car), its far edge moved up to that length, as far as the picture resolves the road.
 
 use super::bonnet::bonnet_row;
 pub(super) use super::consensus::median;
@@ -132,6 +134,13 @@ const FAR_EDGE_FRACTION: f64 = 0.15;
 /// The least width of a line's paint at the view's far edge, picture pixels: a stripe narrower
 /// than two pixels is not resolved (it blurs into the road beside it).
 const MIN_FAR_PAINT_PX: f64 = 2.0;
+/// The least length of a view whose picture resolves the road further, in dash periods: two
+/// periods less a dash (a dash is a quarter of the period in both the US and the European
+/// patterns), so a dashed line always shows two dashes in it (21 m of 12 m periods).
+const MIN_VIEW_PERIODS: f64 = 1.75;
+/// The most road one picture row may cover at the far edge of a view lengthened to
+/// `MIN_VIEW_PERIODS`, in dash periods: an eighth (1.5 m of 12: a dash still two rows long).
+const MAX_FAR_ROW_PERIODS: f64 = 0.125;
 /// A painted line is about this share of the lane's width (15 cm of 3.7 m).
 const PAINT_SHARE: f64 = 0.04;
 /// The far edge of the longer view the dashes are looked for in when the view itself shows no
@@ -320,6 +329,16 @@ pub(super) fn estimate_auto_warp_after(
         Some(l) => (l, LengthSource::Dashes),
         None => (focal_length_m, LengthSource::FocalLength),
     };
+    // The far edge, now that the rows' distances are known, moved out where the share of the
+    // way to the horizon left the view short; its length carried over as the long view's is.
+    let (far, length) = lengthened(
+        (vy, near, far),
+        length,
+        right.dxdy - left.dxdy,
+        opts.dash_period_m,
+    );
+    warp.src[0] = pt(&left, far);
+    warp.src[1] = pt(&right, far);
     warp.view_length_m = length.clamp(MIN_VIEW_LENGTH_M, MAX_VIEW_LENGTH_M);
     let spread = (spread.0 * scale, spread.1 * scale);
     Ok(AutoWarp {
@@ -362,6 +381,41 @@ fn far_row(vy: f64, near: f64, lane_per_row: f64) -> f64 {
     }
     let resolved = vy + MIN_FAR_PAINT_PX / PAINT_SHARE / lane_per_row;
     share.max(resolved.min(vy + 0.5 * (near - vy)))
+}
+
+/// The far edge of a view from `near` to `far` (frame rows, the horizon at `vy`) found
+/// `length` metres long, moved up to where the view is `MIN_VIEW_PERIODS` dash periods long
+/// when it is shorter, as far as the picture resolves the road there: the lane's paint
+/// (`lane_per_row` pixels of lane per row below the horizon) still `MIN_FAR_PAINT_PX` wide,
+/// and a picture row covering at most `MAX_FAR_ROW_PERIODS` of a period. The far edge and the
+/// view's length, which goes as `1 / (row - horizon)` (a ground row's distance).
+///
+/// The share of the way to the horizon measures the view in near-edge distances, which is the
+/// right unit only for a camera that sees the road from about 5 m ahead: a wide lens low on the
+/// car sees it from under 2 m, and its view ends 10-12 m ahead, where its picture still shows
+/// the paint 10 px wide and a row is 15 cm of road. A view shorter than two periods less a dash
+/// shows a single dash of a dashed line in some frames, and a dash gives that line's direction,
+/// not its bend; and a bend's sagitta over the view, `L² / 2R`, is 5 cm over 10 m of a 1 km
+/// bend, 22 cm over 21 m, against the car's weave and the view's shear (measured: radius errors
+/// of 0.15-0.18 on the 10 and 15 m views of such lenses). Views the share already makes that
+/// long (the Udacity camera's 24 m; any camera that sees the road from 3.7 m ahead or more) are
+/// left as they are. Where the length came from the focal length, not the dashes, its metres
+/// are those of the field of view assumed, as the view's own are.
+fn lengthened(rows: (f64, f64, f64), length: f64, lane_per_row: f64, period: f64) -> (f64, f64) {
+    let (vy, near, far) = rows;
+    let want = MIN_VIEW_PERIODS * period;
+    let span = |f: f64| 1.0 / (f - vy) - 1.0 / (near - vy);
+    if length >= want || lane_per_row <= 0.0 || span(far) <= 0.0 {
+        return (far, length);
+    }
+    // Metres per unit of `1 / (row - horizon)`.
+    let m = length / span(far);
+    let reach = vy + 1.0 / (want / m + 1.0 / (near - vy));
+    let paint = vy + MIN_FAR_PAINT_PX / PAINT_SHARE / lane_per_row;
+    // A row `r` below the horizon covers about `m / r²` metres of road.
+    let coarse = vy + (m / (MAX_FAR_ROW_PERIODS * period)).sqrt();
+    let row = reach.max(paint).max(coarse).min(far);
+    (row, m * span(row))
 }
 
 /// The lowest row at or above `near` (and below the horizon `vy`) where every line of `lines` is

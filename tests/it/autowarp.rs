@@ -337,12 +337,55 @@ fn save_warp_keeps_a_found_view_and_refuses_a_missing_one() {
 #[test]
 fn a_long_lens_tilted_up_is_measured_at_the_car_with_its_length_from_the_dashes() {
     let dir = tempfile::tempdir().unwrap();
-    let (f, w, h) = (1600.0, 960u32, 540u32);
-    let cam = dir.path().join("lens.toml");
+    let (warp, e) = synth_mount(dir.path(), (960, 540, 1600.0), (1.8, -0.08, 0.03));
+    let get = |k: &str| e[k].as_f64().unwrap_or(f64::INFINITY);
+    let summary = format!("{warp} {e}");
+    assert_eq!(warp["source"], "auto", "{summary}");
+    assert_eq!(warp["length_from"], "dashes", "{summary}");
+    assert!(get("detection_rate") >= 0.9, "{summary}");
+    assert!(get("lane_width_rms_m") / 3.7 <= 0.05, "{summary}");
+    assert!(get("offset_rms_m") <= 0.10, "{summary}");
+    assert!(get("radius_rel_err_median") <= 0.15, "{summary}");
+}
+
+/// A 100° lens 1.1 m up, level, turned 0.03 rad left (1920x1080, f 800 px: the road seen from
+/// 1.8 m ahead), rendered by `synth` and run with no flags, measures the 1 km bend within issue
+/// 16's targets. Before: the view ended a share of the way to the horizon, 12 m ahead, 10.3 m
+/// long (its length right, from the dashes), and the radius was 17.5 % off.
+#[test]
+fn a_wide_lens_low_on_the_car_has_a_view_long_enough_to_measure_the_bend() {
+    let dir = tempfile::tempdir().unwrap();
+    let (warp, e) = synth_mount(dir.path(), (1920, 1080, 800.0), (1.1, 0.0, -0.03));
+    let get = |k: &str| e[k].as_f64().unwrap_or(f64::INFINITY);
+    let summary = format!("{warp} {e}");
+    assert_eq!(warp["source"], "auto", "{summary}");
+    assert_eq!(warp["length_from"], "dashes", "{summary}");
+    assert!(warp["view_length_m"].as_f64().unwrap() >= 20.0, "{summary}");
+    assert!(get("detection_rate") >= 0.9, "{summary}");
+    assert!(get("lane_width_rms_m") / 3.7 <= 0.05, "{summary}");
+    assert!(get("offset_rms_m") <= 0.10, "{summary}");
+    assert!(get("radius_rel_err_median") <= 0.15, "{summary}");
+}
+
+/// The `gentle` drive (150 frames, seed 1) through a distortion-free camera of `(width, height,
+/// focal px)` at `(height m, pitch rad, yaw rad)`, rendered by `synth` into `dir` and run with
+/// no flags; the run summary's `warp` and `lanetrack eval`'s figures.
+fn synth_mount(
+    dir: &Path,
+    lens: (u32, u32, f64),
+    mount: (f64, f64, f64),
+) -> (serde_json::Value, serde_json::Value) {
+    let (w, h, f) = lens;
+    let cam = dir.join("lens.toml");
     let model = CameraModel::pinhole(f, f, w as f64 / 2.0, h as f64 / 2.0, w, h);
     CameraFile::from_model(model).save(&cam).unwrap();
-    let base = dir.path().join("long");
+    let base = dir.join("mount");
     let file = |ext: &str| base.with_extension(ext);
+    let (height, pitch, yaw) = (
+        mount.0.to_string(),
+        mount.1.to_string(),
+        mount.2.to_string(),
+    );
     crate::common::lanetrack()
         .args([
             "synth",
@@ -353,8 +396,8 @@ fn a_long_lens_tilted_up_is_measured_at_the_car_with_its_length_from_the_dashes(
             "--seed",
             "1",
         ])
-        .args(["--camera-height", "1.8", "--camera-pitch", "-0.08"])
-        .args(["--camera-yaw", "0.03", "--camera"])
+        .args(["--camera-height", &height, "--camera-pitch", &pitch])
+        .args(["--camera-yaw", &yaw, "--camera"])
         .arg(&cam)
         .arg("-o")
         .arg(file("mp4"))
@@ -372,13 +415,5 @@ fn a_long_lens_tilted_up_is_measured_at_the_car_with_its_length_from_the_dashes(
     let e = crate::common::eval_json(&file("jsonl"), &file("truth.jsonl"), &file("eval.json"));
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(file("summary.json")).unwrap()).unwrap();
-    let warp = summary["warp"].clone();
-    let get = |k: &str| e[k].as_f64().unwrap_or(f64::INFINITY);
-    let summary = format!("{warp} {e}");
-    assert_eq!(warp["source"], "auto", "{summary}");
-    assert_eq!(warp["length_from"], "dashes", "{summary}");
-    assert!(get("detection_rate") >= 0.9, "{summary}");
-    assert!(get("lane_width_rms_m") / 3.7 <= 0.05, "{summary}");
-    assert!(get("offset_rms_m") <= 0.10, "{summary}");
-    assert!(get("radius_rel_err_median") <= 0.15, "{summary}");
+    (summary["warp"].clone(), e)
 }

@@ -293,3 +293,71 @@ fn a_long_lens_tilted_up_has_its_length_from_the_dashes_and_a_far_edge_it_resolv
         "lane {lane_far:.1} px at the far edge"
     );
 }
+
+#[test]
+fn a_wide_lens_low_on_the_car_has_a_view_two_dash_periods_long() {
+    // 1600x900, f = 650 px (102°), 1.3 m up, level, turned 0.01 rad right: the road seen from
+    // 2.2 m ahead, so a share of the way to the horizon ends the view 14 m ahead, 12 m long.
+    // Its picture still shows the paint 4 px wide 23 m ahead, a row there 0.6 m of road.
+    let (f, cx, cy) = (650.0, 800.0, 450.0);
+    let cam = CameraModel::pinhole(f, f, cx, cy, 1600, 900);
+    let mount = Mount {
+        height_m: 1.3,
+        pitch_rad: 0.0,
+        yaw_rad: 0.01,
+    };
+    let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 24, 6);
+    let e = estimate(&samples, w, h, &AutoWarpOptions::default()).unwrap();
+    let truth =
+        ground_distance(&mount, f, cy, e.far_row) - ground_distance(&mount, f, cy, e.near_row);
+    let got = e.warp.view_length_m;
+    assert_eq!(e.length_source, LengthSource::Dashes, "{got:.1} m");
+    // 1.75 periods of 12 m: 21 m, as the view's rows measure it.
+    assert!(truth >= 20.0, "view {truth:.1} m long ({got:.1} estimated)");
+    assert!(
+        (got - truth).abs() < 0.05 * truth,
+        "view length {got:.1} m vs {truth:.1} m"
+    );
+    let lane_far = e.right.x_at(e.far_row) - e.left.x_at(e.far_row);
+    assert!(
+        PAINT_SHARE * lane_far >= MIN_FAR_PAINT_PX,
+        "lane {lane_far:.1} px at the far edge"
+    );
+}
+
+#[test]
+fn only_a_short_view_is_lengthened_and_only_as_far_as_the_picture_resolves() {
+    // (horizon, near edge, far edge) rows, the view's length, lane pixels per row, the period.
+    let period = 12.0;
+    // The Udacity camera: the share's 24.4 m view stays.
+    let (vy, near) = (421.5, 684.5);
+    let far = vy + FAR_EDGE_FRACTION * (near - vy);
+    assert_eq!(lengthened((vy, near, far), 24.4, 2.3, period), (far, 24.4));
+    // A 100° lens 1.1 m up at 1920x1080: 10.3 m becomes 21 m, the far edge still below where
+    // the paint is two pixels wide.
+    let (vy, near) = (540.0, 1026.5);
+    let far = vy + FAR_EDGE_FRACTION * (near - vy);
+    let (row, length) = lengthened((vy, near, far), 10.3, 3.7 / 1.1, period);
+    assert!(row < far, "far edge {row:.1} (was {far:.1})");
+    assert!(
+        (length - MIN_VIEW_PERIODS * period).abs() < 1e-9,
+        "{length}"
+    );
+    // The same lens at 640x360 (f 267 px): the paint is two pixels wide 14.9 rows below the
+    // horizon (20 m ahead), and the view reaches no further: 17.9 m.
+    let (vy, near, lane_per_row) = (180.0, 342.0, 3.7 / 1.1);
+    let far = far_row(vy, near, lane_per_row);
+    let length = 267.0 * 1.1 * (1.0 / (far - vy) - 1.0 / (near - vy));
+    let (row, longer) = lengthened((vy, near, far), length, lane_per_row, period);
+    let paint_row = vy + MIN_FAR_PAINT_PX / PAINT_SHARE / lane_per_row;
+    assert!(
+        (row - paint_row).abs() < 1e-9,
+        "far edge {row:.2} vs {paint_row:.2}"
+    );
+    assert!((longer - 17.9).abs() < 0.1, "{length:.1} -> {longer:.1} m");
+    // Rows that cover more than 1.5 m of road 14.1 rows below the horizon (300 m per unit of
+    // `1 / row`) stop the view there, however wide the paint.
+    let (row, longer) = lengthened((0.0, 100.0, 15.0), 17.0, 10.0, period);
+    assert!((row - 200f64.sqrt()).abs() < 1e-9, "far edge {row:.2}");
+    assert!(longer > 17.0 && longer < 18.5, "{longer:.1} m");
+}
