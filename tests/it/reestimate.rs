@@ -71,6 +71,16 @@ fn mounts(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
     (a, b, ab)
 }
 
+/// Mean reported offset (metres) of the frames after the join that report one.
+fn mean_offset_after_join(recs: &[FrameRecord]) -> f64 {
+    let o: Vec<f64> = recs
+        .iter()
+        .filter(|r| r.pts_s >= JOIN_S)
+        .filter_map(|r| r.offset_m)
+        .collect();
+    o.iter().sum::<f64>() / o.len().max(1) as f64
+}
+
 /// Share of the frames before and after the join whose own measurement passed the checks.
 fn halves(recs: &[FrameRecord]) -> (f64, f64) {
     let rate = |part: Vec<&FrameRecord>| {
@@ -119,11 +129,22 @@ fn a_camera_that_moved_midway_is_estimated_again_near_the_move() {
         done.warnings
     );
     let (before, after) = halves(&recs);
-    eprintln!("moved camera, re-estimated: detected {before:.3} before, {after:.3} after the join");
+    let offset = mean_offset_after_join(&recs);
+    eprintln!(
+        "moved camera, re-estimated: detected {before:.3} before, {after:.3} after the join; \
+         mean offset after {offset:+.2} m"
+    );
     assert!(before >= 0.9 && after >= 0.9, "{before:.3} / {after:.3}");
+    // The synthetic car weaves about the lane's centre.
+    assert!(
+        offset.abs() < 0.2,
+        "mean offset after the join {offset:+.2} m"
+    );
 
-    // Without estimating again (the first view kept for the whole run) the second half fails
-    // most of the time: what the re-estimate is for.
+    // Without estimating again (the first view kept for the whole run) the second half is
+    // missed or measured wrong: the turned camera's road read through the first camera's view
+    // (measured: a third of its frames not detected, and the car put 0.7 m off the centre on
+    // the others). What the re-estimate is for.
     let mut config = lanetrack::config::Config::default();
     config.lane.warp = done.warp.clone().unwrap();
     let mut kept = Vec::new();
@@ -135,8 +156,16 @@ fn a_camera_that_moved_midway_is_estimated_again_near_the_move() {
         .run()
         .unwrap();
     let (before, after) = halves(&kept);
-    eprintln!("moved camera, one view: detected {before:.3} before, {after:.3} after the join");
-    assert!(before >= 0.9 && after < 0.7, "{before:.3} / {after:.3}");
+    let offset = mean_offset_after_join(&kept);
+    eprintln!(
+        "moved camera, one view: detected {before:.3} before, {after:.3} after the join; \
+         mean offset after {offset:+.2} m"
+    );
+    assert!(before >= 0.9, "{before:.3}");
+    assert!(
+        after < 0.7 || offset.abs() > 0.4,
+        "the first view fits the second camera: detected {after:.3}, offset {offset:+.2} m"
+    );
 }
 
 fn read_json(path: &Path) -> Value {
