@@ -39,19 +39,34 @@ fn ffmpeg_threads(cores: usize) -> (usize, usize) {
     }
 }
 
-/// FFmpeg's frame threads for a run that writes no video and is not bounded: decoding is then
-/// most of the work, and with FFmpeg's automatic `cores + 1` its threads often all wait on each
-/// other's rows while the lane stages have nothing queued, leaving a core idle (even a plain
-/// `ffmpeg -f null` decode leaves part of a core idle). More frames in flight fill those gaps,
-/// for a few more decoded frames held (docs/benchmarks.md has the measured gain and cost). A
-/// run that writes video keeps the automatic count: x264 needs the cores.
-fn numbers_only_decode_threads(cores: usize) -> usize {
+/// FFmpeg's frame threads for a run that writes no video and is not bounded, for frames of
+/// `(width, height)`: decoding is then most of the work, and with FFmpeg's automatic
+/// `cores + 1` its threads often all wait on each other's rows while the lane stages have
+/// nothing queued, leaving a core idle (even a plain `ffmpeg -f null` decode leaves part of a
+/// core idle). More frames in flight fill those gaps, each holding a decoded picture: up to
+/// `cores + 1` more, while their pictures stay within [`EXTRA_DECODE_FRAMES_BYTES`]. Measured
+/// (docs/benchmarks.md) on two cores: at 720p and 1080p the three extra threads make the run
+/// 3-8 % faster; at 4K, where a picture is 12 MB, three, four and six threads ran within 2 %
+/// of each other and peaked at 233, 271 and 299 MB, so a 4K run gets none. A run that writes
+/// video keeps the automatic count: x264 needs the cores.
+fn numbers_only_decode_threads(cores: usize, (width, height): (usize, usize)) -> usize {
     match cores {
         0 | 1 => 0,
-        // FFmpeg's own ceiling for automatic frame threads.
-        n => (2 * n + 2).min(16),
+        n => {
+            let picture = width * height * 3 / 2;
+            let extra = match picture {
+                0 => 0,
+                p => (EXTRA_DECODE_FRAMES_BYTES / p).min(n + 1),
+            };
+            // FFmpeg's own ceiling for automatic frame threads.
+            (n + 1 + extra).min(16)
+        }
     }
 }
+
+/// Decoded pictures the extra frame threads of [`numbers_only_decode_threads`] may hold: three
+/// 1080p ones (3.1 MB each), no 4K one (12.4 MB).
+const EXTRA_DECODE_FRAMES_BYTES: usize = 10 << 20;
 
 /// What a finished (or gracefully stopped) run did.
 #[derive(Clone, Debug)]
@@ -368,12 +383,20 @@ impl<'a> Pipeline<'a> {
                 self.encode.threads = encode;
             }
         }
-        if self.decode_threads == 0 && cpu_limit.is_none() && self.output.is_none() {
-            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            self.decode_threads = numbers_only_decode_threads(cores);
-        }
-        let decode_threads = self.decode_threads;
-        let mut reader = VideoReader::open_stream(&self.input, decode_threads, self.stream)?;
+        let numbers_only = self.decode_threads == 0 && cpu_limit.is_none() && self.output.is_none();
+        let asked = self.decode_threads;
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let mut reader = VideoReader::open_stream_sized(
+            &self.input,
+            |size| {
+                if numbers_only {
+                    numbers_only_decode_threads(cores, size)
+                } else {
+                    asked
+                }
+            },
+            self.stream,
+        )?;
         if self.output.is_none() || !self.encode.copy_audio {
             // Audio that is not written is not read either (nor can it stop the video).
             reader.without_audio();
@@ -574,6 +597,23 @@ mod tests {
             e.to_string(),
             format!("invalid thread count 0 (expected 1 to {MAX_THREADS})")
         );
+    }
+
+    #[test]
+    fn numbers_only_runs_fill_the_decoder_with_frames_while_they_are_small() {
+        // Two cores: FFmpeg's automatic three frame threads, and three more up to 1080p.
+        assert_eq!(numbers_only_decode_threads(2, (1280, 720)), 6);
+        assert_eq!(numbers_only_decode_threads(2, (1920, 1080)), 6);
+        assert_eq!(numbers_only_decode_threads(2, (2560, 1440)), 4);
+        assert_eq!(numbers_only_decode_threads(2, (3840, 2160)), 3);
+        // One core: the decoder runs on the calling stage (FFmpeg's own choice).
+        assert_eq!(numbers_only_decode_threads(1, (1280, 720)), 0);
+        // Many cores: FFmpeg's ceiling, and the same memory bound on the extra frames.
+        assert_eq!(numbers_only_decode_threads(32, (1280, 720)), 16);
+        assert_eq!(numbers_only_decode_threads(8, (1920, 1080)), 12);
+        assert_eq!(numbers_only_decode_threads(8, (3840, 2160)), 9);
+        // A stream that does not say its size gets no extra threads rather than sixteen.
+        assert_eq!(numbers_only_decode_threads(2, (0, 0)), 3);
     }
 
     #[test]

@@ -27,12 +27,19 @@ pub(super) fn set_discard(
     }
 }
 
+/// The stream's coded width and height as its parameters say (0 where unknown or not video).
+pub(super) fn coded_size(s: &ffmpeg::format::stream::Stream) -> (usize, usize) {
+    let par = s.parameters();
+    // SAFETY: the parameters belong to the stream, valid while `s` is.
+    let (w, h) = unsafe { ((*par.as_ptr()).width, (*par.as_ptr()).height) };
+    (w.max(0) as usize, h.max(0) as usize)
+}
+
 /// "stream 1: h264 1280x720", "stream 2: audio aac".
 pub(super) fn describe_stream(s: &ffmpeg::format::stream::Stream) -> String {
     let par = s.parameters();
     let codec = par.id().name();
-    // SAFETY: the parameters belong to the stream, valid while `s` is.
-    let (w, h) = unsafe { ((*par.as_ptr()).width, (*par.as_ptr()).height) };
+    let (w, h) = coded_size(s);
     match par.medium() {
         media::Type::Video => format!("stream {}: {codec} {w}x{h}", s.index()),
         m => format!(
@@ -72,10 +79,8 @@ pub(super) fn choose_video_stream(
         return input.stream(n).filter(is_video).map(|s| s.index());
     }
     let pixels = |s: &ffmpeg::format::stream::Stream| {
-        let par = s.parameters();
-        // SAFETY: the parameters belong to the stream, valid while `s` is.
-        let (w, h) = unsafe { ((*par.as_ptr()).width, (*par.as_ptr()).height) };
-        i64::from(w.max(0)) * i64::from(h.max(0))
+        let (w, h) = coded_size(s);
+        w * h
     };
     let best = input.streams().best(media::Type::Video).map(|s| s.index());
     let most = input.streams().filter(is_video).map(|s| pixels(&s)).max()?;

@@ -24,7 +24,7 @@ use ffmpeg_next as ffmpeg;
 use super::rotate::Rotation;
 use super::source::{check_readable_file, Source};
 use super::stream::{
-    choose_video_stream, color_info, describe_stream, describe_streams, display_matrix,
+    choose_video_stream, coded_size, color_info, describe_stream, describe_streams, display_matrix,
     is_attached_picture, set_discard,
 };
 use super::{log, DamageKind, DecodedFrame, FrameTime, InputDamage, VideoError, VideoInfo};
@@ -132,6 +132,20 @@ impl VideoReader {
         threads: usize,
         stream: Option<usize>,
     ) -> Result<Self, VideoError> {
+        Self::open_stream_sized(path, |_| threads, stream)
+    }
+
+    /// Like [`Self::open_stream`], its decoding threads chosen by `threads_for` from the video
+    /// stream's coded size (width, height), known only once the file is open: a pipe cannot
+    /// be opened twice to look first.
+    ///
+    /// # Errors
+    /// As [`Self::open_stream`].
+    pub fn open_stream_sized(
+        path: &Path,
+        threads_for: impl FnOnce((usize, usize)) -> usize,
+        stream: Option<usize>,
+    ) -> Result<Self, VideoError> {
         log::init();
         let source = Source::of(path);
         let reopenable = match source {
@@ -190,6 +204,7 @@ impl VideoReader {
             None
         };
         let display_matrix = display_matrix(&stream);
+        let threads = threads_for(coded_size(&stream));
 
         let mut ctx = ffmpeg::codec::context::Context::from_parameters(stream.parameters())
             .map_err(|e| VideoError::ffmpeg(path, "read video stream parameters", e))?;
