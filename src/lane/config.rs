@@ -37,7 +37,9 @@ pub struct WarpConfig {
     pub dst_margin: f64,
     /// Bird's-eye width in pixels. Default 400.
     pub width: usize,
-    /// Bird's-eye height in pixels. Default 480.
+    /// Bird's-eye height in pixels. Default 480. Half of it (240) halves the lane finder's
+    /// per-frame work and estimates the same view, but loses sharp bends (docs/benchmarks.md,
+    /// issue 22's fourth round).
     pub height: usize,
     /// Real lateral distance between the two trapezoid sides, in metres (the lane width of the
     /// calibration picture; 3.7 m is a US highway lane). Default 3.7.
