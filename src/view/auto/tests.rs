@@ -52,6 +52,12 @@ fn ground_distance(mount: &Mount, f: f64, cy: f64, y: f64) -> f64 {
     mount.height_m / (mount.pitch_rad + ((y - cy) / f).atan()).tan()
 }
 
+/// The road a view `e` covers in truth, metres: its near and far rows taken to the ground by a
+/// pinhole camera `f`/`cy` at `mount`.
+fn true_length(e: &AutoWarp, mount: &Mount, f: f64, cy: f64) -> f64 {
+    ground_distance(mount, f, cy, e.far_row) - ground_distance(mount, f, cy, e.near_row)
+}
+
 /// The truth's vanishing point of a pinhole camera `f`/`cx`/`cy` at `mount`: the car's
 /// direction of travel.
 fn car_axis(mount: &Mount, f: f64, cx: f64, cy: f64) -> (f64, f64) {
@@ -89,8 +95,7 @@ fn a_camera_nobody_tuned_for_gives_its_horizon_bonnet_and_length() {
     );
     assert!(e.near_row < e.bonnet_row);
     assert!(e.frames_used >= 12, "{e:?}");
-    let truth =
-        ground_distance(&mount, f, cy, e.far_row) - ground_distance(&mount, f, cy, e.near_row);
+    let truth = true_length(&e, &mount, f, cy);
     let got = e.warp.view_length_m;
     assert!(
         (got - truth).abs() < 0.1 * truth,
@@ -185,8 +190,7 @@ fn a_wide_lens_low_on_the_car_has_its_length_from_the_dashes() {
     };
     let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 24, 6);
     let e = estimate(&samples, w, h, &AutoWarpOptions::default()).unwrap();
-    let truth =
-        ground_distance(&mount, f, cy, e.far_row) - ground_distance(&mount, f, cy, e.near_row);
+    let truth = true_length(&e, &mount, f, cy);
     let got = e.warp.view_length_m;
     assert_eq!(e.length_source, LengthSource::Dashes, "{got:.1} m");
     assert!(
@@ -278,8 +282,7 @@ fn a_long_lens_tilted_up_has_its_length_from_the_dashes_and_a_far_edge_it_resolv
     };
     let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 24, 6);
     let e = estimate(&samples, w, h, &AutoWarpOptions::default()).unwrap();
-    let truth =
-        ground_distance(&mount, f, cy, e.far_row) - ground_distance(&mount, f, cy, e.near_row);
+    let truth = true_length(&e, &mount, f, cy);
     let got = e.warp.view_length_m;
     assert_eq!(e.length_source, LengthSource::Dashes, "{got:.1} m");
     assert!(
@@ -335,8 +338,7 @@ fn a_wide_lens_low_on_the_car_has_a_view_two_dash_periods_long() {
     };
     let (samples, w, h) = synth_samples(Scenario::Gentle, cam, mount, 24, 6);
     let e = estimate(&samples, w, h, &AutoWarpOptions::default()).unwrap();
-    let truth =
-        ground_distance(&mount, f, cy, e.far_row) - ground_distance(&mount, f, cy, e.near_row);
+    let truth = true_length(&e, &mount, f, cy);
     let got = e.warp.view_length_m;
     assert_eq!(e.length_source, LengthSource::Dashes, "{got:.1} m");
     // 1.75 periods of 12 m: 21 m, as the view's rows measure it.
