@@ -2,8 +2,9 @@
 # One entry point for people and CI: installs what is missing, then runs, tests or benchmarks.
 #   scripts/dev.sh setup   install Debian packages (FFmpeg libraries, clang, pkg-config) if missing
 #   scripts/dev.sh run     setup, build, process the bundled sample clip, print the output's path
-#   scripts/dev.sh test    setup, check formatting and lints (rustfmt, clippy), build, run the whole
-#                          test suite (with --features s3), then the scale-out integration test
+#   scripts/dev.sh test    setup, check formatting and lints (rustfmt, clippy), check that the lane
+#                          core builds and tests without FFmpeg, run the whole test suite of
+#                          every crate (with --features s3), then the scale-out integration test
 #                          (scripts/it-scale.sh: Slurm and S3 on loopback)
 #   scripts/dev.sh setup-scale  install what scripts/it-scale.sh needs if missing: Debian's
 #                          slurm-wlm and munge, moto's S3 server in a venv kept between runs
@@ -105,12 +106,20 @@ case "${1:-}" in
     cargo fmt --all -- --check
     # Release and with the s3 feature, as the suite below: the dependencies' build scripts
     # (bindgen over FFmpeg's headers) then run once for both.
-    cargo clippy --release --all-targets --locked --features s3 -- -D warnings
+    cargo clippy --release --workspace --all-targets --locked --features lanetrack/s3 -- -D warnings
+    # The lane core needs no FFmpeg: nothing in its dependency tree names it, and it builds and
+    # passes its tests with FFmpeg's pkg-config files out of sight (a dependency that links
+    # FFmpeg would fail to find it there).
+    if cargo tree --locked -p lanetrack-core -e normal,build,dev | grep -i ffmpeg; then
+      echo "test: lanetrack-core depends on FFmpeg (above)" >&2
+      exit 1
+    fi
+    PKG_CONFIG_LIBDIR=/nonexistent PKG_CONFIG_PATH= cargo test --release --locked -p lanetrack-core
     # Release mode: the tests push real video through the pipeline, which is slow unoptimised.
     # Object storage is a cargo feature: the default build is checked (and its "built without
     # s3" error tested) on the library alone, the whole suite runs with the feature.
-    cargo test --release --locked --lib remote::
-    cargo test --release --locked --features s3
+    cargo test --release --locked -p lanetrack --lib remote::
+    cargo test --release --locked --workspace --exclude lanetrack-core --features lanetrack/s3
     bash scripts/it-scale.sh
     ;;
   bench)

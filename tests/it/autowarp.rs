@@ -80,6 +80,10 @@ fn run_shared(rel: &str, test: &str) -> Option<(Vec<FrameRecord>, RunSummary)> {
 }
 
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn project_video_with_no_flags_is_detected_at_the_right_width() {
     let Some((recs, done)) = run_shared("udacity/project_video.mp4", "project_video_with_no_flags")
     else {
@@ -100,6 +104,10 @@ fn project_video_with_no_flags_is_detected_at_the_right_width() {
 }
 
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn challenge_video_with_no_flags_is_detected() {
     let Some((recs, _)) = run_shared(
         "udacity/challenge_video_first6s.mp4",
@@ -121,6 +129,10 @@ fn challenge_video_with_no_flags_is_detected() {
 /// lines spread apart with distance where the road rises ahead, and a constant-width lane read
 /// 4.1-4.4 m.
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn the_winding_road_keeps_its_width_over_the_hills() {
     let Some((recs, _)) = run_shared(
         "udacity/harder_challenge_video_first9.6s.mp4",
@@ -141,6 +153,10 @@ fn the_winding_road_keeps_its_width_over_the_hills() {
 }
 
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn another_cars_camera_has_a_lane_from_the_first_second() {
     let Some((recs, _)) = run_shared("lanelines-p1/solidWhiteRight.mp4", "solid_white_right")
     else {

@@ -91,6 +91,10 @@ fn a_picture_without_lines_is_a_clear_error() {
 }
 
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn challenge_clip_is_tracked_with_its_own_warp() {
     let Some(clip) = shared_data(
         "challenge_video_first6s.mp4",
@@ -219,6 +223,10 @@ fn vp_and_length(config: &Path) -> ((f64, f64), f64) {
 }
 
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn five_stretches_of_one_clip_give_the_same_view() {
     let Some(clip) = shared_data(
         "project_video.mp4",

@@ -91,6 +91,10 @@ fn noise_and_black_frames_show_no_lane_and_say_so() {
 /// The winding road: the car never leaves its lane, so at most one warning; the lane drawn is
 /// not thrown across the road (|offset| > 1 m on at most 2 % of the frames that show one).
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn winding_road_keeps_warnings_off_and_the_offset_near_the_ego_lane() {
     let Some(input) = shared_data(
         "harder_challenge_video_first9.6s.mp4",
@@ -116,6 +120,10 @@ fn winding_road_keeps_warnings_off_and_the_offset_near_the_ego_lane() {
 /// mount), the frames shown green are at most the detected ones plus 0.5 s of coasting after
 /// each, and every green frame had a measurement accepted within 0.5 s.
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn green_needs_an_accepted_measurement_within_half_a_second() {
     let Some(input) = shared_data(
         "challenge_video_first6s.mp4",
@@ -154,6 +162,10 @@ fn green_needs_an_accepted_measurement_within_half_a_second() {
 /// The highway: the filtered offset moves less than half a centimetre from frame to frame
 /// (median), the lane is never lost and nearly every frame is detected.
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn highway_offset_is_smooth_and_never_lost() {
     let Some(input) = shared_data(
         "project_video.mp4",

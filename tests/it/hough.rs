@@ -242,6 +242,10 @@ fn sample_clip_is_straight_with_both_lines() {
 const STRAIGHT_STRETCHES: &[(usize, usize)] = &[(325, 575)];
 
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn project_video_straight_stretches_are_straight_with_both_lines() {
     let Some(video) = shared_data(
         "project_video.mp4",

@@ -255,6 +255,10 @@ fn sample_csv_report_without_video() {
 }
 
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn project_video_with_camera() {
     let Some(input) = shared_data("project_video.mp4", "identity::project_video_with_camera")
     else {
@@ -264,6 +268,10 @@ fn project_video_with_camera() {
 }
 
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn project_video_without_camera() {
     let Some(input) = shared_data(
         "project_video.mp4",

@@ -82,6 +82,10 @@ fn bundled_sample_is_tracked_throughout() {
 }
 
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn project_video_detection_offset_radius_and_smoothness() {
     let Some(input) = shared_data(
         "project_video.mp4",

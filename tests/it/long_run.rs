@@ -30,6 +30,10 @@ fn one_run(input: &Path, camera: &Path, report: &Path) -> u64 {
 const ALONE_ENV: &str = "LANETRACK_TEST_LONG_RUN_ALONE";
 
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn ten_runs_in_one_process_keep_memory_flat_and_reports_identical() {
     // This binary holds every integration test, and the harness runs them on threads of one
     // process: their allocations would show in this process's RSS, and `mallopt` below must come

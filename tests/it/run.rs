@@ -80,6 +80,10 @@ fn sample_clip_keeps_frames_rate_duration_and_audio() {
 }
 
 #[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
 fn full_project_video_keeps_timing() {
     let Some(input) = shared_data("project_video.mp4", "full_project_video_keeps_timing") else {
         return;

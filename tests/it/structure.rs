@@ -1,11 +1,22 @@
-//! The crate's shape, checked from its source: the module graph built from `crate::…` paths
-//! points one way (no import cycle between top-level modules), and no file under src/ is over
-//! 600 lines unless its top comment says why.
+//! The workspace's shape, checked from its source: in each crate the module graph built from
+//! `crate::…` paths points one way (no import cycle between top-level modules), and no source
+//! file of any crate is over 600 lines unless its top comment says why.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 const MAX_LINES: usize = 600;
+
+/// Each crate's source folder: the lane core, the video crate, and the root package (the
+/// binary and the cluster plumbing).
+fn crate_sources() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    vec![
+        root.join("crates/lanetrack-core/src"),
+        root.join("crates/lanetrack-video/src"),
+        root.join("src"),
+    ]
+}
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     for e in std::fs::read_dir(dir).unwrap() {
@@ -96,14 +107,22 @@ fn find_cycle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>>
 
 #[test]
 fn module_dependencies_point_one_way() {
-    let graph = module_graph(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src"));
-    assert!(graph.len() > 10, "too few modules found: {graph:?}");
+    let [core, video, root] = <[PathBuf; 3]>::try_from(crate_sources()).unwrap();
+    let core = module_graph(&core);
+    assert!(core.len() > 10, "too few modules found: {core:?}");
     assert!(
-        graph["detector"].contains("lane"),
+        core["detector"].contains("lane"),
         "the graph misses known edges"
     );
-    if let Some(cycle) = find_cycle(&graph) {
-        panic!("import cycle: {}", cycle.join(" -> "));
+    let video = module_graph(&video);
+    assert!(
+        video["api"].contains("pipeline"),
+        "the graph misses known edges: {video:?}"
+    );
+    for graph in [core, video, module_graph(&root)] {
+        if let Some(cycle) = find_cycle(&graph) {
+            panic!("import cycle: {}", cycle.join(" -> "));
+        }
     }
 }
 
@@ -123,9 +142,13 @@ fn the_cycle_finder_finds_a_cycle() {
 #[test]
 fn long_files_say_why() {
     let mut files = Vec::new();
-    rust_files(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("src"),
-        &mut files,
+    for src in crate_sources() {
+        rust_files(&src, &mut files);
+    }
+    assert!(
+        files.len() > 100,
+        "too few source files found: {}",
+        files.len()
     );
     let mut unexplained = Vec::new();
     for f in files {

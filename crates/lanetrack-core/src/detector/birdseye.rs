@@ -15,7 +15,7 @@ use crate::track::{BirdsEyeScale, LaneObservation, LineObservation, TrackOutput,
 use super::DetectorError;
 
 /// The lane machinery of one video.
-pub(crate) struct Birdseye {
+pub struct Birdseye {
     pub(super) finder: LaneFinder,
     /// The in-order state of a new run: a fresh tracker and departure warning.
     start: State,
@@ -25,14 +25,14 @@ pub(crate) struct Birdseye {
 
 /// What this detector carries from frame to frame, in the in-order stage.
 #[derive(Clone)]
-pub(crate) struct State {
+pub struct State {
     tracker: Tracker,
     departure: DepartureMonitor,
 }
 
 /// What the in-order stage hands to the renderer.
 #[derive(Clone, Debug)]
-pub(crate) struct Frame {
+pub struct Frame {
     track: TrackOutput,
     /// The search windows, kept only for `--debug-view`.
     trace: Option<SearchTrace>,
@@ -40,7 +40,7 @@ pub(crate) struct Frame {
 
 impl Birdseye {
     /// `Ok(None)`: frames too small for the lane finder (they pass through with no lane).
-    pub(super) fn new(
+    pub fn new(
         width: usize,
         height: usize,
         camera: Option<&CameraModel>,
@@ -173,7 +173,7 @@ impl Birdseye {
 /// or nothing. A pair that failed any check never reaches the filter, whatever the track's
 /// state: a wrong line that happens to sit inside the gate would otherwise pull the estimate
 /// towards it with the confidence of a checked one.
-fn observation(meas: &LaneMeasurement) -> LaneObservation {
+pub fn observation(meas: &LaneMeasurement) -> LaneObservation {
     if !meas.detected {
         return LaneObservation {
             left: None,

@@ -299,7 +299,10 @@ fn assert_matches_reference(view: &Yuv420, p: &MaskParams) {
 #[test]
 fn kernels_match_the_reference_on_a_real_birdseye_view() {
     use crate::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/test_images/test4.jpg");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../assets/test_images/test4.jpg"
+    );
     let img = image::open(path).expect("test image").to_rgb8();
     let frame = crate::lane::still::yuv420_from_rgb(&img, FULL);
     let cfg = LaneConfig::default();

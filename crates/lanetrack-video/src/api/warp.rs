@@ -9,7 +9,9 @@ use crate::camera::CameraModel;
 use crate::config::Config;
 use crate::lane::config::WarpConfig;
 use crate::report::{Reestimate, WarpOrigin, WarpRecord};
-use crate::view::{estimate_video_views, AutoWarp, AutoWarpOptions, SamplePlan, ViewError};
+use crate::view::{
+    estimate_video_views, AutoWarp, AutoWarpOptions, SamplePlan, VideoViewError, ViewError,
+};
 
 /// Which bird's-eye view a run uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -133,7 +135,7 @@ pub(super) fn choose_warp(
             }
             let record = record.ok_or(RunError::View {
                 input: input.to_path_buf(),
-                source: ViewError::NoFrames,
+                source: ViewError::NoFrames.into(),
             })?;
             warnings.extend(
                 record
@@ -143,14 +145,14 @@ pub(super) fn choose_warp(
             );
             Ok((record, later))
         }
-        Err(ViewError::Video(source)) => Err(RunError::View {
+        Err(VideoViewError::Video(source)) => Err(RunError::View {
             input: input.to_path_buf(),
-            source: ViewError::Video(source),
+            source: VideoViewError::Video(source),
         }),
         // No road, or a frame too small to look for one: the run goes on and measures no lane
         // (the built-in view, made for the Udacity camera, would draw one with wrong metres on
         // any other), and says so.
-        Err(e) => {
+        Err(VideoViewError::View(e)) => {
             warnings.push(format!(
                 "{}: {e}; no lane is measured (a [warp] in --config, or `lanetrack \
                  calibrate-warp`, sets the view)",

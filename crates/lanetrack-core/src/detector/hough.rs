@@ -26,7 +26,7 @@ use crate::track::TrackStatus;
 use super::DetectorError;
 
 /// The straight-lane machinery of one video.
-pub(crate) struct Hough {
+pub struct Hough {
     detector: HoughDetector,
     /// The lens model at the frame's size, when frames are undistorted before detection.
     camera: Option<CameraModel>,
@@ -42,14 +42,14 @@ pub(crate) struct Hough {
 
 /// A work item's buffers, and the measurement the worker made in them.
 #[derive(Debug, Default)]
-pub(crate) struct Scratch {
+pub struct Scratch {
     buffers: HoughBuffers,
     meas: HoughMeasurement,
 }
 
 /// What the in-order stage hands to the renderer.
 #[derive(Clone, Debug, Default)]
-pub(crate) struct Frame {
+pub struct Frame {
     lines: Option<LinesOutput>,
     turn: Option<Turn>,
     offset_m: Option<f64>,
@@ -57,7 +57,7 @@ pub(crate) struct Frame {
 
 impl Hough {
     /// `Ok(None)`: frames too small for the bird's-eye calibration that gives the metres.
-    pub(super) fn new(
+    pub fn new(
         width: usize,
         height: usize,
         camera: Option<&CameraModel>,
@@ -271,6 +271,6 @@ impl Hough {
     }
 }
 
-fn round2(v: f64) -> f64 {
+pub fn round2(v: f64) -> f64 {
     (v * 100.0).round() / 100.0
 }

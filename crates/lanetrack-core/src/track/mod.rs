@@ -79,7 +79,7 @@
 //! # Per frame
 //!
 //! ```
-//! use lanetrack::track::{BirdsEyeScale, LaneObservation, LineObservation, Tracker, TrackerConfig};
+//! use lanetrack_core::track::{BirdsEyeScale, LaneObservation, LineObservation, Tracker, TrackerConfig};
 //!
 //! let scale = BirdsEyeScale::UDACITY; // 640x720, 3.7 m ≈ 600 px, 30 m ahead
 //! let mut tracker = Tracker::new(TrackerConfig::default(), scale)?;
@@ -92,10 +92,10 @@
 //!     assert!(out.measurement_accepted);
 //!     assert!(out.offset_m.unwrap().abs() < 1e-9);
 //!     if i == 2 {
-//!         assert_eq!(out.status, lanetrack::track::TrackStatus::Tracking);
+//!         assert_eq!(out.status, lanetrack_core::track::TrackStatus::Tracking);
 //!     }
 //! }
-//! # Ok::<(), lanetrack::track::TrackerError>(())
+//! # Ok::<(), lanetrack_core::track::TrackerError>(())
 //! ```
 
 pub mod config;

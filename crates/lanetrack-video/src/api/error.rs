@@ -11,7 +11,7 @@ use crate::pipeline::PipelineError;
 use crate::plot::PlotError;
 use crate::report::ReportError;
 use crate::video::{InputDamage, VideoError};
-use crate::view::ViewError;
+use crate::view::VideoViewError;
 
 /// Why a run could not start or did not finish. Each variant names the file concerned.
 #[derive(Debug, thiserror::Error)]
@@ -51,7 +51,7 @@ pub enum RunError {
     View {
         input: PathBuf,
         #[source]
-        source: ViewError,
+        source: VideoViewError,
     },
     /// The input opened but not one frame decoded (a broken index, say): an MP4 without a
     /// frame is not a playable video, so nothing is written.

@@ -117,8 +117,6 @@ pub enum ViewError {
     },
     #[error("cannot look for lines: {0}")]
     Detector(#[from] crate::hough::HoughError),
-    #[error(transparent)]
-    Video(#[from] crate::video::VideoError),
     #[error(
         "the view found reaches outside the picture (trapezoid corners {0:?}, as shares of it)"
     )]
@@ -180,7 +178,7 @@ pub fn estimate_auto_warp(
 
 /// [`estimate_auto_warp`], given the first search's pairs when they were already found on
 /// exactly these samples (`handed`; `None`: found here).
-pub(super) fn estimate_auto_warp_after(
+pub fn estimate_auto_warp_after(
     samples: &[LumaSample],
     frame_w: usize,
     frame_h: usize,
@@ -446,7 +444,7 @@ fn near_inside(lines: &[Line], near: f64, vy: f64, width: f64) -> f64 {
 
 mod search;
 use search::{detect_all, first_pass, Search};
-pub(in crate::view) use search::{sample_vanishing_points, FirstPass};
+pub use search::{sample_vanishing_points, FirstPass};
 
 #[cfg(test)]
 mod tests;

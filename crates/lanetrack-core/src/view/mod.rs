@@ -10,10 +10,9 @@ mod bonnet;
 mod consensus;
 mod dashes;
 pub mod estimate;
+pub mod luma;
 pub mod moves;
 mod ridge;
-pub mod sample;
-pub mod video;
 
 pub use auto::{
     estimate_auto_warp, AutoWarp, AutoWarpOptions, LengthSource, LumaSample, ViewError,
@@ -21,5 +20,3 @@ pub use auto::{
 pub use dashes::DASH_PROFILE_ROWS;
 pub use estimate::{estimate_warp, measure_dashes, AutoWarpError, DashMeasurement, WarpEstimate};
 pub use moves::Move;
-pub use sample::{sample_video, SamplePlan, Sampled};
-pub use video::{estimate_picture_warp, estimate_video_views, estimate_video_warp, ViewSegment};

@@ -14,7 +14,7 @@ use crate::view::consensus::{consensus, Consensus, Pair};
 /// it): a file's move check and the estimate of a file without moves both need it, and it is
 /// a third of the estimate's line searches.
 #[derive(Clone, Debug)]
-pub(in crate::view) struct FirstPass {
+pub struct FirstPass {
     /// How many samples it was found on (all of them, of one size).
     pub(super) samples: usize,
     pub(super) bottom: f64,
@@ -24,7 +24,7 @@ pub(in crate::view) struct FirstPass {
 }
 
 /// A sample's own vanishing point (x, y), frame pixels.
-pub(in crate::view) type VanishingPoint = (f64, f64);
+pub type VanishingPoint = (f64, f64);
 
 /// One search for the two lane lines: the line finder's settings, and how many times as many
 /// lanes as the default its region spans (what the paint test expects the paint's width from).
@@ -147,7 +147,7 @@ pub(super) fn first_pass(
 /// The line finder cannot be set up for samples this size.
 /// Also returns the first search's pairs, for [`estimate_auto_warp_after`] on the same samples
 /// (`None` when the samples are of different sizes).
-pub(in crate::view) fn sample_vanishing_points(
+pub fn sample_vanishing_points(
     samples: &[LumaSample],
     hough: &HoughConfig,
 ) -> Result<(Vec<Option<VanishingPoint>>, Option<FirstPass>), ViewError> {

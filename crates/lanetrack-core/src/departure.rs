@@ -489,7 +489,7 @@ mod tests {
 
     #[test]
     fn every_key_is_documented_in_config_md() {
-        let doc = include_str!("../docs/config.md");
+        let doc = include_str!("../../../docs/config.md");
         let keys = toml::Table::try_from(DepartureConfig::default()).unwrap();
         for key in keys.keys() {
             let row = format!("| `[departure]` | `{key}` |");

@@ -12,7 +12,7 @@ use super::blend;
 use crate::color::Yuv;
 use crate::frame::Yuv420;
 
-pub(crate) static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans-Bold.ttf");
+pub(crate) static FONT_BYTES: &[u8] = include_bytes!("../../../../assets/DejaVuSans-Bold.ttf");
 
 /// Characters rasterised up front: printable ASCII plus the few symbols the overlay uses.
 const EXTRA_CHARS: &str = "°±·–—";

@@ -15,14 +15,25 @@ use super::auto::{
 };
 use super::moves::{find_moves, Move};
 use super::sample::{sample_video, SamplePlan};
+use crate::video::VideoError;
+
+/// Why a video's view was not found: the file could not be read, or what was read showed no
+/// usable road. (The core's [`ViewError`] knows nothing of video files.)
+#[derive(Debug, thiserror::Error)]
+pub enum VideoViewError {
+    #[error(transparent)]
+    Video(#[from] VideoError),
+    #[error(transparent)]
+    View(#[from] ViewError),
+}
 
 /// Estimate the view of the camera that filmed `path` from frames spread over it, for frames
 /// of `size` (width, height); `camera` (scaled to the video) undistorts them and gives the focal
 /// length.
 ///
 /// # Errors
-/// [`ViewError::Video`] when the file cannot be read, [`ViewError::NoRoad`] when too few frames
-/// show a lane.
+/// [`VideoViewError::Video`] when the file cannot be read, [`ViewError::NoRoad`] (as
+/// [`VideoViewError::View`]) when too few frames show a lane.
 pub fn estimate_video_warp(
     path: &Path,
     size: (usize, usize),
@@ -31,10 +42,17 @@ pub fn estimate_video_warp(
     hough: &HoughConfig,
     plan: &SamplePlan,
     opts: &AutoWarpOptions,
-) -> Result<AutoWarp, ViewError> {
+) -> Result<AutoWarp, VideoViewError> {
     let sampled = sample_video(path, plan, camera)?;
     let opts = with_camera_focal(opts, camera);
-    estimate_auto_warp(&sampled.samples, size.0, size.1, base, hough, &opts)
+    Ok(estimate_auto_warp(
+        &sampled.samples,
+        size.0,
+        size.1,
+        base,
+        hough,
+        &opts,
+    )?)
 }
 
 /// One stretch of a file seen from one mount, and its view.
@@ -68,7 +86,7 @@ pub fn estimate_video_views(
     plan: &SamplePlan,
     opts: &AutoWarpOptions,
     accept: &dyn Fn(&AutoWarp) -> Result<(), ViewError>,
-) -> Result<Vec<ViewSegment>, ViewError> {
+) -> Result<Vec<ViewSegment>, VideoViewError> {
     let sampled = sample_video(path, plan, camera)?;
     let opts = with_camera_focal(opts, camera);
     let samples = &sampled.samples;
@@ -103,7 +121,7 @@ pub fn estimate_video_views(
                     estimate,
                 }),
                 // The first stretch, or the whole file, without a view: nothing to fall back on.
-                (Err(e), None) if moves.is_empty() => return Err(e),
+                (Err(e), None) if moves.is_empty() => return Err(e.into()),
                 // The stretch joins the one before it (the first joins the second).
                 (Err(_), _) => {
                     moves.remove(i.saturating_sub(1));
@@ -129,7 +147,7 @@ pub fn estimate_picture_warp(
     hough: &HoughConfig,
     opts: &AutoWarpOptions,
 ) -> Result<AutoWarp, ViewError> {
-    let sample = super::sample::reduce(frame, 0.0);
+    let sample = super::luma::reduce(frame, 0.0);
     let opts = with_camera_focal(opts, camera);
     estimate_auto_warp(&[sample], frame.width, frame.height, base, hough, &opts)
 }

@@ -24,7 +24,7 @@ fn synth_samples(
     let samples = (0..n)
         .map(|i| {
             g.render(step * i, &mut f);
-            super::super::sample::reduce(&f, g.pts_s(step * i))
+            super::super::luma::reduce(&f, g.pts_s(step * i))
         })
         .collect();
     (samples, w, h)

@@ -43,7 +43,7 @@ pub enum DetectorError {
 /// One video's lane detector, built once and shared read-only by the stages.
 // One per run, only ever borrowed: boxing a variant would only add an indirection.
 #[allow(clippy::large_enum_variant)]
-pub(crate) enum Detector {
+pub enum Detector {
     Birdseye(birdseye::Birdseye),
     Hough(hough::Hough),
 }
@@ -52,7 +52,7 @@ pub(crate) enum Detector {
 // One per work item, which travels boxed and is recycled: never moved by value per frame.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Default)]
-pub(crate) enum Scratch {
+pub enum Scratch {
     /// Not yet used by a detector (a new item).
     #[default]
     Empty,
@@ -63,27 +63,27 @@ pub(crate) enum Scratch {
 /// One worker's working memory, reused for every frame it prepares: what only `prepare` reads
 /// (the masks' colour tables and row buffers), so it need not travel with each frame in flight.
 #[derive(Debug, Default)]
-pub(crate) struct WorkerScratch {
+pub struct WorkerScratch {
     masks: MaskScratch,
     /// The bird's-eye view and all its masks; a frame carries on only the combined mask the
     /// search reads (and the view for `--debug-view`).
     birdseye: BirdsEyeBuffers,
     /// The undistorted luma the straight-lane detector reads in the original view (its lines
     /// are straight only there), made by the caller; empty otherwise.
-    pub(crate) luma: Vec<u8>,
+    pub luma: Vec<u8>,
 }
 
 /// What the in-order stage carries from frame to frame.
 // One per run, owned by the in-order stage.
 #[allow(clippy::large_enum_variant)]
-pub(crate) enum State {
+pub enum State {
     Birdseye(birdseye::State),
     Hough(crate::hough::LinesTracker),
 }
 
 /// What the in-order stage hands to the renderer besides the record.
 #[derive(Clone, Debug, Default)]
-pub(crate) enum FrameLane {
+pub enum FrameLane {
     /// No lane processing for this frame.
     #[default]
     None,
@@ -99,7 +99,7 @@ impl Detector {
     /// # Errors
     /// Settings that cannot work for this video (a bad warp, a camera of another aspect ratio,
     /// a tracker or `[hough]` value out of range).
-    pub(crate) fn new(
+    pub fn new(
         kind: DetectorKind,
         width: usize,
         height: usize,
@@ -118,7 +118,7 @@ impl Detector {
 
     /// The bird's-eye calibration the detector measures in (its camera is the lens model at
     /// the frame's size).
-    pub(crate) fn warp(&self) -> &BirdsEyeWarp {
+    pub fn warp(&self) -> &BirdsEyeWarp {
         match self {
             Detector::Birdseye(d) => &d.finder.warp,
             Detector::Hough(d) => &d.warp,
@@ -127,7 +127,7 @@ impl Detector {
 
     /// Whether `prepare` reads the picture that is drawn on (so it must be made even when no
     /// video is written): the straight-lane detector finds its lines there.
-    pub(crate) fn needs_picture(&self) -> bool {
+    pub fn needs_picture(&self) -> bool {
         matches!(self, Detector::Hough(_))
     }
 
@@ -135,7 +135,7 @@ impl Detector {
     /// frame's width, undistorted when a camera is given, made first when
     /// [`Self::needs_picture`]): `luma`, else the one in `worker`; into `scratch`, with the
     /// bird's-eye view itself only when `keep_view` (the debug thumbnails draw it).
-    pub(crate) fn prepare(
+    pub fn prepare(
         &self,
         decoded: Planes<'_>,
         luma: Option<&[u8]>,
@@ -165,7 +165,7 @@ impl Detector {
     }
 
     /// The in-order state of a new run.
-    pub(crate) fn new_state(&self) -> State {
+    pub fn new_state(&self) -> State {
         match self {
             Detector::Birdseye(d) => State::Birdseye(d.new_state()),
             Detector::Hough(d) => State::Hough(d.new_state()),
@@ -174,7 +174,7 @@ impl Detector {
 
     /// In-order work on one frame (strictly by index): the tracking, the frame's report record
     /// (`record`, numbered and timed by the caller) and what the renderer needs.
-    pub(crate) fn sequential(
+    pub fn sequential(
         &self,
         state: &mut State,
         scratch: &Scratch,
@@ -194,7 +194,7 @@ impl Detector {
 
     /// Draw the frame's lane and numbers onto `frame`, which holds the picture `onto` names.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn render(
+    pub fn render(
         &self,
         frame: &mut Yuv420,
         onto: Target,

@@ -85,11 +85,11 @@ impl FrameSink for Borrowed<'_> {
 /// undistorted; without [`config`](Self::config) the built-in settings apply.
 ///
 /// ```
-/// use lanetrack::Pipeline;
+/// use lanetrack_video::Pipeline;
 ///
 /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
-/// # let clip = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sample.mp4");
-/// # let camera = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/udacity_camera.toml");
+/// # let clip = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/sample.mp4");
+/// # let camera = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/udacity_camera.toml");
 /// let mut offsets = Vec::new();
 /// let done = Pipeline::new(clip)
 ///     .camera_file(camera)
