@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The automatic bird's-eye view (issue 16) on synthetic mounts and lenses nobody tuned for:
+# The automatic bird's-eye view on synthetic mounts and lenses nobody tuned for:
 # each clip is rendered by `lanetrack synth` through a distortion-free pinhole camera of the
 # given size and focal length, mounted at the given height, pitch and yaw, and processed with no
 # flags at all (no --camera, no --config: the view is estimated, the focal length assumed from

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The bad-light table of docs/accuracy.md (issue 18): Udacity's eight stills darkened and shaded
+# The bad-light table of docs/accuracy.md: Udacity's eight stills darkened and shaded
 # with the ffmpeg CLI, then examples/bad_light.rs on each case with the default config and with
 # every light-adaptation step off.
 #   scripts/bad_light.sh [OUTDIR]   (default: a temporary directory)

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The must-hold figures of the hard-roads issue (#18): synthetic `sharp` stills found without the
+# The hard-roads figures of docs/accuracy.md: synthetic `sharp` stills found without the
 # tracker, TuSimple accuracy of the `night`, `shadows` and `curvy` clips, and on the real clips
 # (no set-up: the view estimated from the video) the share of frames detected by their own checks
 # and, on the winding clip, the share of detected frames whose reported lane width is 3.0-4.0 m.

@@ -345,7 +345,7 @@ fn save_warp_keeps_a_found_view_and_refuses_a_missing_one() {
 
 /// A 34° lens tilted 0.08 rad up and turned 0.03 rad on a camera 1.8 m up (960x540, f 1600 px:
 /// the road only in the picture's bottom third, from 25 m ahead), rendered by `synth` and run
-/// with no flags, is measured within issue 16's targets. Before: no dash period was found (the
+/// with no flags, is measured within the automatic view's targets (docs/view.md). Before: no dash period was found (the
 /// dashes were read down fixed columns the bend and the weave leave, the period below the
 /// shortest lag), the length came from the 60° assumed (74 m of 145), the view reached where
 /// paint is 1.4 px wide (detected 23 %), and with the near edge more than 20 m ahead the offset

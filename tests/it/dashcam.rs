@@ -1,4 +1,4 @@
-//! Real dashcam files (issue 19): how people cut, record and lose them. Each input is made with
+//! Real dashcam files: how people cut, record and lose them. Each input is made with
 //! the ffmpeg CLI from a few seconds of the bundled sample, so these run on a fresh clone.
 
 use std::path::Path;

@@ -1,4 +1,4 @@
-//! A seeded mutation fuzzer over the bundled sample (issue 19): byte flips, cuts, inserted
+//! A seeded mutation fuzzer over the bundled sample: byte flips, cuts, inserted
 //! garbage and swapped MP4 boxes. Every case must end without a panic or a crash, within 60 s,
 //! and leave at the target path either nothing or a video that decodes cleanly; no temporary
 //! file may be left behind.

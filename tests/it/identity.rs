@@ -1,8 +1,8 @@
 //! Byte identity with recorded outputs: `lanetrack run` on the bundled sample (both detectors,
 //! JSON Lines and CSV) and on the full project video (with and without a camera) must write the
 //! same reports, the same summaries once timings are removed, and the same decoded video frames
-//! as the binary the fixtures in golden/identity/ were recorded with (how: golden/identity/
-//! README.md). Restructuring the code must not change a single output byte.
+//! as the binary the fixtures in golden/identity/ were recorded with (the same runs by hand, for
+//! any binary: golden/identity/by-hand.sh). Restructuring the code must not change a single output byte.
 //!
 //! `REGENERATE=1 cargo test --release --locked --test it identity::` rewrites the fixtures from
 //! the current binary; do that only for a change that is meant to alter the output, and say so in
@@ -86,7 +86,11 @@ impl Case {
             .args(["run", "--threads", "2", "-q"])
             .args(&self.inputs);
         if self.video {
-            cmd.args(["-o", &format!("{}.mp4", self.name)]);
+            // Lossless (x264's --crf 0), so the decoded frames are the drawn ones: at any other
+            // rate x264's choices depend on the CPU's instruction set (the same binary wrote
+            // three different frames of the sample on two machines), and the fixtures are
+            // about lanetrack's pictures, not the encoder's.
+            cmd.args(["-o", &format!("{}.mp4", self.name), "--crf", "0"]);
         } else {
             cmd.arg("--no-video");
         }

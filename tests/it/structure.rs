@@ -173,3 +173,202 @@ fn long_files_say_why() {
          lines: ...\"): {unexplained:?}"
     );
 }
+
+const MAX_FN_LINES: usize = 120;
+const MAX_PARAMS: usize = 7;
+
+/// One function of production code: where it starts, its name, its length in lines (signature
+/// to closing brace) and its parameters other than `self`.
+#[derive(Debug)]
+struct FnShape {
+    line: usize,
+    name: String,
+    lines: usize,
+    params: usize,
+    /// The comment lines right above it (doc or plain), lowercased.
+    comment: String,
+}
+
+/// A line with its `//` comment, string literals and char literals blanked, for counting
+/// braces.
+fn braces_of(line: &str) -> (usize, usize) {
+    let mut open = 0;
+    let mut close = 0;
+    let mut chars = line.chars().peekable();
+    let mut in_str = false;
+    while let Some(c) = chars.next() {
+        match (in_str, c) {
+            (true, '\\') => {
+                chars.next();
+            }
+            (true, '"') => in_str = false,
+            (true, _) => {}
+            (false, '"') => in_str = true,
+            (false, '/') if chars.peek() == Some(&'/') => break,
+            // A char literal ('{', '\'', '\u{7b}'); a lifetime ('a) has no closing quote soon.
+            (false, '\'') => {
+                let rest: String = chars.clone().take(12).collect();
+                if let Some(end) = rest[1..].find('\'').map(|e| e + 1) {
+                    if end <= 10 && !rest[..end].contains(' ') {
+                        for _ in 0..=end {
+                            chars.next();
+                        }
+                    }
+                }
+            }
+            (false, '{') => open += 1,
+            (false, '}') => close += 1,
+            _ => {}
+        }
+    }
+    (open, close)
+}
+
+/// The functions of `text`'s production code (before its `#[cfg(test)]` tail).
+fn functions(text: &str) -> Vec<FnShape> {
+    let text = text.split("#[cfg(test)]").next().unwrap_or("");
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        let t = line.trim_start();
+        let Some(at) = t.find("fn ") else { continue };
+        let head = &t[..at];
+        let is_fn = head
+            .split_whitespace()
+            .all(|w| w.starts_with("pub") || matches!(w, "const" | "unsafe" | "async"));
+        if !is_fn || t.starts_with("//") {
+            continue;
+        }
+        let name: String = t[at + 3..]
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect();
+        // The signature runs to the line that opens the body (or ends a declaration).
+        let Some(sig_end) = (i..lines.len()).find(|&j| {
+            let code = lines[j].split("//").next().unwrap_or("").trim_end();
+            code.ends_with('{') || code.ends_with(';') || code.ends_with('}')
+        }) else {
+            continue;
+        };
+        let signature = lines[i..=sig_end].join("\n");
+        if signature.trim_end().ends_with(';') {
+            continue;
+        }
+        let params = parameters(&signature);
+        let mut depth = 0isize;
+        let mut end = sig_end;
+        for (j, l) in lines.iter().enumerate().skip(sig_end) {
+            let (o, c) = braces_of(l);
+            depth += o as isize - c as isize;
+            end = j;
+            if depth <= 0 {
+                break;
+            }
+        }
+        let comment: String = lines[..i]
+            .iter()
+            .rev()
+            .map(|l| l.trim())
+            .take_while(|l| l.starts_with("//") || l.starts_with("#["))
+            .collect::<Vec<_>>()
+            .join(" ")
+            .to_lowercase();
+        out.push(FnShape {
+            line: i + 1,
+            name,
+            lines: end - i + 1,
+            params,
+            comment,
+        });
+    }
+    out
+}
+
+/// The parameters of a signature other than `self`: its top-level commas inside the
+/// parentheses after the function's name.
+fn parameters(signature: &str) -> usize {
+    // After the name: `pub(crate)` has parentheses too.
+    let name_at = signature.find("fn ").unwrap_or(0);
+    let Some(open) = signature[name_at..].find('(').map(|o| o + name_at) else {
+        return 0;
+    };
+    let mut depth = 0;
+    let mut params = vec![String::new()];
+    for c in signature[open..].chars() {
+        match c {
+            '(' | '<' | '[' => depth += 1,
+            ')' | ']' => depth -= 1,
+            '>' if !params.last().unwrap().ends_with('-') => depth -= 1,
+            _ => {}
+        }
+        if depth == 0 {
+            break;
+        }
+        if c == ',' && depth == 1 {
+            params.push(String::new());
+        } else if depth >= 1 && !(depth == 1 && c == '(') {
+            params.last_mut().unwrap().push(c);
+        }
+    }
+    params
+        .iter()
+        .filter(|p| !p.trim().is_empty())
+        .filter(|p| !p.split(':').next().unwrap_or("").contains("self"))
+        .filter(|p| p.contains(':'))
+        .count()
+}
+
+#[test]
+fn the_function_shapes_are_read_right() {
+    let text = "fn short(a: u8, b: Vec<(u8, u8)>) -> u8 {\n    let c = '{';\n    a\n}\n\
+                // Over 7 parameters: a test.\n\
+                pub(crate) fn many(&self, a: u8, b: u8, c: u8, d: u8, e: u8, f: u8, g: u8, h: u8) {\n}\n";
+    let f = functions(text);
+    assert_eq!(f.len(), 2, "{f:?}");
+    assert_eq!(
+        (f[0].name.as_str(), f[0].lines, f[0].params),
+        ("short", 4, 2)
+    );
+    assert_eq!(
+        (f[1].name.as_str(), f[1].lines, f[1].params),
+        ("many", 2, 8)
+    );
+    assert!(f[1].comment.contains("over 7 parameters:"));
+}
+
+#[test]
+fn long_functions_and_long_parameter_lists_say_why() {
+    let mut files = Vec::new();
+    for src in crate_sources() {
+        rust_files(&src, &mut files);
+    }
+    let mut unexplained = Vec::new();
+    for f in files.iter().filter(|f| !f.ends_with("tests.rs")) {
+        for shape in functions(&std::fs::read_to_string(f).unwrap()) {
+            let long = shape.lines > MAX_FN_LINES
+                && !shape
+                    .comment
+                    .contains(&format!("over {MAX_FN_LINES} lines:"));
+            let wide = shape.params > MAX_PARAMS
+                && !shape
+                    .comment
+                    .contains(&format!("over {MAX_PARAMS} parameters:"));
+            if long || wide {
+                unexplained.push(format!(
+                    "{}:{} {} ({} lines, {} parameters)",
+                    f.display(),
+                    shape.line,
+                    shape.name,
+                    shape.lines,
+                    shape.params
+                ));
+            }
+        }
+    }
+    assert!(
+        unexplained.is_empty(),
+        "functions over {MAX_FN_LINES} lines or {MAX_PARAMS} parameters whose comment does not \
+         say why (\"Over {MAX_FN_LINES} lines: ...\" or \"Over {MAX_PARAMS} parameters: ...\"):\n{}",
+        unexplained.join("\n")
+    );
+}

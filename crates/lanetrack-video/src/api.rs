@@ -311,6 +311,8 @@ impl<'a> Pipeline<'a> {
     /// A bad setting, an input that cannot be opened, an output that cannot be created, or a
     /// failure while processing (the root cause, naming the file). On error no output file is
     /// left behind.
+    // Over 120 lines: it checks the settings, loads the files, chooses the view and runs the
+    // pipeline; a run validated once into a plan that is only executed is where this is to go.
     pub fn run(mut self) -> Result<RunSummary, RunError> {
         let threads = match self.threads {
             Some(n) if n == 0 || n > MAX_THREADS => return Err(RunError::Threads(n)),

@@ -27,6 +27,8 @@ fn create_dir(dir: &Path) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("{}: cannot create directory: {e}", dir.display()))
 }
 
+// Over 120 lines: the files run --jobs at a time on scoped threads that share the stop flag,
+// the progress bars and the batch summary they fill in.
 pub(crate) fn run(settings: &Settings, plan: &BatchPlan) -> anyhow::Result<ExitCode> {
     for w in &plan.warnings {
         eprintln!("lanetrack: warning: {w}");

@@ -101,6 +101,8 @@ const ANGLE_WINDOW_DEG: i32 = 5;
 /// Segments of the `w x h` edge plane `edges` ([`EDGE`] = edge) into `out` (cleared first).
 /// `angles`, when given, is each edge pixel's gradient direction
 /// ([`super::canny::normal_angles`]), which restricts its votes.
+// Over 120 lines: the progressive Hough transform's vote, peak test, walk and unvote share its
+// accumulator and the remaining-pixel list in one hot loop (`benches/hough.rs` measures it).
 pub fn segments(
     edges: &[u8],
     angles: Option<&[u8]>,
@@ -228,6 +230,8 @@ pub fn segments(
 
 /// Follow the line from `(x, y)` by steps `(sx, sy)` while edge pixels keep coming (gaps of at
 /// most `max_gap` bridged); returns the last edge pixel met.
+// Over 7 parameters: the plane, its size, the start, the step and the gap are plain scalars of
+// the transform's hot loop, called twice a peak; a struct would be built for each call.
 #[allow(clippy::too_many_arguments)]
 fn walk(
     mask: &[u8],

@@ -38,8 +38,7 @@ pub struct WarpConfig {
     /// Bird's-eye width in pixels. Default 400.
     pub width: usize,
     /// Bird's-eye height in pixels. Default 480. Half of it (240) halves the lane finder's
-    /// per-frame work and estimates the same view, but loses sharp bends (docs/benchmarks.md,
-    /// issue 22's fourth round).
+    /// per-frame work and estimates the same view, but loses sharp bends (docs/benchmarks.md).
     pub height: usize,
     /// Real lateral distance between the two trapezoid sides, in metres (the lane width of the
     /// calibration picture; 3.7 m is a US highway lane). Default 3.7.
@@ -291,6 +290,8 @@ impl LaneConfig {
     ///
     /// # Errors
     /// [`RangeError`] naming the section, the first bad key, its value and its allowed range.
+    // Over 120 lines: one range check a key, section by section in the order docs/config.md
+    // lists them, so a reader can hold the two side by side; split, the order would be lost.
     pub fn validate(&self) -> Result<(), RangeError> {
         let w = &self.warp;
         let warp = Section("warp");

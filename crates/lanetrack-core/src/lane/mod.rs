@@ -10,9 +10,6 @@
 //! ```text
 //! frame ─▶ remap (bird's-eye, undistortion folded in) ─▶ masks ─▶ search ─▶ fit ─▶ checks ─▶ metres
 //! ```
-//!
-//! Over 600 lines for now: the paint-stripe test of issue 17 landed here and moves to its own
-//! module with the light-adaptive masks of issue 18.
 
 mod checks;
 pub mod config;
@@ -22,12 +19,11 @@ pub mod fit;
 pub mod geometry;
 pub mod light;
 pub mod masks;
+mod rejection;
 pub mod search;
 pub mod still;
 mod stripe;
 pub mod warp;
-
-use std::fmt;
 
 use crate::camera::CameraModel;
 use crate::color::ColorInfo;
@@ -43,6 +39,7 @@ use geometry::ViewScale;
 use light::{LightConfig, LightReport, LightScratch};
 pub use masks::MaskScratch;
 use masks::{MaskParams, Masks};
+pub use rejection::Rejection;
 use search::{SearchParams, SearchTrace};
 pub use warp::{BirdsEyeWarp, Target};
 
@@ -65,96 +62,6 @@ pub enum LaneError {
 
 /// Which line a check refers to.
 pub use crate::track::Side;
-
-/// Why a frame's measurement is not `detected`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Rejection {
-    /// No pair of line bases a plausible lane width apart (e.g. a blank or uniform frame).
-    NoBases,
-    /// A line had too few pixels to fit.
-    NoFit(Side),
-    TooFewPixels {
-        side: Side,
-        pixels: usize,
-        min: usize,
-    },
-    TooShort {
-        side: Side,
-        span: f64,
-        min: f64,
-    },
-    Residual {
-        side: Side,
-        rms_m: f64,
-        max: f64,
-    },
-    LaneWidth {
-        width_m: f64,
-        min: f64,
-        max: f64,
-    },
-    NotParallel {
-        spread_m: f64,
-        max: f64,
-    },
-    Curvature {
-        radius_m: f64,
-        min: f64,
-    },
-    /// The car is not between the two lines: a neighbouring lane, not the ego lane.
-    NotEgoLane {
-        offset_m: f64,
-        width_m: f64,
-    },
-    /// A line's pixels are no denser on it than beside it: not a painted stripe.
-    NotPaint {
-        side: Side,
-        contrast: f64,
-        min: f64,
-    },
-}
-
-impl fmt::Display for Rejection {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match *self {
-            Rejection::NoBases => write!(f, "no pair of line bases a lane width apart"),
-            Rejection::NoFit(s) => write!(f, "{s} line: too few pixels to fit"),
-            Rejection::TooFewPixels { side, pixels, min } => {
-                write!(f, "{side} line: {pixels} pixels (need >= {min})")
-            }
-            Rejection::TooShort { side, span, min } => {
-                write!(f, "{side} line spans {span:.2} of the view (need >= {min})")
-            }
-            Rejection::Residual { side, rms_m, max } => {
-                write!(f, "{side} line: RMS residual {rms_m:.2} m (max {max})")
-            }
-            Rejection::LaneWidth { width_m, min, max } => {
-                write!(f, "lane width {width_m:.2} m (expected {min} ..= {max})")
-            }
-            Rejection::NotParallel { spread_m, max } => {
-                write!(
-                    f,
-                    "lines not parallel: width varies by {spread_m:.2} m (max {max})"
-                )
-            }
-            Rejection::Curvature { radius_m, min } => {
-                write!(f, "radius {radius_m:.0} m (expected >= {min})")
-            }
-            Rejection::NotEgoLane { offset_m, width_m } => write!(
-                f,
-                "not the ego lane: the car is {offset_m:.2} m from the centre of a {width_m:.2} m lane"
-            ),
-            Rejection::NotPaint {
-                side,
-                contrast,
-                min,
-            } => write!(
-                f,
-                "{side} line: not a painted stripe (on/beside density {contrast:.1}, need >= {min})"
-            ),
-        }
-    }
-}
 
 /// One frame's lane measurement. Geometry fields are `NaN` when no fit exists; when
 /// `detected` is false they describe the rejected fit and must not be used as lane state.

@@ -32,6 +32,8 @@ pub fn draw_line(
 /// Like [`draw_line`], for a line that is straight in another picture than `frame`: its edges
 /// are sampled along the rows and carried into `frame` by `map` (the lens model, from the
 /// undistorted picture to the decoded one), so the drawn band bends as the line does there.
+// Over 7 parameters: `draw_line`'s band (the line, its rows, width, colour, opacity) and the
+// map, as a drawing primitive takes them, in imageproc's manner.
 #[allow(clippy::too_many_arguments)]
 pub fn draw_line_mapped(
     frame: &mut Yuv420,

@@ -179,6 +179,8 @@ const LOOK_AHEAD_M: f64 = 600.0;
 
 impl World {
     /// Build the scenario's world for a video of `duration_s` seconds.
+    // Over 120 lines: each scenario's road, markings and looks are set in one match, so what a
+    // scenario is reads in one place, from the one random generator the seed starts.
     pub fn new(scenario: Scenario, seed: u64, duration_s: f64) -> World {
         let mut rng = SplitMix64::new(seed ^ 0x5EED_0F1A_4E00);
         let texture_seed = rng.next_u64();

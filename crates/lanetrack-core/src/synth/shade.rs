@@ -363,6 +363,8 @@ impl Scene<'_> {
 /// Render the frame of vehicle state `veh` into `out` (reshaped to the table's size), with
 /// the glare of `sprites` on top and `grain` added to luma (chroma grain is invisible after
 /// 4:2:0 averaging and the encoder).
+// Over 7 parameters: the world, the vehicle, the view table, the colour and the looks (grain,
+// glare) are kept apart by the generator, which changes each on its own schedule.
 #[allow(clippy::too_many_arguments)]
 pub fn render(
     world: &World,

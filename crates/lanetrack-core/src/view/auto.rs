@@ -1,7 +1,7 @@
-//! The automatic bird's-eye view: the warp of an unknown camera from many frames of its video
-//! (issue 16), so a run with no `[warp]` works on any dashcam's footage.
+//! The automatic bird's-eye view: the warp of an unknown camera from many frames of its video,
+//! so a run with no `[warp]` works on any dashcam's footage.
 //!
-//! From luma samples spread over the file ([`super::sample`]):
+//! From luma samples spread over the file (the video crate's `view::sample`):
 //! 1. the bonnet's top edge: the lowest rows that stay the same from sample to sample;
 //! 2. a first search for the two lane lines in a wide region above it (the straight-lane
 //!    detector of [`crate::hough`]), one vanishing point per frame, their median, and the frames
@@ -178,6 +178,10 @@ pub fn estimate_auto_warp(
 
 /// [`estimate_auto_warp`], given the first search's pairs when they were already found on
 /// exactly these samples (`handed`; `None`: found here).
+// Over 120 lines: the estimate's steps in their order (bonnet, line search, vanishing point,
+// trapezoid, length from the dashes or the focal length, lengthening), sharing the samples,
+// their scale and the search's pairs. One view estimator, built once with a method per input,
+// is where its steps are to go.
 pub fn estimate_auto_warp_after(
     samples: &[LumaSample],
     frame_w: usize,

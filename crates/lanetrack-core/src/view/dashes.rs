@@ -31,6 +31,8 @@ pub const DASH_PROFILE_ROWS: usize = 480;
 /// columns (measured: a 34° lens 1.8 m up, its view 25-170 m ahead, showed one or two dashes per
 /// sample at its near edge and no period in the video's samples, and a wrong one, 20.7 m of
 /// 96.6, in the same drive's frames as rendered).
+// Over 120 lines: the view's homographies, the lags to try and the per-sample profiles are
+// built once and read by one loop over the samples; its parts share all of them.
 pub(super) fn dash_view_length(
     samples: &[&LumaSample],
     traces: &[Option<CarDirection>],

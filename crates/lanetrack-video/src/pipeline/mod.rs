@@ -138,6 +138,8 @@ struct Tracked {
 /// # Errors
 /// The first real error of any stage; a panic in a stage is reported as an error, never
 /// propagated. On error the writer is not finished: the caller must discard its output.
+// Over 120 lines: the stages start on named threads inside one scope, wired by their channels,
+// and are joined in shutdown order with their errors ranked; each part borrows from the scope.
 pub fn run(
     mut reader: VideoReader,
     writer: Option<VideoWriter>,
@@ -498,8 +500,8 @@ fn render_stage(
     result
 }
 
-/// Eight arguments: the stage's channels, its pool and its shared state are what it is made of;
-/// a struct for them would be built once, here, and read once.
+/// Over 7 parameters: the stage's channels, its pool and its shared state are what it is made
+/// of; a struct for them would be built once, here, and read once.
 #[allow(clippy::too_many_arguments)]
 fn encode_stage(
     shared: &Shared,

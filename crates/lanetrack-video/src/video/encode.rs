@@ -114,6 +114,8 @@ impl VideoWriter {
     ///
     /// # Errors
     /// The container or encoder cannot be set up (unknown extension, libx264 missing, bad preset).
+    // Over 120 lines: the container, the encoder's options, the colour tags and each copied
+    // audio stream are set up on one output context in the order FFmpeg requires.
     pub fn create(
         path: &Path,
         shown_as: &Path,

@@ -83,6 +83,8 @@ pub struct Sampled {
 ///
 /// # Errors
 /// The file cannot be opened or decoded.
+// Over 120 lines: the readers' shares and handoff channels, their scoped threads and the
+// read-through fallback share the one opened reader and the samples gathered so far.
 pub fn sample_video(
     path: &Path,
     plan: &SamplePlan,

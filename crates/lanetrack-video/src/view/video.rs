@@ -76,6 +76,8 @@ pub struct ViewSegment {
 /// # Errors
 /// As [`estimate_video_warp`], for a file in which no view is found at all (or the first
 /// stretch's cannot be used: then [`ViewError::OutsidePicture`]).
+// Over 7 parameters: the view estimators' shared list (size, camera, base warp, line finder,
+// plan, options) and the caller's test; one estimator built once is where they are to go.
 #[allow(clippy::too_many_arguments)]
 pub fn estimate_video_views(
     path: &Path,

@@ -141,6 +141,9 @@ impl VideoReader {
     ///
     /// # Errors
     /// As [`Self::open_stream`].
+    // Over 120 lines: opening, the stream's choice, its colour and display matrix and the
+    // decoder's set-up run on one input context in the order FFmpeg requires, each error
+    // naming the file.
     pub fn open_stream_sized(
         path: &Path,
         threads_for: impl FnOnce((usize, usize)) -> usize,
