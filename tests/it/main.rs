@@ -25,6 +25,7 @@ mod lane_images;
 mod lanes;
 mod library;
 mod long_run;
+mod never_lose;
 mod reestimate;
 mod reliability;
 mod reports;

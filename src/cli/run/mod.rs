@@ -9,6 +9,7 @@
 
 mod args;
 mod batch;
+mod clash;
 mod job;
 mod plan;
 mod scale;

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use super::args::RunArgs;
+use super::clash;
 use super::scale::Scale;
 use crate::cli::usage;
 use lanetrack::api::{same_file, MAX_THREADS};
@@ -165,12 +166,6 @@ fn single_job(args: &RunArgs, threads: usize) -> anyhow::Result<Job> {
             .output
             .clone()
             .unwrap_or_else(|| default_output(&input));
-        if same_file(&input, &out) {
-            usage!(
-                "{}: output would overwrite the input; choose another -o",
-                out.display()
-            );
-        }
         Some(out)
     };
     if let Some(p) = &args.report {
@@ -185,6 +180,23 @@ fn single_job(args: &RunArgs, threads: usize) -> anyhow::Result<Job> {
         (None, true) => Some(PathBuf::from(crate::cli::SAMPLE_CAMERA)),
         (None, false) => None,
     };
+    let mut inputs = shared_inputs(args);
+    inputs.add("input video", &input);
+    if let Some(c) = &camera {
+        inputs.add("--camera", c);
+    }
+    let outputs = [
+        ("-o", output.as_deref()),
+        ("--report", args.report.as_deref()),
+        ("--plot", args.plot.as_deref()),
+        ("--summary", args.summary.as_deref()),
+        ("--save-warp", args.save_warp.as_deref()),
+    ];
+    let outputs: Vec<(&str, &Path)> = outputs
+        .into_iter()
+        .filter_map(|(f, p)| p.map(|p| (f, p)))
+        .collect();
+    clash::check(&inputs, &outputs)?;
     Ok(Job {
         input,
         output,
@@ -297,6 +309,30 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
         })
         .collect();
     check_distinct(&jobs, &batch_summary)?;
+    let mut all_inputs = shared_inputs(args);
+    for j in &jobs {
+        all_inputs.add("input video", &j.input);
+    }
+    if let Some(c) = &args.camera {
+        all_inputs.add("--camera", c);
+    }
+    let outputs: Vec<(&str, &Path)> = jobs
+        .iter()
+        .flat_map(|j| {
+            [
+                ("-o", &j.output),
+                ("--report", &j.report),
+                ("--plot", &j.plot),
+                ("--summary", &j.summary),
+            ]
+        })
+        .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
+        .chain(std::iter::once((
+            "--batch-summary",
+            batch_summary.as_path(),
+        )))
+        .collect();
+    clash::check(&all_inputs, &outputs)?;
     let batch_files = jobs.len();
     let (jobs, names): (Vec<Job>, Vec<String>) = jobs
         .into_iter()
@@ -323,6 +359,18 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
         scale,
         batch_files,
     })
+}
+
+/// The inputs every job of the run reads besides its video: the config and the manifest.
+fn shared_inputs(args: &RunArgs) -> clash::Inputs {
+    let mut inputs = clash::Inputs::new();
+    if let Some(c) = &args.config {
+        inputs.add("--config", c);
+    }
+    if let Some(m) = &args.scale.inputs_from {
+        inputs.add("--inputs-from manifest", Path::new(m));
+    }
+    inputs
 }
 
 /// An unknown report extension is a usage error, found before anything is opened.
