@@ -20,6 +20,7 @@ use crate::video::{EncodeSettings, InputDamage, VideoReader, VideoWriter};
 use crate::view::AutoWarpOptions;
 
 mod error;
+mod stop;
 mod threads;
 mod warp;
 pub use error::RunError;
@@ -122,6 +123,7 @@ pub struct Pipeline<'a> {
     stream: Option<usize>,
     sinks: Vec<Box<dyn FrameSink + 'a>>,
     stop: Option<&'a AtomicBool>,
+    read_timeout: Option<std::time::Duration>,
     progress: Option<&'a dyn Progress>,
     fault: Option<Fault>,
 }
@@ -148,6 +150,7 @@ impl<'a> Pipeline<'a> {
             stream: None,
             sinks: Vec::new(),
             stop: None,
+            read_timeout: None,
             progress: None,
             fault: None,
         }
@@ -292,6 +295,14 @@ impl<'a> Pipeline<'a> {
         self
     }
 
+    /// End the input when a single read waits longer than `timeout` for data (a live stream
+    /// whose sender stopped): the frames read until then are finished and kept, and a warning
+    /// says so. Default: reads wait as long as it takes (the stop flag still ends them).
+    pub fn read_timeout(mut self, timeout: Option<std::time::Duration>) -> Self {
+        self.read_timeout = timeout;
+        self
+    }
+
     /// Told about every finished frame; it can also stop the run.
     pub fn progress(mut self, progress: &'a dyn Progress) -> Self {
         self.progress = Some(progress);
@@ -311,7 +322,15 @@ impl<'a> Pipeline<'a> {
     /// A bad setting, an input that cannot be opened, an output that cannot be created, or a
     /// failure while processing (the root cause, naming the file). On error no output file is
     /// left behind.
-    pub fn run(mut self) -> Result<RunSummary, RunError> {
+    pub fn run(self) -> Result<RunSummary, RunError> {
+        let watch = crate::video::ReadWatch::new(self.read_timeout);
+        let Some(stop) = self.stop else {
+            return self.run_watched(watch);
+        };
+        stop::forwarded(stop, &watch.clone(), || self.run_watched(watch))
+    }
+
+    fn run_watched(mut self, watch: crate::video::ReadWatch) -> Result<RunSummary, RunError> {
         let threads = match self.threads {
             Some(n) if n == 0 || n > MAX_THREADS => return Err(RunError::Threads(n)),
             Some(n) => n,
@@ -347,7 +366,7 @@ impl<'a> Pipeline<'a> {
         let numbers_only = self.decode_threads == 0 && cpu_limit.is_none() && self.output.is_none();
         let asked = self.decode_threads;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let mut reader = VideoReader::open_stream_sized(
+        let mut reader = VideoReader::open_watched(
             &self.input,
             |size| {
                 if numbers_only {
@@ -357,6 +376,7 @@ impl<'a> Pipeline<'a> {
                 }
             },
             self.stream,
+            watch,
         )?;
         if self.output.is_none() || !self.encode.copy_audio {
             // Audio that is not written is not read either (nor can it stop the video).

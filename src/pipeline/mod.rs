@@ -338,9 +338,11 @@ fn decode_stage(
         if shared.aborted() {
             break Err(PipelineError::Aborted);
         }
-        if shared.stopping() {
+        if shared.stopping() && !interrupted.load(Ordering::SeqCst) {
             interrupted.store(true, Ordering::SeqCst);
-            break Ok(());
+            // Reading ends here (a read waiting for data too), but the frames the decoder
+            // already holds are still taken: a stop keeps everything received.
+            reader.stop_reading();
         }
         let mut item = recycle_rx
             .try_recv()

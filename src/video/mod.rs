@@ -15,6 +15,7 @@ mod rotate;
 mod source;
 mod stream;
 mod tags;
+mod watch;
 
 use std::path::{Path, PathBuf};
 
@@ -25,6 +26,7 @@ pub use decoded::DecodedFrame;
 pub use encode::{EncodeSettings, VideoWriter, X264_PRESETS};
 pub use info::{DamageKind, FrameTime, InputDamage, VideoInfo};
 pub use log::init;
+pub use watch::ReadWatch;
 
 /// Re-exported so callers can pass audio packets between threads without naming ffmpeg-next.
 pub type AudioPacket = ffmpeg::Packet;

@@ -87,3 +87,38 @@ pub(super) fn check_readable_file(path: &Path) -> Result<bool, VideoError> {
     std::fs::File::open(path).map_err(unreadable)?;
     Ok(true)
 }
+
+/// Make a pipe or socket on standard input non-blocking. FFmpeg's `pipe:` protocol then gets
+/// `EAGAIN` when no data has come, and waits in its own retry loop, which polls the interrupt
+/// callback every millisecond; a blocking `read(2)` there never returns while the writer keeps
+/// the pipe open and sends nothing (`(cat s.ts; sleep 45) | lanetrack run -`). A terminal or
+/// a file on standard input is left alone (its flags are shared with the shell).
+pub(super) fn stdin_nonblocking() {
+    // SAFETY: fstat and fcntl on file descriptor 0 with a stat buffer we own; nothing else is
+    // touched, and an error leaves the descriptor as it was.
+    unsafe {
+        let mut st: libc::stat = std::mem::zeroed();
+        if libc::fstat(0, &mut st) != 0 {
+            return;
+        }
+        let kind = st.st_mode & libc::S_IFMT;
+        if kind != libc::S_IFIFO && kind != libc::S_IFSOCK {
+            return;
+        }
+        let flags = libc::fcntl(0, libc::F_GETFL);
+        if flags >= 0 {
+            libc::fcntl(0, libc::F_SETFL, flags | libc::O_NONBLOCK);
+        }
+    }
+}
+
+/// URL schemes that name a stored file, which can be read again from the start; every other
+/// scheme FFmpeg knows (udp, rtp, rtsp, rtmp, srt, tcp…) is a live stream.
+const STORED_SCHEMES: &[&str] = &["http", "https", "ftp", "sftp", "file", "s3"];
+
+/// Whether a URL names a stored file (see [`STORED_SCHEMES`]).
+pub(super) fn is_stored_url(path: &Path) -> bool {
+    let s = path.to_string_lossy();
+    s.split_once("://")
+        .is_some_and(|(scheme, _)| STORED_SCHEMES.contains(&scheme.to_ascii_lowercase().as_str()))
+}

@@ -288,8 +288,9 @@ fn kill(child: &std::process::Child, sig: &str) {
     assert!(status.success());
 }
 
-// Case 8: a second Ctrl-C exits at once, says so and leaves no litter; SIGKILL leaves litter
-// that the next run writing the same outputs removes. Nothing broken ever sits at a target.
+// Case 8: a second Ctrl-C does not cost the frames done (it says the stop is under way) and
+// leaves no litter; SIGKILL leaves litter that the next run writing the same outputs removes.
+// Nothing broken ever sits at a target.
 #[test]
 fn interrupts_and_kills_leave_no_litter() {
     let dir = tempfile::tempdir().unwrap();
@@ -302,16 +303,12 @@ fn interrupts_and_kills_leave_no_litter() {
     let output = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(130), "{stderr}");
-    // The first signal's graceful stop may have finished within those 50 ms; either way a
-    // message says what happened.
-    assert!(
-        stderr.contains("stopped at once by a second signal") || stderr.contains("interrupted"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("interrupted after"), "{stderr}");
+    assert!(!stderr.contains("removed"), "{stderr}");
     assert_eq!(partial_files(d), Vec::<String>::new(), "{stderr}");
-    if d.join("i.mp4").exists() {
-        assert!(decode_errors(&d.join("i.mp4")).is_empty());
-    }
+    // A frame was tracked before the signals: the video of the frames done is kept.
+    assert!(d.join("i.mp4").exists(), "{stderr}");
+    assert!(decode_errors(&d.join("i.mp4")).is_empty());
 
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

@@ -2,13 +2,53 @@
 //! signals that deleted the recording, `--skip-existing` fooled by a reused file name, and
 //! manifests read against the wrong folder. Each test is named after the mishap it pins.
 
-use std::path::Path;
-use std::process::Command;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
 
 use crate::common::*;
 
 fn bin() -> Command {
     Command::new(assert_cmd::cargo::cargo_bin("lanetrack"))
+}
+
+fn video_frames(path: &Path) -> i64 {
+    stream(&probe(path), "video").unwrap()["nb_read_frames"]
+        .as_str()
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+/// Wait up to `limit` for `child` to exit (its stderr read meanwhile); kill it and fail when
+/// it does not.
+fn wait_within(child: &mut Child, limit: Duration, what: &str) -> (Option<i32>, String) {
+    let mut pipe = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = std::io::Read::read_to_string(&mut pipe, &mut s);
+        s
+    });
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        if let Some(status) = child.try_wait().unwrap() {
+            return (status.code(), reader.join().unwrap());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    panic!("{what}: still running {limit:?} later");
+}
+
+fn send_signal(child: &Child, sig: &str) {
+    let status = Command::new("kill")
+        .arg(format!("-{sig}"))
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    assert!(status.success());
 }
 
 #[test]
@@ -128,4 +168,150 @@ fn side_outputs_naming_an_input_overwrote_it_with_exit_0() {
     }
     assert!(before(&input) == video && before(&camera) == cam);
     assert!(before(&config) == cfg && before(&manifest) == list);
+}
+
+/// `s.ts`: the sample as MPEG-TS, the way a live stream arrives.
+fn sample_ts(dir: &Path) -> PathBuf {
+    from_sample(dir, "s.ts", &["-c", "copy", "-f", "mpegts"])
+}
+
+/// Start `lanetrack run -` with `extra` flags and feed it `ts` through a pipe that stays open
+/// (the sender has stopped, not hung up). Returns the child and a flag set once every byte was
+/// taken by the pipe.
+fn spawn_stalled_pipe(
+    d: &Path,
+    ts: &Path,
+    extra: &[&str],
+) -> (Child, std::sync::mpsc::Receiver<()>) {
+    let mut child = bin()
+        .args(["run", "-", "--warp", "config", "--quiet", "-o"])
+        .arg(d.join("x.mp4"))
+        .arg("--report")
+        .arg(d.join("x.jsonl"))
+        .args(extra)
+        .stdin(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let bytes = std::fs::read(ts).unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        stdin.write_all(&bytes).unwrap();
+        let _ = tx.send(());
+        // Held open, as a sender that stopped sending holds it.
+        std::thread::sleep(Duration::from_secs(300));
+        drop(stdin);
+    });
+    (child, rx)
+}
+
+/// The size of the report being written in `d` (its hidden temporary).
+fn partial_report_len(d: &Path) -> u64 {
+    std::fs::read_dir(d)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().contains(".partial-"))
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".jsonl"))
+        .map(|e| e.metadata().map_or(0, |m| m.len()))
+        .sum()
+}
+
+#[test]
+fn stalled_live_input_ignored_ctrl_c_and_a_second_one_deleted_the_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let ts = sample_ts(d);
+    let (mut child, all_sent) = spawn_stalled_pipe(d, &ts, &[]);
+    all_sent.recv_timeout(Duration::from_secs(300)).unwrap();
+    // Stalled: everything sent has been processed and the report has stopped growing.
+    let mut last = (partial_report_len(d), Instant::now());
+    let start = Instant::now();
+    while last.1.elapsed() < Duration::from_millis(1500) {
+        assert!(
+            start.elapsed() < Duration::from_secs(300),
+            "the run never settled"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+        let now = partial_report_len(d);
+        if now != last.0 || now == 0 {
+            last = (now, Instant::now());
+        }
+    }
+    send_signal(&child, "INT");
+    std::thread::sleep(Duration::from_millis(50));
+    // A second Ctrl-C must not cost the recording either.
+    send_signal(&child, "INT");
+    // The sender still holds the pipe open: only the interrupt callback can end the read.
+    let (code, stderr) = wait_within(
+        &mut child,
+        Duration::from_secs(10),
+        "stalled input after SIGINT",
+    );
+    assert_eq!(code, Some(130), "{stderr}");
+    assert!(!stderr.contains("removed"), "{stderr}");
+    let out = d.join("x.mp4");
+    assert!(out.exists(), "the recording is kept: {stderr}");
+    assert!(decode_errors(&out).is_empty());
+    // Every frame received (the whole 5 s sample) is in the video and the report.
+    assert_eq!(video_frames(&out), 125, "{stderr}");
+    assert_eq!(read_jsonl(&d.join("x.jsonl")).len(), 125);
+}
+
+#[test]
+fn stalled_live_input_never_ended_without_a_timeout() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let ts = sample_ts(d);
+    let (mut child, _) = spawn_stalled_pipe(d, &ts, &["--timeout", "2"]);
+    let (code, stderr) = wait_within(
+        &mut child,
+        Duration::from_secs(240),
+        "stalled input with --timeout 2",
+    );
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        stderr.contains("no data came for 2 s (--timeout)"),
+        "{stderr}"
+    );
+    let out = d.join("x.mp4");
+    assert!(decode_errors(&out).is_empty());
+    assert_eq!(video_frames(&out), 125, "{stderr}");
+}
+
+#[test]
+fn udp_with_default_flags_failed_binding_its_port_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let ts = sample_ts(d);
+    // A port nobody uses right now.
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let url = format!("udp://127.0.0.1:{port}");
+    let out = d.join("u.mp4");
+    // Default flags: the automatic view, which samples a file ahead, must not open it again.
+    let mut child = bin()
+        .args(["run", &url, "--quiet", "--timeout", "3", "-o"])
+        .arg(&out)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(1));
+    let sent = Command::new("ffmpeg")
+        .args(["-v", "error", "-nostdin", "-re", "-i"])
+        .arg(&ts)
+        .args(["-c", "copy", "-f", "mpegts"])
+        .arg(format!("{url}?pkt_size=1316"))
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let (code, stderr) = wait_within(&mut child, Duration::from_secs(120), "UDP run");
+    assert!(!stderr.contains("bind failed"), "{stderr}");
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stderr.contains("can be read only once"), "{stderr}");
+    let n = video_frames(&out);
+    assert!(n > 100, "{n} frames of 125 arrived and were kept: {stderr}");
 }

@@ -32,6 +32,7 @@ pub(crate) fn run_one(
         .warp_mode(settings.warp)
         .stream(settings.stream)
         .stop_flag(stop)
+        .read_timeout(settings.read_timeout)
         .progress(progress)
         .fault(Fault::from_env());
     if let Some(p) = &settings.config {

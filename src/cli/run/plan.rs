@@ -33,6 +33,8 @@ pub(crate) struct Settings {
     /// `--view`: the picture the video shows.
     pub view: lanetrack::OutputView,
     pub quiet: bool,
+    /// `--timeout`: how long one read may wait for data.
+    pub read_timeout: Option<std::time::Duration>,
 }
 
 /// One input and where its results go.
@@ -120,6 +122,12 @@ impl Plan {
                 usage!("invalid --fov {f} (expected 20 to 170 degrees)");
             }
         }
+        let read_timeout = match args.timeout {
+            Some(t) if !(t.is_finite() && t > 0.0 && t <= 86_400.0) => {
+                usage!("invalid --timeout {t} (expected more than 0 and at most 86400 seconds)")
+            }
+            t => t.map(std::time::Duration::from_secs_f64),
+        };
         if batch && args.save_warp.is_some() {
             usage!("--save-warp is for one input (each file of a batch gets its own view)");
         }
@@ -147,6 +155,7 @@ impl Plan {
             debug_view: args.debug_view,
             view: args.view.unwrap_or_default(),
             quiet: args.quiet,
+            read_timeout,
         };
         Ok(Plan { settings, work })
     }

@@ -1,5 +1,6 @@
-//! SIGINT/SIGTERM: a first signal stops the run gracefully (every output stays valid), a second
-//! exits at once, removing the outputs still being written; the exit code says which signal.
+//! SIGINT/SIGTERM: a signal stops the run gracefully (every output stays valid and holds the
+//! frames done); a second one while stopping only says so, since no signal may cost the frames
+//! already processed. The exit code says which signal came first.
 
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -16,9 +17,7 @@ pub(crate) fn install_signal_handlers(stop: &Arc<AtomicBool>) -> anyhow::Result<
     // kill the process with SIGXFSZ and leave a temporary file behind.
     // SAFETY: setting a signal's disposition to SIG_IGN has no preconditions.
     unsafe { libc::signal(libc::SIGXFSZ, libc::SIG_IGN) };
-    // Signals are taken on a thread of their own (not in the handler), which may clean up: the
-    // first stops the run gracefully, a second exits at once for a user who means it, after
-    // removing the outputs still being written (the hidden `.NAME.partial-PID.*` files).
+    // Signals are taken on a thread of their own (not in the handler), where printing is safe.
     let mut signals =
         signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).context("install signal handler")?;
     let stop = Arc::clone(stop);
@@ -27,13 +26,15 @@ pub(crate) fn install_signal_handlers(stop: &Arc<AtomicBool>) -> anyhow::Result<
         .spawn(move || {
             for sig in signals.forever() {
                 if stop.load(Ordering::SeqCst) {
-                    // Held until exit, so no new output can start meanwhile.
-                    let (removed, _held) = lanetrack::output::abandon_all();
+                    // Exiting now would lose every frame processed so far: an MP4 without its
+                    // index is not playable, and the frames are only in its temporary file.
+                    // The stop is quick (a read that waits is ended by the interrupt callback),
+                    // so a second signal waits for it too; SIGKILL is there for the rest.
                     eprintln!(
-                        "lanetrack: stopped at once by a second signal; {removed} unfinished \
-                         output file(s) removed, finished ones kept"
+                        "lanetrack: already stopping: finishing the outputs so the frames done \
+                         are kept (SIGKILL exits at once and loses them)"
                     );
-                    std::process::exit(128 + sig);
+                    continue;
                 }
                 // Which signal first, for the exit code, then the stop the pipeline polls.
                 SIGNAL.store(sig as usize, Ordering::SeqCst);

@@ -28,7 +28,18 @@ pub(crate) fn run(settings: &Settings, job: &Job) -> anyhow::Result<ExitCode> {
     let progress = Bar(bar);
     let result = run_one(settings, job, &stop, &progress);
     progress.0.finish_and_clear();
-    let done = result?;
+    let done = match result {
+        // Stopped while the input was being opened (a live stream that had sent nothing yet):
+        // there was nothing to keep.
+        Err(e) if stop.load(std::sync::atomic::Ordering::SeqCst) => {
+            eprintln!(
+                "lanetrack: interrupted before the first frame; no output written ({})",
+                crate::cli::error_chain(&e)
+            );
+            return Ok(interrupted_exit_code());
+        }
+        r => r?,
+    };
 
     for w in &done.warnings {
         eprintln!("lanetrack: warning: {w}");

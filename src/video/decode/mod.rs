@@ -22,11 +22,12 @@ use ffmpeg::{ffi, media};
 use ffmpeg_next as ffmpeg;
 
 use super::rotate::Rotation;
-use super::source::{check_readable_file, Source};
+use super::source::{check_readable_file, stdin_nonblocking, Source};
 use super::stream::{
     choose_video_stream, coded_size, color_info, describe_stream, describe_streams, display_matrix,
     is_attached_picture, set_discard,
 };
+use super::watch::ReadWatch;
 use super::{log, DamageKind, DecodedFrame, FrameTime, InputDamage, VideoError, VideoInfo};
 use crate::frame::Yuv420;
 
@@ -77,6 +78,8 @@ pub struct VideoReader {
     /// [`Self::skip_to_keyframe_after`]: video packets are dropped until a keyframe after this
     /// time (seconds).
     key_after: Option<f64>,
+    /// Ends a read that waits too long or after a stop (FFmpeg's interrupt callback).
+    watch: ReadWatch,
 }
 
 /// Which frames a reader decodes besides the reference frames ([`VideoReader::decode_only`]):
@@ -94,11 +97,13 @@ impl VideoReader {
     }
 
     /// Whether `path` can be opened again after a first reader has read from it: a file or a
-    /// URL can, standard input, a pipe or a FIFO cannot (what one reader took is gone).
+    /// URL of a stored file (http, ftp…) can; standard input, a pipe, a FIFO or a live stream
+    /// (udp, rtp, rtsp…) cannot: what one reader took is gone, and a second listener on a UDP
+    /// port fails to bind it.
     pub fn can_reopen(path: &Path) -> bool {
         match Source::of(path) {
             Source::Stdin => false,
-            Source::Url => true,
+            Source::Url => super::source::is_stored_url(path),
             Source::Local => {
                 !path.to_string_lossy().starts_with("pipe:")
                     && std::fs::metadata(path).map_or(true, |m| m.is_file())
@@ -146,6 +151,22 @@ impl VideoReader {
         threads_for: impl FnOnce((usize, usize)) -> usize,
         stream: Option<usize>,
     ) -> Result<Self, VideoError> {
+        Self::open_watched(path, threads_for, stream, ReadWatch::default())
+    }
+
+    /// Like [`Self::open_stream_sized`], every read (the opening one too) ended by `watch`: at
+    /// once after [`ReadWatch::stop`], or when one waits longer than its timeout. A read ended so
+    /// is the end of the input: the frames read before it are decoded as usual.
+    ///
+    /// # Errors
+    /// As [`Self::open_stream`]; stopped or timed out before the streams were known, the
+    /// open fails.
+    pub fn open_watched(
+        path: &Path,
+        threads_for: impl FnOnce((usize, usize)) -> usize,
+        stream: Option<usize>,
+        watch: ReadWatch,
+    ) -> Result<Self, VideoError> {
         log::init();
         let source = Source::of(path);
         let reopenable = match source {
@@ -155,8 +176,14 @@ impl VideoReader {
         // Until the decoder is open, FFmpeg's log lines are this file's (see `log::opening`).
         let _opening = log::opening();
         log::clear();
-        let input = ffmpeg::format::input(&source.ffmpeg_name(path))
-            .map_err(|e| VideoError::ffmpeg(path, "cannot open as video", e))?;
+        if source == Source::Stdin {
+            stdin_nonblocking();
+        }
+        watch.begin_read();
+        let input =
+            ffmpeg::format::input_with_interrupt(&source.ffmpeg_name(path), watch.callback());
+        watch.end_read();
+        let input = input.map_err(|e| VideoError::ffmpeg(path, "cannot open as video", e))?;
         let chosen = choose_video_stream(&input, stream).ok_or_else(|| VideoError::NoSuchStream {
             path: path.to_path_buf(),
             index: stream.unwrap_or(0),
@@ -323,6 +350,7 @@ impl VideoReader {
             wanted: None,
             skip: ffmpeg::codec::discard::Discard::Default,
             key_after: None,
+            watch,
         })
     }
 
@@ -332,6 +360,12 @@ impl VideoReader {
         self.audio = AudioSide::Off;
         let video = self.stream_index;
         set_discard(&mut self.input, |i| i == video);
+    }
+
+    /// End reading: the read under way and every later one end at once, as at the end of the
+    /// input, so the frames already sent to the decoder are still given (then `None`).
+    pub fn stop_reading(&mut self) {
+        self.watch.stop();
     }
 
     /// Trouble that did not stop decoding and is not damage to the video (audio that could not
@@ -524,7 +558,10 @@ impl VideoReader {
         let tb = f64::from(self.info.time_base);
         loop {
             let mut packet = ffmpeg::Packet::empty();
-            match packet.read(&mut self.input) {
+            self.watch.begin_read();
+            let read = packet.read(&mut self.input);
+            self.watch.end_read();
+            match read {
                 Ok(()) => {
                     self.consecutive_read_errors = 0;
                     if packet.stream() == self.stream_index {
@@ -581,6 +618,18 @@ impl VideoReader {
                 Err(ffmpeg::Error::Eof) => {
                     // The audio that goes with the last frames (and a little after).
                     self.pump_audio(self.video_read_s + AUDIO_LEAD_S, on_audio);
+                    return self.send_eof();
+                }
+                // The watch ended the read (a stop, or no data for too long): the input ends
+                // here, and what was read is decoded and kept.
+                Err(ffmpeg::Error::Exit) if self.watch.stopped() || self.watch.timed_out() => {
+                    if self.watch.timed_out() && !self.watch.stopped() {
+                        let secs = self.watch.timeout().map_or(0.0, |t| t.as_secs_f64());
+                        self.warnings.push(format!(
+                            "no data came for {secs} s (--timeout); the input ends there and \
+                             every frame received was kept"
+                        ));
+                    }
                     return self.send_eof();
                 }
                 Err(e) => {
