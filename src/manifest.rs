@@ -3,7 +3,9 @@
 //! A manifest fixes both what a batch holds and each input's position, which is what a sharded
 //! run's assignment is built on ([`crate::shard`]): every task reads the same file, so no task
 //! depends on a live directory listing. Blank lines and lines starting with `#` are ignored and
-//! take no position; surrounding white space is trimmed.
+//! take no position; surrounding white space is trimmed, CRLF line ends and a UTF-8 byte-order
+//! mark (what Windows Notepad writes) are accepted. A relative path is relative to the
+//! manifest's own folder ([`resolve`]), so a list kept beside its videos works from anywhere.
 
 use std::path::{Path, PathBuf};
 
@@ -34,6 +36,8 @@ pub fn parse(bytes: &[u8], origin: &str) -> Result<Vec<String>, ManifestError> {
             .filter(|&&b| b == b'\n')
             .count(),
     })?;
+    // A byte-order mark is not part of the first path.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let inputs: Vec<String> = text
         .lines()
         .map(str::trim)
@@ -46,6 +50,19 @@ pub fn parse(bytes: &[u8], origin: &str) -> Result<Vec<String>, ManifestError> {
         });
     }
     Ok(inputs)
+}
+
+/// Where a line of the manifest at `manifest` points: URLs and absolute paths as they are, a
+/// relative path joined to the manifest's folder.
+pub fn resolve(manifest: &Path, line: &str) -> PathBuf {
+    let p = Path::new(line);
+    if line.contains("://") || p.is_absolute() {
+        return p.to_path_buf();
+    }
+    match manifest.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir.join(p),
+        _ => p.to_path_buf(),
+    }
 }
 
 /// Read and [`parse`] a manifest file.
@@ -72,6 +89,22 @@ mod tests {
         )
         .unwrap();
         assert_eq!(got, ["a.mp4", "s3://bucket/b.mov"]);
+    }
+
+    #[test]
+    fn bom_and_crlf_are_not_part_of_the_paths() {
+        let got = parse(b"\xef\xbb\xbfone.mp4\r\ntwo.mp4\r\n", "m").unwrap();
+        assert_eq!(got, ["one.mp4", "two.mp4"]);
+    }
+
+    #[test]
+    fn relative_lines_are_relative_to_the_manifest() {
+        let m = Path::new("/data/lists/day.txt");
+        assert_eq!(resolve(m, "a.mp4"), Path::new("/data/lists/a.mp4"));
+        assert_eq!(resolve(m, "../b.mp4"), Path::new("/data/lists/../b.mp4"));
+        assert_eq!(resolve(m, "/abs/c.mp4"), Path::new("/abs/c.mp4"));
+        assert_eq!(resolve(m, "s3://b/k.mp4"), Path::new("s3://b/k.mp4"));
+        assert_eq!(resolve(Path::new("day.txt"), "a.mp4"), Path::new("a.mp4"));
     }
 
     #[test]

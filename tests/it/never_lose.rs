@@ -13,6 +13,11 @@ fn bin() -> Command {
     Command::new(assert_cmd::cargo::cargo_bin("lanetrack"))
 }
 
+fn read_json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
 fn video_frames(path: &Path) -> i64 {
     stream(&probe(path), "video").unwrap()["nb_read_frames"]
         .as_str()
@@ -314,4 +319,82 @@ fn udp_with_default_flags_failed_binding_its_port_twice() {
     assert!(stderr.contains("can be read only once"), "{stderr}");
     let n = video_frames(&out);
     assert!(n > 100, "{n} frames of 125 arrived and were kept: {stderr}");
+}
+
+/// A one-second clip of `frames` frames, starting `from` seconds into the sample.
+fn clip(path: &Path, from: &str, frames: &str) {
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    let s = sample_clip();
+    ffmpeg(&[
+        "-ss",
+        from,
+        "-i",
+        s.to_str().unwrap(),
+        "-frames:v",
+        frames,
+        "-an",
+        "-c:v",
+        "libx264",
+        "-preset",
+        "ultrafast",
+        path.to_str().unwrap(),
+    ]);
+}
+
+/// Each entry's (input, status).
+fn statuses(b: &serde_json::Value) -> Vec<(String, String)> {
+    b["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            (
+                f["input"].as_str().unwrap().into(),
+                f["status"].as_str().unwrap().into(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn manifest_lines_were_read_against_the_current_directory_bom_and_duplicates_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    clip(&d.join("d/one.mp4"), "0", "2");
+    clip(&d.join("d/two.mp4"), "1", "2");
+    std::fs::create_dir(d.join("lists")).unwrap();
+    // Notepad's UTF-8: a byte-order mark and CRLF; one file under three spellings.
+    std::fs::write(
+        d.join("lists/m.txt"),
+        "\u{feff}../d/one.mp4\r\n../d/./one.mp4\r\n../lists/../d/one.mp4\r\n../d/two.mp4\r\n",
+    )
+    .unwrap();
+    // Run from elsewhere: the lines are relative to the manifest's folder.
+    std::fs::create_dir(d.join("elsewhere")).unwrap();
+    let o = bin()
+        .args([
+            "run",
+            "--quiet",
+            "--no-video",
+            "--threads",
+            "1",
+            "--inputs-from",
+        ])
+        .arg(d.join("lists/m.txt"))
+        .arg("-o")
+        .arg(d.join("out"))
+        .current_dir(d.join("elsewhere"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    assert_eq!(
+        stderr.matches("listed more than once").count(),
+        2,
+        "{stderr}"
+    );
+    let b = read_json(&d.join("out/batch.json"));
+    let got = statuses(&b);
+    assert_eq!(got.len(), 2, "{b}");
+    assert!(got.iter().all(|(_, s)| s == "ok"), "{b}");
 }

@@ -176,15 +176,23 @@ impl Scale {
                 Err(e @ ManifestError::Read { .. }) => return Err(e.into()),
                 Err(e) => usage!("--inputs-from: {e}"),
             };
+            let local_manifest = (!is_url(m)).then(|| Path::new(m));
             let mut out = Inputs::default();
             let mut seen = std::collections::HashSet::new();
             for l in lines {
+                let p = match local_manifest {
+                    Some(manifest) => lanetrack::manifest::resolve(manifest, &l),
+                    None => PathBuf::from(&l),
+                };
+                // `one.mp4`, `./one.mp4` and `../d/one.mp4` are one file: the same canonical
+                // path (a missing file keeps its spelling, and fails once, in its turn).
+                let key = std::fs::canonicalize(&p).unwrap_or_else(|_| p.clone());
                 // A line met again keeps its first position; the position of every other line
                 // stays its own, so one duplicate does not move the others between shards.
-                if seen.insert(l.clone()) {
-                    out.files.push(PathBuf::from(l));
+                if seen.insert(key) {
+                    out.files.push(p);
                 } else {
-                    out.duplicates.push(PathBuf::from(l));
+                    out.duplicates.push(p);
                 }
             }
             return Ok(out);
