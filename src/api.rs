@@ -516,6 +516,7 @@ impl<'a> Pipeline<'a> {
         let wall_s = result.wall.as_secs_f64();
         let summary = Summary {
             input: self.input.display().to_string(),
+            input_file: crate::report::InputFile::of(&self.input),
             output: output.as_ref().map(|p| p.display().to_string()),
             frames: result.frames,
             wall_s,

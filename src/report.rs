@@ -11,10 +11,12 @@ use serde::Serialize;
 
 mod csv;
 mod file;
+mod input_file;
 mod stats;
 
 pub use self::csv::{CsvRecords, CSV_COLUMNS, CSV_OMITTED};
 pub use file::{ReportError, ReportFile, ReportFormat};
+pub use input_file::InputFile;
 pub use stats::{
     Departures, Distribution, LaneStats, LaneSummary, NoLaneStretch, StateTime, States,
 };
@@ -250,6 +252,9 @@ pub struct StageStat {
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
     pub input: String,
+    /// The input file itself (canonical path, size, modification time); `None` for standard
+    /// input, a pipe or a URL. What `--skip-existing` compares.
+    pub input_file: Option<InputFile>,
     pub output: Option<String>,
     pub frames: u64,
     pub wall_s: f64,

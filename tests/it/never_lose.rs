@@ -341,6 +341,28 @@ fn clip(path: &Path, from: &str, frames: &str) {
     ]);
 }
 
+fn batch(d: &Path, args: &[&str]) -> serde_json::Value {
+    let o = bin()
+        .args([
+            "run",
+            "--quiet",
+            "--no-video",
+            "--threads",
+            "1",
+            "--jobs",
+            "1",
+            "--skip-existing",
+        ])
+        .args(["-o", "out"])
+        .args(args)
+        .current_dir(d)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{args:?}: {stderr}");
+    read_json(&d.join("out/batch.json"))
+}
+
 /// Each entry's (input, status).
 fn statuses(b: &serde_json::Value) -> Vec<(String, String)> {
     b["files"]
@@ -354,6 +376,70 @@ fn statuses(b: &serde_json::Value) -> Vec<(String, String)> {
             )
         })
         .collect()
+}
+
+/// (input file recorded, frames) of every summary in `out`.
+fn summaries(out: &Path) -> Vec<(String, u64)> {
+    let mut all: Vec<(String, u64)> = std::fs::read_dir(out)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".summary.json"))
+        .map(|e| {
+            let v = read_json(&e.path());
+            (
+                v["input"].as_str().unwrap().into(),
+                v["frames"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    all.sort();
+    all
+}
+
+#[test]
+fn skip_existing_skipped_a_new_file_that_shared_an_old_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    clip(&d.join("day1/FILE0001.MP4"), "0", "3");
+    clip(&d.join("day2/FILE0001.MP4"), "2", "4");
+    batch(d, &["day1/FILE0001.MP4"]);
+    let b = batch(d, &["day2/FILE0001.MP4", "day1/FILE0001.MP4"]);
+    assert_eq!(
+        statuses(&b),
+        [
+            ("day2/FILE0001.MP4".to_string(), "ok".to_string()),
+            ("day1/FILE0001.MP4".to_string(), "skipped".to_string())
+        ]
+    );
+    let expected = vec![
+        ("day1/FILE0001.MP4".to_string(), 3),
+        ("day2/FILE0001.MP4".to_string(), 4),
+    ];
+    assert_eq!(
+        summaries(&d.join("out")),
+        expected,
+        "each file's outputs are its own"
+    );
+    // Through a manifest, both are finished now.
+    std::fs::write(d.join("list.txt"), "day1/FILE0001.MP4\nday2/FILE0001.MP4\n").unwrap();
+    let b = batch(d, &["--inputs-from", "list.txt"]);
+    assert!(statuses(&b).iter().all(|(_, s)| s == "skipped"), "{b}");
+    // A card written over with a new clip of the same name is new.
+    clip(&d.join("day2/FILE0001.MP4"), "1", "5");
+    let b = batch(d, &["day1", "day2"]);
+    let got = statuses(&b);
+    assert_eq!(got.len(), 2, "{b}");
+    assert!(
+        got.contains(&("day1/FILE0001.MP4".into(), "skipped".into())),
+        "{b}"
+    );
+    assert!(
+        got.contains(&("day2/FILE0001.MP4".into(), "ok".into())),
+        "{b}"
+    );
+    // Under a name of its own: the outputs of the clip it replaced are not written over.
+    let frames: Vec<u64> = summaries(&d.join("out")).into_iter().map(|s| s.1).collect();
+    assert_eq!(frames, [3, 4, 5]);
 }
 
 #[test]

@@ -11,6 +11,7 @@ mod args;
 mod batch;
 mod clash;
 mod job;
+mod markers;
 mod plan;
 mod scale;
 mod signals;

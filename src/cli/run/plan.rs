@@ -302,7 +302,10 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
         .batch_summary
         .clone()
         .unwrap_or_else(|| outdir.join(scale.batch_summary_name(args.scale.shard.is_some())));
-    let names = unique_names(&inputs);
+    let mut names = unique_names(&inputs);
+    if scale.skips_by_local_marker() {
+        names = super::markers::names_by_marker(&inputs, names, |n| summary.path(n));
+    }
     let jobs: Vec<Job> = inputs
         .iter()
         .zip(&names)

@@ -231,6 +231,12 @@ impl Scale {
         Ok(out)
     }
 
+    /// Whether `--skip-existing` looks at markers on this machine (not under an `s3://`
+    /// output prefix), which say which input they are of.
+    pub fn skips_by_local_marker(&self) -> bool {
+        self.skip_existing && self.remote_out.is_none()
+    }
+
     /// Positions (into `inputs`) of the files this shard runs.
     pub fn select(&self, inputs: &[PathBuf]) -> Vec<usize> {
         let keys: Vec<String> = inputs
@@ -293,7 +299,7 @@ impl Scale {
         let marker = job.summary.as_deref();
         if self.skip_existing {
             if let Some(m) = marker {
-                if let Some(why) = self.done_before(m)? {
+                if let Some(why) = self.done_before(m, &job.input)? {
                     return Ok(Turn::Skipped(why));
                 }
             }
@@ -380,17 +386,15 @@ impl Scale {
     }
 
     /// `Some(why)` when `marker` shows an earlier run finished this file: a summary at the
-    /// output prefix, or a local summary not marked `interrupted` (a stopped run writes one for
-    /// the frames it did, which must not count as done).
-    fn done_before(&self, marker: &Path) -> anyhow::Result<Option<String>> {
+    /// output prefix, or a local summary of this very file (its `input_file`: path, size and
+    /// modification time) not marked `interrupted` (a stopped run writes one for the frames it
+    /// did, which must not count as done).
+    fn done_before(&self, marker: &Path, input: &Path) -> anyhow::Result<Option<String>> {
         if let Some(url) = self.remote_for(marker) {
             return Ok(self.store()?.exists(&url)?.then(|| format!("{url} exists")));
         }
-        let Ok(text) = std::fs::read(marker) else {
-            return Ok(None);
-        };
-        let v: Option<serde_json::Value> = serde_json::from_slice(&text).ok();
-        let finished = v.is_some_and(|v| v["interrupted"] == serde_json::Value::Bool(false));
+        let ours = super::markers::marker_of(marker, input);
+        let finished = ours == super::markers::Marker::Ours { finished: true };
         Ok(finished.then(|| format!("{} exists", marker.display())))
     }
 
