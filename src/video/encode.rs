@@ -16,7 +16,9 @@ use ffmpeg::{codec, encoder, ffi, Dictionary, Rational, Rescale};
 use ffmpeg_next as ffmpeg;
 
 use super::audio::{mp4_carries, AacTranscoder};
-use super::tags::{color_tags, encoder_time_base, set_display_matrix, usable_frame_rate};
+use super::tags::{
+    carry_metadata, color_tags, encoder_time_base, set_display_matrix, usable_frame_rate,
+};
 use super::{VideoError, VideoInfo};
 use crate::frame::Yuv420;
 
@@ -158,6 +160,10 @@ impl VideoWriter {
         let (space, range) = color_tags(info);
         enc.set_colorspace(space);
         enc.set_color_range(range);
+        // Kept so anamorphic video is not squeezed (x264 writes it into the stream's VUI).
+        if let Some(sar) = info.sample_aspect_ratio {
+            enc.set_aspect_ratio(sar);
+        }
         if global_header {
             enc.set_flags(codec::Flags::GLOBAL_HEADER);
         }
@@ -176,6 +182,11 @@ impl VideoWriter {
         ost.set_parameters(&encoder);
         ost.set_time_base(enc_tb);
         ost.set_avg_frame_rate(frame_rate);
+        if let Some(sar) = info.sample_aspect_ratio {
+            // SAFETY: a plain field of the stream we just added; the MP4 muxer reads it (with
+            // the codec parameters') for the track's display size.
+            unsafe { (*ost.as_mut_ptr()).sample_aspect_ratio = sar.into() };
+        }
         if let Some(m) = info.display_matrix {
             set_display_matrix(&mut ost, &m);
         }
@@ -241,6 +252,11 @@ impl VideoWriter {
             }
         }
 
+        if let Some(input) = input {
+            let mut streams = vec![(info.stream_index, stream_index)];
+            streams.extend(audio.iter().map(|a| (a.in_index, a.out_index)));
+            carry_metadata(&mut octx, input, &streams);
+        }
         octx.write_header()
             .map_err(|e| VideoError::ffmpeg(path, "write output header", e))?;
         // The muxer picks its own time bases in write_header (MP4: e.g. 1/12800).

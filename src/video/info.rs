@@ -36,6 +36,9 @@ pub struct VideoInfo {
     /// Degrees (clockwise) every frame was turned by to show it upright, as the stream's display
     /// matrix asked; `width` and `height` are the upright picture's.
     pub rotation: u32,
+    /// The pixels' shape (sample aspect ratio) when not square, of the upright frames: an
+    /// anamorphic 1440x1080 at 4:3 shows 16:9. `None`: square or unknown.
+    pub sample_aspect_ratio: Option<Rational>,
     /// Indices of the input's audio streams, for stream copy.
     pub audio_streams: Vec<usize>,
     pub codec_name: String,
@@ -65,6 +68,7 @@ impl VideoInfo {
             color,
             display_matrix: None,
             rotation: 0,
+            sample_aspect_ratio: None,
             audio_streams: Vec::new(),
             codec_name: String::new(),
         }

@@ -65,9 +65,11 @@ pub(super) fn is_attached_picture(s: &ffmpeg::format::stream::Stream) -> bool {
         .contains(ffmpeg::format::stream::Disposition::ATTACHED_PIC)
 }
 
-/// The video stream to decode: `wanted` if it is one; else, as FFmpeg's command line chooses,
-/// the one with the most pixels (a dashcam's thumbnail track may come first), ties going to
-/// FFmpeg's best-stream pick, then to the first.
+/// The video stream to decode: `wanted` if it is one; else FFmpeg's best-stream pick
+/// (`av_find_best_stream`: default disposition, then streams of several frames before a still,
+/// then bitrate), so an unflagged one-frame cover track before the real video is not taken;
+/// where that pick is a cover picture, the one with the most pixels (a dashcam's thumbnail
+/// track may come first), ties going to the first.
 pub(super) fn choose_video_stream(
     input: &ffmpeg::format::context::Input,
     wanted: Option<usize>,
@@ -90,7 +92,7 @@ pub(super) fn choose_video_stream(
         .map(|s| s.index())
         .collect();
     match best {
-        Some(b) if tied.contains(&b) => Some(b),
+        Some(b) if input.stream(b).is_some_and(|s| is_video(&s)) => Some(b),
         _ => tied.first().copied(),
     }
 }

@@ -1,7 +1,7 @@
 //! What the output stream says about itself: its time base, frame rate, colour tags and display
 //! matrix, chosen from the input's so a player shows the output as it showed the input.
 
-use ffmpeg::{ffi, Rational};
+use ffmpeg::{ffi, Dictionary, Rational};
 use ffmpeg_next as ffmpeg;
 
 use super::VideoInfo;
@@ -63,6 +63,38 @@ pub(super) fn set_display_matrix(ost: &mut ffmpeg::format::stream::StreamMut, m:
         if !p.is_null() {
             let bytes: Vec<u8> = m.iter().flat_map(|v| v.to_ne_bytes()).collect();
             std::ptr::copy_nonoverlapping(bytes.as_ptr(), p, 36);
+        }
+    }
+}
+
+/// Container tags carried to the output: the recording time, which dashcam users sort and
+/// search by, and where it was recorded.
+const CONTAINER_TAGS: &[&str] = &["creation_time", "location", "location-eng"];
+/// Stream tags carried to the output stream made from each input stream.
+const STREAM_TAGS: &[&str] = &["language", "creation_time"];
+
+/// Copy the input's [`CONTAINER_TAGS`] to `octx`, and each `(input, output)` stream pair's
+/// [`STREAM_TAGS`] (before the header is written, which is when the muxer reads them).
+pub(super) fn carry_metadata(
+    octx: &mut ffmpeg::format::context::Output,
+    input: &ffmpeg::format::context::Input,
+    streams: &[(usize, usize)],
+) {
+    let pick = |from: ffmpeg::DictionaryRef<'_>, keys: &[&str]| {
+        let mut d = Dictionary::new();
+        for &k in keys {
+            if let Some(v) = from.get(k) {
+                d.set(k, v);
+            }
+        }
+        d
+    };
+    octx.set_metadata(pick(input.metadata(), CONTAINER_TAGS));
+    for &(i, o) in streams {
+        let Some(ist) = input.stream(i) else { continue };
+        let tags = pick(ist.metadata(), STREAM_TAGS);
+        if let Some(mut ost) = octx.stream_mut(o) {
+            ost.set_metadata(tags);
         }
     }
 }

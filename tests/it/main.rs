@@ -8,6 +8,7 @@ mod autowarp;
 mod batch;
 mod calibrate;
 mod calibrate_warp;
+mod carried;
 mod cli_docs;
 mod cli_frame;
 mod container;

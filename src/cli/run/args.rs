@@ -58,8 +58,9 @@ pub struct RunArgs {
     /// Drop the audio streams instead of copying them.
     #[arg(long)]
     pub no_audio: bool,
-    /// Process video stream N (its index in the file, as ffprobe counts). Default: the video
-    /// stream with the most pixels.
+    /// Process video stream N (its index in the file, as ffprobe counts). Default: FFmpeg's
+    /// best video stream (av_find_best_stream: the default track, a moving video before a
+    /// still), else the one with the most pixels.
     #[arg(long, value_name = "N")]
     pub stream: Option<usize>,
     /// x264 preset.

@@ -265,6 +265,14 @@ impl VideoReader {
         let rotation = turn.unwrap_or(Rotation::None);
         let display_matrix = display_matrix.filter(|_| turn.is_none());
         let (width, height) = rotation.size(decoded_size.0, decoded_size.1);
+        let sar = decoder.aspect_ratio();
+        let sample_aspect_ratio =
+            (sar.numerator() > 0 && sar.denominator() > 0 && sar.numerator() != sar.denominator())
+                .then(|| match rotation.degrees() {
+                    // Turned a quarter, a pixel's width becomes its height.
+                    90 | 270 => sar.invert(),
+                    _ => sar,
+                });
         let color = color_info(
             decoder.format(),
             decoder.color_space(),
@@ -294,6 +302,7 @@ impl VideoReader {
             color,
             display_matrix,
             rotation: rotation.degrees(),
+            sample_aspect_ratio,
             audio_streams,
             codec_name,
         };
