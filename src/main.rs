@@ -44,7 +44,8 @@ enum Command {
     /// NAME.jsonl and NAME.summary.json, plus batch.json for the whole batch. Files run --jobs at
     /// a time, sharing --threads. A file that fails is reported and skipped and the exit code is
     /// 1; Ctrl-C stops every running file, keeping valid outputs of the frames done (exit 130).
-    Run(cli::run::RunArgs),
+    // Boxed: its flags are most of the enum's size, and the other subcommands need not pay.
+    Run(Box<cli::run::RunArgs>),
     /// Calibrate the camera from chessboard photos; write a camera TOML.
     Calibrate(cli::calibrate::CalibrateArgs),
     /// Find the bird's-eye warp for a camera from a picture of a straight road.
@@ -73,7 +74,7 @@ fn main() -> ExitCode {
         }
     };
     let result = match cli.command {
-        Command::Run(args) => cli::run::run(args),
+        Command::Run(args) => cli::run::run(*args),
         Command::Calibrate(args) => cli::calibrate::run(args),
         Command::Config(args) => cli::config::run(args),
         Command::CalibrateWarp(args) => cli::calibrate_warp::run(args),
