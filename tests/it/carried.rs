@@ -129,3 +129,41 @@ fn anamorphic_video_was_squeezed_and_recording_time_and_languages_dropped() {
         p["format"]
     );
 }
+
+#[test]
+fn joined_mpegts_segments_failed_with_non_monotonic_dts() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let seg = from_sample(d, "seg.ts", &["-c", "copy", "-f", "mpegts"]);
+    // `cat seg.ts seg.ts > joined.ts`: the second copy's timestamps start again.
+    let bytes = std::fs::read(&seg).unwrap();
+    let joined = d.join("joined.ts");
+    std::fs::write(&joined, [bytes.as_slice(), bytes.as_slice()].concat()).unwrap();
+    let out = d.join("out.mp4");
+    let a = run_cmd(&joined, &out, &["--warp", "config"]).success();
+    let stderr = String::from_utf8_lossy(&a.get_output().stderr).into_owned();
+    assert!(
+        stderr.contains("timestamps jump back by 5.000 s"),
+        "{stderr}"
+    );
+    assert!(decode_errors(&out).is_empty());
+    // One continuous output with every frame: 250 frames a frame step apart.
+    let t = frame_times(&out);
+    assert_eq!(t.len(), 250, "{stderr}");
+    for w in t.windows(2) {
+        assert!(
+            (w[1] - w[0] - 0.04).abs() < 0.002,
+            "gap {:.3} s at {:.3} s",
+            w[1] - w[0],
+            w[0]
+        );
+    }
+    // The audio goes on with it (both copies' audio, in sync within a packet).
+    let p = probe(&out);
+    let (v, au) = (stream(&p, "video").unwrap(), stream(&p, "audio").unwrap());
+    let (vd, ad) = (num(&v["duration"]), num(&au["duration"]));
+    assert!(
+        (vd - 10.0).abs() < 0.05 && (ad - vd).abs() < 0.1,
+        "video {vd} s, audio {ad} s"
+    );
+}

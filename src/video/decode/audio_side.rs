@@ -4,6 +4,7 @@
 use ffmpeg::Rational;
 use ffmpeg_next as ffmpeg;
 
+use super::continuity::Continuity;
 use super::{VideoReader, MAX_CONSECUTIVE_READ_ERRORS};
 use crate::video::log;
 use crate::video::stream::set_discard;
@@ -29,6 +30,8 @@ pub(super) struct AudioDemuxer {
     last_s: f64,
     done: bool,
     read_errors: usize,
+    /// The audio's own timestamps kept continuous, as the video's are (see `continuity`).
+    continuity: Continuity,
 }
 
 impl VideoReader {
@@ -68,7 +71,15 @@ impl VideoReader {
             last_s: f64::NEG_INFINITY,
             done: false,
             read_errors: 0,
+            continuity: Continuity::default(),
         })
+    }
+
+    /// After a seek: the audio's jump is wanted too.
+    pub(super) fn audio_continuity_reset(&mut self) {
+        if let AudioSide::Split(a) = &mut self.audio {
+            a.continuity.reset();
+        }
     }
 
     /// Hand over audio packets until the audio is `until_s` seconds in (or ends). Audio trouble
@@ -86,6 +97,7 @@ impl VideoReader {
                     else {
                         continue;
                     };
+                    a.continuity.fix(&mut packet, tb);
                     if let Some(t) = packet.dts().or(packet.pts()) {
                         a.last_s = a.last_s.max(t as f64 * f64::from(tb));
                     }

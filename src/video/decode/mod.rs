@@ -33,8 +33,10 @@ use crate::frame::Yuv420;
 
 mod audio_side;
 mod conform;
+mod continuity;
 use audio_side::AudioSide;
 use conform::Scaler;
+use continuity::Continuity;
 
 /// Consecutive unreadable packets after which we stop reading instead of hoping for more.
 const MAX_CONSECUTIVE_READ_ERRORS: usize = 64;
@@ -80,6 +82,8 @@ pub struct VideoReader {
     key_after: Option<f64>,
     /// Ends a read that waits too long or after a stop (FFmpeg's interrupt callback).
     watch: ReadWatch,
+    /// Keeps the timestamps going on where the input's jump (joined segments).
+    continuity: Continuity,
 }
 
 /// Which frames a reader decodes besides the reference frames ([`VideoReader::decode_only`]):
@@ -360,6 +364,7 @@ impl VideoReader {
             skip: ffmpeg::codec::discard::Discard::Default,
             key_after: None,
             watch,
+            continuity: Continuity::default(),
         })
     }
 
@@ -413,6 +418,8 @@ impl VideoReader {
         }
         // Frames queued before the jump belong to the old position.
         self.decoder.flush();
+        self.continuity.reset();
+        self.audio_continuity_reset();
         self.eof_sent = false;
         self.last_pts = None;
         true
@@ -573,6 +580,19 @@ impl VideoReader {
             match read {
                 Ok(()) => {
                     self.consecutive_read_errors = 0;
+                    let in_tb = self.input.stream(packet.stream()).map(|s| s.time_base());
+                    let jump = in_tb.and_then(|tb| self.continuity.fix(&mut packet, tb));
+                    if let (Some(j), true) = (jump, packet.stream() == self.stream_index) {
+                        self.warnings.push(format!(
+                            "timestamps jump {} by {:.3} s at input time {:.3} s (near frame \
+                             {}; joined segments or a clock reset?): the output goes on \
+                             without a gap",
+                            if j.by_s < 0.0 { "back" } else { "ahead" },
+                            j.by_s.abs(),
+                            j.at_s,
+                            self.frames_out
+                        ));
+                    }
                     if packet.stream() == self.stream_index {
                         if let Some(t) = packet.dts().or(packet.pts()) {
                             self.video_read_s = self.video_read_s.max(t as f64 * tb);
