@@ -214,7 +214,8 @@ fn frame_list(video: &Path) -> String {
 
 /// The summary with what is measured in time removed (`wall_s`, `fps`, each stage's
 /// `ms_per_frame` and `busy_s`, the automatic view's `estimate_s`) and the input and output paths cut to their file names (the
-/// input's folder is wherever the checkout is). Everything else must be identical.
+/// input's folder is wherever the checkout is), and `input_file` (see below). Everything else
+/// must be identical.
 fn summary_without_timings(path: &Path) -> Value {
     let mut v: Value = serde_json::from_str(&read(path)).unwrap();
     let top = v.as_object_mut().expect("summary is an object");
@@ -230,6 +231,17 @@ fn summary_without_timings(path: &Path) -> Value {
     if let Some(Value::Object(w)) = top.get_mut("warp") {
         w.remove("estimate_s");
     }
+    // The input file's identity (canonical path, modification time) is wherever and whenever
+    // the checkout is; only its size is a fact about the input.
+    let bytes = top
+        .remove("input_file")
+        .expect("summary has input_file")
+        .get("bytes")
+        .and_then(Value::as_u64);
+    assert!(
+        bytes.is_some_and(|b| b > 0),
+        "input_file names the input's size"
+    );
     for key in ["input", "output"] {
         if let Some(Value::String(p)) = top.get(key) {
             let name = Path::new(p).file_name().unwrap().to_string_lossy();

@@ -573,6 +573,13 @@ impl VideoReader {
         }
         let tb = f64::from(self.info.time_base);
         loop {
+            // Stopped before the first frame: no packet more, not even those FFmpeg buffered
+            // while probing (returned without any I/O, so the interrupt callback never sees
+            // them), so nothing is written. Later, packets already buffered are still taken
+            // (everything received is kept) until a read needs I/O and the callback ends it.
+            if self.watch.stopped() && self.frames_out == 0 {
+                return self.send_eof();
+            }
             let mut packet = ffmpeg::Packet::empty();
             self.watch.begin_read();
             let read = packet.read(&mut self.input);
