@@ -50,11 +50,17 @@ pub struct RunArgs {
     /// picture-only work (lens correction of the whole frame, drawing).
     #[arg(long)]
     pub no_video: bool,
+    /// End the input when no data has come for this many seconds (a live stream whose sender
+    /// stopped): the frames received are finished and kept, with a warning. Default: wait as
+    /// long as it takes (Ctrl-C still stops the run at once, keeping what was received).
+    #[arg(long, value_name = "SECS")]
+    pub timeout: Option<f64>,
     /// Drop the audio streams instead of copying them.
     #[arg(long)]
     pub no_audio: bool,
-    /// Process video stream N (its index in the file, as ffprobe counts). Default: the video
-    /// stream with the most pixels.
+    /// Process video stream N (its index in the file, as ffprobe counts). Default: FFmpeg's
+    /// best video stream (av_find_best_stream: the default track, a moving video before a
+    /// still), else the one with the most pixels.
     #[arg(long, value_name = "N")]
     pub stream: Option<usize>,
     /// x264 preset.

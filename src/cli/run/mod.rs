@@ -9,7 +9,9 @@
 
 mod args;
 mod batch;
+mod clash;
 mod job;
+mod markers;
 mod plan;
 mod scale;
 mod signals;

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use super::args::RunArgs;
+use super::clash;
 use super::scale::Scale;
 use crate::cli::usage;
 use lanetrack::api::{same_file, MAX_THREADS};
@@ -32,6 +33,8 @@ pub(crate) struct Settings {
     /// `--view`: the picture the video shows.
     pub view: lanetrack::OutputView,
     pub quiet: bool,
+    /// `--timeout`: how long one read may wait for data.
+    pub read_timeout: Option<std::time::Duration>,
 }
 
 /// One input and where its results go.
@@ -119,6 +122,12 @@ impl Plan {
                 usage!("invalid --fov {f} (expected 20 to 170 degrees)");
             }
         }
+        let read_timeout = match args.timeout {
+            Some(t) if !(t.is_finite() && t > 0.0 && t <= 86_400.0) => {
+                usage!("invalid --timeout {t} (expected more than 0 and at most 86400 seconds)")
+            }
+            t => t.map(std::time::Duration::from_secs_f64),
+        };
         if batch && args.save_warp.is_some() {
             usage!("--save-warp is for one input (each file of a batch gets its own view)");
         }
@@ -146,6 +155,7 @@ impl Plan {
             debug_view: args.debug_view,
             view: args.view.unwrap_or_default(),
             quiet: args.quiet,
+            read_timeout,
         };
         Ok(Plan { settings, work })
     }
@@ -165,12 +175,6 @@ fn single_job(args: &RunArgs, threads: usize) -> anyhow::Result<Job> {
             .output
             .clone()
             .unwrap_or_else(|| default_output(&input));
-        if same_file(&input, &out) {
-            usage!(
-                "{}: output would overwrite the input; choose another -o",
-                out.display()
-            );
-        }
         Some(out)
     };
     if let Some(p) = &args.report {
@@ -185,6 +189,23 @@ fn single_job(args: &RunArgs, threads: usize) -> anyhow::Result<Job> {
         (None, true) => Some(PathBuf::from(crate::cli::SAMPLE_CAMERA)),
         (None, false) => None,
     };
+    let mut inputs = shared_inputs(args);
+    inputs.add("input video", &input);
+    if let Some(c) = &camera {
+        inputs.add("--camera", c);
+    }
+    let outputs = [
+        ("-o", output.as_deref()),
+        ("--report", args.report.as_deref()),
+        ("--plot", args.plot.as_deref()),
+        ("--summary", args.summary.as_deref()),
+        ("--save-warp", args.save_warp.as_deref()),
+    ];
+    let outputs: Vec<(&str, &Path)> = outputs
+        .into_iter()
+        .filter_map(|(f, p)| p.map(|p| (f, p)))
+        .collect();
+    clash::check(&inputs, &outputs)?;
     Ok(Job {
         input,
         output,
@@ -281,7 +302,10 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
         .batch_summary
         .clone()
         .unwrap_or_else(|| outdir.join(scale.batch_summary_name(args.scale.shard.is_some())));
-    let names = unique_names(&inputs);
+    let mut names = unique_names(&inputs);
+    if scale.skips_by_local_marker() {
+        names = super::markers::names_by_marker(&inputs, names, |n| summary.path(n));
+    }
     let jobs: Vec<Job> = inputs
         .iter()
         .zip(&names)
@@ -297,6 +321,30 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
         })
         .collect();
     check_distinct(&jobs, &batch_summary)?;
+    let mut all_inputs = shared_inputs(args);
+    for j in &jobs {
+        all_inputs.add("input video", &j.input);
+    }
+    if let Some(c) = &args.camera {
+        all_inputs.add("--camera", c);
+    }
+    let outputs: Vec<(&str, &Path)> = jobs
+        .iter()
+        .flat_map(|j| {
+            [
+                ("-o", &j.output),
+                ("--report", &j.report),
+                ("--plot", &j.plot),
+                ("--summary", &j.summary),
+            ]
+        })
+        .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
+        .chain(std::iter::once((
+            "--batch-summary",
+            batch_summary.as_path(),
+        )))
+        .collect();
+    clash::check(&all_inputs, &outputs)?;
     let batch_files = jobs.len();
     let (jobs, names): (Vec<Job>, Vec<String>) = jobs
         .into_iter()
@@ -323,6 +371,18 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
         scale,
         batch_files,
     })
+}
+
+/// The inputs every job of the run reads besides its video: the config and the manifest.
+fn shared_inputs(args: &RunArgs) -> clash::Inputs {
+    let mut inputs = clash::Inputs::new();
+    if let Some(c) = &args.config {
+        inputs.add("--config", c);
+    }
+    if let Some(m) = &args.scale.inputs_from {
+        inputs.add("--inputs-from manifest", Path::new(m));
+    }
+    inputs
 }
 
 /// An unknown report extension is a usage error, found before anything is opened.

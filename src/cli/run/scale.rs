@@ -176,15 +176,23 @@ impl Scale {
                 Err(e @ ManifestError::Read { .. }) => return Err(e.into()),
                 Err(e) => usage!("--inputs-from: {e}"),
             };
+            let local_manifest = (!is_url(m)).then(|| Path::new(m));
             let mut out = Inputs::default();
             let mut seen = std::collections::HashSet::new();
             for l in lines {
+                let p = match local_manifest {
+                    Some(manifest) => lanetrack::manifest::resolve(manifest, &l),
+                    None => PathBuf::from(&l),
+                };
+                // `one.mp4`, `./one.mp4` and `../d/one.mp4` are one file: the same canonical
+                // path (a missing file keeps its spelling, and fails once, in its turn).
+                let key = std::fs::canonicalize(&p).unwrap_or_else(|_| p.clone());
                 // A line met again keeps its first position; the position of every other line
                 // stays its own, so one duplicate does not move the others between shards.
-                if seen.insert(l.clone()) {
-                    out.files.push(PathBuf::from(l));
+                if seen.insert(key) {
+                    out.files.push(p);
                 } else {
-                    out.duplicates.push(PathBuf::from(l));
+                    out.duplicates.push(p);
                 }
             }
             return Ok(out);
@@ -221,6 +229,12 @@ impl Scale {
             out.duplicates.extend(l.duplicates);
         }
         Ok(out)
+    }
+
+    /// Whether `--skip-existing` looks at markers on this machine (not under an `s3://`
+    /// output prefix), which say which input they are of.
+    pub fn skips_by_local_marker(&self) -> bool {
+        self.skip_existing && self.remote_out.is_none()
     }
 
     /// Positions (into `inputs`) of the files this shard runs.
@@ -285,7 +299,7 @@ impl Scale {
         let marker = job.summary.as_deref();
         if self.skip_existing {
             if let Some(m) = marker {
-                if let Some(why) = self.done_before(m)? {
+                if let Some(why) = self.done_before(m, &job.input)? {
                     return Ok(Turn::Skipped(why));
                 }
             }
@@ -372,17 +386,15 @@ impl Scale {
     }
 
     /// `Some(why)` when `marker` shows an earlier run finished this file: a summary at the
-    /// output prefix, or a local summary not marked `interrupted` (a stopped run writes one for
-    /// the frames it did, which must not count as done).
-    fn done_before(&self, marker: &Path) -> anyhow::Result<Option<String>> {
+    /// output prefix, or a local summary of this very file (its `input_file`: path, size and
+    /// modification time) not marked `interrupted` (a stopped run writes one for the frames it
+    /// did, which must not count as done).
+    fn done_before(&self, marker: &Path, input: &Path) -> anyhow::Result<Option<String>> {
         if let Some(url) = self.remote_for(marker) {
             return Ok(self.store()?.exists(&url)?.then(|| format!("{url} exists")));
         }
-        let Ok(text) = std::fs::read(marker) else {
-            return Ok(None);
-        };
-        let v: Option<serde_json::Value> = serde_json::from_slice(&text).ok();
-        let finished = v.is_some_and(|v| v["interrupted"] == serde_json::Value::Bool(false));
+        let ours = super::markers::marker_of(marker, input);
+        let finished = ours == super::markers::Marker::Ours { finished: true };
         Ok(finished.then(|| format!("{} exists", marker.display())))
     }
 
