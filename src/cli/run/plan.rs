@@ -229,6 +229,9 @@ fn default_parallel() -> usize {
     (cores / 2).max(1)
 }
 
+// Over 120 lines: the batch's inputs are listed, given their shard, named (by their markers
+// too), their outputs placed and checked against every input in one pass, each step feeding the
+// next; a run validated once into one plan is where these steps are to go.
 fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
     let scale = Scale::new(args)?;
     let listed = scale.list_inputs(args)?;

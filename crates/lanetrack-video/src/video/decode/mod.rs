@@ -150,9 +150,6 @@ impl VideoReader {
     ///
     /// # Errors
     /// As [`Self::open_stream`].
-    // Over 120 lines: opening, the stream's choice, its colour and display matrix and the
-    // decoder's set-up run on one input context in the order FFmpeg requires, each error
-    // naming the file.
     pub fn open_stream_sized(
         path: &Path,
         threads_for: impl FnOnce((usize, usize)) -> usize,
@@ -168,6 +165,9 @@ impl VideoReader {
     /// # Errors
     /// As [`Self::open_stream`]; stopped or timed out before the streams were known, the
     /// open fails.
+    // Over 120 lines: opening, the stream's choice, its colour and display matrix and the
+    // decoder's set-up run on one input context in the order FFmpeg requires, each error
+    // naming the file.
     pub fn open_watched(
         path: &Path,
         threads_for: impl FnOnce((usize, usize)) -> usize,
