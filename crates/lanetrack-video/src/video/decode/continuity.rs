@@ -103,21 +103,22 @@ mod tests {
     fn a_restart_from_zero_goes_on_after_the_last_packet_and_a_seek_forgets() {
         let tb = Rational::new(1, 1000);
         let mut c = Continuity::default();
-        for t in [0, 40, 80] {
+        for t in [0, 40, 80, 120, 160, 200] {
             assert_eq!(c.fix(&mut packet(0, t, 40), tb), None);
         }
         // Reordering within 0.1 s is not a jump.
-        assert_eq!(c.fix(&mut packet(0, 60, 40), tb), None);
+        assert_eq!(c.fix(&mut packet(0, 120, 40), tb), None);
+        // A restart from zero, 0.2 s back, is.
         let mut p = packet(0, 0, 40);
-        let j = c.fix(&mut p, tb).unwrap();
-        assert_eq!(p.dts(), Some(120));
+        let j = c.fix(&mut p, tb).expect("a jump");
+        assert_eq!(p.dts(), Some(240));
         assert!(
-            (j.at_s - 0.12).abs() < 1e-9 && (j.by_s + 0.12).abs() < 1e-9,
+            (j.at_s - 0.24).abs() < 1e-9 && (j.by_s + 0.24).abs() < 1e-9,
             "{j:?}"
         );
         let mut p = packet(0, 40, 40);
         assert_eq!(c.fix(&mut p, tb), None);
-        assert_eq!(p.pts(), Some(160));
+        assert_eq!(p.pts(), Some(280));
         // Another stream finds its own shift.
         assert_eq!(c.fix(&mut packet(1, 500, 20), tb), None);
         // A jump 20 s ahead is a new stretch too.
