@@ -22,6 +22,7 @@ pub mod eval;
 pub mod frame;
 pub mod hough;
 pub mod lane;
+pub mod markings;
 // Public because the binary's subcommands write their files through it too. (Its docs are all
 // inside it: rustdoc resolves the links of a module documented in both places from here.)
 pub mod output;
@@ -31,6 +32,7 @@ pub mod range;
 pub mod remap;
 pub mod report;
 pub mod rng;
+pub mod stats;
 pub mod synth;
 pub mod track;
 pub mod view;

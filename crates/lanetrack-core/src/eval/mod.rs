@@ -25,6 +25,8 @@ use records::{read_jsonl, ReportRecord, TruthFrame};
 use reliability::{Reliability, ReliabilityBin};
 use tusimple::{LaneCounts, TusimpleParams};
 
+use crate::stats::{lower_median as median, percentile_abs};
+
 /// Radii above this are "straight enough" to leave out of the relative radius error, where a
 /// tiny curvature error would otherwise become a huge relative one.
 pub const RADIUS_SCORED_BELOW_M: f64 = 2000.0;
@@ -123,21 +125,6 @@ fn rms(xs: &[f64]) -> Option<f64> {
 
 fn mean(xs: &[f64]) -> Option<f64> {
     (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64)
-}
-
-/// Nearest-rank percentile `p` (0..=100) of |x|.
-fn percentile_abs(xs: &[f64], p: f64) -> Option<f64> {
-    let mut a: Vec<f64> = xs.iter().map(|x| x.abs()).collect();
-    a.sort_by(f64::total_cmp);
-    let rank = ((p / 100.0) * a.len() as f64).ceil() as usize;
-    a.get(rank.max(1) - 1).copied()
-}
-
-/// Median (the lower middle for an even count, so an infinite upper half does not leak in).
-fn median(xs: &[f64]) -> Option<f64> {
-    let mut a = xs.to_vec();
-    a.sort_by(f64::total_cmp);
-    a.get(a.len().saturating_sub(1) / 2).copied()
 }
 
 fn curvature(radius: Option<f64>) -> f64 {

@@ -8,6 +8,7 @@ use super::config::HoughConfig;
 use super::lines::{fit_sides, Line, SideLines, Verdict};
 use super::pht::{segments, PhtParams, PhtScratch, Segment};
 use super::HoughError;
+use crate::markings;
 
 /// The far sample of the paint test, as a fraction of the region's width at that row: about
 /// twice a lane line's width when the region spans about 1.4 lane widths (the default).
@@ -331,12 +332,7 @@ impl HoughDetector {
             else {
                 continue;
             };
-            let c = if p_near >= m_near {
-                p_near - m_near.max(p_far)
-            } else {
-                m_near - p_near.max(m_far)
-            };
-            sum += c;
+            sum += markings::edge_contrast(p_near, m_near, p_far, m_far);
             n += 1;
         }
         if n == 0 {

@@ -5,6 +5,7 @@
 //! the near-vertical lines a dashcam sees, where `y = m·x + b` would not.
 
 use super::pht::Segment;
+use crate::stats::quantile_sorted;
 use crate::track::Side;
 use serde::Serialize;
 
@@ -159,12 +160,7 @@ pub fn fences(values: &[f64], k: f64, min_iqr: f64) -> (f64, f64) {
     }
     let mut v = values.to_vec();
     v.sort_by(f64::total_cmp);
-    let q = |p: f64| {
-        let pos = p * (v.len() - 1) as f64;
-        let (i, f) = (pos.floor() as usize, pos.fract());
-        v[i] + f * (v[(i + 1).min(v.len() - 1)] - v[i])
-    };
-    let (q1, q3) = (q(0.25), q(0.75));
+    let (q1, q3) = (quantile_sorted(&v, 0.25), quantile_sorted(&v, 0.75));
     let iqr = (q3 - q1).max(min_iqr);
     (q1 - k * iqr, q3 + k * iqr)
 }

@@ -10,6 +10,7 @@
 
 use super::fit::{fit_x, Fit};
 use super::masks::Masks;
+use crate::markings::across_profile;
 
 /// Half the width of the profile read across a fit: a double line's outer edge is at most
 /// about 0.35 m from its middle (two 15 cm stripes 20 cm apart), and more would take in a kerb.
@@ -37,20 +38,7 @@ pub fn inner_stripe_shift(m: &Masks, fit: &Fit, xm: f64, inner_is_right: bool) -
         return None;
     }
     let mut profile = vec![0u32; (2 * half + 1) as usize];
-    let w = m.width as i64;
-    for (y, row) in m.combined.chunks_exact(m.width).enumerate() {
-        let xc = fit_x(fit, y as f64);
-        if !xc.is_finite() {
-            continue;
-        }
-        let xc = xc.round() as i64;
-        for (i, p) in profile.iter_mut().enumerate() {
-            let x = xc - half + i as i64;
-            if (0..w).contains(&x) && row[x as usize] != 0 {
-                *p += 1;
-            }
-        }
-    }
+    across_profile(&m.combined, m.width, |y| fit_x(fit, y), &mut profile);
     let total: u64 = profile.iter().map(|&v| u64::from(v)).sum();
     let peak = *profile.iter().max()?;
     if total == 0 {

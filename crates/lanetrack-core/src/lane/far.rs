@@ -15,6 +15,7 @@
 
 use super::warp::{BirdsEyeWarp, Target, FAR_EXTENSION};
 use crate::frame::Planes;
+use crate::markings::{self, PAINT_WIDTH_M};
 
 /// How far past the far edge, as ground distance, the band reaches into the view: the rows whose
 /// ridges say how clear the line is (a dash period and some, so a dashed line shows at least once).
@@ -34,7 +35,6 @@ const MAX_SLOPE: f64 = 12.0;
 /// pixel wide or less and its ridge is lost in the road's texture.
 const MIN_PX_PER_M: f64 = 8.0;
 /// A painted line's typical width.
-const PAINT_M: f64 = 0.15;
 /// How far from its prediction, across the road, a row's ridge may be.
 const WINDOW_M: f64 = 0.4;
 
@@ -159,7 +159,7 @@ impl FarGeometry {
             .filter_map(|w| {
                 let ((r, x), (_, x1)) = (w[0], w[1]);
                 let (line, &s) = (row_of(r)?, scale(r)?);
-                let half = ((PAINT_M * s + (x1 - x).abs()) / 2.0).floor() as i64;
+                let half = ((PAINT_WIDTH_M * s + (x1 - x).abs()) / 2.0).floor() as i64;
                 best_ridge(line, x, 3.0, half).map(|(_, v)| v)
             })
             .collect();
@@ -195,7 +195,7 @@ impl FarGeometry {
             let predicted = last_x + slope * since;
             let window = 2.0 + WINDOW_M * s + since;
             // A slanting stripe crosses a row over its width plus its slope.
-            let half = ((PAINT_M * s + slope.abs()) / 2.0).floor() as i64;
+            let half = ((PAINT_WIDTH_M * s + slope.abs()) / 2.0).floor() as i64;
             match best_ridge(line, predicted, window, half) {
                 Some((x, v)) if v >= floor.min(FADE_SHARE * recent).max(MIN_RIDGE) => {
                     recent += 0.3 * (v - recent);
@@ -245,11 +245,7 @@ fn best_ridge(line: &[u8], x: f64, window: f64, half: i64) -> Option<(f64, f64)>
     if lo > hi {
         return None;
     }
-    let at = |i: i64| line[i as usize] as f64;
-    let ridge = |c: i64| {
-        let core = (c - half..=c + half).map(at).sum::<f64>() / (2 * half + 1) as f64;
-        core - at(c - side).max(at(c + side))
-    };
+    let ridge = |c: i64| markings::ridge(line, c, half, side);
     let (mut best_c, mut best) = (lo, f64::NEG_INFINITY);
     for c in lo..=hi {
         let v = ridge(c);

@@ -4,8 +4,9 @@
 //! per-axis scale from [`super::config::WarpConfig`]. The view starts some metres ahead of the
 //! car; the car's own row (below the view) is where offset and curvature are read.
 
+use super::error::LaneError;
 use super::fit::{fit_slope, fit_x, Fit};
-use super::{BirdsEyeWarp, LaneConfig, LaneError};
+use super::{BirdsEyeWarp, LaneConfig};
 use crate::camera::CameraModel;
 
 /// A camera further than this behind the start of the view, and further than the view is long,

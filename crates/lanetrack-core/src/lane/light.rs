@@ -29,6 +29,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::stats::upper_median_in_place;
+
 /// When a light-adaptation step runs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -373,8 +375,7 @@ pub fn clahe(y: &mut [u8], w: usize, h: usize, shade_only: bool, s: &mut LightSc
     }
     if shade_only {
         let mut sorted = s.means.clone();
-        sorted.sort_by(f64::total_cmp);
-        let median = sorted[sorted.len() / 2];
+        let median = upper_median_in_place(&mut sorted).unwrap_or(0.0);
         for (t, &m) in s.means.iter().enumerate() {
             if m >= median {
                 for (v, o) in s.tiles[t * 256..][..256].iter_mut().enumerate() {

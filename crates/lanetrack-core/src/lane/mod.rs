@@ -14,6 +14,7 @@
 mod checks;
 pub mod config;
 pub mod double;
+pub mod error;
 pub mod far;
 pub mod fit;
 pub mod geometry;
@@ -28,10 +29,10 @@ pub mod warp;
 use crate::camera::CameraModel;
 use crate::color::ColorInfo;
 use crate::frame::{Planes, Yuv420};
-use crate::range::RangeError;
 use far::{FarBand, FarGeometry};
 
 pub use config::LaneConfig;
+pub use error::LaneError;
 pub use fit::{fit_x, Fit};
 use fit::{FitAccumulator, LineFit};
 pub use geometry::birdseye_view;
@@ -42,23 +43,6 @@ use masks::{MaskParams, Masks};
 pub use rejection::Rejection;
 use search::{SearchParams, SearchTrace};
 pub use warp::{BirdsEyeWarp, Target};
-
-/// Errors of the lane-finding stages (all at set-up time: per-frame failures are measurements
-/// with `detected = false`, not errors).
-#[derive(Debug, thiserror::Error)]
-pub enum LaneError {
-    #[error(transparent)]
-    InvalidConfig(#[from] RangeError),
-    #[error("the warp source points do not define a plane-to-plane map (collinear or repeated)")]
-    DegenerateWarp,
-    #[error("camera calibrated at {}x{} cannot be used for {}x{} video (different aspect ratio)", camera.0, camera.1, frame.0, frame.1)]
-    CameraSize {
-        camera: (u32, u32),
-        frame: (usize, usize),
-    },
-    #[error("invalid frame size {width}x{height} (expected at least 16x16)")]
-    FrameSize { width: usize, height: usize },
-}
 
 /// Which line a check refers to.
 pub use crate::track::Side;

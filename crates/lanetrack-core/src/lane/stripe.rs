@@ -4,6 +4,7 @@
 
 use super::fit::{fit_x, Fit};
 use super::masks::Masks;
+use crate::markings::band_counts;
 
 /// Half the width of the band around a fit that counts as "on the line": half the widest line
 /// paint (0.3 m) plus a fit error.
@@ -20,28 +21,11 @@ const BESIDE_M: (f64, f64) = (0.4, 0.9);
 pub(super) fn stripe_contrast(m: &Masks, fit: &Fit, xm: f64) -> f64 {
     let on_half = (STRIPE_HALF_WIDTH_M / xm).max(1.0);
     let (b0, b1) = (BESIDE_M.0 / xm, BESIDE_M.1 / xm);
-    let (mut on, mut beside) = (0u64, 0u64);
-    let (mut on_w, mut beside_w) = (0u64, 0u64);
-    let w = m.width as i64;
-    for (y, row) in m.combined.chunks_exact(m.width).enumerate() {
-        let x = fit_x(fit, y as f64);
-        if !x.is_finite() {
-            continue;
-        }
-        let count = |lo: f64, hi: f64, n: &mut u64, width: &mut u64| {
-            let (lo, hi) = (lo.ceil() as i64, hi.floor() as i64);
-            let (lo, hi) = (lo.max(0), hi.min(w - 1));
-            if lo > hi {
-                return;
-            }
-            let cells = &row[lo as usize..=hi as usize];
-            *n += cells.iter().filter(|&&v| v != 0).count() as u64;
-            *width += cells.len() as u64;
-        };
-        count(x - on_half, x + on_half, &mut on, &mut on_w);
-        count(x - b1, x - b0, &mut beside, &mut beside_w);
-        count(x + b0, x + b1, &mut beside, &mut beside_w);
-    }
+    let x_at = |y: f64| fit_x(fit, y);
+    let (on, on_w) = band_counts(&m.combined, m.width, x_at, (-on_half, on_half));
+    let (left, left_w) = band_counts(&m.combined, m.width, x_at, (-b1, -b0));
+    let (right, right_w) = band_counts(&m.combined, m.width, x_at, (b0, b1));
+    let (beside, beside_w) = (left + right, left_w + right_w);
     if on_w == 0 || beside_w == 0 {
         return 0.0;
     }

@@ -12,7 +12,7 @@ use crate::camera::CameraModel;
 use crate::remap::Yuv420Remap;
 
 use super::config::WarpConfig;
-use super::LaneError;
+use super::error::LaneError;
 
 /// A 3x3 projective map between two planes.
 #[derive(Clone, Copy, Debug, PartialEq)]

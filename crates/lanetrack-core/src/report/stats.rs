@@ -10,6 +10,7 @@ use serde::Serialize;
 
 use super::{FrameRecord, FrameSink};
 use crate::departure::Side;
+use crate::stats::quantile_sorted;
 use crate::track::TrackStatus;
 
 /// Mean and percentiles of one quantity over the frames that have it.
@@ -32,11 +33,7 @@ impl Distribution {
         }
         values.sort_by(f64::total_cmp);
         let n = values.len();
-        let pct = |p: f64| {
-            let rank = p / 100.0 * (n - 1) as f64;
-            let (lo, hi) = (rank.floor() as usize, rank.ceil() as usize);
-            values[lo] + (values[hi] - values[lo]) * (rank - lo as f64)
-        };
+        let pct = |p: f64| quantile_sorted(values, p / 100.0);
         Some(Distribution {
             frames: n as u64,
             mean: values.iter().sum::<f64>() / n as f64,

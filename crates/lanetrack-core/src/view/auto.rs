@@ -19,50 +19,15 @@
 //!    car), its far edge moved up to that length, as far as the picture resolves the road.
 
 use super::bonnet::bonnet_row;
-pub(super) use super::consensus::median;
 use super::consensus::{car_vanishing_point, consensus};
 use super::dashes::dash_view_length;
+pub use super::types::{
+    AutoWarpOptions, LumaSample, ViewError, DEFAULT_HFOV_DEG, MAX_VIEW_LENGTH_M, MIN_FRAMES,
+};
+use super::types::{FAR_EDGE_FRACTION, MIN_SHARE, MIN_VIEW_LENGTH_M};
 use crate::hough::{HoughConfig, HoughDetector, Line};
 use crate::lane::config::WarpConfig;
-
-/// One sampled frame's luma, possibly reduced: `scale` frame pixels per sample pixel.
-#[derive(Clone, Debug)]
-pub struct LumaSample {
-    pub y: Vec<u8>,
-    pub width: usize,
-    pub height: usize,
-    pub scale: f64,
-    pub pts_s: f64,
-}
-
-/// What the estimator assumes where the picture does not say.
-#[derive(Clone, Debug, PartialEq)]
-pub struct AutoWarpOptions {
-    /// The lane width the trapezoid's two sides are taken to be apart, metres.
-    pub lane_width_m: f64,
-    /// One dash plus one gap of a dashed line, metres (12: US 10 ft + 30 ft, and 3 m + 9 m).
-    pub dash_period_m: f64,
-    /// The camera's focal length in frame pixels, when a camera model gives it; else
-    /// `hfov_deg` and the frame width give it.
-    pub focal_px: Option<f64>,
-    /// Horizontal field of view assumed without a camera model, degrees.
-    pub hfov_deg: f64,
-}
-
-/// A typical windscreen dashcam's horizontal field of view once its picture is taken as
-/// distortion-free (the Udacity camera's 1156 px focal length at 1280 px is 58°).
-pub const DEFAULT_HFOV_DEG: f64 = 60.0;
-
-impl Default for AutoWarpOptions {
-    fn default() -> Self {
-        AutoWarpOptions {
-            lane_width_m: 3.7,
-            dash_period_m: 12.0,
-            focal_px: None,
-            hfov_deg: DEFAULT_HFOV_DEG,
-        }
-    }
-}
+use crate::markings::PAINT_SHARE_OF_LANE;
 
 /// How the view's length along the road was found.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -101,34 +66,6 @@ pub struct AutoWarp {
     pub dash_frames: usize,
 }
 
-/// Why no view was found.
-#[derive(Debug, thiserror::Error)]
-pub enum ViewError {
-    #[error("no frames to look at")]
-    NoFrames,
-    #[error(
-        "no road found: {found} of {sampled} sampled frames showed two lane lines meeting \
-         above the road (expected at least {needed})"
-    )]
-    NoRoad {
-        sampled: usize,
-        found: usize,
-        needed: usize,
-    },
-    #[error("cannot look for lines: {0}")]
-    Detector(#[from] crate::hough::HoughError),
-    #[error(
-        "the view found reaches outside the picture (trapezoid corners {0:?}, as shares of it)"
-    )]
-    OutsidePicture([[f64; 2]; 4]),
-    #[error("the view found is unusable: {0}")]
-    Degenerate(#[from] crate::lane::LaneError),
-}
-
-/// The trapezoid's far edge, as a share of the way from the near edge's distance to the
-/// horizon in rows: 0.15 puts it about 5.7 near-edge distances ahead (about 30 m for a
-/// car-mounted camera), as the built-in Udacity warp does.
-const FAR_EDGE_FRACTION: f64 = 0.15;
 /// The least width of a line's paint at the view's far edge, picture pixels: a stripe narrower
 /// than two pixels is not resolved (it blurs into the road beside it).
 const MIN_FAR_PAINT_PX: f64 = 2.0;
@@ -139,26 +76,12 @@ const MIN_VIEW_PERIODS: f64 = 1.75;
 /// The most road one picture row may cover at the far edge of a view lengthened to
 /// `MIN_VIEW_PERIODS`, in dash periods: an eighth (1.5 m of 12: a dash still two rows long).
 const MAX_FAR_ROW_PERIODS: f64 = 0.125;
-/// A painted line is about this share of the lane's width (15 cm of 3.7 m).
-const PAINT_SHARE: f64 = 0.04;
 /// The far edge of the longer view the dashes are looked for in when the view itself shows no
 /// period: about 17 near-edge distances ahead.
 const LONG_DASH_VIEW_FRACTION: f64 = 0.06;
-/// The near edge: just above the bonnet (this share of the frame height above its top edge),
-/// and never below this share of the frame height.
-const NEAR_EDGE_ABOVE_BONNET: f64 = 0.005;
-const NEAR_EDGE_MAX: f64 = 0.95;
-/// Frames needed to trust a consensus: this share of the samples, and at least `MIN_FRAMES`.
-const MIN_SHARE: f64 = 0.2;
 /// The least share of the way from the horizon to the near edge (as first found) that a view
 /// raised to keep its near corners inside the picture must still span.
 const MIN_VIEW_SHARE: f64 = 0.25;
-pub(super) const MIN_FRAMES: usize = 3;
-/// The view lengths an estimate may give, metres (the dashes' shortest lag is one period in the
-/// longest).
-const MIN_VIEW_LENGTH_M: f64 = 5.0;
-pub(super) const MAX_VIEW_LENGTH_M: f64 = 200.0;
-
 /// Estimate the bird's-eye view of the camera that took `samples` (undistorted when a camera
 /// model is known), for frames of `frame_w x frame_h`. `base` gives the view's size and margin;
 /// `hough` the line finder's thresholds (its region of interest is replaced).
@@ -381,7 +304,7 @@ fn far_row(vy: f64, near: f64, lane_per_row: f64) -> f64 {
     if lane_per_row <= 0.0 {
         return share;
     }
-    let resolved = vy + MIN_FAR_PAINT_PX / PAINT_SHARE / lane_per_row;
+    let resolved = vy + MIN_FAR_PAINT_PX / PAINT_SHARE_OF_LANE / lane_per_row;
     share.max(resolved.min(vy + 0.5 * (near - vy)))
 }
 
@@ -413,7 +336,7 @@ fn lengthened(rows: (f64, f64, f64), length: f64, lane_per_row: f64, period: f64
     // Metres per unit of `1 / (row - horizon)`.
     let m = length / span(far);
     let reach = vy + 1.0 / (want / m + 1.0 / (near - vy));
-    let paint = vy + MIN_FAR_PAINT_PX / PAINT_SHARE / lane_per_row;
+    let paint = vy + MIN_FAR_PAINT_PX / PAINT_SHARE_OF_LANE / lane_per_row;
     // A row `r` below the horizon covers about `m / r²` metres of road.
     let coarse = vy + (m / (MAX_FAR_ROW_PERIODS * period)).sqrt();
     let row = reach.max(paint).max(coarse).min(far);

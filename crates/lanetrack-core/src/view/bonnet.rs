@@ -1,7 +1,8 @@
 //! The bonnet's top edge in a camera's frames: the bonnet moves with the camera and the road
 //! does not, so the bonnet's rows change much less from one sampled frame to the next.
 
-use super::auto::{median, LumaSample};
+use super::types::LumaSample;
+use crate::stats::median;
 
 /// How much a row of the samples changes from one sample to the next (mean absolute
 /// difference, levels), per row.

@@ -2,9 +2,10 @@
 //! pairs (the frames that disagree left out), and the view's vanishing point from the kept
 //! frames' lanes at the car ([`super::ridge`]).
 
-use super::auto::{LumaSample, MIN_FRAMES};
 use super::ridge::{car_direction, CarDirection};
+use super::types::{LumaSample, MIN_FRAMES};
 use crate::hough::Line;
+use crate::stats::{median, MAD_TO_SIGMA};
 
 /// One frame's pair of lines: the vanishing point and where each crosses row `bottom`.
 #[derive(Clone, Copy, Debug)]
@@ -44,7 +45,7 @@ pub(super) fn consensus(pairs: &[Option<Pair>], width: f64) -> Option<Consensus>
     );
     // Three deviations, but never tighter than a small share of the width (a steady camera on
     // a straight road agrees to a pixel or two) and never looser than a large one.
-    let tol = |d: f64| (3.0 * 1.4826 * d).clamp(0.015 * width, 0.06 * width);
+    let tol = |d: f64| (3.0 * MAD_TO_SIGMA * d).clamp(0.015 * width, 0.06 * width);
     let (tx, ty) = (tol(dx), tol(dy));
     let (ml, mr) = (
         median(all.iter().map(|p| p.xl)),
@@ -88,21 +89,6 @@ pub(super) fn consensus(pairs: &[Option<Pair>], width: f64) -> Option<Consensus>
         xr: median(kept.iter().map(|p| p.xr)),
         kept: kept.len(),
     })
-}
-
-/// The median (mean of the middle two for an even count); NaN for none.
-pub(super) fn median(values: impl Iterator<Item = f64>) -> f64 {
-    let mut v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    }
 }
 
 /// Where the lanes at the car point, over the frames (sample pixels).
@@ -174,7 +160,7 @@ pub(super) fn car_vanishing_point(
     // turned up to 28 px right of it for 1.6 s, up to 18 px left for the rest), and a cut at
     // three deviations of the columns left out the right-turned side (6 of 25 samples: the
     // mean 9.8 px left of the lane at 1600 px focal length, 7.8 px of it from the cut).
-    let tol = |d: f64| (3.0 * 1.4826 * d).max(1.0);
+    let tol = |d: f64| (3.0 * MAD_TO_SIGMA * d).max(1.0);
     let inliers: Vec<&(usize, CarDirection)> = found
         .iter()
         .filter(|(_, d)| {

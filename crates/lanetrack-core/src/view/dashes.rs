@@ -3,9 +3,10 @@
 
 use crate::lane::config::WarpConfig;
 use crate::lane::warp::Homography;
+use crate::markings::{peak_over_road, PAINT_CONTRAST};
 
-use super::auto::{AutoWarpOptions, LumaSample, ViewError, MAX_VIEW_LENGTH_M, MIN_FRAMES};
 use super::ridge::CarDirection;
+use super::types::{AutoWarpOptions, LumaSample, ViewError, MAX_VIEW_LENGTH_M, MIN_FRAMES};
 
 /// Rows of the bird's-eye profiles the dashes are read in, whatever the height the lane finder
 /// works at: the period is found to a row, so a finer profile measures the length finer (a
@@ -106,15 +107,14 @@ pub(super) fn dash_view_length(
                         |y: usize, x: i64| i32::from(strip[y * look.cols + (x - look.lo) as usize]);
                     let c = centres[side];
                     (0..bh)
-                        .map(|y| {
-                            let paint = (c - band..=c + band).map(|x| at(y, x)).max().unwrap_or(0);
-                            let road = at(y, c - 3 * band).min(at(y, c + 3 * band));
-                            f64::from((paint - road).max(0))
-                        })
+                        .map(|y| f64::from(peak_over_road(|x| at(y, x), c, band).max(0)))
                         .collect()
                 }
             };
-            let on = profile.iter().filter(|&&p| p > DASH_CONTRAST).count();
+            let on = profile
+                .iter()
+                .filter(|&&p| p > f64::from(PAINT_CONTRAST))
+                .count();
             // A solid line (on nearly everywhere) or no line (never on) has no period.
             if on as f64 > DASH_MAX_ON * bh as f64 || on < bh / 20 {
                 continue;
@@ -199,19 +199,12 @@ fn traced_profile(
         .enumerate()
         .map(|(r, c)| {
             let Some(c) = *c else { return 0.0 };
-            let c = c.round();
-            let paint = (-band..=band)
-                .map(|d| at(c + d as f64, r))
-                .max()
-                .unwrap_or(0);
-            let road = at(c - 3.0 * band as f64, r).min(at(c + 3.0 * band as f64, r));
-            f64::from((paint - road).max(0))
+            let c = c.round() as i64;
+            f64::from(peak_over_road(|x| at(x as f64, r), c, band).max(0))
         })
         .collect()
 }
 
-/// Paint is this many levels brighter than the road beside it.
-const DASH_CONTRAST: f64 = 30.0;
 /// A dashed line is paint on at most this share of the view's rows.
 const DASH_MAX_ON: f64 = 0.7;
 /// The autocorrelation's peak must rise this share of its value at lag 0 above the trough before it.

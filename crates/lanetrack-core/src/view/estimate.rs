@@ -6,13 +6,11 @@
 use crate::frame::Yuv420;
 use crate::hough::{HoughBuffers, HoughConfig, HoughDetector, HoughRejection, Line};
 use crate::lane::config::WarpConfig;
+use crate::markings::{peak_over_road, PAINT_CONTRAST};
 
-/// The trapezoid's near edge, as a fraction of the frame height (just above a typical bonnet).
-const NEAR_EDGE: f64 = 0.95;
-/// How far the trapezoid's far edge is from the vanishing point, as a fraction of the distance
-/// from the vanishing point down to the near edge. 0.15 puts it about 30 m ahead for a car-mounted
-/// camera, like the Udacity default.
-const FAR_EDGE_FRACTION: f64 = 0.15;
+// The trapezoid's near edge, as a fraction of the frame height (just above a typical bonnet),
+// and its far edge: the automatic view's rules, for one picture.
+use super::types::{FAR_EDGE_FRACTION, NEAR_EDGE_MAX as NEAR_EDGE};
 
 /// What `calibrate-warp` found.
 #[derive(Clone, Debug, PartialEq)]
@@ -97,8 +95,6 @@ pub struct DashMeasurement {
     pub view_length_m: f64,
 }
 
-/// How much brighter than the road beside it a line's band must be to count as paint, levels.
-const DASH_CONTRAST: i32 = 30;
 /// A dashed line is on for at most this fraction of the view (a solid line is on throughout).
 const DASH_MAX_ON: f64 = 0.7;
 
@@ -121,13 +117,12 @@ pub fn measure_dashes(
             let on: Vec<bool> = (0..h)
                 .map(|y| {
                     let row = &view.y[y * w..(y + 1) * w];
-                    let at = |x: i64| row.get(x.clamp(0, w as i64 - 1) as usize).copied();
-                    let band = band_px as i64;
-                    let paint = (c - band..=c + band).filter_map(at).max().unwrap_or(0) as i32;
-                    // The road level: the darker of the two sides, three bands away.
-                    let side = |d: i64| at(c + d).unwrap_or(0) as i32;
-                    let road = side(-3 * band).min(side(3 * band));
-                    paint - road > DASH_CONTRAST
+                    // Clamped to the row: the edge columns stand in for the road beyond them.
+                    let at = |x: i64| {
+                        row.get(x.clamp(0, w as i64 - 1) as usize)
+                            .map_or(0, |&v| i32::from(v))
+                    };
+                    peak_over_road(at, c, band_px as i64) > PAINT_CONTRAST
                 })
                 .collect();
             let on_rows = on.iter().filter(|&&b| b).count();

@@ -5,7 +5,7 @@ use crate::frame::Planes;
 #[cfg(test)]
 use crate::frame::Yuv420;
 
-use super::auto::LumaSample;
+use super::types::LumaSample;
 
 /// The luma of `f` (a [`Yuv420`], or a decoded frame's [`Planes`] read in place) at 640-1279 px
 /// wide: means of 2x2 pixels for frames 1280-2559 wide, 4x4 from 2560 (4K: 960x540, as a

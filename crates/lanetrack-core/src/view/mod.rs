@@ -13,6 +13,7 @@ pub mod estimate;
 pub mod luma;
 pub mod moves;
 mod ridge;
+mod types;
 
 pub use auto::{
     estimate_auto_warp, AutoWarp, AutoWarpOptions, LengthSource, LumaSample, ViewError,

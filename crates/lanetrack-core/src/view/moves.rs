@@ -14,7 +14,7 @@
 //! only when the first split leaves each side tight (one move much larger, or far apart in time);
 //! otherwise neither is, and the file keeps one view, as it did before this check.
 
-use super::auto::median;
+use crate::stats::{median, MAD_TO_SIGMA};
 
 /// The least distance between the two sides' median vanishing points, as a share of the frame
 /// width: 5 % is 64 px at 1280 (3.3° of yaw with the Udacity camera's 1156 px focal length).
@@ -133,7 +133,7 @@ fn centre(s: &[(usize, (f64, f64))]) -> (f64, f64) {
 fn spread(s: &[(usize, (f64, f64))], c: (f64, f64)) -> f64 {
     let dx = median(s.iter().map(|(_, v)| (v.0 - c.0).abs()));
     let dy = median(s.iter().map(|(_, v)| (v.1 - c.1).abs()));
-    1.4826 * dx.hypot(dy)
+    MAD_TO_SIGMA * dx.hypot(dy)
 }
 
 fn distance(a: (f64, f64), b: (f64, f64)) -> f64 {

@@ -14,7 +14,9 @@
 //! of the paint to the other, which moves it further. Here each row's paint centre is found on
 //! its own (a top-hat of the paint's expected width), and the model is fitted to them all.
 
-use super::auto::LumaSample;
+use super::types::LumaSample;
+use crate::markings::{top_hat, PAINT_SHARE_OF_LANE};
+use crate::stats::{upper_median_in_place, MAD_TO_SIGMA};
 
 /// One frame's lane at the car.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -42,8 +44,6 @@ impl CarDirection {
     }
 }
 
-/// A painted line is about this share of the lane's width (15 cm of 3.7 m; 10-15 cm is usual).
-const PAINT_SHARE: f64 = 0.04;
 /// Each row is searched this share of the lane's width either side of the frame's straight line
 /// (its chord): the chord of a 150 m bend is within 7 % of the lane of it over the view.
 const BAND_SHARE: f64 = 0.15;
@@ -88,7 +88,7 @@ pub(super) fn car_direction(
             prefix[i + 1] = prefix[i] + u32::from(v);
         }
         let lane = lane_at(y as f64);
-        let paint = (PAINT_SHARE * lane).max(1.0);
+        let paint = (PAINT_SHARE_OF_LANE * lane).max(1.0);
         for (side, &(x0, dxdy)) in chords.iter().enumerate() {
             let centre = x0 + dxdy * y as f64;
             if let Some(x) = paint_centre(&prefix, centre, BAND_SHARE * lane, paint) {
@@ -107,14 +107,8 @@ fn paint_centre(prefix: &[u32], centre: f64, band: f64, paint: f64) -> Option<f6
     let w = prefix.len() - 1;
     let half = (paint / 2.0).round().max(1.0) as usize;
     let gap = 2 * half;
-    let mean = |a: usize, b: usize| f64::from(prefix[b] - prefix[a]) / (b - a) as f64;
     let reach = half + gap + half;
-    let response = |x: usize| {
-        let on = mean(x - half, x + half + 1);
-        let left = mean(x - reach, x - gap - half + 1);
-        let right = mean(x + gap + half, x + reach + 1);
-        on - left.max(right)
-    };
+    let response = |x: usize| top_hat(prefix, x, half, gap);
     // The band, where the top-hat's sides are inside the row. A peak at either end is the
     // slope of something beyond it (or a line cut off by the picture's edge), not a centre.
     let lo = (centre - band).floor().max(reach as f64) as usize;
@@ -170,9 +164,8 @@ fn fit(points: &mut Vec<(usize, f64, f64)>, vy: f64, near: f64) -> Option<CarDir
             });
         }
         let mut abs: Vec<f64> = points.iter().map(|q| residual(q).abs()).collect();
-        abs.sort_by(f64::total_cmp);
-        let mad = abs[abs.len() / 2];
-        let limit = (REJECT_SIGMAS * 1.4826 * mad).max(1.0);
+        let mad = upper_median_in_place(&mut abs)?;
+        let limit = (REJECT_SIGMAS * MAD_TO_SIGMA * mad).max(1.0);
         points.retain(|q| residual(q).abs() <= limit);
     }
     None
@@ -259,7 +252,7 @@ mod tests {
         for row in 105..h {
             let t = row as f64 - vy;
             let lane = (b[1] - b[0]) * t;
-            let half = (PAINT_SHARE * lane / 2.0).max(0.6);
+            let half = (PAINT_SHARE_OF_LANE * lane / 2.0).max(0.6);
             for bs in b {
                 let u = a + bs * t + c / t;
                 for x in 0..w {

@@ -3,11 +3,13 @@
 //! the line finder run over every sample: what [`super::estimate_auto_warp_after`] starts from
 //! and what the move check ([`crate::view::moves`]) looks at.
 
-use super::{LumaSample, ViewError, MIN_FRAMES, MIN_SHARE, NEAR_EDGE_ABOVE_BONNET, NEAR_EDGE_MAX};
 use crate::hough::{HoughBuffers, HoughConfig, HoughDetector, Line};
 use crate::view::bend::bend_bias_px;
 use crate::view::bonnet::bonnet_row;
 use crate::view::consensus::{consensus, Consensus, Pair};
+use crate::view::types::{
+    LumaSample, ViewError, MIN_FRAMES, MIN_SHARE, NEAR_EDGE_ABOVE_BONNET, NEAR_EDGE_MAX,
+};
 
 /// The first (wide) search's pair of lane lines in each of a set of samples, as
 /// [`estimate_auto_warp`] finds them on the same samples ([`sample_vanishing_points`] makes

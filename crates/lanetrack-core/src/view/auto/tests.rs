@@ -3,6 +3,7 @@
 use super::*;
 use crate::camera::CameraModel;
 use crate::frame::Yuv420;
+use crate::stats::median;
 use crate::synth::{Generator, Mount, Scenario, SynthConfig};
 
 /// Luma samples of a synthetic `scenario` seen through `camera` at `mount`, every `step`th
@@ -349,7 +350,7 @@ fn a_wide_lens_low_on_the_car_has_a_view_two_dash_periods_long() {
     );
     let lane_far = e.right.x_at(e.far_row) - e.left.x_at(e.far_row);
     assert!(
-        PAINT_SHARE * lane_far >= MIN_FAR_PAINT_PX,
+        PAINT_SHARE_OF_LANE * lane_far >= MIN_FAR_PAINT_PX,
         "lane {lane_far:.1} px at the far edge"
     );
 }
@@ -378,7 +379,7 @@ fn only_a_short_view_is_lengthened_and_only_as_far_as_the_picture_resolves() {
     let far = far_row(vy, near, lane_per_row);
     let length = 267.0 * 1.1 * (1.0 / (far - vy) - 1.0 / (near - vy));
     let (row, longer) = lengthened((vy, near, far), length, lane_per_row, period);
-    let paint_row = vy + MIN_FAR_PAINT_PX / PAINT_SHARE / lane_per_row;
+    let paint_row = vy + MIN_FAR_PAINT_PX / PAINT_SHARE_OF_LANE / lane_per_row;
     assert!(
         (row - paint_row).abs() < 1e-9,
         "far edge {row:.2} vs {paint_row:.2}"
