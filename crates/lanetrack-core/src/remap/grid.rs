@@ -13,7 +13,7 @@
 //! where the grid would be off by more than [`MAX_ERROR_PX`] (a fisheye's rim, a warp that
 //! reaches the horizon).
 
-use super::{blend, sample_at};
+use super::sample::{blend, sample_at};
 
 /// Largest interpolation error accepted, in output pixels (source pixels where the map does not
 /// shrink the picture): a twentieth of a pixel moves an edge by less than one code value in all

@@ -102,7 +102,7 @@ pub(super) unsafe fn span_avx2(
         let sy = start[1] + step[1] * j as i64;
         let (x0, y0) = ((sx >> 16) as usize, (sy >> 16) as usize);
         let (fx, fy) = (((sx >> 8) & 0xff) as u32, ((sy >> 8) & 0xff) as u32);
-        *d = super::blend(src, stride, y0 * stride + x0, fx, fy);
+        *d = super::sample::blend(src, stride, y0 * stride + x0, fx, fy);
     }
 }
 
@@ -121,7 +121,7 @@ mod tests {
             let sy = start[1] + step[1] * k as i64;
             let (x0, y0) = ((sx >> 16) as usize, (sy >> 16) as usize);
             let (fx, fy) = (((sx >> 8) & 0xff) as u32, ((sy >> 8) & 0xff) as u32);
-            let want = crate::remap::blend(src, w, y0 * w + x0, fx, fy);
+            let want = crate::remap::sample::blend(src, w, y0 * w + x0, fx, fy);
             assert_eq!(g, want, "sample {k} of start {start:?} step {step:?}");
         }
     }
