@@ -5,9 +5,9 @@ use serde::Serialize;
 
 use super::canny::{canny, normal_angles, CannyScratch};
 use super::config::HoughConfig;
+use super::error::HoughError;
 use super::lines::{fit_sides, Line, SideLines, Verdict};
 use super::pht::{segments, PhtParams, PhtScratch, Segment};
-use super::HoughError;
 
 /// The far sample of the paint test, as a fraction of the region's width at that row: about
 /// twice a lane line's width when the region spans about 1.4 lane widths (the default).

@@ -11,6 +11,7 @@
 //! | `pht` | the probabilistic Hough transform: segments from edges |
 //! | `lines` | segments → two lines (lean, side, IQR rule, weighted mean) |
 //! | `detector` | one video's region of interest and working plane; one frame's measurement |
+//! | `error` | `HoughError`, why the detector cannot be set up |
 //! | `tracker` | the two lines over time (random-walk Kalman filter per line) |
 //!
 //! Everything works on the Y plane of [`crate::frame::Yuv420`]: no colour conversion.
@@ -18,31 +19,16 @@
 pub(crate) mod canny;
 pub mod config;
 pub mod detector;
+mod error;
 pub mod lines;
 pub(crate) mod pht;
 pub mod tracker;
 
 pub use config::{DetectorKind, HoughConfig};
 pub use detector::{HoughBuffers, HoughDetector, HoughMeasurement, HoughRejection, Turn};
+pub use error::HoughError;
 pub use lines::{Line, Verdict};
 pub use tracker::{LinesOutput, LinesTracker};
-
-/// Why the detector cannot be set up.
-#[derive(Debug, thiserror::Error, PartialEq)]
-pub enum HoughError {
-    #[error(transparent)]
-    Config(#[from] crate::range::RangeError),
-    #[error(
-        "frame {width}x{height} is too small for the region of interest \
-         (working plane {work_w}x{work_h}, expected at least 16x16)"
-    )]
-    FrameSize {
-        width: usize,
-        height: usize,
-        work_w: usize,
-        work_h: usize,
-    },
-}
 
 /// `Send`: measurements cross from the workers to the in-order stage, detectors are shared.
 const _: fn() = || {
