@@ -17,6 +17,8 @@ use crate::track::TrackStatus;
 /// Vertices per polygon side: bird's-eye rows sampled along each fitted line. 24 keeps the
 /// chord error of a tight highway curve below a pixel in the frame.
 pub const SAMPLES: usize = 24;
+// The band's two sides must fit the polygon filler's fixed vertex buffer.
+const _: () = assert!(2 * SAMPLES <= MAX_VERTICES);
 
 /// Overlay colours in one frame's colour space, with opacities in 1/256ths.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -4,9 +4,10 @@
 use crate::color::Yuv;
 use crate::frame::Yuv420;
 
-/// Largest polygon [`fill_yuv`] fills: the lane band's two sides of
-/// [`super::lane::SAMPLES`] vertices each.
-pub const MAX_VERTICES: usize = 2 * super::lane::SAMPLES;
+/// Largest polygon [`fill_yuv`] fills: enough for the lane band's two sides of 24 vertices each
+/// (`lane` checks at compile time that its band fits, so that this primitive need not import
+/// its caller).
+pub const MAX_VERTICES: usize = 48;
 /// Intersections one scanline can have with a polygon of `MAX_VERTICES` edges.
 const MAX_CROSSINGS: usize = MAX_VERTICES;
 
