@@ -12,7 +12,7 @@ use crate::overlay::{self, Hud, OverlayStyle};
 use crate::report::{h_samples, FrameRecord};
 use crate::track::{BirdsEyeScale, LaneObservation, LineObservation, TrackOutput, Tracker};
 
-use super::DetectorError;
+use super::error::DetectorError;
 
 /// The lane machinery of one video.
 pub struct Birdseye {

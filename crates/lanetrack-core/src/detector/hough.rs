@@ -23,7 +23,7 @@ use crate::overlay::{self, Hud, NO_LANE};
 use crate::report::{h_samples, FrameRecord};
 use crate::track::TrackStatus;
 
-use super::DetectorError;
+use super::error::DetectorError;
 
 /// The straight-lane machinery of one video.
 pub struct Hough {

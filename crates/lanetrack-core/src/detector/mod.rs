@@ -5,6 +5,7 @@
 //! | --- | --- |
 //! | `birdseye` | the default: bird's-eye view, masks, sliding windows, parabola fits, lane EKF, departure warning |
 //! | `hough` | `--detector hough`: Canny + probabilistic Hough on the luma, two straight lines, a turn hint |
+//! | `error` | `DetectorError`, why a detector could not be set up |
 //!
 //! A detector works in three steps, as the pipeline runs them:
 //! - `prepare` (any worker, any order): stateless work on one decoded frame into the work item's
@@ -18,27 +19,18 @@
 //! A new detector (an automatic-warp start, a second hypothesis) is one more variant here.
 
 mod birdseye;
+mod error;
 mod hough;
+
+pub use error::DetectorError;
 
 use crate::camera::CameraModel;
 use crate::config::Config;
 use crate::frame::{Planes, Yuv420};
-use crate::hough::{DetectorKind, HoughError};
-use crate::lane::{BirdsEyeBuffers, BirdsEyeWarp, LaneError, MaskScratch, Target};
+use crate::hough::DetectorKind;
+use crate::lane::{BirdsEyeBuffers, BirdsEyeWarp, MaskScratch, Target};
 use crate::overlay::Hud;
 use crate::report::FrameRecord;
-use crate::track::TrackerError;
-
-/// Why a detector could not be set up for a video.
-#[derive(Debug, thiserror::Error)]
-pub enum DetectorError {
-    #[error(transparent)]
-    Lane(#[from] LaneError),
-    #[error(transparent)]
-    Tracker(#[from] TrackerError),
-    #[error(transparent)]
-    Hough(#[from] HoughError),
-}
 
 /// One video's lane detector, built once and shared read-only by the stages.
 // One per run, only ever borrowed: boxing a variant would only add an indirection.
