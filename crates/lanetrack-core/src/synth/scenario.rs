@@ -4,13 +4,13 @@
 use std::fmt;
 use std::str::FromStr;
 
+use super::albedo;
+use super::error::SynthError;
 use super::night::Night;
 use super::noise::SplitMix64;
 use super::road::Marking;
 use super::road::{CentreLine, CurvatureProfile, Layout, LANE_WIDTH};
-use super::shade;
 use super::view::VehiclePose;
-use super::SynthError;
 
 /// A named test situation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -142,7 +142,7 @@ pub enum Look {
     /// Daylight, as shaded.
     Day,
     /// Headlights, streetlights and oncoming traffic in the dark. A line is labelled in the
-    /// truth only where it is lit well enough to be seen (see `shade::night_paint_contrast`).
+    /// truth only where it is lit well enough to be seen (see `albedo::night_paint_contrast`).
     Night(Night),
     /// No scene: mid-grey frames with temporal noise of `sigma` code values on every plane
     /// (ffmpeg's `noise=alls=S:allf=t` on grey, σ ≈ S / √3). Nothing is labelled.
@@ -323,7 +323,7 @@ impl World {
             Look::Night(night) => {
                 let (e, n) = self.centre.world(s, m.d);
                 let (x, z) = veh.pose.local(e, n);
-                shade::night_paint_contrast(night, m, x, z, e, n, s) >= VISIBLE_CONTRAST
+                albedo::night_paint_contrast(night, m, x, z, e, n, s) >= VISIBLE_CONTRAST
             }
         }
     }

@@ -9,27 +9,20 @@
 use crate::color::ColorInfo;
 use crate::frame::Yuv420;
 
-use super::night::{Night, Sprite};
+use super::albedo::{paint_albedo, Rgb, ASPHALT, PAINT_OPACITY};
+use super::night::Sprite;
 use super::noise::{Grain, ValueNoise};
-use super::road::{Marking, Paint};
+use super::road::Marking;
 use super::scenario::{Look, VehicleState, World};
-use super::view::{haze_at, GroundRay, PixelRay, ViewTable};
+use super::view::{GroundRay, PixelRay, ViewTable};
 
-/// Linear-ish RGB in `[0, 1]` (treated as gamma-encoded: the video is display-referred anyway).
-type Rgb = [f32; 3];
-
-const ASPHALT: Rgb = [0.42, 0.42, 0.43];
 const GRASS: Rgb = [0.30, 0.40, 0.18];
-const YELLOW: Rgb = [0.90, 0.74, 0.16];
-const WHITE: Rgb = [0.92, 0.92, 0.92];
 const SKY_TOP: Rgb = [0.45, 0.62, 0.86];
 const HAZE: Rgb = [0.78, 0.82, 0.86];
 const TREES: Rgb = [0.16, 0.24, 0.13];
 const HOOD: Rgb = [0.07, 0.07, 0.08];
 /// Shadows are lit by the blue sky only.
 const SHADOW_TINT: Rgb = [0.92, 0.97, 1.08];
-/// Opacity of fresh paint.
-const PAINT_OPACITY: f32 = 0.97;
 /// Night: the haze far away, the sky at the horizon (glow of distant towns) and at the top,
 /// the treeline's silhouette and the unlit bonnet.
 const NIGHT_HAZE: Rgb = [0.020, 0.020, 0.026];
@@ -37,33 +30,6 @@ const NIGHT_SKY_LOW: Rgb = [0.030, 0.028, 0.032];
 const NIGHT_SKY_TOP: Rgb = [0.004, 0.006, 0.014];
 const NIGHT_TREES: Rgb = [0.006, 0.008, 0.006];
 const NIGHT_HOOD: Rgb = [0.012, 0.012, 0.014];
-
-fn paint_albedo(paint: Paint) -> Rgb {
-    match paint {
-        Paint::SolidYellow => YELLOW,
-        Paint::SolidWhite | Paint::DashedWhite => WHITE,
-    }
-}
-
-/// Luma difference (0..1, BT.709 weights) between marking `m`'s fresh paint and the asphalt
-/// beside it at road point `(s, m.d)`, `x` right and `z` ahead of the camera and at world
-/// `(e, n)`, as the night shading lights and hazes it. Mean albedos: the textures' ±10 % average
-/// out along a line. The truth labels a night line only where this is large enough to see.
-pub(super) fn night_paint_contrast(
-    night: &Night,
-    m: &Marking,
-    x: f64,
-    z: f64,
-    e: f64,
-    n: f64,
-    s: f64,
-) -> f32 {
-    let light = night.irradiance(x, z, e, n, s);
-    let paint = paint_albedo(m.paint);
-    let diff: Rgb = std::array::from_fn(|i| PAINT_OPACITY * (paint[i] - ASPHALT[i]) * light[i]);
-    let luma = 0.2126 * diff[0] + 0.7152 * diff[1] + 0.0722 * diff[2];
-    luma * (1.0 - haze_at(x.hypot(z)))
-}
 
 /// Textures, keyed by the world's texture seed.
 struct Textures {
