@@ -7,18 +7,20 @@
 //! [`tusimple::LaneSet`]s, so a TuSimple label file can be scored through the same functions.
 
 pub mod area;
+mod error;
 pub mod paint;
 pub mod records;
 pub mod reliability;
 pub mod stills;
 pub mod tusimple;
 
+pub use error::EvalError;
+
 use std::collections::BTreeMap;
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::Serialize;
-use thiserror::Error;
 
 use area::{AreaCounts, PixelScores};
 use records::{read_jsonl, ReportRecord, TruthFrame};
@@ -28,44 +30,6 @@ use tusimple::{LaneCounts, TusimpleParams};
 /// Radii above this are "straight enough" to leave out of the relative radius error, where a
 /// tiny curvature error would otherwise become a huge relative one.
 pub const RADIUS_SCORED_BELOW_M: f64 = 2000.0;
-
-#[derive(Debug, Error)]
-pub enum EvalError {
-    #[error("read {}: {source}", path.display())]
-    Read {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("parse {} line {line}: {source}", path.display())]
-    Parse {
-        path: PathBuf,
-        line: usize,
-        source: serde_json::Error,
-    },
-    #[error("truth file {} has no frames (expected at least 1)", .0.display())]
-    EmptyTruth(PathBuf),
-    #[error("label file {} line {line}: {reason}", path.display())]
-    Label {
-        path: PathBuf,
-        line: usize,
-        reason: String,
-    },
-    #[error("picture {}: {source}", path.display())]
-    Image {
-        path: PathBuf,
-        source: image::ImageError,
-    },
-    #[error("lane finder for picture {}: {source}", path.display())]
-    Lane {
-        path: PathBuf,
-        source: crate::lane::LaneError,
-    },
-    #[error("write {}: {source}", path.display())]
-    Write {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-}
 
 /// TuSimple rates over all frames.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

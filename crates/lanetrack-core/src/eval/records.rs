@@ -7,8 +7,8 @@ use std::path::Path;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
+use super::error::EvalError;
 use super::tusimple::LaneSet;
-use super::EvalError;
 use crate::synth::TruthRecord;
 use crate::track::TrackStatus;
 

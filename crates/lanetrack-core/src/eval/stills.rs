@@ -15,8 +15,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::error::EvalError;
 use super::tusimple::{score_lanes, LaneCounts, LaneSet, TusimpleParams};
-use super::{EvalError, TusimpleScores};
+use super::TusimpleScores;
 use crate::camera::CameraModel;
 use crate::lane::still::{yuv420_from_rgb, STILL_COLOR};
 use crate::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
