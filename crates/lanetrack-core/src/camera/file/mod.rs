@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::error::CameraError;
 use super::model::CameraModel;
 use crate::output::PendingFile;
+use node::Node;
 
 /// The version of the TOML layout written by [`CameraFile::save`].
 pub const CAMERA_FILE_VERSION: u32 = 1;
@@ -239,24 +240,6 @@ fn check_toml_keys(path: &Path, table: &toml::Table) -> Result<(), CameraError> 
     Ok(())
 }
 
-/// The common shape of OpenCV and ROS files after parsing.
-#[derive(Clone, Debug, PartialEq)]
-enum Node {
-    /// A scalar, or the text of an XML element (whitespace-separated numbers for a matrix).
-    Scalar(String),
-    Seq(Vec<String>),
-    Map(Vec<(String, Node)>),
-}
-
-impl Node {
-    fn get(&self, key: &str) -> Option<&Node> {
-        match self {
-            Node::Map(entries) => entries.iter().find(|(k, _)| k == key).map(|(_, v)| v),
-            _ => None,
-        }
-    }
-}
-
 fn from_tree(path: &Path, root: &Node) -> Result<CameraModel, CameraError> {
     let missing = |key: &str| CameraError::MissingKey {
         path: path.to_path_buf(),
@@ -414,9 +397,9 @@ fn parse_number(word: &str) -> Option<f64> {
     }
 }
 
-mod yaml;
-
+mod node;
 mod xml;
+mod yaml;
 
 #[cfg(test)]
 mod tests;

@@ -3,7 +3,8 @@
 //! CDATA); attributes (`type_id`) are skipped. Syntax errors give roxmltree's message, which
 //! names the tags at fault, and its line.
 
-use super::{CameraError, Node};
+use super::node::Node;
+use crate::camera::error::CameraError;
 use std::path::Path;
 
 pub(super) fn parse(path: &Path, text: &str) -> Result<Node, CameraError> {

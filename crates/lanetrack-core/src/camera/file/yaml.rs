@@ -1,6 +1,7 @@
 //! The YAML subset OpenCV's FileStorage and ROS's camera_info writer produce.
 
-use super::{CameraError, Node};
+use super::node::Node;
+use crate::camera::error::CameraError;
 use std::path::Path;
 
 pub(super) fn parse(path: &Path, text: &str) -> Result<Node, CameraError> {
