@@ -18,7 +18,7 @@
 
 use std::io::Write;
 
-use super::{FrameRecord, FrameSink};
+use super::record::{FrameRecord, FrameSink};
 
 /// The header row.
 pub const CSV_COLUMNS: &[&str] = &[

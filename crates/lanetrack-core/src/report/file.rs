@@ -5,7 +5,9 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use super::{CsvRecords, FrameRecord, FrameSink, JsonLines};
+use super::csv::CsvRecords;
+use super::jsonl::JsonLines;
+use super::record::{FrameRecord, FrameSink};
 use crate::output::{OutputError, PendingFile};
 
 /// The report formats, by extension.

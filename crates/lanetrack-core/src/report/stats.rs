@@ -8,7 +8,7 @@
 
 use serde::Serialize;
 
-use super::{FrameRecord, FrameSink};
+use super::record::{FrameRecord, FrameSink};
 use crate::departure::Side;
 use crate::track::TrackStatus;
 
