@@ -100,11 +100,13 @@
 
 pub mod config;
 pub mod ekf;
+mod lifecycle;
 pub mod model;
 pub mod observation;
 mod output;
 mod side;
 pub mod sim;
+mod step;
 mod tracker;
 
 pub use config::{InitialSigma, MeasurementNoise, ProcessNoise, TrackerConfig};

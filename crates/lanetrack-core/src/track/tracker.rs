@@ -2,8 +2,8 @@
 //! relabelling and the `acquiring → tracking → coasting → lost` state machine (what it answers
 //! is in `output.rs`).
 //!
-//! Over 600 lines: the gate, the relabelling and the state machine are steps of one
-//! [`Tracker::step`] that share its private state; apart, each would need the others' internals.
+//! The state machine is in `lifecycle.rs` and what the parts of a step hand each other in
+//! `step.rs`; both work on the tracker's state, which its fields leave to the `track` module.
 
 #![allow(non_snake_case)] // P as in the formulas.
 
@@ -11,10 +11,11 @@ use super::config::TrackerConfig;
 use super::ekf::{self, Gaussian, Innovation};
 use super::model::{
     self, curvature_at_car, fits_of, shifted_to_neighbour, LaneTransition, LineModel, PairModel,
-    Side, State, CENTRE, CURVATURE, CURVATURE_RATE, N, PITCH, SLOPE, WIDTH,
+    Side, CENTRE, N, WIDTH,
 };
 use super::observation::{BirdsEyeScale, LaneObservation, LineObservation, RawGeometry};
-use super::output::{LaneChange, LineReport, LineVerdict, TrackOutput, TrackStatus, TrackerError};
+use super::output::{LaneChange, LineVerdict, TrackOutput, TrackStatus, TrackerError};
+use super::step::{is_plausible, mark_lines, FrameReport, Gated};
 
 /// Radii beyond this are reported as this: the road is straight for any drawing purpose.
 pub const MAX_RADIUS_M: f64 = 100_000.0;
@@ -49,33 +50,33 @@ const MAX_OUTSIDE_WIDTHS: f64 = 2.0;
 /// The lane tracker. Feed it every frame in order with [`Tracker::step`].
 #[derive(Clone, Debug)]
 pub struct Tracker {
-    config: TrackerConfig,
-    scale: BirdsEyeScale,
-    transition: LaneTransition,
-    belief: Option<Gaussian<N>>,
-    status: TrackStatus,
+    pub(super) config: TrackerConfig,
+    pub(super) scale: BirdsEyeScale,
+    pub(super) transition: LaneTransition,
+    pub(super) belief: Option<Gaussian<N>>,
+    pub(super) status: TrackStatus,
     /// Latest timestamp seen; out-of-order or non-finite timestamps do not move it.
-    now: Option<f64>,
-    last_accepted: f64,
-    consecutive_accepted: u32,
+    pub(super) now: Option<f64>,
+    pub(super) last_accepted: f64,
+    pub(super) consecutive_accepted: u32,
     /// Exponential average of "a line was accepted", in `[0, 1]`.
-    acceptance: f64,
+    pub(super) acceptance: f64,
     /// The second hypothesis: the checked lane the track keeps rejecting, while it agrees with
     /// itself from frame to frame.
-    challenger: Option<Challenger>,
+    pub(super) challenger: Option<Challenger>,
     /// Exponential average of accepted lines' normalised innovation squared (`d² / 3`): about 1
     /// while the filter's noise model is right, higher while it is overconfident. The gate
     /// widens by it (up to [`MAX_GATE_SCALE`]), so a filter that underrates its own error
     /// does not lock itself out.
-    nis_ratio: f64,
+    pub(super) nis_ratio: f64,
     /// Frames since the last accepted one whose checked lines the gate rejected.
-    contradictions: u32,
+    pub(super) contradictions: u32,
 }
 
 /// A checked lane that the gate rejected, and for how many frames in a row it has agreed with
 /// itself.
 #[derive(Clone, Copy, Debug)]
-struct Challenger {
+pub(super) struct Challenger {
     geometry: RawGeometry,
     frames: u32,
 }
@@ -456,123 +457,6 @@ impl Tracker {
         Some(d2.sqrt())
     }
 
-    /// Start a track from a plausible pair: the state straight from the fits, with a wide `P`.
-    fn try_start(
-        &mut self,
-        left: &Option<LineObservation>,
-        right: &Option<LineObservation>,
-        report: &mut FrameReport,
-    ) -> bool {
-        let (Some(l), Some(r)) = (left, right) else {
-            mark_lines(
-                report,
-                left,
-                right,
-                LineVerdict::Unused,
-                LineVerdict::Unused,
-            );
-            return false;
-        };
-        let g = RawGeometry::from_pair(&l.fit, &r.fit, &self.scale);
-        let width_ok =
-            (self.config.min_lane_width_m..=self.config.max_lane_width_m).contains(&g.width_m);
-        let x = State::from([
-            g.centre_m,
-            g.slope,
-            g.second_derivative,
-            0.0,
-            g.width_m,
-            0.0,
-        ]);
-        if !width_ok || !is_plausible(&x) {
-            mark_lines(
-                report,
-                left,
-                right,
-                LineVerdict::Unused,
-                LineVerdict::Unused,
-            );
-            return false;
-        }
-        let i = &self.config.initial;
-        let sigma = State::from([
-            i.centre_m,
-            i.slope,
-            i.curvature_per_m,
-            i.curvature_rate_per_m2,
-            i.width_m,
-            i.pitch_per_m,
-        ]);
-        self.belief = Some(Gaussian {
-            x,
-            P: model::Covariance::from_diagonal(&sigma.component_mul(&sigma)),
-        });
-        self.status = TrackStatus::Acquiring;
-        self.consecutive_accepted = 0;
-        mark_lines(
-            report,
-            left,
-            right,
-            LineVerdict::Accepted,
-            LineVerdict::Accepted,
-        );
-        true
-    }
-
-    /// Move between states after this frame's measurement; returns whether the frame's lines
-    /// ended up used (an unconfirmed track may be restarted from a frame that rejected it).
-    fn advance_state_machine(
-        &mut self,
-        accepted: bool,
-        now: f64,
-        left: &Option<LineObservation>,
-        right: &Option<LineObservation>,
-        report: &mut FrameReport,
-    ) -> bool {
-        if accepted {
-            self.last_accepted = now;
-            self.contradictions = 0;
-            self.consecutive_accepted = self.consecutive_accepted.saturating_add(1);
-            self.status = match self.status {
-                TrackStatus::Acquiring | TrackStatus::Lost
-                    if self.consecutive_accepted < self.config.confirm_frames =>
-                {
-                    TrackStatus::Acquiring
-                }
-                _ => TrackStatus::Tracking,
-            };
-            return true;
-        }
-        self.consecutive_accepted = 0;
-        match self.status {
-            TrackStatus::Tracking => self.status = TrackStatus::Coasting,
-            TrackStatus::Coasting if now - self.last_accepted > self.config.coast_timeout_s => {
-                self.lose();
-            }
-            TrackStatus::Acquiring if self.belief.is_some() => {
-                // An unconfirmed track that the next frame contradicts was probably started from
-                // a bad pair: drop it and start again from this frame if it can.
-                self.belief = None;
-                if self.try_start(left, right, report) {
-                    self.last_accepted = now;
-                    self.consecutive_accepted = 1;
-                    return true;
-                }
-            }
-            _ => {}
-        }
-        false
-    }
-
-    fn lose(&mut self) {
-        self.belief = None;
-        self.status = TrackStatus::Lost;
-        self.consecutive_accepted = 0;
-        self.challenger = None;
-        self.nis_ratio = 1.0;
-        self.contradictions = 0;
-    }
-
     fn usable(&self, line: &LineObservation) -> bool {
         let m = &self.config.measurement;
         if (line.pixels as f64) < m.min_pixels as f64 * self.scale.pixel_count_scale()
@@ -644,87 +528,6 @@ fn effective_dt(dt: f64) -> f64 {
         dt
     } else {
         NOMINAL_FRAME_S
-    }
-}
-
-/// States no road produces; an update that lands on one is refused, which also keeps huge but
-/// finite inputs from pushing the state towards overflow.
-fn is_plausible(x: &State) -> bool {
-    x.iter().all(|v| v.is_finite())
-        && x[CENTRE].abs() < 20.0
-        && x[SLOPE].abs() < 2.0
-        && x[CURVATURE].abs() < 0.2
-        && x[CURVATURE_RATE].abs() < 0.1
-        && (0.5..20.0).contains(&x[WIDTH])
-        // 0.1 /m is a 5° grade change seen from half a metre up: no road the view could show.
-        && x[PITCH].abs() < 0.1
-}
-
-/// Per-line gating results against one prior.
-#[derive(Clone, Copy, Debug)]
-struct Gated {
-    left: Option<Innovation<N, 3>>,
-    right: Option<Innovation<N, 3>>,
-    left_ok: bool,
-    right_ok: bool,
-}
-
-impl Gated {
-    fn accepted(&self) -> usize {
-        usize::from(self.left_ok) + usize::from(self.right_ok)
-    }
-
-    fn total_d2(&self) -> f64 {
-        self.left.map_or(0.0, |g| g.d2) + self.right.map_or(0.0, |g| g.d2)
-    }
-}
-
-/// The parts of [`TrackOutput`] built while the frame is processed.
-struct FrameReport {
-    left: LineReport,
-    right: LineReport,
-    innovation: Option<f64>,
-    lane_change: Option<LaneChange>,
-    restarted: bool,
-}
-
-impl FrameReport {
-    fn new(
-        obs: &LaneObservation,
-        left: &Option<LineObservation>,
-        right: &Option<LineObservation>,
-    ) -> FrameReport {
-        let first = |raw: &Option<LineObservation>, valid: &Option<LineObservation>| LineReport {
-            verdict: match (raw, valid) {
-                (None, _) => LineVerdict::Absent,
-                (Some(_), None) => LineVerdict::Invalid,
-                (Some(_), Some(_)) => LineVerdict::Unused,
-            },
-            innovation: None,
-        };
-        FrameReport {
-            left: first(&obs.left, left),
-            right: first(&obs.right, right),
-            innovation: None,
-            lane_change: None,
-            restarted: false,
-        }
-    }
-}
-
-/// Set the verdict of each valid line (absent and invalid ones keep theirs).
-fn mark_lines(
-    report: &mut FrameReport,
-    left: &Option<LineObservation>,
-    right: &Option<LineObservation>,
-    left_verdict: LineVerdict,
-    right_verdict: LineVerdict,
-) {
-    if left.is_some() {
-        report.left.verdict = left_verdict;
-    }
-    if right.is_some() {
-        report.right.verdict = right_verdict;
     }
 }
 
