@@ -16,10 +16,11 @@ use ffmpeg::{codec, encoder, ffi, Dictionary, Rational, Rescale};
 use ffmpeg_next as ffmpeg;
 
 use super::audio::{mp4_carries, AacTranscoder};
+use super::error::VideoError;
+use super::info::VideoInfo;
 use super::tags::{
     carry_metadata, color_tags, encoder_time_base, set_display_matrix, usable_frame_rate,
 };
-use super::{VideoError, VideoInfo};
 use crate::frame::Yuv420;
 
 /// Encoder choices the user can make.

@@ -9,6 +9,7 @@ mod audio;
 mod decode;
 mod decoded;
 mod encode;
+mod error;
 mod info;
 mod log;
 mod rotate;
@@ -17,74 +18,15 @@ mod stream;
 mod tags;
 mod watch;
 
-use std::path::{Path, PathBuf};
-
 use ffmpeg_next as ffmpeg;
 
 pub use decode::{VideoReader, WantedFrames};
 pub use decoded::DecodedFrame;
 pub use encode::{EncodeSettings, VideoWriter, X264_PRESETS};
+pub use error::VideoError;
 pub use info::{DamageKind, FrameTime, InputDamage, VideoInfo};
 pub use log::init;
 pub use watch::ReadWatch;
 
 /// Re-exported so callers can pass audio packets between threads without naming ffmpeg-next.
 pub type AudioPacket = ffmpeg::Packet;
-
-/// Everything that can go wrong reading or writing video. Each variant names the file.
-#[derive(Debug, thiserror::Error)]
-pub enum VideoError {
-    #[error("{}: no such file", .0.display())]
-    NotFound(PathBuf),
-    #[error("{}: is a directory, not a video file", .0.display())]
-    IsDirectory(PathBuf),
-    #[error("{}: file is empty", .0.display())]
-    Empty(PathBuf),
-    #[error("{}: cannot read: {source}", path.display())]
-    Unreadable {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("{}: {action}: {source}{}", path.display(), detail_suffix(.detail))]
-    Ffmpeg {
-        path: PathBuf,
-        action: &'static str,
-        source: ffmpeg::Error,
-        /// What FFmpeg logged about it, when it said anything.
-        detail: Option<String>,
-    },
-    #[error("{}: no video stream (found: {found})", path.display())]
-    NoVideoStream { path: PathBuf, found: String },
-    #[error("{}: stream {index} is not a video stream (the file has: {streams})", path.display())]
-    NoSuchStream {
-        path: PathBuf,
-        index: usize,
-        streams: String,
-    },
-    #[error("{}: unsupported video: {reason}", path.display())]
-    Unsupported { path: PathBuf, reason: String },
-    #[error("{}: cannot write output: {source}", path.display())]
-    Write {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-}
-
-fn detail_suffix(detail: &Option<String>) -> String {
-    match detail {
-        Some(d) => format!(" ({d})"),
-        None => String::new(),
-    }
-}
-
-impl VideoError {
-    /// Wrap an FFmpeg error with what we were doing, quoting FFmpeg's own log if it said why.
-    pub(crate) fn ffmpeg(path: &Path, action: &'static str, source: ffmpeg::Error) -> Self {
-        VideoError::Ffmpeg {
-            path: path.to_path_buf(),
-            action,
-            source,
-            detail: log::take_recent(),
-        }
-    }
-}

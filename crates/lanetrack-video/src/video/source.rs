@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::VideoError;
+use super::error::VideoError;
 
 /// What kind of input a path names.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -4,7 +4,7 @@
 use ffmpeg::{ffi, Dictionary, Rational};
 use ffmpeg_next as ffmpeg;
 
-use super::VideoInfo;
+use super::info::VideoInfo;
 
 /// The input's own time base, so every frame keeps its input time exactly, unless it is coarser
 /// than a frame (then several frames would share a tick): 1/frame rate.

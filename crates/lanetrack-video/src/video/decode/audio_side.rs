@@ -1,38 +1,12 @@
 //! The reader's audio: a second demuxer on the same file, kept a little ahead of the video, so
 //! the video never waits on the audio or stops where it stops (see the module above).
 
-use ffmpeg::Rational;
 use ffmpeg_next as ffmpeg;
 
 use super::continuity::Continuity;
-use super::{VideoReader, MAX_CONSECUTIVE_READ_ERRORS};
+use super::reader::{AudioDemuxer, AudioSide, VideoReader, MAX_CONSECUTIVE_READ_ERRORS};
 use crate::video::log;
 use crate::video::stream::set_discard;
-
-/// Where the audio packets come from.
-pub(super) enum AudioSide {
-    /// Audio wanted; its demuxer is opened on the first read (a run that drops the audio says so
-    /// before that, and then never pays for a second open).
-    Pending,
-    /// A demuxer of its own, so the video never waits on it or stops with it.
-    Split(Box<AudioDemuxer>),
-    /// The video's demuxer (the input could not be opened a second time).
-    Shared,
-    /// No audio wanted, or none there.
-    Off,
-}
-
-pub(super) struct AudioDemuxer {
-    input: ffmpeg::format::context::Input,
-    /// Time base of each audio stream, by stream index.
-    time_bases: Vec<(usize, Rational)>,
-    /// Time of the latest audio packet read (seconds).
-    last_s: f64,
-    done: bool,
-    read_errors: usize,
-    /// The audio's own timestamps kept continuous, as the video's are (see `continuity`).
-    continuity: Continuity,
-}
 
 impl VideoReader {
     /// Open the audio's own demuxer, or fall back to reading it with the video.

@@ -6,18 +6,10 @@ use ffmpeg::format::Pixel;
 use ffmpeg::software::scaling;
 use ffmpeg_next as ffmpeg;
 
-use super::VideoReader;
+use super::reader::{Scaler, VideoReader};
+use crate::video::decoded::DecodedFrame;
+use crate::video::error::VideoError;
 use crate::video::rotate::{rotate_plane, Rotation};
-use crate::video::{DecodedFrame, VideoError};
-
-/// A `SwsContext` wrapper that may move between threads.
-pub(super) struct Scaler {
-    ctx: scaling::Context,
-    key: (Pixel, u32, u32),
-}
-// SAFETY: an SwsContext holds no thread-local state; we only ever use it from one thread at a
-// time (the reader is owned by the decode thread), which is all FFmpeg requires.
-unsafe impl Send for Scaler {}
 
 impl VideoReader {
     /// Leave `out` 4:2:0 at the stream's size: as decoded when it is (no copy), else converted
