@@ -4,7 +4,7 @@
 //! single comparison per frame when unset, so it stays compiled into release builds, where the
 //! integration tests need it.
 
-use super::PipelineError;
+use super::error::PipelineError;
 
 /// Environment variable read by [`Fault::from_env`].
 pub const FAULT_ENV: &str = "LANETRACK_FAULT";

@@ -16,7 +16,9 @@
 //! Docs: `docs/ARCHITECTURE.md`.
 
 mod budget;
+mod error;
 mod fault;
+mod options;
 mod process;
 mod reorder;
 mod shared;
@@ -31,14 +33,16 @@ use crossbeam_channel::{bounded, Receiver, Sender};
 use crate::detector::FrameLane;
 use crate::frame::Yuv420;
 use crate::report::StageStat;
+pub use error::PipelineError;
 pub use fault::{Fault, FAULT_ENV};
+pub use options::RunOptions;
 pub use process::OutputView;
 pub(crate) use process::Processing;
 use process::WorkItem;
 use stats::Stats;
 
 use crate::report::{FrameRecord, FrameSink};
-use crate::video::{AudioPacket, InputDamage, VideoError, VideoReader, VideoWriter};
+use crate::video::{AudioPacket, InputDamage, VideoReader, VideoWriter};
 use budget::CpuBudget;
 use reorder::Reorder;
 use shared::{Shared, POLL};
@@ -51,50 +55,6 @@ const FRAME_MEMORY_BUDGET: usize = 768 << 20;
 /// Pictures at least this large (a little under 4K's 12.4 MB; 1440p is 5.5 MB) get the
 /// shallower queues of a run whose encoder is far slower than everything else.
 const LARGE_FRAME_BYTES: usize = 8 << 20;
-
-/// Everything that can end a run.
-#[derive(Debug, thiserror::Error)]
-pub enum PipelineError {
-    #[error(transparent)]
-    Video(#[from] VideoError),
-    #[error("writing the report failed: {0}")]
-    Report(std::io::Error),
-    #[error("injected fault in stage {stage} at frame {frame}")]
-    Injected { stage: &'static str, frame: u64 },
-    #[error("internal error: stage {stage} panicked: {message}")]
-    Panic {
-        stage: &'static str,
-        message: String,
-    },
-    #[error("internal error: frame {0} never reached the tracker")]
-    LostFrame(u64),
-    /// A stage stopped because another one failed; never the root cause.
-    #[error("aborted")]
-    Aborted,
-}
-
-impl PipelineError {
-    /// Higher is more likely the root cause (gifski's `combine_res` idea).
-    fn rank(&self) -> u8 {
-        match self {
-            PipelineError::Aborted => 0,
-            PipelineError::LostFrame(_) => 1,
-            _ => 2,
-        }
-    }
-}
-
-/// Options of one run that are not part of the processing itself.
-pub struct RunOptions<'a> {
-    /// Workers for the stateless per-frame stage (at least 1).
-    pub threads: usize,
-    /// At most this many stages compute at once (`budget`); `None`: no bound. `lanetrack run
-    /// --threads N` sets it to N, so the run uses about N cores.
-    pub cpu_limit: Option<usize>,
-    /// Set from a signal handler: stop reading, finish what was read, keep a valid output.
-    pub stop: Option<&'a AtomicBool>,
-    pub fault: Option<Fault>,
-}
 
 /// Told about finished frames; return `false` to stop the run gracefully (like Ctrl-C).
 pub trait Progress: Sync {

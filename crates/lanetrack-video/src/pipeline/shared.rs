@@ -9,8 +9,9 @@ use std::time::{Duration, Instant};
 use crossbeam_channel::{Receiver, RecvTimeoutError, SendTimeoutError, Sender};
 
 use super::budget::CpuBudget;
+use super::error::PipelineError;
+use super::options::RunOptions;
 use super::stats::Stats;
-use super::{PipelineError, RunOptions};
 
 /// How often a blocked send/receive wakes to look at the abort flag. Short enough that an abort
 /// is felt at once, long enough to cost nothing.

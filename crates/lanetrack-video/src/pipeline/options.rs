@@ -1,0 +1,18 @@
+//! The options of one run that are not part of the processing itself: a leaf of its own, so
+//! that the stages' shared state (`shared`) holds them without importing the module root.
+
+use std::sync::atomic::AtomicBool;
+
+use super::fault::Fault;
+
+/// Options of one run that are not part of the processing itself.
+pub struct RunOptions<'a> {
+    /// Workers for the stateless per-frame stage (at least 1).
+    pub threads: usize,
+    /// At most this many stages compute at once (`budget`); `None`: no bound. `lanetrack run
+    /// --threads N` sets it to N, so the run uses about N cores.
+    pub cpu_limit: Option<usize>,
+    /// Set from a signal handler: stop reading, finish what was read, keep a valid output.
+    pub stop: Option<&'a AtomicBool>,
+    pub fault: Option<Fault>,
+}
