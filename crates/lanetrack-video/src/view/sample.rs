@@ -12,8 +12,8 @@ use crate::frame::Yuv420;
 use crate::remap::Yuv420Remap;
 use crate::video::{DecodedFrame, VideoError, VideoReader};
 
-use super::auto::LumaSample;
-use super::luma::reduce;
+use lanetrack_core::view::auto::LumaSample;
+use lanetrack_core::view::luma::reduce;
 
 /// How many points of the file are visited, and the frames taken at each.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -9,13 +9,13 @@ use crate::camera::CameraModel;
 use crate::hough::HoughConfig;
 use crate::lane::config::WarpConfig;
 
-use super::auto::{
+use super::sample::{sample_video, SamplePlan};
+use crate::video::VideoError;
+use lanetrack_core::view::auto::{
     estimate_auto_warp, estimate_auto_warp_after, sample_vanishing_points, AutoWarp,
     AutoWarpOptions, LumaSample, ViewError,
 };
-use super::moves::{find_moves, Move};
-use super::sample::{sample_video, SamplePlan};
-use crate::video::VideoError;
+use lanetrack_core::view::moves::{find_moves, Move};
 
 /// Why a video's view was not found: the file could not be read, or what was read showed no
 /// usable road. (The core's [`ViewError`] knows nothing of video files.)
@@ -149,7 +149,7 @@ pub fn estimate_picture_warp(
     hough: &HoughConfig,
     opts: &AutoWarpOptions,
 ) -> Result<AutoWarp, ViewError> {
-    let sample = super::luma::reduce(frame, 0.0);
+    let sample = lanetrack_core::view::luma::reduce(frame, 0.0);
     let opts = with_camera_focal(opts, camera);
     estimate_auto_warp(&[sample], frame.width, frame.height, base, hough, &opts)
 }
