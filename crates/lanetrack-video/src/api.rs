@@ -24,11 +24,9 @@ mod stop;
 mod threads;
 mod warp;
 pub use error::RunError;
+pub use threads::MAX_THREADS;
 use threads::{ffmpeg_threads, numbers_only_decode_threads};
 pub use warp::{auto_record, WarpMode};
-
-/// Most worker threads one run accepts: more only costs memory (each holds frames in flight).
-pub const MAX_THREADS: usize = 256;
 
 /// What a finished (or gracefully stopped) run did.
 #[derive(Clone, Debug)]

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::MAX_THREADS;
+use super::threads::MAX_THREADS;
 use crate::camera::CameraError;
 use crate::config::ConfigFileError;
 use crate::detector::DetectorError;

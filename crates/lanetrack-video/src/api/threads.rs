@@ -1,6 +1,9 @@
 //! How many threads FFmpeg's decoder and libx264 get for a run: what their automatic settings
 //! would pick for the cores the run may use, and more decoder frame threads when no video is
-//! written.
+//! written; and the most worker threads a run accepts.
+
+/// Most worker threads one run accepts: more only costs memory (each holds frames in flight).
+pub const MAX_THREADS: usize = 256;
 
 /// FFmpeg's decoder and libx264 threads for a run bounded to `cores`: what their automatic
 /// settings pick on a machine with that many cores (the decoder `cores + 1` frame threads,

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use super::RunError;
+use super::error::RunError;
 use crate::camera::CameraModel;
 use crate::config::Config;
 use crate::lane::config::WarpConfig;
