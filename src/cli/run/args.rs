@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use lanetrack::hough::DetectorKind;
+use lanetrack::shard::ShardArg;
 
 #[derive(Args, Debug)]
 #[command(
@@ -113,5 +114,37 @@ pub struct RunArgs {
     #[arg(short, long)]
     pub quiet: bool,
     #[command(flatten)]
-    pub scale: super::scale::ScaleArgs,
+    pub scale: ScaleArgs,
+}
+
+// The scale-out flags, flattened into `RunArgs` (a plain comment: clap would take a doc comment
+// for the command's about text). What they mean together is checked by `scale::Scale::new`.
+#[derive(Args, Debug, Default)]
+pub struct ScaleArgs {
+    /// Run one share of the batch, for a task of a cluster job: I/N (task I of N, from 0;
+    /// HTCondor's $(Process), Argo's {{item}}) or auto (from SLURM_ARRAY_TASK_ID/MIN/COUNT,
+    /// JOB_COMPLETION_INDEX with --shard-count, or AWS_BATCH_JOB_ARRAY_INDEX/SIZE). Inputs are
+    /// dealt out by manifest position (--inputs-from) or by a fixed hash of the file name; the
+    /// shards are disjoint and cover the batch.
+    #[arg(long, value_name = "I/N|auto")]
+    pub shard: Option<ShardArg>,
+    /// With --shard auto: the number of shards, where the scheduler does not say (a Kubernetes
+    /// Indexed Job's completions; AWS Batch without AWS_BATCH_JOB_ARRAY_SIZE).
+    #[arg(long, value_name = "N")]
+    pub shard_count: Option<u32>,
+    /// Take the inputs from this manifest: one path or s3:// URL a line (blank lines and #
+    /// comments ignored); an s3:// URL of the manifest itself works too.
+    #[arg(long, value_name = "FILE|URL")]
+    pub inputs_from: Option<String>,
+    /// Skip each input whose summary (written last, so it marks a finished file) is already at
+    /// its place; skipped files are listed as `skipped` in the batch summary.
+    #[arg(long)]
+    pub skip_existing: bool,
+}
+
+impl ScaleArgs {
+    /// Whether any of these flags asks for a batch.
+    pub fn any(&self) -> bool {
+        self.shard.is_some() || self.inputs_from.is_some() || self.skip_existing
+    }
 }

@@ -16,8 +16,8 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget};
 
 use super::job::{frame_bar_style, run_one, write_json, Bar};
 use super::plan::{BatchPlan, Job, Settings};
-use super::scale::Turn;
 use super::signals::{install_signal_handlers, interrupted_exit_code};
+use super::turn::Turn;
 use crate::cli::error_chain;
 use lanetrack::batch::{BatchSummary, FileEntry, FileStatus};
 use lanetrack::RunSummary;

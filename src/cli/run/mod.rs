@@ -1,10 +1,11 @@
 //! `lanetrack run`, in two layers as ripgrep does it: [`args`] parses the flags, [`plan`] checks
-//! and combines them into one [`plan::Plan`] before anything is opened; [`single`] and
-//! [`batch`] run the plan (one input, or several), both through [`job::run_one`].
+//! and combines them into one [`plan::Plan`] before anything is opened (its scale-out part in
+//! [`scale`]); [`single`] and [`batch`] run the plan (one input, or several), both through
+//! [`job::run_one`], a batch's files each by way of [`turn`] (skip, download, upload).
 //!
 //! ```text
-//! args ─▶ plan ─┬─▶ single ─┐
-//!               └─▶ batch ──┴─▶ job (one input through lanetrack::Pipeline)
+//! args ─▶ scale ─▶ plan ─┬─▶ single ─────────┐
+//!                        └─▶ batch ─▶ turn ──┴─▶ job (one input through lanetrack::Pipeline)
 //! ```
 
 mod args;
@@ -16,6 +17,7 @@ mod plan;
 mod scale;
 mod signals;
 mod single;
+mod turn;
 
 use std::process::ExitCode;
 
