@@ -1,6 +1,7 @@
 //! The workspace's shape, checked from its source: in each crate the module graph built from
-//! `crate::…` paths points one way (no import cycle between top-level modules), and no source
-//! file of any crate is over 600 lines unless its top comment says why.
+//! `crate::…` paths points one way (no import cycle between top-level modules), and so does the
+//! graph of files inside them (no loop of files inside a folder either); no source file of any
+//! crate is over 600 lines unless its top comment says why.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -136,6 +137,367 @@ fn the_cycle_finder_finds_a_cycle() {
     assert_eq!(
         find_cycle(&g),
         Some(vec!["a".into(), "b".into(), "c".into(), "a".into()])
+    );
+}
+
+/// A file's module path in its crate, one segment per module: `remap/grid.rs` is
+/// `["remap", "grid"]`, `remap/mod.rs` is `["remap"]`, a crate root (`lib.rs`, `main.rs`) is empty.
+fn module_of(rel: &Path) -> Vec<String> {
+    let mut segments: Vec<String> = rel
+        .with_extension("")
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect();
+    if segments.len() == 1 && matches!(segments[0].as_str(), "lib" | "main") {
+        segments.clear();
+    } else if segments.last().is_some_and(|s| s == "mod") {
+        segments.pop();
+    }
+    segments
+}
+
+fn is_ident(b: u8) -> bool {
+    b.is_ascii_alphanumeric() || b == b'_'
+}
+
+/// The paths a `use` tree or an expression path at `code[*at..]` names, each as its segments,
+/// groups expanded (`a::{b::C, d as e}` names `a::b::C` and `a::d`); `*at` ends past it.
+fn path_tree(code: &[u8], at: &mut usize, prefix: &[String], out: &mut Vec<Vec<String>>) {
+    let mut path = prefix.to_vec();
+    loop {
+        if code.get(*at) == Some(&b'{') {
+            *at += 1;
+            while *at < code.len() && code[*at] != b'}' {
+                if code[*at].is_ascii_whitespace() || code[*at] == b',' {
+                    *at += 1;
+                    continue;
+                }
+                let before = *at;
+                path_tree(code, at, &path, out);
+                // Anything a group can hold that is not a path (an attribute): step over it.
+                if *at == before {
+                    *at += 1;
+                }
+            }
+            *at += 1;
+            return;
+        }
+        let start = *at;
+        while *at < code.len() && is_ident(code[*at]) {
+            *at += 1;
+        }
+        if *at == start {
+            // `*`, or a path's generic arguments (`size_of::<T>`): the path ends here.
+            break;
+        }
+        path.push(String::from_utf8_lossy(&code[start..*at]).into_owned());
+        if code[*at..].starts_with(b"::") {
+            *at += 2;
+        } else {
+            break;
+        }
+    }
+    // `use a::b as c`: the alias names nothing new.
+    let rest = &code[*at..];
+    let trimmed = rest.len() - rest.trim_ascii_start().len();
+    if rest[trimmed..].starts_with(b"as ") {
+        *at += trimmed + 3;
+        while *at < code.len() && (code[*at] == b' ' || is_ident(code[*at])) {
+            *at += 1;
+        }
+    }
+    out.push(path);
+}
+
+/// Where each line of `code` is inside inline modules (`mod with_s3 { … }`), as their names:
+/// a `super::` inside one is relative to it, not to its file.
+fn inline_modules(code: &str) -> Vec<Vec<String>> {
+    let mut open: Vec<(String, isize)> = Vec::new();
+    let mut depth = 0isize;
+    let mut lines = Vec::new();
+    for line in code.lines() {
+        let t = line.trim_start();
+        let t = t.strip_prefix("pub ").unwrap_or(t);
+        let t = match t.strip_prefix("pub(") {
+            Some(rest) => rest.split_once(") ").map_or(t, |(_, r)| r),
+            None => t,
+        };
+        if let Some(rest) = t.strip_prefix("mod ") {
+            let name: String = rest
+                .bytes()
+                .take_while(|&b| is_ident(b))
+                .map(char::from)
+                .collect();
+            if rest[name.len()..].trim_start().starts_with('{') {
+                open.push((name, depth));
+            }
+        }
+        lines.push(open.iter().map(|(name, _)| name.clone()).collect());
+        let (o, c) = braces_of(line);
+        depth += o as isize - c as isize;
+        while open.last().is_some_and(|&(_, d)| d >= depth) {
+            open.pop();
+        }
+    }
+    lines
+}
+
+/// The files that the production code of file `module` names: every path that starts with
+/// `crate::`, `super::`, `self::` or one of its child modules, resolved to the longest prefix
+/// that is a file of `modules`. A path to an item a module re-exports counts as a use of that
+/// module's file, as the compiler sees it: only a path that names the leaf bypasses it.
+fn file_edges(
+    code: &str,
+    module: &[String],
+    modules: &BTreeSet<Vec<String>>,
+) -> BTreeSet<Vec<String>> {
+    let inline = inline_modules(code);
+    let line_starts: Vec<usize> = std::iter::once(0)
+        .chain(code.match_indices('\n').map(|(i, _)| i + 1))
+        .collect();
+    let bytes = code.as_bytes();
+    let mut edges = BTreeSet::new();
+    let mut i = 0;
+    while i < bytes.len() {
+        let b = bytes[i];
+        // Comments and string and char literals name no module; a lifetime (`'a`) is stepped
+        // over as a quote.
+        if bytes[i..].starts_with(b"//") {
+            i += bytes[i..]
+                .iter()
+                .position(|&c| c == b'\n')
+                .unwrap_or(bytes.len() - i);
+            continue;
+        }
+        if bytes[i..].starts_with(b"/*") {
+            i += bytes[i..]
+                .windows(2)
+                .position(|w| w == b"*/")
+                .map_or(bytes.len() - i, |e| e + 2);
+            continue;
+        }
+        if b == b'"' {
+            i += 1;
+            while i < bytes.len() && bytes[i] != b'"' {
+                i += if bytes[i] == b'\\' { 2 } else { 1 };
+            }
+            i += 1;
+            continue;
+        }
+        if b == b'\'' {
+            i += match (bytes.get(i + 1), bytes.get(i + 2)) {
+                (Some(b'\\'), _) => {
+                    2 + bytes[i + 2..].iter().position(|&c| c == b'\'').unwrap_or(0) + 1
+                }
+                (Some(_), Some(b'\'')) => 3,
+                _ => 1,
+            };
+            continue;
+        }
+        let starts_path = is_ident(b)
+            && !b.is_ascii_digit()
+            && (i == 0 || !(is_ident(bytes[i - 1]) || matches!(bytes[i - 1], b':' | b'.')));
+        if !starts_path {
+            i += 1;
+            continue;
+        }
+        let line = line_starts.partition_point(|&s| s <= i) - 1;
+        let mut here = module.to_vec();
+        here.extend(inline[line].iter().cloned());
+        let mut paths = Vec::new();
+        let mut end = i;
+        path_tree(bytes, &mut end, &[], &mut paths);
+        for path in paths.iter().filter(|p| p.len() > 1) {
+            let mut at = match path[0].as_str() {
+                "crate" => Vec::new(),
+                "super" | "self" => here.clone(),
+                child if modules.contains(&[here.as_slice(), &[child.to_string()]].concat()) => {
+                    here.clone()
+                }
+                _ => continue,
+            };
+            for segment in &path[usize::from(path[0] == "crate")..] {
+                match segment.as_str() {
+                    "super" => {
+                        at.pop();
+                    }
+                    "self" => {}
+                    name => at.push(name.to_string()),
+                }
+            }
+            let target = (1..=at.len())
+                .rev()
+                .map(|n| at[..n].to_vec())
+                .find(|m| modules.contains(m));
+            if let Some(target) = target.filter(|t| t.as_slice() != module) {
+                edges.insert(target);
+            }
+        }
+        i = end.max(i + 1);
+    }
+    edges
+}
+
+/// File → the files of its crate that its production code uses, each named by its module path
+/// (`remap/grid`). The crate roots (`lib.rs`, `main.rs`) are left out: they only declare and
+/// re-export, every `crate::` path starts at them, and `module_graph` checks the top level.
+/// Files named `tests.rs` or `…_tests.rs` are test code, which may reach anywhere.
+fn file_graph(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
+    let mut files = Vec::new();
+    rust_files(src, &mut files);
+    files.retain(|f| {
+        let name = f.file_name().unwrap().to_string_lossy();
+        name != "tests.rs" && !name.ends_with("_tests.rs")
+    });
+    let modules: BTreeMap<Vec<String>, PathBuf> = files
+        .into_iter()
+        .map(|f| (module_of(f.strip_prefix(src).unwrap()), f))
+        .filter(|(m, _)| !m.is_empty())
+        .collect();
+    let names: BTreeSet<Vec<String>> = modules.keys().cloned().collect();
+    modules
+        .iter()
+        .map(|(module, f)| {
+            // Comments are skipped by the scanner, which, unlike `production_code`, knows a
+            // `//` inside a string (`"s3://…"`) from one that starts a comment.
+            let text = std::fs::read_to_string(f).unwrap();
+            let code = text.split("#[cfg(test)]").next().unwrap_or("");
+            let edges = file_edges(code, module, &names);
+            (
+                module.join("/"),
+                edges.iter().map(|e| e.join("/")).collect(),
+            )
+        })
+        .collect()
+}
+
+/// The graph's loops: each set of two or more files that all reach one another, sorted.
+fn file_loops(graph: &BTreeMap<String, BTreeSet<String>>) -> Vec<Vec<String>> {
+    let reach = |from: &String| {
+        let mut seen = BTreeSet::new();
+        let mut todo: Vec<&String> = graph[from].iter().collect();
+        while let Some(n) = todo.pop() {
+            if seen.insert(n.clone()) {
+                todo.extend(graph.get(n).into_iter().flatten());
+            }
+        }
+        seen
+    };
+    let reaches: BTreeMap<&String, BTreeSet<String>> =
+        graph.keys().map(|n| (n, reach(n))).collect();
+    let mut loops: Vec<Vec<String>> = Vec::new();
+    for (n, reached) in &reaches {
+        let members: Vec<String> = reached
+            .iter()
+            .filter(|m| reaches.get(m).is_some_and(|r| r.contains(*n)))
+            .cloned()
+            .collect();
+        if members.len() > 1 && !loops.contains(&members) {
+            loops.push(members);
+        }
+    }
+    loops
+}
+
+/// Files of the lane core in loops that are being broken in their own change (the view's
+/// estimators and the lane finder's warp). It must shrink to empty: a file here that is no
+/// longer in a loop fails the test until it is taken out, and no other file may join a loop.
+const CORE_LOOPS_BEING_BROKEN: &[&str] = &[
+    "lane",
+    "lane/far",
+    "lane/geometry",
+    "lane/warp",
+    "view/auto",
+    "view/auto/search",
+    "view/bonnet",
+    "view/consensus",
+    "view/dashes",
+    "view/ridge",
+];
+
+#[test]
+fn file_imports_point_one_way() {
+    let sources = crate_sources();
+    let graphs: Vec<(String, BTreeMap<String, BTreeSet<String>>)> = sources
+        .iter()
+        .map(|src| (src.display().to_string(), file_graph(src)))
+        .collect();
+    let known = [
+        (0, "remap", "remap/grid"),
+        (0, "overlay/lane", "overlay/polygon"),
+        (1, "video/decode/read", "video/decode/reader"),
+        (2, "cli/run/plan", "cli/run/args"),
+    ];
+    for (crate_index, from, to) in known {
+        let graph = &graphs[crate_index].1;
+        assert!(
+            graph.get(from).is_some_and(|d| d.contains(to)),
+            "the file graph misses {from} -> {to}: {graph:?}"
+        );
+    }
+    let mut loops = Vec::new();
+    let mut allowed = BTreeSet::new();
+    for (i, (name, graph)) in graphs.iter().enumerate() {
+        for files in file_loops(graph) {
+            if i == 0
+                && files
+                    .iter()
+                    .all(|f| CORE_LOOPS_BEING_BROKEN.contains(&f.as_str()))
+            {
+                allowed.extend(files);
+            } else {
+                loops.push(format!("{name}: {}", files.join(", ")));
+            }
+        }
+    }
+    assert!(
+        loops.is_empty(),
+        "files that import one another (move what they share into a leaf module they all \
+         import):\n{}",
+        loops.join("\n")
+    );
+    let stale: Vec<&str> = CORE_LOOPS_BEING_BROKEN
+        .iter()
+        .copied()
+        .filter(|f| !allowed.contains(*f))
+        .collect();
+    assert!(
+        stale.is_empty(),
+        "no longer in a loop: take {stale:?} out of CORE_LOOPS_BEING_BROKEN"
+    );
+}
+
+#[test]
+fn the_file_graph_reads_paths_right() {
+    let modules: BTreeSet<Vec<String>> = ["a", "a/b", "a/c", "a/c/d", "e", "f"]
+        .iter()
+        .map(|m| m.split('/').map(String::from).collect())
+        .collect();
+    let here: Vec<String> = vec!["a".into(), "c".into()];
+    // `inner`'s `super` is `a/c` itself: no edge to `a`.
+    let code = "use super::{b::X as Z};\n\
+                use crate::e::{self, W};\n\
+                fn g() { let _ = ('\"', d::Q::new()); }\n\
+                // crate::f::Gone in a comment\n\
+                const URL: &str = \"s3://crate::f::Gone\";\n\
+                mod inner {\n    use super::Y;\n}\n";
+    let edges: BTreeSet<String> = file_edges(code, &here, &modules)
+        .iter()
+        .map(|e| e.join("/"))
+        .collect();
+    let want: BTreeSet<String> = ["a/b", "a/c/d", "e"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    assert_eq!(edges, want);
+    let mut g: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for (from, to) in [("x", "y"), ("y", "z"), ("z", "x"), ("z", "w"), ("w", "v")] {
+        g.entry(from.into()).or_default().insert(to.into());
+        g.entry(to.into()).or_default();
+    }
+    assert_eq!(
+        file_loops(&g),
+        vec![vec!["x".to_string(), "y".into(), "z".into()]]
     );
 }
 
