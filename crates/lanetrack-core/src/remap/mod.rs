@@ -9,7 +9,7 @@
 //! and work on packed RGB, while we need a cached table over planar YUV with caller-owned output.
 //!
 //! A table is stored one of two ways, chosen when it is built: smooth maps (lens correction,
-//! perspective) as source positions on a coarse grid ([`grid`]), which is exact to a few
+//! perspective) as source positions on a coarse grid (`grid`), which is exact to a few
 //! hundredths of a pixel and far cheaper to apply, and anything else per pixel.
 //!
 //! Neither representation depends on the source's row stride, so one table reads a packed

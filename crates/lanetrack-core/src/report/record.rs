@@ -139,9 +139,9 @@ impl FrameRecord {
 
 /// Where the pipeline hands each frame's record, in frame order, from its tracking thread.
 ///
-/// Report writers ([`JsonLines`]) implement it, and so does any `FnMut(&FrameRecord)` closure
+/// Report writers ([`JsonLines`](super::JsonLines)) implement it, and so does any `FnMut(&FrameRecord)` closure
 /// returning `io::Result<()>`, for callers that want the numbers without a file. An error ends
-/// the run (as [`crate::pipeline::PipelineError::Report`]).
+/// the run (as the video crate's `PipelineError::Report`).
 pub trait FrameSink: Send {
     /// # Errors
     /// The record could not be stored; the run stops.
