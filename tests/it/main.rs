@@ -15,6 +15,7 @@ mod container;
 mod dashcam;
 mod decode;
 mod eval_cli;
+mod everyday;
 mod far;
 mod fuzz_parsers;
 mod fuzz_video;
