@@ -4,6 +4,7 @@
 
 mod common;
 
+mod audio_timeline;
 mod autowarp;
 mod batch;
 mod calibrate;

@@ -7,6 +7,12 @@
 //! format. [`AacTranscoder`] converts each decoded frame to planar `f32` ([`planar_f32_from`]),
 //! queues the samples and cuts encoder frames from the queue. The sample rate and channel count
 //! are kept (AAC takes every rate dashcams use), so no resampling is needed.
+//!
+//! Timing: every decoded frame is placed at its own timestamp ([`place`]), not after the samples
+//! queued before it. A hole in the input (a recorder that paused its audio, a lost stretch) is
+//! filled with silence, so the sounds after it keep their times; samples that overlap what is
+//! queued are dropped. Timestamp jitter below [`JITTER_S`] is ignored, so packets rounded to the
+//! millisecond (MKV) are not cut apart by slivers of silence.
 
 use ffmpeg::format::{sample::Type, Sample};
 use ffmpeg::{codec, decoder, encoder, ffi, ChannelLayout, Rational, Rescale};
@@ -22,6 +28,70 @@ pub(crate) fn mp4_carries(id: codec::Id) -> bool {
     )
 }
 
+/// Timestamp differences up to this (seconds) are jitter, not holes or overlaps: MKV rounds to
+/// 1 ms, and a correction this small is inaudible (lip sync is noticed from about 40 ms).
+const JITTER_S: f64 = 0.010;
+
+/// Holes up to this long (seconds) are filled with silence; a longer jump (a clock reset the
+/// continuity check let through) moves the timeline instead, so a bad timestamp cannot make the
+/// queue allocate hours of zeros. Ten seconds of silence is 1.9 MB per channel at 48 kHz.
+const MAX_SILENCE_S: f64 = 10.0;
+
+/// Where a decoded frame's samples go on the output timeline (in samples).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Placement {
+    /// Leading samples of the frame to drop: they fall before the output's start or on samples
+    /// already queued.
+    pub skip: usize,
+    /// Silent samples to queue before the frame: a hole in the input.
+    pub silence: usize,
+    /// The frame starts a new stretch of timeline here (the first frame, or a jump too long to
+    /// fill); what is queued is encoded first.
+    pub restart_at: Option<i64>,
+}
+
+/// Place a frame whose first sample is at `at` (`None`: no timestamp, it follows on) after the
+/// queue ending at `end` (`None`: nothing placed yet), all in samples of the output timeline,
+/// which starts at 0. Differences within `jitter` are ignored; holes longer than `max_silence`
+/// restart the timeline instead of being filled.
+pub(crate) fn place(end: Option<i64>, at: Option<i64>, jitter: i64, max_silence: i64) -> Placement {
+    let follow = Placement {
+        skip: 0,
+        silence: 0,
+        restart_at: None,
+    };
+    let Some(end) = end else {
+        let at = at.unwrap_or(0);
+        return Placement {
+            skip: usize::try_from(-at).unwrap_or(0),
+            restart_at: Some(at.max(0)),
+            ..follow
+        };
+    };
+    let Some(at) = at else {
+        return follow;
+    };
+    let gap = at - end;
+    if gap.abs() <= jitter {
+        follow
+    } else if gap < 0 {
+        Placement {
+            skip: usize::try_from(-gap).unwrap_or(0),
+            ..follow
+        }
+    } else if gap <= max_silence {
+        Placement {
+            silence: usize::try_from(gap).unwrap_or(0),
+            ..follow
+        }
+    } else {
+        Placement {
+            restart_at: Some(at),
+            ..follow
+        }
+    }
+}
+
 /// Decoder → sample queue → FFmpeg's AAC encoder for one audio stream.
 pub(crate) struct AacTranscoder {
     decoder: decoder::Audio,
@@ -30,8 +100,8 @@ pub(crate) struct AacTranscoder {
     queue: Vec<Vec<f32>>,
     /// Timestamp (in 1/rate) of the first queued sample, once known.
     next_pts: Option<i64>,
-    /// Leading samples still to drop (they fall before the output's start).
-    skip: usize,
+    /// Samples past this (in 1/rate) are dropped: the end of the video ([`Self::end_at`]).
+    end: Option<i64>,
     frame_size: usize,
     channels: usize,
     layout: ChannelLayout,
@@ -91,7 +161,7 @@ impl AacTranscoder {
             encoder,
             queue: vec![Vec::new(); channels],
             next_pts: None,
-            skip: 0,
+            end: None,
             frame_size,
             channels,
             layout,
@@ -111,6 +181,17 @@ impl AacTranscoder {
         Rational::new(1, self.rate)
     }
 
+    /// Drop every sample from `seconds` on the output timeline (the end of the video) onwards,
+    /// including those of packets pushed later.
+    pub(crate) fn end_at(&mut self, seconds: f64) {
+        let end = (seconds * f64::from(self.rate)).round() as i64;
+        self.end = Some(end);
+        let keep = usize::try_from(end - self.next_pts.unwrap_or(0)).unwrap_or(0);
+        for q in &mut self.queue {
+            q.truncate(keep);
+        }
+    }
+
     /// Decode `packet` (timestamps already shifted to the output's start, in the input stream's
     /// time base `in_tb`) and encode what is ready; encoded packets go to `out`.
     ///
@@ -128,7 +209,7 @@ impl AacTranscoder {
             Err(ffmpeg::Error::InvalidData) => return Ok(()),
             Err(e) => return Err(format!("decode audio: {e}")),
         }
-        self.receive_decoded(in_tb)?;
+        self.receive_decoded(in_tb, out)?;
         self.encode_ready(false, out)
     }
 
@@ -142,7 +223,7 @@ impl AacTranscoder {
         out: &mut dyn FnMut(&mut ffmpeg::Packet) -> Result<(), String>,
     ) -> Result<(), String> {
         if self.decoder.send_eof().is_ok() {
-            self.receive_decoded(in_tb)?;
+            self.receive_decoded(in_tb, out)?;
         }
         self.encode_ready(true, out)?;
         self.encoder
@@ -151,7 +232,11 @@ impl AacTranscoder {
         self.receive_encoded(out)
     }
 
-    fn receive_decoded(&mut self, in_tb: Rational) -> Result<(), String> {
+    fn receive_decoded(
+        &mut self,
+        in_tb: Rational,
+        out: &mut dyn FnMut(&mut ffmpeg::Packet) -> Result<(), String>,
+    ) -> Result<(), String> {
         loop {
             match self.decoder.receive_frame(&mut self.decoded) {
                 Ok(()) => {}
@@ -171,26 +256,57 @@ impl AacTranscoder {
                     f.rate()
                 ));
             }
-            if self.next_pts.is_none() {
-                // The first frame fixes the timeline; the encoder frames follow sample by sample.
-                let pts = f.timestamp().unwrap_or(0);
-                let at = pts.rescale(in_tb, self.time_base());
-                // Samples before the output's start are dropped.
-                self.skip = usize::try_from(-at).unwrap_or(0);
-                self.next_pts = Some(at.max(0));
+            let at = f
+                .timestamp()
+                .map(|pts| pts.rescale(in_tb, self.time_base()));
+            let end = self.next_pts.map(|p| p + self.queue[0].len() as i64);
+            let rate = f64::from(self.rate);
+            let p = place(
+                end,
+                at,
+                (JITTER_S * rate) as i64,
+                (MAX_SILENCE_S * rate) as i64,
+            );
+            if let Some(start) = p.restart_at {
+                self.restart(start, out)?;
             }
+            for q in &mut self.queue {
+                q.resize(q.len() + p.silence, 0.0);
+            }
+            let f = &self.decoded;
             let planes: Vec<&[u8]> = (0..f.planes()).map(|i| f.data(i)).collect();
             let before = self.queue[0].len();
             planar_f32_from(f.format(), &planes, f.samples(), &mut self.queue)
                 .map_err(|fmt| format!("audio sample format {fmt} cannot be converted for AAC"))?;
-            if self.skip > 0 {
-                let n = self.skip.min(self.queue[0].len() - before);
-                for q in &mut self.queue {
-                    q.drain(before..before + n);
-                }
-                self.skip -= n;
+            let n = p.skip.min(self.queue[0].len() - before);
+            let keep = self.end.map_or(usize::MAX, |e| {
+                usize::try_from(e - self.next_pts.unwrap_or(0)).unwrap_or(0)
+            });
+            for q in &mut self.queue {
+                q.drain(before..before + n);
+                q.truncate(keep);
             }
         }
+    }
+
+    /// Start the timeline again at `start` (in 1/rate): the queued samples are padded with
+    /// silence to whole encoder frames and encoded first, since only the stream's last frame may
+    /// be short.
+    fn restart(
+        &mut self,
+        start: i64,
+        out: &mut dyn FnMut(&mut ffmpeg::Packet) -> Result<(), String>,
+    ) -> Result<(), String> {
+        let queued = self.queue[0].len();
+        if queued > 0 {
+            let padded = queued.div_ceil(self.frame_size) * self.frame_size;
+            for q in &mut self.queue {
+                q.resize(padded, 0.0);
+            }
+            self.encode_ready(false, out)?;
+        }
+        self.next_pts = Some(start);
+        Ok(())
     }
 
     /// Encode every full frame in the queue (and the rest when `last`).
@@ -337,6 +453,30 @@ mod tests {
         assert!(planar_f32_from(Sample::I16(Type::Packed), &[&four], 2, &mut dst).is_err());
         assert!(planar_f32_from(Sample::I64(Type::Packed), &[&four], 0, &mut dst).is_err());
         assert!(dst.iter().all(Vec::is_empty));
+    }
+
+    #[test]
+    fn frames_are_placed_by_their_timestamps() {
+        let at = |skip, silence, restart_at| Placement {
+            skip,
+            silence,
+            restart_at,
+        };
+        // The first frame starts the timeline; samples before the output's start are dropped.
+        assert_eq!(place(None, Some(480), 10, 1000), at(0, 0, Some(480)));
+        assert_eq!(place(None, Some(-64), 10, 1000), at(64, 0, Some(0)));
+        assert_eq!(place(None, None, 10, 1000), at(0, 0, Some(0)));
+        // Jitter within the tolerance, and frames without a timestamp, follow on.
+        assert_eq!(place(Some(4800), Some(4810), 10, 1000), at(0, 0, None));
+        assert_eq!(place(Some(4800), Some(4790), 10, 1000), at(0, 0, None));
+        assert_eq!(place(Some(4800), None, 10, 1000), at(0, 0, None));
+        // A hole is filled with silence, an overlap dropped, a jump too long restarts.
+        assert_eq!(place(Some(4800), Some(5600), 10, 1000), at(0, 800, None));
+        assert_eq!(place(Some(4800), Some(4700), 10, 1000), at(100, 0, None));
+        assert_eq!(
+            place(Some(4800), Some(9000), 10, 1000),
+            at(0, 0, Some(9000))
+        );
     }
 
     #[test]

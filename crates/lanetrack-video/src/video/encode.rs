@@ -7,7 +7,9 @@
 //! it writes as the stream's rate. Output times start at the first frame: the video and the
 //! audio are shifted by the first frame's time, so an MPEG-TS start time is no blank lead-in.
 //! Pts are kept strictly increasing (x264 rejects repeats); the muxer may change the stream time
-//! base in `write_header`, so it is read back afterwards.
+//! base in `write_header`, so it is read back afterwards. Audio is held until the video has
+//! reached its time (`encode/audio_out.rs`) and what starts after the last frame is dropped, so the
+//! audio ends with the video however the run ends.
 
 use std::path::{Path, PathBuf};
 
@@ -16,11 +18,14 @@ use ffmpeg::{codec, encoder, ffi, Dictionary, Rational, Rescale};
 use ffmpeg_next as ffmpeg;
 
 use super::audio::{mp4_carries, AacTranscoder};
+mod audio_out;
+
 use super::tags::{
     carry_metadata, color_tags, encoder_time_base, set_display_matrix, usable_frame_rate,
 };
 use super::{VideoError, VideoInfo};
 use crate::frame::Yuv420;
+use audio_out::{mux_transcoded, HeldAudio};
 
 /// Encoder choices the user can make.
 #[derive(Clone, Debug)]
@@ -61,10 +66,6 @@ pub const X264_PRESETS: [&str; 10] = [
     "placebo",
 ];
 
-/// Audio packets held until the first video frame fixes the output's start (they come first,
-/// at most a second or so of them); beyond this they are dropped, being long before the video.
-const MAX_EARLY_AUDIO_PACKETS: usize = 512;
-
 struct AudioMap {
     in_index: usize,
     out_index: usize,
@@ -93,8 +94,13 @@ pub struct VideoWriter {
     audio: Vec<AudioMap>,
     /// The first frame's pts (input time base): the output's time zero.
     origin: Option<i64>,
-    /// Audio read before the first frame, waiting for `origin`.
-    early_audio: Vec<ffmpeg::Packet>,
+    /// Audio waiting for the video to reach its time (all of it until the first frame fixes
+    /// `origin`).
+    held: HeldAudio,
+    /// The latest frame's time and the step to it from the one before (seconds, input timeline):
+    /// audio before the first is written, and the last frame is taken to last one step.
+    video_s: f64,
+    frame_step_s: f64,
     warnings: Vec<String>,
     frames: u64,
     /// libx264 threads asked for (0: automatic).
@@ -288,7 +294,9 @@ impl VideoWriter {
             last_pts: None,
             audio,
             origin: None,
-            early_audio: Vec::new(),
+            held: HeldAudio::default(),
+            video_s: f64::NEG_INFINITY,
+            frame_step_s: 1.0 / f64::from(frame_rate).max(1.0),
             warnings,
             frames: 0,
             threads: settings.threads,
@@ -329,16 +337,13 @@ impl VideoWriter {
         fill_plane(&mut self.frame, 1, &frame.u, cw, ch);
         fill_plane(&mut self.frame, 2, &frame.v, cw, ch);
 
-        let origin = match self.origin {
-            Some(o) => o,
-            None => {
-                self.origin = Some(pts);
-                for p in std::mem::take(&mut self.early_audio) {
-                    self.write_audio(p)?;
-                }
-                pts
-            }
-        };
+        let origin = *self.origin.get_or_insert(pts);
+        let at_s = pts as f64 * f64::from(self.in_tb);
+        if at_s > self.video_s && self.video_s.is_finite() {
+            self.frame_step_s = at_s - self.video_s;
+        }
+        self.video_s = self.video_s.max(at_s);
+        self.release_audio(self.video_s)?;
         let mut out_pts = (pts - origin).rescale(self.in_tb, self.enc_tb);
         if let Some(last) = self.last_pts {
             if out_pts <= last {
@@ -352,61 +357,6 @@ impl VideoWriter {
             .map_err(|e| VideoError::ffmpeg(&self.path, "encode video frame", e))?;
         self.frames += 1;
         self.drain()
-    }
-
-    /// Mux one audio packet of the input, unchanged or as AAC (ignored if its stream is not
-    /// kept). Packets before the first video frame wait for it; audio from before it is dropped.
-    ///
-    /// # Errors
-    /// The muxer fails to write. Trouble decoding or encoding the audio is a warning instead
-    /// ([`Self::warnings`]): that stream is dropped from there on, the video goes on.
-    pub fn write_audio(&mut self, mut packet: ffmpeg::Packet) -> Result<(), VideoError> {
-        let Some(origin) = self.origin else {
-            if self.early_audio.len() < MAX_EARLY_AUDIO_PACKETS {
-                self.early_audio.push(packet);
-            }
-            return Ok(());
-        };
-        let Some(k) = self
-            .audio
-            .iter()
-            .position(|a| a.in_index == packet.stream())
-        else {
-            return Ok(());
-        };
-        let map = &mut self.audio[k];
-        if map.failed {
-            return Ok(());
-        }
-        let shift = origin.rescale(self.in_tb, map.in_tb);
-        packet.set_pts(packet.pts().map(|t| t - shift));
-        packet.set_dts(packet.dts().map(|t| t - shift));
-        let (octx, path) = (&mut self.octx, &self.path);
-        let (out_index, in_tb, out_tb) = (map.out_index, map.in_tb, map.out_tb);
-        let Some(t) = map.transcode.as_mut() else {
-            if packet.pts().is_some_and(|t| t < 0) {
-                // Before the first frame: the output starts there.
-                return Ok(());
-            }
-            packet.rescale_ts(in_tb, out_tb);
-            packet.set_stream(out_index);
-            packet.set_position(-1);
-            return packet
-                .write_interleaved(octx)
-                .map_err(|e| VideoError::ffmpeg(path, "write audio packet", e));
-        };
-        let enc_tb = t.time_base();
-        let r = mux_transcoded(path, octx, (enc_tb, out_tb, out_index), |out| {
-            t.push(&packet, in_tb, out)
-        })?;
-        if let Err(why) = r {
-            map.failed = true;
-            let n = map.in_index;
-            self.warnings.push(format!(
-                "audio stream {n}: {why}; the rest of it is dropped"
-            ));
-        }
-        Ok(())
     }
 
     /// What went wrong with the audio that did not stop the run, and audio that was encoded
@@ -434,6 +384,7 @@ impl VideoWriter {
             .send_eof()
             .map_err(|e| VideoError::ffmpeg(&self.path, "flush video encoder", e))?;
         self.drain()?;
+        self.end_audio()?;
         let (octx, path) = (&mut self.octx, &self.path);
         for map in &mut self.audio {
             let (out_index, in_tb, out_tb) = (map.out_index, map.in_tb, map.out_tb);
@@ -477,44 +428,6 @@ impl VideoWriter {
             }
         }
     }
-}
-
-/// Run one step of an audio transcode (`step` gets the sink for its encoded packets) and mux
-/// what it encodes with [`write_encoded_audio`]; `(enc_tb, out_tb, index)` as there. A muxer
-/// failure is the output's and fails the run (`Err`); a decode or encode failure is only the
-/// stream's (`Ok(Err(why))`, for a warning).
-fn mux_transcoded(
-    path: &std::path::Path,
-    octx: &mut ffmpeg::format::context::Output,
-    (enc_tb, out_tb, index): (Rational, Rational, usize),
-    step: impl FnOnce(&mut dyn FnMut(&mut ffmpeg::Packet) -> Result<(), String>) -> Result<(), String>,
-) -> Result<Result<(), String>, VideoError> {
-    let mut mux_error = None;
-    let r = step(&mut |p| {
-        write_encoded_audio(p, enc_tb, out_tb, index, octx).map_err(|e| {
-            mux_error
-                .insert(VideoError::ffmpeg(path, "write audio packet", e))
-                .to_string()
-        })
-    });
-    match mux_error {
-        Some(e) => Err(e),
-        None => Ok(r),
-    }
-}
-
-/// Mux one packet from an AAC encoder (time base `enc_tb`) as output stream `index`.
-fn write_encoded_audio(
-    packet: &mut ffmpeg::Packet,
-    enc_tb: Rational,
-    out_tb: Rational,
-    index: usize,
-    octx: &mut ffmpeg::format::context::Output,
-) -> Result<(), ffmpeg::Error> {
-    packet.rescale_ts(enc_tb, out_tb);
-    packet.set_stream(index);
-    packet.set_position(-1);
-    packet.write_interleaved(octx)
 }
 
 /// Whether the output container takes `id` unchanged (MP4: see [`mp4_carries`]; others as
