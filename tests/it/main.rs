@@ -28,6 +28,7 @@ mod lanes;
 mod library;
 mod long_run;
 mod never_lose;
+mod open_timeout;
 mod reestimate;
 mod reliability;
 mod reports;

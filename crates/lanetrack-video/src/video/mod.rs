@@ -53,6 +53,13 @@ pub enum VideoError {
         /// What FFmpeg logged about it, when it said anything.
         detail: Option<String>,
     },
+    /// The input sent nothing for longer than the read timeout while it was being opened (a
+    /// live stream whose sender is not running, a pipe nobody writes to).
+    #[error("{}: no data came for {secs} s while opening it (--timeout); nothing was read", path.display())]
+    OpenTimedOut { path: PathBuf, secs: f64 },
+    /// The run was stopped (Ctrl-C) while the input was being opened.
+    #[error("{}: stopped while opening it; nothing was read", path.display())]
+    OpenStopped { path: PathBuf },
     #[error("{}: no video stream (found: {found})", path.display())]
     NoVideoStream { path: PathBuf, found: String },
     #[error("{}: stream {index} is not a video stream (the file has: {streams})", path.display())]

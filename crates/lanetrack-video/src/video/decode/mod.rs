@@ -190,7 +190,17 @@ impl VideoReader {
         let input =
             ffmpeg::format::input_with_interrupt(&source.ffmpeg_name(path), watch.callback());
         watch.end_read();
-        let input = input.map_err(|e| VideoError::ffmpeg(path, "cannot open as video", e))?;
+        let input = input.map_err(|e| match e {
+            // Ended by the watch: FFmpeg says only "Immediate exit requested".
+            ffmpeg::Error::Exit if watch.timed_out() => VideoError::OpenTimedOut {
+                path: path.to_path_buf(),
+                secs: watch.timeout().map_or(0.0, |t| t.as_secs_f64()),
+            },
+            ffmpeg::Error::Exit if watch.stopped() => VideoError::OpenStopped {
+                path: path.to_path_buf(),
+            },
+            e => VideoError::ffmpeg(path, "cannot open as video", e),
+        })?;
         let chosen = choose_video_stream(&input, stream).ok_or_else(|| VideoError::NoSuchStream {
             path: path.to_path_buf(),
             index: stream.unwrap_or(0),
