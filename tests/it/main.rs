@@ -10,6 +10,7 @@ mod batch;
 mod calibrate;
 mod calibrate_warp;
 mod carried;
+mod carried_chapters;
 mod cli_docs;
 mod cli_frame;
 mod container;

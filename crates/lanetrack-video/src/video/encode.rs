@@ -21,7 +21,8 @@ use super::audio::{mp4_carries, AacTranscoder};
 mod audio_out;
 
 use super::tags::{
-    carry_metadata, color_tags, encoder_time_base, set_display_matrix, usable_frame_rate,
+    carry_chapters, carry_metadata, color_tags, encoder_time_base, set_display_matrix,
+    usable_frame_rate,
 };
 use super::{VideoError, VideoInfo};
 use crate::frame::Yuv420;
@@ -264,6 +265,10 @@ impl VideoWriter {
             let mut streams = vec![(info.stream_index, stream_index)];
             streams.extend(audio.iter().map(|a| (a.in_index, a.out_index)));
             carry_metadata(&mut octx, input, &streams);
+            // The first frame is the output's time zero; the stream's start is where it is
+            // for every file that has chapters (MP4, MOV, MKV start their video at it).
+            let start_s = info.start_pts.unwrap_or(0) as f64 * f64::from(info.time_base);
+            carry_chapters(&mut octx, input, start_s);
         }
         octx.write_header()
             .map_err(|e| VideoError::ffmpeg(path, "write output header", e))?;

@@ -68,10 +68,12 @@ pub(super) fn set_display_matrix(ost: &mut ffmpeg::format::stream::StreamMut, m:
 }
 
 /// Container tags carried to the output: the recording time, which dashcam users sort and
-/// search by, and where it was recorded.
-const CONTAINER_TAGS: &[&str] = &["creation_time", "location", "location-eng"];
-/// Stream tags carried to the output stream made from each input stream.
-const STREAM_TAGS: &[&str] = &["language", "creation_time"];
+/// search by, where it was recorded, and the first frame's timecode (some formats keep it here).
+const CONTAINER_TAGS: &[&str] = &["creation_time", "location", "location-eng", "timecode"];
+/// Stream tags carried to the output stream made from each input stream. `timecode` on the
+/// video stream is what the MP4 and MOV muxers write as a timecode track; it is the first
+/// frame's, and the output starts at the first frame.
+const STREAM_TAGS: &[&str] = &["language", "creation_time", "timecode"];
 
 /// Copy the input's [`CONTAINER_TAGS`] to `octx`, and each `(input, output)` stream pair's
 /// [`STREAM_TAGS`] (before the header is written, which is when the muxer reads them).
@@ -96,5 +98,29 @@ pub(super) fn carry_metadata(
         if let Some(mut ost) = octx.stream_mut(o) {
             ost.set_metadata(tags);
         }
+    }
+}
+
+/// Copy the input's chapters (with their titles) to `octx`, `shift_s` seconds earlier: the
+/// output's time zero is the input's first frame. A chapter that ends before it is dropped, one
+/// that straddles it starts at zero. A chapter the muxer will not take is left out: chapters
+/// are worth keeping, not worth failing a run over.
+pub(super) fn carry_chapters(
+    octx: &mut ffmpeg::format::context::Output,
+    input: &ffmpeg::format::context::Input,
+    shift_s: f64,
+) {
+    for ch in input.chapters() {
+        let tb = ch.time_base();
+        if tb.numerator() <= 0 || tb.denominator() <= 0 {
+            continue;
+        }
+        let shift = (shift_s / f64::from(tb)).round() as i64;
+        let (start, end) = ((ch.start() - shift).max(0), ch.end() - shift);
+        if end <= start {
+            continue;
+        }
+        let title = ch.metadata().get("title").unwrap_or_default().to_string();
+        let _ = octx.add_chapter(ch.id(), tb, start, end, title);
     }
 }
