@@ -4,11 +4,13 @@
 
 mod common;
 
+mod audio_timeline;
 mod autowarp;
 mod batch;
 mod calibrate;
 mod calibrate_warp;
 mod carried;
+mod carried_chapters;
 mod cli_docs;
 mod cli_frame;
 mod container;
@@ -28,6 +30,7 @@ mod lanes;
 mod library;
 mod long_run;
 mod never_lose;
+mod open_timeout;
 mod reestimate;
 mod reliability;
 mod reports;
