@@ -5,7 +5,7 @@
 //! depends on a live directory listing. Blank lines and lines starting with `#` are ignored and
 //! take no position; surrounding white space is trimmed, CRLF line ends and a UTF-8 byte-order
 //! mark (what Windows Notepad writes) are accepted. A relative path is relative to the
-//! manifest's own folder ([`resolve`]), so a list kept beside its videos works from anywhere.
+//! manifest's own folder ([`resolve()`](crate::manifest::resolve)), so a list kept beside its videos works from anywhere.
 
 use std::path::{Path, PathBuf};
 

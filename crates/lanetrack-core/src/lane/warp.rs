@@ -359,7 +359,7 @@ fn frame_from_birdseye(
 /// The camera model for a video of `w x h`: [`CameraModel::scaled_to`] (the one rule, and the
 /// one tolerance, for using a calibration at another resolution of the same sensor), without
 /// its warning; callers that should tell the user scale with `scaled_to` first, as the CLI and
-/// [`crate::Pipeline`] do, and then this is the identity.
+/// the video crate's `Pipeline` do, and then this is the identity.
 ///
 /// # Errors
 /// [`LaneError::CameraSize`] when the aspect ratios differ.

@@ -7,7 +7,7 @@ use crate::frame::Yuv420;
 
 use super::types::LumaSample;
 
-/// The luma of `f` (a [`Yuv420`], or a decoded frame's [`Planes`] read in place) at 640-1279 px
+/// The luma of `f` (a [`Yuv420`](crate::frame::Yuv420), or a decoded frame's [`Planes`] read in place) at 640-1279 px
 /// wide: means of 2x2 pixels for frames 1280-2559 wide, 4x4 from 2560 (4K: 960x540, as a
 /// 1080p frame gives; its 1920x1080 half cost the estimate's line search 4x as much for no
 /// better view, docs/benchmarks.md), and so on; narrower frames as they are.

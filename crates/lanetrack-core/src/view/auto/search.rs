@@ -12,7 +12,7 @@ use crate::view::types::{
 };
 
 /// The first (wide) search's pair of lane lines in each of a set of samples, as
-/// [`estimate_auto_warp`] finds them on the same samples ([`sample_vanishing_points`] makes
+/// [`super::estimate_auto_warp`] finds them on the same samples ([`sample_vanishing_points`] makes
 /// it): a file's move check and the estimate of a file without moves both need it, and it is
 /// a third of the estimate's line searches.
 #[derive(Clone, Debug)]
@@ -143,11 +143,11 @@ pub(super) fn first_pass(
 /// Each sample's own vanishing point from the first (wide) search, in frame pixels, with the
 /// sideways shift its bend gave it taken back where that could be measured; `None` where the
 /// sample showed no plausible pair of lane lines. In the samples' order: what
-/// [`super::moves`] looks at to tell a camera that moved from one that did not.
+/// [`crate::view::moves`] looks at to tell a camera that moved from one that did not.
 ///
 /// # Errors
 /// The line finder cannot be set up for samples this size.
-/// Also returns the first search's pairs, for [`estimate_auto_warp_after`] on the same samples
+/// Also returns the first search's pairs, for [`super::estimate_auto_warp_after`] on the same samples
 /// (`None` when the samples are of different sizes).
 pub fn sample_vanishing_points(
     samples: &[LumaSample],
