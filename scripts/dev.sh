@@ -107,6 +107,8 @@ case "${1:-}" in
     # Release and with the s3 feature, as the suite below: the dependencies' build scripts
     # (bindgen over FFmpeg's headers) then run once for both.
     cargo clippy --release --workspace --all-targets --locked --features lanetrack/s3 -- -D warnings
+    # The API docs build with no broken links (a module moved leaves its links behind).
+    RUSTDOCFLAGS="-D warnings" cargo doc --release --workspace --no-deps --locked --features lanetrack/s3
     # The lane core needs no FFmpeg: nothing in its dependency tree names it, and it builds and
     # passes its tests with FFmpeg's pkg-config files out of sight (a dependency that links
     # FFmpeg would fail to find it there).
