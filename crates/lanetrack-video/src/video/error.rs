@@ -37,6 +37,12 @@ pub enum VideoError {
     /// The run was stopped (Ctrl-C) while the input was being opened.
     #[error("{}: stopped while opening it; nothing was read", path.display())]
     OpenStopped { path: PathBuf },
+    /// The system would not start a thread to read the input with (out of threads or memory).
+    #[error("{}: cannot start a thread to read it: {source}", path.display())]
+    Thread {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{}: no video stream (found: {found})", path.display())]
     NoVideoStream { path: PathBuf, found: String },
     #[error("{}: stream {index} is not a video stream (the file has: {streams})", path.display())]

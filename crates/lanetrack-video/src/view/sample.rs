@@ -159,19 +159,25 @@ pub fn sample_video(
                 .zip(ends)
                 .map(|(k, (handoff, next))| {
                     let points = k * share..((k + 1) * share).min(plan.points);
-                    scope.spawn(move || {
-                        let reader = VideoReader::open_stream(path, 1, plan.stream)?;
-                        stretch.sample(reader, points, handoff, next)
-                    })
+                    // Named, as the pipeline's threads are, so a profiler or a stack dump
+                    // says which one it is.
+                    std::thread::Builder::new()
+                        .name(format!("view-sample-{k}"))
+                        .spawn_scoped(scope, move || {
+                            let reader = VideoReader::open_stream(path, 1, plan.stream)?;
+                            stretch.sample(reader, points, handoff, next)
+                        })
                 })
                 .collect();
             let first_points = 0..share.min(plan.points);
             let mut parts = vec![stretch.sample(reader, first_points, None, first_next)];
-            parts.extend(
-                others
-                    .into_iter()
-                    .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
-            );
+            parts.extend(others.into_iter().map(|h| match h {
+                Ok(h) => h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
+                Err(e) => Err(VideoError::Thread {
+                    path: path.to_path_buf(),
+                    source: e,
+                }),
+            }));
             parts
         });
         spread = true;
