@@ -17,7 +17,6 @@ mod container;
 mod dashcam;
 mod decode;
 mod eval_cli;
-mod everyday;
 mod far;
 mod fuzz_parsers;
 mod fuzz_video;

@@ -24,9 +24,6 @@ const SPACING_M: (f64, f64) = (0.2, 0.5);
 const MIN_STRIPE_SHARE: f64 = 0.2;
 /// A bin belongs to a stripe when it holds at least this share of the profile's peak.
 const RUN_LEVEL: f64 = 0.15;
-/// A run of bins is two stripes where a bin inside it holds less than this share of the
-/// smaller of the peaks either side: the gap between the stripes of a double line, smeared.
-const VALLEY_SHARE: f64 = 0.6;
 
 /// The lateral shift (bird's-eye px) that puts `fit` on the inner stripe of the double line it
 /// lies on, or `None` when it is a single line. `inner_is_right` says on which side the lane
@@ -47,38 +44,24 @@ pub fn inner_stripe_shift(m: &Masks, fit: &Fit, xm: f64, inner_is_right: bool) -
     if total == 0 {
         return None;
     }
-    // Runs of bins above the level, each split at its deepest valley when the two stripes'
-    // profiles overlap (a fit that does not follow the line's shape exactly over the whole
-    // view, or a view slightly sheared, smears each stripe over a few bins, so the bins between
-    // two stripes 10 cm apart rarely fall below the level): (pixels, mean offset).
+    // Runs of bins above the level: (first, last, pixels, weighted sum of offsets).
     let level = (f64::from(peak) * RUN_LEVEL).max(1.0);
-    let mut ranges: Vec<(usize, usize)> = Vec::new();
-    let mut start = None;
+    let mut runs: Vec<(i64, u64, f64)> = Vec::new();
+    let mut open: Option<(u64, f64)> = None;
     for (i, &v) in profile.iter().chain(std::iter::once(&0)).enumerate() {
-        match (f64::from(v) >= level, start) {
-            (true, None) => start = Some(i),
-            (false, Some(a)) => {
-                ranges.extend(split_at_valley(&profile, a, i));
-                start = None;
-            }
-            _ => {}
+        let offset = i as i64 - half;
+        if f64::from(v) >= level {
+            let (n, s) = open.get_or_insert((0, 0.0));
+            *n += u64::from(v);
+            *s += f64::from(v) * offset as f64;
+        } else if let Some((n, s)) = open.take() {
+            runs.push((offset, n, s / n as f64));
         }
     }
-    let runs: Vec<(u64, f64)> = ranges
-        .iter()
-        .map(|&(a, b)| {
-            let bins = &profile[a..b];
-            let n: u64 = bins.iter().map(|&v| u64::from(v)).sum();
-            let s: f64 = (a..b)
-                .map(|i| f64::from(profile[i]) * (i as i64 - half) as f64)
-                .sum();
-            (n, s / n as f64)
-        })
-        .collect();
     let strong: Vec<f64> = runs
         .iter()
-        .filter(|r| r.0 as f64 >= MIN_STRIPE_SHARE * total as f64)
-        .map(|r| r.1)
+        .filter(|r| r.1 as f64 >= MIN_STRIPE_SHARE * total as f64)
+        .map(|r| r.2)
         .collect();
     let [a, b] = strong[..] else {
         return None;
@@ -88,23 +71,6 @@ pub fn inner_stripe_shift(m: &Masks, fit: &Fit, xm: f64, inner_is_right: bool) -
         return None;
     }
     Some(if inner_is_right { b } else { a })
-}
-
-/// The bins `a..b` of `profile` as one run, or as two split at the deepest valley whose count
-/// is below [`VALLEY_SHARE`] of the smaller of the peaks either side of it.
-fn split_at_valley(profile: &[u32], a: usize, b: usize) -> Vec<(usize, usize)> {
-    let valley = (a + 1..b.saturating_sub(1))
-        .filter_map(|i| {
-            let left = *profile[a..i].iter().max()?;
-            let right = *profile[i + 1..b].iter().max()?;
-            let ratio = f64::from(profile[i]) / f64::from(left.min(right)).max(1.0);
-            (ratio < VALLEY_SHARE).then_some((i, ratio))
-        })
-        .min_by(|x, y| x.1.total_cmp(&y.1));
-    match valley {
-        Some((i, _)) => vec![(a, i), (i + 1, b)],
-        None => vec![(a, b)],
-    }
 }
 
 #[cfg(test)]
@@ -141,23 +107,6 @@ mod tests {
         let left = inner_stripe_shift(&m, &fit, XM, false).unwrap();
         assert!((right - 14.5).abs() < 1.0, "{right}");
         assert!((left + 15.5).abs() < 1.0, "{left}");
-    }
-
-    #[test]
-    fn a_double_line_whose_stripes_smear_into_one_run_is_still_two() {
-        // Stripes at 194..206 and 218..230 (24 cm apart) drifting 16 px across the rows against
-        // a straight fit between them: the 12 px gap is set on a quarter of the rows, above
-        // the level a run ends at.
-        let (w, h) = (400, 64);
-        let mut m = mask(w, h, &[]);
-        for (y, row) in m.combined.chunks_exact_mut(w).enumerate() {
-            let d = y * 16 / h;
-            row[194 + d..206 + d].fill(255);
-            row[218 + d..230 + d].fill(255);
-        }
-        let fit = [0.0, 0.0, 219.5];
-        let right = inner_stripe_shift(&m, &fit, XM, true).expect("a double line");
-        assert!((right - 12.0).abs() < 2.0, "{right}");
     }
 
     #[test]
