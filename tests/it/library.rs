@@ -129,21 +129,27 @@ fn stop_flag_keeps_a_valid_video_of_the_frames_done() {
 }
 
 #[test]
-fn stopped_before_the_first_frame_writes_nothing() {
+fn stopped_before_the_run_begins_writes_nothing() {
     use std::sync::atomic::AtomicBool;
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("o.mp4");
     let report = dir.path().join("o.jsonl");
     let stop = AtomicBool::new(true);
-    let done = Pipeline::new(sample_clip())
-        .output(&out)
-        .report(&report)
-        .stop_flag(&stop)
-        .run()
-        .unwrap();
-    assert!(done.interrupted());
-    assert_eq!(done.summary.frames, 0);
-    assert_eq!(done.summary.output, None);
-    assert_eq!(done.report, None);
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    // Several times: the flag set before the run must end it the same way each time.
+    for _ in 0..5 {
+        let err = Pipeline::new(sample_clip())
+            .output(&out)
+            .report(&report)
+            .stop_flag(&stop)
+            .run()
+            .unwrap_err();
+        assert!(
+            matches!(
+                err,
+                lanetrack::RunError::Video(lanetrack::video::VideoError::OpenStopped { .. })
+            ),
+            "{err}"
+        );
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
 }

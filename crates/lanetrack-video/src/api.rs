@@ -287,7 +287,9 @@ impl<'a> Pipeline<'a> {
 
     /// Stop gracefully when this flag becomes true (e.g. from a signal handler): reading stops,
     /// the frames already read are finished and the outputs are kept, valid. Stopped before the
-    /// first frame, no output is written.
+    /// first frame, no output is written; stopped before the input is open (the flag already set
+    /// when the run starts, or a live input that has sent nothing yet), the run ends with
+    /// [`VideoError::OpenStopped`](crate::video::VideoError::OpenStopped) and writes nothing.
     pub fn stop_flag(mut self, stop: &'a AtomicBool) -> Self {
         self.stop = Some(stop);
         self

@@ -161,6 +161,10 @@ pub(crate) fn run(settings: &Settings, plan: &BatchPlan) -> anyhow::Result<ExitC
 fn entry_for(job: &Job, name: &str, result: anyhow::Result<RunSummary>) -> FileEntry {
     let done = match result {
         Ok(d) => d,
+        // Stopped while it was being opened: nothing of it was read, as for the files after it.
+        Err(e) if stopped_while_opening(&e) => {
+            return FileEntry::new(&job.input, name, FileStatus::NotStarted);
+        }
         Err(e) => {
             let mut entry = FileEntry::new(&job.input, name, FileStatus::Failed);
             entry.error = Some(error_chain(&e));
@@ -185,6 +189,15 @@ fn entry_for(job: &Job, name: &str, result: anyhow::Result<RunSummary>) -> FileE
     entry.input_damage = s.input_damage.clone();
     entry.warnings = done.warnings;
     entry
+}
+
+fn stopped_while_opening(e: &anyhow::Error) -> bool {
+    matches!(
+        e.downcast_ref::<lanetrack::RunError>(),
+        Some(lanetrack::RunError::Video(
+            lanetrack::video::VideoError::OpenStopped { .. }
+        ))
+    )
 }
 
 /// The line printed when a file finishes (failures even with --quiet: they are errors).

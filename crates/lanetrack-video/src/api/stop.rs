@@ -13,6 +13,11 @@ const STOP_POLL: Duration = Duration::from_millis(20);
 
 /// Run `f` while `stop` becoming true stops `watch`.
 pub(super) fn forwarded<R>(stop: &AtomicBool, watch: &ReadWatch, f: impl FnOnce() -> R) -> R {
+    // A flag already set is passed on before anything is read, so a run stopped before it
+    // began ends the same way every time (the open is stopped), not as a race with the thread.
+    if stop.load(Ordering::SeqCst) {
+        watch.stop();
+    }
     let finished = AtomicBool::new(false);
     std::thread::scope(|s| {
         let spawned = std::thread::Builder::new()
