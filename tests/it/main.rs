@@ -18,6 +18,7 @@ mod dashcam;
 mod decode;
 mod eval_cli;
 mod far;
+mod fifo;
 mod fuzz_parsers;
 mod fuzz_video;
 mod golden_frame;

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use crate::common::*;
 
-fn bin() -> Command {
+pub(crate) fn bin() -> Command {
     Command::new(assert_cmd::cargo::cargo_bin("lanetrack"))
 }
 
@@ -18,7 +18,7 @@ fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&text).unwrap()
 }
 
-fn video_frames(path: &Path) -> i64 {
+pub(crate) fn video_frames(path: &Path) -> i64 {
     stream(&probe(path), "video").unwrap()["nb_read_frames"]
         .as_str()
         .unwrap()
@@ -28,7 +28,7 @@ fn video_frames(path: &Path) -> i64 {
 
 /// Wait up to `limit` for `child` to exit (its stderr read meanwhile); kill it and fail when
 /// it does not.
-fn wait_within(child: &mut Child, limit: Duration, what: &str) -> (Option<i32>, String) {
+pub(crate) fn wait_within(child: &mut Child, limit: Duration, what: &str) -> (Option<i32>, String) {
     let mut pipe = child.stderr.take().unwrap();
     let reader = std::thread::spawn(move || {
         let mut s = String::new();
@@ -47,7 +47,7 @@ fn wait_within(child: &mut Child, limit: Duration, what: &str) -> (Option<i32>, 
     panic!("{what}: still running {limit:?} later");
 }
 
-fn send_signal(child: &Child, sig: &str) {
+pub(crate) fn send_signal(child: &Child, sig: &str) {
     let status = Command::new("kill")
         .arg(format!("-{sig}"))
         .arg(child.id().to_string())
@@ -176,7 +176,7 @@ fn side_outputs_naming_an_input_overwrote_it_with_exit_0() {
 }
 
 /// `s.ts`: the sample as MPEG-TS, the way a live stream arrives.
-fn sample_ts(dir: &Path) -> PathBuf {
+pub(crate) fn sample_ts(dir: &Path) -> PathBuf {
     from_sample(dir, "s.ts", &["-c", "copy", "-f", "mpegts"])
 }
 
@@ -222,14 +222,9 @@ fn partial_report_len(d: &Path) -> u64 {
         .sum()
 }
 
-#[test]
-fn stalled_live_input_ignored_ctrl_c_and_a_second_one_deleted_the_recording() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let ts = sample_ts(d);
-    let (mut child, all_sent) = spawn_stalled_pipe(d, &ts, &[]);
-    all_sent.recv_timeout(Duration::from_secs(300)).unwrap();
-    // Stalled: everything sent has been processed and the report has stopped growing.
+/// Wait until everything sent has been processed: the report being written in `d` has frames
+/// and has stopped growing.
+pub(crate) fn wait_until_stalled(d: &Path) {
     let mut last = (partial_report_len(d), Instant::now());
     let start = Instant::now();
     while last.1.elapsed() < Duration::from_millis(1500) {
@@ -243,6 +238,16 @@ fn stalled_live_input_ignored_ctrl_c_and_a_second_one_deleted_the_recording() {
             last = (now, Instant::now());
         }
     }
+}
+
+#[test]
+fn stalled_live_input_ignored_ctrl_c_and_a_second_one_deleted_the_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let ts = sample_ts(d);
+    let (mut child, all_sent) = spawn_stalled_pipe(d, &ts, &[]);
+    all_sent.recv_timeout(Duration::from_secs(300)).unwrap();
+    wait_until_stalled(d);
     send_signal(&child, "INT");
     std::thread::sleep(Duration::from_millis(50));
     // A second Ctrl-C must not cost the recording either.

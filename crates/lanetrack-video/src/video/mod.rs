@@ -12,6 +12,7 @@ mod encode;
 mod error;
 mod info;
 mod log;
+mod pipe;
 mod rotate;
 mod source;
 mod stream;

@@ -1,7 +1,7 @@
 //! What an input path names (a file, standard input, a URL) and whether a local one can be read,
 //! checked before FFmpeg sees it.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::error::VideoError;
 
@@ -34,14 +34,6 @@ impl Source {
                 Source::Url
             }
             _ => Source::Local,
-        }
-    }
-
-    /// The name to hand FFmpeg.
-    pub(super) fn ffmpeg_name(self, path: &Path) -> PathBuf {
-        match self {
-            Source::Stdin => PathBuf::from("pipe:0"),
-            Source::Url | Source::Local => path.to_path_buf(),
         }
     }
 }
@@ -86,30 +78,6 @@ pub(super) fn check_readable_file(path: &Path) -> Result<bool, VideoError> {
     // Open it ourselves first: FFmpeg reports permission problems as a bare errno.
     std::fs::File::open(path).map_err(unreadable)?;
     Ok(true)
-}
-
-/// Make a pipe or socket on standard input non-blocking. FFmpeg's `pipe:` protocol then gets
-/// `EAGAIN` when no data has come, and waits in its own retry loop, which polls the interrupt
-/// callback every millisecond; a blocking `read(2)` there never returns while the writer keeps
-/// the pipe open and sends nothing (`(cat s.ts; sleep 45) | lanetrack run -`). A terminal or
-/// a file on standard input is left alone (its flags are shared with the shell).
-pub(super) fn stdin_nonblocking() {
-    // SAFETY: fstat and fcntl on file descriptor 0 with a stat buffer we own; nothing else is
-    // touched, and an error leaves the descriptor as it was.
-    unsafe {
-        let mut st: libc::stat = std::mem::zeroed();
-        if libc::fstat(0, &mut st) != 0 {
-            return;
-        }
-        let kind = st.st_mode & libc::S_IFMT;
-        if kind != libc::S_IFIFO && kind != libc::S_IFSOCK {
-            return;
-        }
-        let flags = libc::fcntl(0, libc::F_GETFL);
-        if flags >= 0 {
-            libc::fcntl(0, libc::F_SETFL, flags | libc::O_NONBLOCK);
-        }
-    }
 }
 
 /// URL schemes that name a stored file, which can be read again from the start; every other

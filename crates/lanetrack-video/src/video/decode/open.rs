@@ -13,8 +13,9 @@ use crate::video::decoded::DecodedFrame;
 use crate::video::error::VideoError;
 use crate::video::info::VideoInfo;
 use crate::video::log;
+use crate::video::pipe::{open_ended, Pipe};
 use crate::video::rotate::Rotation;
-use crate::video::source::{check_readable_file, stdin_nonblocking, Source};
+use crate::video::source::{check_readable_file, Source};
 use crate::video::stream::{
     choose_video_stream, coded_size, color_info, describe_stream, describe_streams, display_matrix,
     is_attached_picture, set_discard,
@@ -114,24 +115,29 @@ impl VideoReader {
         // Until the decoder is open, FFmpeg's log lines are this file's (see `log::opening`).
         let _opening = log::opening();
         log::clear();
-        if source == Source::Stdin {
-            stdin_nonblocking();
-        }
+        // The wait for a FIFO's writer is part of the opening read: the timeout counts it.
         watch.begin_read();
-        let input =
-            ffmpeg::format::input_with_interrupt(&source.ffmpeg_name(path), watch.callback());
+        let pipe = match source {
+            Source::Stdin => Ok(Some(Pipe::stdin())),
+            Source::Local if !reopenable => Pipe::fifo(path, &watch),
+            Source::Local | Source::Url => Ok(None),
+        };
+        let input = pipe.and_then(|pipe| {
+            let name = pipe
+                .as_ref()
+                .map_or_else(|| path.to_path_buf(), Pipe::ffmpeg_name);
+            ffmpeg::format::input_with_interrupt(&name, watch.callback())
+                .map(|input| (input, pipe))
+                .map_err(|e| match e {
+                    // Ended by the watch: FFmpeg says only "Immediate exit requested".
+                    ffmpeg::Error::Exit if watch.timed_out() || watch.stopped() => {
+                        open_ended(path, &watch)
+                    }
+                    e => VideoError::ffmpeg(path, "cannot open as video", e),
+                })
+        });
         watch.end_read();
-        let input = input.map_err(|e| match e {
-            // Ended by the watch: FFmpeg says only "Immediate exit requested".
-            ffmpeg::Error::Exit if watch.timed_out() => VideoError::OpenTimedOut {
-                path: path.to_path_buf(),
-                secs: watch.timeout().map_or(0.0, |t| t.as_secs_f64()),
-            },
-            ffmpeg::Error::Exit if watch.stopped() => VideoError::OpenStopped {
-                path: path.to_path_buf(),
-            },
-            e => VideoError::ffmpeg(path, "cannot open as video", e),
-        })?;
+        let (input, pipe) = input?;
         let chosen = choose_video_stream(&input, stream).ok_or_else(|| VideoError::NoSuchStream {
             path: path.to_path_buf(),
             index: stream.unwrap_or(0),
@@ -309,6 +315,7 @@ impl VideoReader {
             key_after: None,
             watch,
             continuity: Continuity::default(),
+            _pipe: pipe,
         })
     }
 }

@@ -12,6 +12,7 @@ use ffmpeg_next as ffmpeg;
 use super::continuity::Continuity;
 use crate::video::decoded::DecodedFrame;
 use crate::video::info::{InputDamage, VideoInfo};
+use crate::video::pipe::Pipe;
 use crate::video::rotate::Rotation;
 use crate::video::watch::ReadWatch;
 
@@ -61,6 +62,8 @@ pub struct VideoReader {
     pub(super) watch: ReadWatch,
     /// Keeps the timestamps going on where the input's jump (joined segments).
     pub(super) continuity: Continuity,
+    /// The FIFO FFmpeg reads as `pipe:N`, closed only after `input` (fields drop in order).
+    pub(super) _pipe: Option<Pipe>,
 }
 
 /// Which frames a reader decodes besides the reference frames ([`VideoReader::decode_only`]):
