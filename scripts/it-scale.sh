@@ -11,8 +11,10 @@
 #   lanetrack run --inputs-from s3://… -o s3://… --shard auto --skip-existing
 # five times, checking after each: every output exists once; a rerun skips everything; a corrupt
 # clip fails only its task and leaves the other outputs as they were; a task stopped by SIGTERM
-# mid-file leaves no completion marker and the next run redoes that file alone. Everything it
-# started is stopped by PID on the way out, pass or fail.
+# mid-file leaves no completion marker and the next run redoes that file alone; a new clip under
+# a finished clip's name, and a clip replaced under the same key, are processed under the next
+# free name while the finished one is skipped. Everything it started is stopped by PID on the
+# way out, pass or fail.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
@@ -287,6 +289,48 @@ check "run 5: the stopped file's outputs exist, once" \
   test "$(outputs | awk '{print $1}' | grep -c 'out/long\.')" = 3
 check "run 5: the earlier outputs are untouched" \
   test "$(outputs | grep -v 'out/long\.')" = "$before"
+
+# --- Run 6: a new clip under an old name (dashcams call every card's first clip the same): a
+# marker is the input's own (key, size, ETag), so in2/c1.mp4 is processed as c1-2 and the
+# finished in/c1.mp4 is skipped, found under its own name.
+"$BIN" synth -o "$WORK/clips/c1-new.mp4" --frames 6 --seed 11 >/dev/null
+s3 put "$WORK/clips/c1-new.mp4" "s3://$BUCKET/in2/c1.mp4"
+{
+  echo "s3://$BUCKET/in2/c1.mp4"
+  echo "s3://$BUCKET/in/c1.mp4"
+} >"$WORK/reused.txt"
+s3 put "$WORK/reused.txt" "s3://$BUCKET/manifests/reused.txt"
+submit r6 reused
+JOBS+=("$(cat "$WORK/rc/r6.jobid")")
+check "run 6: both tasks exit 0" test "$(task_rc r6 0) $(task_rc r6 1)" = "0 0"
+check "run 6: the finished clip of that name is skipped" test "$(status_of 1 c1)" = skipped
+check "run 6: the new clip of an old name is processed" test "$(status_of 0 c1)" = ok
+check "run 6: under the next free name, once" \
+  test "$(outputs | awk '{print $1}' | grep -c 'out/c1-2\.')" = 3
+s3 get "s3://$BUCKET/out/c1-2.summary.json" "$WORK/c1-2.summary.json"
+check "run 6: its marker is the new object's (key, size, ETag)" \
+  "$PY" -c 'import json, sys; s = json.load(open(sys.argv[1])); o = s["input_object"]
+sys.exit(not (s["input"] == o["url"] == sys.argv[2] and o["bytes"] == int(sys.argv[3]) and o["e_tag"]))' \
+  "$WORK/c1-2.summary.json" "s3://$BUCKET/in2/c1.mp4" "$(stat -c %s "$WORK/clips/c1-new.mp4")"
+check "run 6: the earlier outputs are untouched" \
+  test "$(outputs | grep -v 'out/long\.' | grep -v 'out/c1-2\.')" = "$before"
+
+# --- Run 7: in/c2.mp4 replaced by another clip under the same key: processed again, as c2-2,
+# the old outputs left as they were; a rerun then skips it, found under c2-2.
+"$BIN" synth -o "$WORK/clips/c2-new.mp4" --frames 6 --seed 12 >/dev/null
+s3 put "$WORK/clips/c2-new.mp4" "s3://$BUCKET/in/c2.mp4"
+submit r7 three
+JOBS+=("$(cat "$WORK/rc/r7.jobid")")
+check "run 7: both tasks exit 0" test "$(task_rc r7 0) $(task_rc r7 1)" = "0 0"
+check "run 7: the replaced clip is processed" test "$(owner_count c2 ok)" = 1
+check "run 7: the unchanged clips are skipped" \
+  test "$(owner_count c1 skipped) $(owner_count c3 skipped)" = "1 1"
+check "run 7: as c2-2, the old c2 outputs as they were" \
+  test "$(outputs | awk '{print $1}' | grep -c 'out/c2-2\.') $(outputs | grep 'out/c2\.')" \
+  = "3 $(echo "$before" | grep 'out/c2\.')"
+submit r8 three
+JOBS+=("$(cat "$WORK/rc/r8.jobid")")
+check "run 8: a rerun skips the replaced clip too" test "$(owner_count c2 skipped)" = 1
 
 echo "it-scale: $PASSED passed, $FAILED failed"
 [ "$FAILED" -eq 0 ]

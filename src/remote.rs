@@ -123,6 +123,33 @@ pub fn is_url(s: &str) -> bool {
     s.starts_with("s3://")
 }
 
+/// An object itself, not only its name: what a completion marker records of an `s3://` input
+/// (the summary's `input_object`), so that a new object under an old key or file name is told
+/// from the one that was finished. The ETag changes with the content (and with every upload of
+/// it); the size and time are kept beside it for stores whose ETag says less.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct ObjectId {
+    /// `s3://bucket/key`.
+    pub url: String,
+    pub bytes: u64,
+    /// The store's ETag, quotes included, as it sent it; `None` where it sent none.
+    pub e_tag: Option<String>,
+    /// The last modification, RFC 3339.
+    pub last_modified: String,
+}
+
+impl ObjectId {
+    /// Whether `self` and `other` are the same object: the same key and size, and the same ETag
+    /// (or, where either has none, the same modification time).
+    pub fn same_object(&self, other: &ObjectId) -> bool {
+        let same_version = match (&self.e_tag, &other.e_tag) {
+            (Some(a), Some(b)) => a == b,
+            _ => self.last_modified == other.last_modified,
+        };
+        self.url == other.url && self.bytes == other.bytes && same_version
+    }
+}
+
 /// What a create-only upload found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Created {
@@ -157,7 +184,13 @@ mod without_s3 {
         pub fn get_bytes(&self, _: &S3Url) -> Result<Vec<u8>, RemoteError> {
             unreachable_store()
         }
-        pub fn download(&self, _: &S3Url, _: &Path) -> Result<u64, RemoteError> {
+        pub fn get_if_exists(&self, _: &S3Url) -> Result<Option<Vec<u8>>, RemoteError> {
+            unreachable_store()
+        }
+        pub fn head(&self, _: &S3Url) -> Result<Option<ObjectId>, RemoteError> {
+            unreachable_store()
+        }
+        pub fn download(&self, _: &S3Url, _: &Path) -> Result<ObjectId, RemoteError> {
             unreachable_store()
         }
         pub fn upload(&self, _: &Path, _: &S3Url) -> Result<(), RemoteError> {
@@ -286,11 +319,46 @@ mod with_s3 {
             })
         }
 
-        /// Stream an object into a local file (created or truncated); returns its size.
+        /// A whole (small) object, or `None` when nothing is at `url` (a completion marker
+        /// looked for).
+        ///
+        /// # Errors
+        /// The request fails for another reason than the object's absence.
+        pub fn get_if_exists(&self, url: &S3Url) -> Result<Option<Vec<u8>>, RemoteError> {
+            let store = self.bucket(url)?;
+            self.rt.block_on(async {
+                let got = match store.get(&Self::key(url)).await {
+                    Ok(g) => g,
+                    Err(object_store::Error::NotFound { .. }) => return Ok(None),
+                    Err(e) => return Err(request(url, "read")(e)),
+                };
+                let bytes = got.bytes().await.map_err(request(url, "read"))?;
+                Ok(Some(bytes.to_vec()))
+            })
+        }
+
+        /// What the object at `url` is now (key, size, ETag, time), or `None` when there is
+        /// none.
+        ///
+        /// # Errors
+        /// The request fails for another reason than the object's absence.
+        pub fn head(&self, url: &S3Url) -> Result<Option<ObjectId>, RemoteError> {
+            let store = self.bucket(url)?;
+            self.rt.block_on(async {
+                match store.head(&Self::key(url)).await {
+                    Ok(meta) => Ok(Some(object_id(url, &meta))),
+                    Err(object_store::Error::NotFound { .. }) => Ok(None),
+                    Err(e) => Err(request(url, "look up")(e)),
+                }
+            })
+        }
+
+        /// Stream an object into a local file (created or truncated); returns what was
+        /// downloaded (the object as the download found it).
         ///
         /// # Errors
         /// The request fails, or the file cannot be written.
-        pub fn download(&self, url: &S3Url, path: &Path) -> Result<u64, RemoteError> {
+        pub fn download(&self, url: &S3Url, path: &Path) -> Result<ObjectId, RemoteError> {
             let store = self.bucket(url)?;
             let local = |action| {
                 let path = path.to_path_buf();
@@ -306,15 +374,15 @@ mod with_s3 {
                     .get(&Self::key(url))
                     .await
                     .map_err(request(url, "download"))?;
+                // The identity of the very version whose bytes come next, not a later look-up.
+                let id = object_id(url, &got.meta);
                 let mut stream = got.into_stream();
-                let mut n = 0u64;
                 while let Some(chunk) = stream.next().await {
                     let chunk = chunk.map_err(request(url, "download"))?;
                     file.write_all(&chunk).map_err(local("cannot write"))?;
-                    n += chunk.len() as u64;
                 }
                 file.flush().map_err(local("cannot write"))?;
-                Ok(n)
+                Ok(id)
             })
         }
 
@@ -422,6 +490,15 @@ mod with_s3 {
                 out.sort_by(|a, b| a.key.cmp(&b.key));
                 Ok(out)
             })
+        }
+    }
+
+    fn object_id(url: &S3Url, meta: &object_store::ObjectMeta) -> ObjectId {
+        ObjectId {
+            url: url.to_string(),
+            bytes: meta.size,
+            e_tag: meta.e_tag.clone(),
+            last_modified: meta.last_modified.to_rfc3339(),
         }
     }
 

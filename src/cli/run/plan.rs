@@ -306,8 +306,8 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
         .clone()
         .unwrap_or_else(|| outdir.join(scale.batch_summary_name(args.scale.shard.is_some())));
     let mut names = unique_names(&inputs);
-    if scale.skips_by_local_marker() {
-        names = super::markers::names_by_marker(&inputs, names, |n| summary.path(n));
+    if scale.skip_existing {
+        names = scale.names_by_marker(&inputs, names, |n| summary.path(n))?;
     }
     let jobs: Vec<Job> = inputs
         .iter()

@@ -190,12 +190,6 @@ impl Scale {
         Ok(out)
     }
 
-    /// Whether `--skip-existing` looks at markers on this machine (not under an `s3://`
-    /// output prefix), which say which input they are of.
-    pub fn skips_by_local_marker(&self) -> bool {
-        self.skip_existing && self.remote_out.is_none()
-    }
-
     /// Positions (into `inputs`) of the files this shard runs.
     pub fn select(&self, inputs: &[PathBuf]) -> Vec<usize> {
         let keys: Vec<String> = inputs

@@ -7,10 +7,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
+use super::markers::{marker_says, names_by_marker, Identity, Marker};
 use super::plan::Job;
 use super::scale::{url_arg, Scale};
 use lanetrack::batch::FileEntry;
-use lanetrack::remote::{Created, S3Url};
+use lanetrack::remote::{Created, ObjectId, S3Url};
 use lanetrack::RunSummary;
 
 /// What one file's turn came to.
@@ -53,8 +54,8 @@ impl Scale {
             }
         }
         let input_str = job.input.to_string_lossy().into_owned();
-        let (local_input, _download) = match url_arg(&input_str)? {
-            None => (job.input.clone(), None),
+        let (local_input, _download, object) = match url_arg(&input_str)? {
+            None => (job.input.clone(), None, None),
             Some(u) => {
                 let scratch = self
                     .scratch
@@ -67,8 +68,8 @@ impl Scale {
                     .unwrap_or_else(|| "input".into());
                 let local = scratch.inputs.join(format!("{stem}-{}", u.file_name()));
                 let guard = Removed(local.clone());
-                self.store()?.download(&u, &local)?;
-                (local, Some(guard))
+                let object = self.store()?.download(&u, &local)?;
+                (local, Some(guard), Some(object))
             }
         };
         let local_job = Job {
@@ -81,14 +82,19 @@ impl Scale {
             threads: job.threads,
             cpu_limit: job.cpu_limit,
         };
-        let result = run(&local_job);
-        let Some(_) = &self.remote_out else {
-            return Ok(Turn::Ran(Box::new(result)));
-        };
-        let done = match result {
+        let done = match run(&local_job) {
             Ok(d) => d,
             Err(e) => return Ok(Turn::Ran(Box::new(Err(e)))),
         };
+        // The marker must name the input, not its scratch copy, wherever it stays.
+        if let Some(m) = marker.filter(|m| m.exists()) {
+            if object.is_some() || self.remote_out.is_some() {
+                self.rewrite_summary(m, job, &input_str, object.as_ref())?;
+            }
+        }
+        if self.remote_out.is_none() {
+            return Ok(Turn::Ran(Box::new(Ok(done))));
+        }
         // Everything this file wrote to scratch goes once the turn is over.
         let _cleanup: Vec<Removed> = [&job.output, &job.report, &job.plot, &job.summary]
             .into_iter()
@@ -107,7 +113,6 @@ impl Scale {
             }
         }
         if let Some(m) = marker {
-            self.rewrite_summary(m, job, &input_str)?;
             if let Some(url) = self.remote_for(m) {
                 if self.store()?.create_only(m, &url)? == Created::AlreadyExists {
                     return Ok(Turn::Skipped(format!(
@@ -120,12 +125,23 @@ impl Scale {
     }
 
     /// The summary names the input and output as the user knows them (URLs), not the scratch
-    /// copies it was made from.
-    fn rewrite_summary(&self, path: &Path, job: &Job, input: &str) -> anyhow::Result<()> {
+    /// copies it was made from; an `s3://` input is recorded as the object downloaded
+    /// (`input_object`), the scratch copy's `input_file` dropped.
+    fn rewrite_summary(
+        &self,
+        path: &Path,
+        job: &Job,
+        input: &str,
+        object: Option<&ObjectId>,
+    ) -> anyhow::Result<()> {
         let text = std::fs::read(path).with_context(|| format!("read {}", path.display()))?;
         let mut v: serde_json::Value = serde_json::from_slice(&text)
             .with_context(|| format!("{}: summary is not JSON", path.display()))?;
         v["input"] = serde_json::Value::String(input.to_string());
+        if let Some(object) = object {
+            v["input_file"] = serde_json::Value::Null;
+            v["input_object"] = serde_json::to_value(object)?;
+        }
         if let Some(url) = job.output.as_deref().and_then(|o| self.remote_for(o)) {
             v["output"] = serde_json::Value::String(url.to_string());
         }
@@ -133,17 +149,91 @@ impl Scale {
         Ok(())
     }
 
-    /// `Some(why)` when `marker` shows an earlier run finished this file: a summary at the
-    /// output prefix, or a local summary of this very file (its `input_file`: path, size and
-    /// modification time) not marked `interrupted` (a stopped run writes one for the frames it
-    /// did, which must not count as done).
+    /// What `input` is now: a local file's path, size and time; an `s3://` object's key, size
+    /// and ETag (one look-up).
+    ///
+    /// # Errors
+    /// Object storage does not answer.
+    pub(super) fn identity(&self, input: &Path) -> anyhow::Result<Identity> {
+        let s = input.to_string_lossy();
+        let Some(url) = url_arg(&s)? else {
+            return Ok(Identity::of_path(input));
+        };
+        Ok(match self.store()?.head(&url)? {
+            Some(id) => Identity::Object(id),
+            None => Identity::Named(s.into_owned()),
+        })
+    }
+
+    /// The marker whose local path is `marker` (its object under an `s3://` output), its bytes
+    /// (`None`: there is none), and where it is, for messages. A local marker that cannot be
+    /// read counts as none, as before a first run.
+    ///
+    /// # Errors
+    /// Object storage does not answer.
+    fn read_marker(&self, marker: &Path) -> anyhow::Result<(Option<Vec<u8>>, String)> {
+        Ok(match self.remote_for(marker) {
+            Some(url) => (self.store()?.get_if_exists(&url)?, url.to_string()),
+            None => (std::fs::read(marker).ok(), marker.display().to_string()),
+        })
+    }
+
+    /// `Some(why)` when `marker` shows an earlier run finished this very input: a summary (at
+    /// the output prefix or here) whose `input_file` or `input_object` is this input as it is
+    /// now, not marked `interrupted` (a stopped run writes one for the frames it did, which
+    /// must not count as done).
+    ///
+    /// # Errors
+    /// Object storage does not answer, or the marker is another input's: its name was free
+    /// when the batch was planned, and another run has finished a different file under it
+    /// since; this file's outputs would replace that one's.
     fn done_before(&self, marker: &Path, input: &Path) -> anyhow::Result<Option<String>> {
-        if let Some(url) = self.remote_for(marker) {
-            return Ok(self.store()?.exists(&url)?.then(|| format!("{url} exists")));
+        let (text, place) = self.read_marker(marker)?;
+        if text.is_none() {
+            return Ok(None);
         }
-        let ours = super::markers::marker_of(marker, input);
-        let finished = ours == super::markers::Marker::Ours { finished: true };
-        Ok(finished.then(|| format!("{} exists", marker.display())))
+        match marker_says(text.as_deref(), &self.identity(input)?) {
+            Marker::Ours { finished: true } => Ok(Some(format!("{place} exists"))),
+            Marker::Other => anyhow::bail!(
+                "{place} is now the completion marker of another input (finished since this \
+                 batch began); not replacing its outputs: run again to give {} a name of its own",
+                input.display()
+            ),
+            Marker::Ours { finished: false } | Marker::Absent => Ok(None),
+        }
+    }
+
+    /// The batch's output names adjusted by the markers already there (see
+    /// [`names_by_marker`]): `marker` gives a name's marker path on this machine, whose
+    /// object is looked for under an `s3://` output. The prefix is listed once, so a name
+    /// without a marker costs no request.
+    ///
+    /// # Errors
+    /// Object storage does not answer.
+    pub fn names_by_marker(
+        &self,
+        inputs: &[PathBuf],
+        names: Vec<String>,
+        marker: impl Fn(&str) -> PathBuf,
+    ) -> anyhow::Result<Vec<String>> {
+        let listed: Option<std::collections::HashSet<String>> = match &self.remote_out {
+            Some(prefix) => Some(
+                self.store()?
+                    .list(prefix)?
+                    .into_iter()
+                    .map(|u| u.key)
+                    .collect(),
+            ),
+            None => None,
+        };
+        let read = |name: &str| -> anyhow::Result<Option<Vec<u8>>> {
+            let path = marker(name);
+            match (&listed, self.remote_for(&path)) {
+                (Some(keys), Some(url)) if !keys.contains(&url.key) => Ok(None),
+                _ => Ok(self.read_marker(&path)?.0),
+            }
+        };
+        names_by_marker(inputs, names, read, |i| self.identity(&inputs[i]))
     }
 
     /// After the batch: an `s3://` output gets the batch summary too (replacing an earlier
