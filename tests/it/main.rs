@@ -11,7 +11,6 @@ mod calibrate;
 mod calibrate_warp;
 mod carried;
 mod carried_chapters;
-mod city;
 mod cli_docs;
 mod cli_frame;
 mod container;
