@@ -8,9 +8,8 @@ use std::path::Path;
 use std::process::{Child, Stdio};
 use std::time::Duration;
 
-use crate::common::*;
 use crate::never_lose::{
-    bin, sample_ts, send_signal, video_frames, wait_until_stalled, wait_within,
+    assert_stopped_keeping_the_sample, bin, sample_ts, send_signal, wait_until_stalled, wait_within,
 };
 
 fn mkfifo(path: &Path) {
@@ -120,17 +119,6 @@ fn a_fifo_whose_writer_stalled_lost_the_frames_to_ctrl_c() {
     all_sent.recv_timeout(Duration::from_secs(300)).unwrap();
     wait_until_stalled(d);
     send_signal(&child, "INT");
-    let (status, stderr) = wait_within(
-        &mut child,
-        Duration::from_secs(10),
-        "stalled FIFO after SIGINT",
-    );
-    assert_eq!(status, Some(130), "{stderr}");
-    assert!(!stderr.contains("removed"), "{stderr}");
-    let out = d.join("x.mp4");
-    assert!(out.exists(), "the recording is kept: {stderr}");
-    assert!(decode_errors(&out).is_empty());
     // Everything the writer sent (the whole 5 s sample) is in the video and the report.
-    assert_eq!(video_frames(&out), 125, "{stderr}");
-    assert_eq!(read_jsonl(&d.join("x.jsonl")).len(), 125);
+    assert_stopped_keeping_the_sample(&mut child, d, "stalled FIFO after SIGINT");
 }

@@ -253,17 +253,18 @@ fn stalled_live_input_ignored_ctrl_c_and_a_second_one_deleted_the_recording() {
     // A second Ctrl-C must not cost the recording either.
     send_signal(&child, "INT");
     // The sender still holds the pipe open: only the interrupt callback can end the read.
-    let (code, stderr) = wait_within(
-        &mut child,
-        Duration::from_secs(10),
-        "stalled input after SIGINT",
-    );
+    assert_stopped_keeping_the_sample(&mut child, d, "stalled input after SIGINT");
+}
+
+/// `child`, stopped by SIGINT after its input stalled, exits 130 within 10 s and keeps
+/// `d/x.mp4` and `d/x.jsonl` with every frame it received: the whole 5 s sample (125 frames).
+pub(crate) fn assert_stopped_keeping_the_sample(child: &mut Child, d: &Path, what: &str) {
+    let (code, stderr) = wait_within(child, Duration::from_secs(10), what);
     assert_eq!(code, Some(130), "{stderr}");
     assert!(!stderr.contains("removed"), "{stderr}");
     let out = d.join("x.mp4");
     assert!(out.exists(), "the recording is kept: {stderr}");
     assert!(decode_errors(&out).is_empty());
-    // Every frame received (the whole 5 s sample) is in the video and the report.
     assert_eq!(video_frames(&out), 125, "{stderr}");
     assert_eq!(read_jsonl(&d.join("x.jsonl")).len(), 125);
 }
