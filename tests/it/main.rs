@@ -11,6 +11,7 @@ mod calibrate;
 mod calibrate_warp;
 mod carried;
 mod carried_chapters;
+mod city;
 mod cli_docs;
 mod cli_frame;
 mod container;

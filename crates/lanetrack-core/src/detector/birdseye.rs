@@ -100,6 +100,9 @@ impl Birdseye {
         let seed = tracker.search_seed(pts_s);
         let mut trace = debug_view.then(SearchTrace::default);
         let meas = self.finder.measure_traced(buffers, seed, trace.as_mut());
+        if meas.reason.is_some_and(|r| r.ends_the_lane()) {
+            tracker.end_lane();
+        }
         let obs = observation(&meas);
         let track = tracker.step(pts_s, &obs);
         record.set_measurement(&meas);

@@ -13,6 +13,7 @@
 
 mod checks;
 pub mod config;
+pub mod crossing;
 pub mod double;
 pub mod error;
 pub mod far;
@@ -484,8 +485,13 @@ impl LaneFinder {
             right_residual_px: rf.rms_px,
             from_prior: false,
         };
-        meas.reason = self
-            .check(&lf, &rf, &meas)
+        // First: across a crosswalk there is no lane, whatever the other checks say of the
+        // pair (a crosswalk's bars are found as lines), and the track must not coast across.
+        meas.reason = crossing::find_crossing(m, s, (&l, &r))
+            .map(|c| Rejection::Crossing {
+                distance_m: c.distance_m,
+            })
+            .or_else(|| self.check(&lf, &rf, &meas))
             .or_else(|| self.check_paint(m, &meas));
         meas.detected = meas.reason.is_none();
         meas

@@ -45,12 +45,23 @@ pub enum Rejection {
         offset_m: f64,
         width_m: f64,
     },
+    /// A crosswalk crosses the view: the lane ends there.
+    Crossing {
+        distance_m: f64,
+    },
     /// A line's pixels are no denser on it than beside it: not a painted stripe.
     NotPaint {
         side: Side,
         contrast: f64,
         min: f64,
     },
+}
+
+impl Rejection {
+    /// The road says the lane ends here (a crosswalk): a track must not be carried across it.
+    pub fn ends_the_lane(&self) -> bool {
+        matches!(self, Rejection::Crossing { .. })
+    }
 }
 
 impl fmt::Display for Rejection {
@@ -83,6 +94,9 @@ impl fmt::Display for Rejection {
                 f,
                 "not the ego lane: the car is {offset_m:.2} m from the centre of a {width_m:.2} m lane"
             ),
+            Rejection::Crossing { distance_m } => {
+                write!(f, "a crosswalk {distance_m:.1} m ahead: the lane ends there")
+            }
             Rejection::NotPaint {
                 side,
                 contrast,

@@ -117,6 +117,12 @@ impl Tracker {
         false
     }
 
+    /// The road shows the lane ends (a crosswalk): drop the track at once rather
+    /// than coast it across the junction; the next frames acquire the lane after it afresh.
+    pub fn end_lane(&mut self) {
+        self.lose();
+    }
+
     pub(super) fn lose(&mut self) {
         self.belief = None;
         self.status = TrackStatus::Lost;

@@ -1,0 +1,224 @@
+//! A crosswalk in the bird's-eye view. A lane ends at one (a junction follows), so a lane drawn
+//! on through it is drawn on nothing; and its bars run along the road like lane lines, so the
+//! line search takes two of them for the lane's lines.
+//!
+//! In the bird's-eye view a crosswalk is a stretch of road crossed by many parallel stripes of
+//! paint (its bars, or each bar's two edges when a bar is wider than the paint masks' widest
+//! line) side by side: far more than the two lines of a lane (three with a double line)
+//! across a lane's width and a half either side of the car, and stripes inside the lane, where
+//! a lane has none. The test reads the combined paint mask, so it inherits the masks' rejection
+//! of shade, glare and vehicles (not stripes), and counts only stripes that run unbroken along
+//! a metre of road, which drops, speckle and letters do not. Grass and gravel beside a bend
+//! fill the view's sides with streaks too, but never the road between the lane's lines.
+
+use super::fit::{fit_x, Fit};
+use super::geometry::ViewScale;
+use super::masks::Masks;
+
+/// Half the width looked at, either side of the car's column: the ego lane and the half of
+/// each neighbour next to it (neighbouring lines, 1.8 m beyond the ego lane's, stay outside).
+const SPAN_HALF_M: f64 = 3.0;
+/// Depth of road the stripes must run along unbroken, metres: crosswalks are 2–4 m deep, a
+/// lane line's dash 3 m long. Windows of this depth step along the view by half of it.
+const DEPTH_M: f64 = 1.0;
+/// Share of a window's rows a column must hold paint on to be part of a stripe (worn paint).
+const STRIPE_COVER: f64 = 0.7;
+/// Stripes side by side a crosswalk has in EACH half of the span (left and right of the car): a
+/// lane has one line a side, two with a double line; a crosswalk's bars 1–1.5 m apart give two
+/// or three a half, twice that where each bar shows as its two edges. Both halves must hold
+/// them: grass or gravel beside the road can fill one side with streaks, never both.
+const MIN_STRIPES: usize = 3;
+/// Share of the view's rows, from the car, that are searched. The far rows are drawn from few
+/// picture rows, so any texture there (leaf shadow, a verge) is stretched into streaks; a
+/// crosswalk is found as it comes into the nearer part, still before the car reaches it.
+const NEAR_SHARE: f64 = 0.7;
+/// A stripe is at most this wide: wider runs are blobs (a patch of sunlight under trees).
+const MAX_STRIPE_M: f64 = 0.6;
+/// Columns a crosswalk leaves partly painted, as a share of those it paints fully: bars and
+/// the road between them are clean; leaf shadow and texture leave most columns half covered.
+const MAX_PARTIAL: f64 = 0.5;
+/// Stripes a crosswalk puts between the lane's two lines, kept [`CLEAR_OF_LINE_M`] from them.
+const MIN_INSIDE: usize = 2;
+/// Distance from each line inside which a stripe is the line itself or a double line's partner.
+const CLEAR_OF_LINE_M: f64 = 0.45;
+
+/// A crosswalk found in one frame's bird's-eye view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Crossing {
+    /// Distance from the car to its near edge, metres.
+    pub distance_m: f64,
+}
+
+/// The crosswalk nearest the car in the combined mask of `m` that crosses the lane between
+/// `left` and `right` (a fitted pair), if any.
+pub fn find_crossing(m: &Masks, s: &ViewScale, (left, right): (&Fit, &Fit)) -> Option<Crossing> {
+    let (w, h) = (m.width, m.height);
+    if w < 3 || h == 0 || m.combined.len() < w * h {
+        return None;
+    }
+    let half = SPAN_HALF_M / s.xm;
+    let x0 = (s.vehicle_x - half).round().max(1.0) as usize;
+    let x1 = ((s.vehicle_x + half).round() as usize).min(w - 2);
+    if x1 < x0 + 4 * MIN_STRIPES {
+        return None;
+    }
+    let depth = ((DEPTH_M / s.ym).round() as usize).clamp(4, h);
+    let need = (depth as f64 * STRIPE_COVER).ceil() as u32;
+    let widest = ((MAX_STRIPE_M / s.xm).round() as usize).max(1);
+    let mut cover = vec![0u32; x1 - x0 + 1];
+    let far_limit = (h as f64 * (1.0 - NEAR_SHARE)).round() as usize;
+    let mut bottom = h;
+    while bottom >= depth && bottom - depth >= far_limit {
+        cover.fill(0);
+        for y in bottom - depth..bottom {
+            let row = &m.combined[y * w..(y + 1) * w];
+            for (c, x) in cover.iter_mut().zip(x0..=x1) {
+                // A column one pixel either side counts too: a bar slants a little when the
+                // view's yaw is off.
+                *c += u32::from(row[x - 1] | row[x] | row[x + 1] != 0);
+            }
+        }
+        // Bars and clean road between them, not a dappled patch.
+        let full = cover.iter().filter(|&&c| c >= need).count();
+        let partial = cover.iter().filter(|&&c| c > need / 4 && c < need).count();
+        if partial as f64 > MAX_PARTIAL * full as f64 {
+            bottom -= (depth / 2).max(1);
+            continue;
+        }
+        let centre = (s.vehicle_x.round() as usize).clamp(x0, x1) - x0;
+        let (left_half, right_half) = cover.split_at(centre);
+        // The lane's inside at the window's middle row, where both lines are in the view.
+        let y = (bottom - depth / 2) as f64;
+        let clear = CLEAR_OF_LINE_M / s.xm;
+        let (xl, xr) = (fit_x(left, y) + clear, fit_x(right, y) - clear);
+        let inside = if xl >= x0 as f64 && xr <= x1 as f64 && xr > xl {
+            stripes(&cover[xl as usize - x0..=xr as usize - x0], need, widest)
+        } else {
+            0
+        };
+        if inside >= MIN_INSIDE
+            && stripes(left_half, need, widest) >= MIN_STRIPES
+            && stripes(right_half, need, widest) >= MIN_STRIPES
+        {
+            return Some(Crossing {
+                distance_m: (s.y_camera - bottom as f64).max(0.0) * s.ym,
+            });
+        }
+        bottom -= (depth / 2).max(1);
+    }
+    None
+}
+
+/// Runs of columns covered at least `need` times, at most `widest` columns wide.
+fn stripes(cover: &[u32], need: u32, widest: usize) -> usize {
+    let mut n = 0;
+    let mut run = 0;
+    for c in cover.iter().chain(std::iter::once(&0)) {
+        if *c >= need {
+            run += 1;
+        } else {
+            n += usize::from(run > 0 && run <= widest);
+            run = 0;
+        }
+    }
+    n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lane::masks::ON;
+
+    /// 400 x 480 at 2 cm across and 6.25 cm along (8 m by 30 m), the car at column 200 and
+    /// 2 m below the view.
+    const S: ViewScale = ViewScale {
+        xm: 0.02,
+        ym: 0.0625,
+        y_car: 479.0,
+        y_camera: 511.0,
+        vehicle_x: 200.0,
+    };
+    const W: usize = 400;
+    const H: usize = 480;
+
+    /// A mask with a lane's two lines 3.6 m apart (0.15 m wide) and a double line's partner.
+    fn lane() -> Masks {
+        let mut m = Masks {
+            width: W,
+            height: H,
+            combined: vec![0; W * H],
+            ..Masks::default()
+        };
+        paint(&mut m, 0..H, |x| {
+            let d = x as f64 - 200.0;
+            [-1.8, -1.5, 1.8]
+                .iter()
+                .any(|c| (d * S.xm - c).abs() <= 0.075)
+        });
+        m
+    }
+
+    fn paint(m: &mut Masks, ys: std::ops::Range<usize>, xs: impl Fn(usize) -> bool) {
+        for y in ys {
+            for x in 0..W {
+                if xs(x) {
+                    m.combined[y * W + x] = ON;
+                }
+            }
+        }
+    }
+
+    /// The lane's lines as fits: x = 200 ∓ 1.8 m.
+    fn fits() -> (Fit, Fit) {
+        (
+            [0.0, 0.0, 200.0 - 1.8 / S.xm],
+            [0.0, 0.0, 200.0 + 1.8 / S.xm],
+        )
+    }
+
+    fn find(m: &Masks) -> Option<Crossing> {
+        let (l, r) = fits();
+        find_crossing(m, &S, (&l, &r))
+    }
+
+    #[test]
+    fn a_lane_with_a_double_line_is_not_a_crosswalk() {
+        assert_eq!(find(&lane()), None);
+    }
+
+    #[test]
+    fn streaks_beside_the_lane_are_not_a_crosswalk() {
+        let mut m = lane();
+        // Grass on both sides of the road, none of it between the lines.
+        paint(&mut m, 0..H, |x| {
+            let d = (x as f64 - 200.0).abs() * S.xm;
+            d > 2.0 && x % 9 < 2
+        });
+        assert_eq!(find(&m), None);
+    }
+
+    #[test]
+    fn a_crosswalk_is_found_at_its_distance() {
+        let mut m = lane();
+        // Bars' edges: stripes 0.1 m wide every 0.6 m, 3 m deep (rows 300..348).
+        paint(&mut m, 300..348, |x| x % 30 < 5);
+        let c = find(&m).expect("a crosswalk");
+        // Found by the first window holding a metre of it: its near edge within half a window.
+        let near = (511.0 - 348.0) * S.ym;
+        assert!(
+            (c.distance_m - near).abs() <= 0.6,
+            "{c:?}, near edge {near:.1} m"
+        );
+    }
+
+    #[test]
+    fn speckle_and_short_marks_are_not_a_crosswalk() {
+        let mut m = lane();
+        // Drops: dots everywhere, none a metre long; and letters 0.5 m tall side by side.
+        for y in (0..H).step_by(4) {
+            paint(&mut m, y..y + 1, |x| x % 23 == 0);
+        }
+        paint(&mut m, 100..108, |x| x % 20 < 4);
+        assert_eq!(find(&m), None);
+    }
+}

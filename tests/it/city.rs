@@ -1,0 +1,57 @@
+//! City streets: a crosswalk's bars are not a lane's lines, and the lane ends at one.
+
+use crate::common::*;
+
+/// The shared downtown clip (footage rights unknown: never in the repo). By eye its car drives
+/// over a crosswalk from about frame 128 to 165; before this test's check, the line search took
+/// two of its bars for the lane's lines and the track coasted a lane across it.
+#[test]
+fn no_lane_is_shown_across_the_city_crosswalk() {
+    let Some(clip) = shared_data(
+        "../roads/seattlestreet_first17s.mp4",
+        "city::no_lane_is_shown_across_the_city_crosswalk",
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("r.jsonl");
+    lanetrack()
+        .args([
+            "run",
+            clip.to_str().unwrap(),
+            "--no-video",
+            "--quiet",
+            "--report",
+        ])
+        .arg(&report)
+        .assert()
+        .success();
+    let records: Vec<serde_json::Value> = std::fs::read_to_string(&report)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let over: Vec<&serde_json::Value> = records[128..=165].iter().collect();
+    let shown: Vec<u64> = over
+        .iter()
+        .filter(|r| matches!(r["status"].as_str(), Some("tracking" | "coasting")))
+        .map(|r| r["frame"].as_u64().unwrap())
+        .collect();
+    assert!(
+        shown.is_empty(),
+        "a lane shown over the crosswalk on frames {shown:?}"
+    );
+    let named = over
+        .iter()
+        .filter(|r| {
+            r["rejection"]
+                .as_str()
+                .is_some_and(|s| s.contains("crosswalk"))
+        })
+        .count();
+    assert!(
+        named >= over.len() / 2,
+        "the crosswalk named on {named} of {} frames",
+        over.len()
+    );
+}
