@@ -2,9 +2,11 @@
 
 use crate::common::*;
 
-/// The shared downtown clip (footage rights unknown: never in the repo). By eye its car drives
-/// over a crosswalk from about frame 128 to 165; before this test's check, the line search took
-/// two of its bars for the lane's lines and the track coasted a lane across it.
+/// The shared downtown clip (footage rights unknown: never in the repo). By eye its car crosses
+/// the junction and drives over the far side's crosswalk from about frame 128 to 165; before
+/// the crosswalk check, the line search took its bars for the lane's lines and the track was
+/// coasted across it. (On frames 99-106, on the near side's crosswalk, a lane is still shown:
+/// its bars are then in the far rows of the view, which the check leaves out.)
 #[test]
 fn no_lane_is_shown_across_the_city_crosswalk() {
     let Some(clip) = shared_data(

@@ -10,6 +10,12 @@
 //! of shade, glare and vehicles (not stripes), and counts only stripes that run unbroken along
 //! a metre of road, which drops, speckle and letters do not. Grass and gravel beside a bend
 //! fill the view's sides with streaks too, but never the road between the lane's lines.
+//!
+//! The masks adapt to the picture's light, so on a dark or low-contrast road they also pass
+//! texture (concrete seams, grain lifted by the light adaptation) as stripes. A crosswalk is
+//! paint like the lane's lines: each stripe counted must stand above the clean road between
+//! the stripes by at least half as much as the lane's own lines do, in the view's luma, and
+//! the road between them must be one even surface (verges and leaves are a patchwork).
 
 use super::fit::{fit_x, Fit};
 use super::geometry::ViewScale;
@@ -28,10 +34,6 @@ const STRIPE_COVER: f64 = 0.7;
 /// or three a half, twice that where each bar shows as its two edges. Both halves must hold
 /// them: grass or gravel beside the road can fill one side with streaks, never both.
 const MIN_STRIPES: usize = 3;
-/// Share of the view's rows, from the car, that are searched. The far rows are drawn from few
-/// picture rows, so any texture there (leaf shadow, a verge) is stretched into streaks; a
-/// crosswalk is found as it comes into the nearer part, still before the car reaches it.
-const NEAR_SHARE: f64 = 0.7;
 /// A stripe is at most this wide: wider runs are blobs (a patch of sunlight under trees).
 const MAX_STRIPE_M: f64 = 0.6;
 /// Columns a crosswalk leaves partly painted, as a share of those it paints fully: bars and
@@ -41,6 +43,17 @@ const MAX_PARTIAL: f64 = 0.5;
 const MIN_INSIDE: usize = 2;
 /// Distance from each line inside which a stripe is the line itself or a double line's partner.
 const CLEAR_OF_LINE_M: f64 = 0.45;
+/// Share of the lane lines' luma contrast over the road that a stripe must have to be paint.
+const PAINT_SHARE: f64 = 0.5;
+/// Share of the view's rows, from the car, that are searched. The farthest rows are drawn from
+/// a handful of picture rows, so any texture there (leaf shadow, a verge, a dark road's grain)
+/// is stretched into bright streaks that the paint and even-road tests do not always refuse.
+const NEAR_SHARE: f64 = 0.7;
+/// Interquartile range of the clean road's luma between the stripes, as a share of the
+/// lines' contrast, above which the window is not one road surface.
+const ROAD_EVEN: f64 = 0.4;
+/// Half the width, metres, either side of a fitted line in which its peak luma is looked for.
+const LINE_HALF_M: f64 = 0.12;
 
 /// A crosswalk found in one frame's bird's-eye view.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -49,11 +62,17 @@ pub struct Crossing {
     pub distance_m: f64,
 }
 
-/// The crosswalk nearest the car in the combined mask of `m` that crosses the lane between
-/// `left` and `right` (a fitted pair), if any.
-pub fn find_crossing(m: &Masks, s: &ViewScale, (left, right): (&Fit, &Fit)) -> Option<Crossing> {
+/// The crosswalk nearest the car in the combined mask of `m` (with `luma`, the bird's-eye
+/// view's luma it was computed from) that crosses the lane between `left` and `right` (a
+/// fitted pair), if any.
+pub fn find_crossing(
+    m: &Masks,
+    luma: &[u8],
+    s: &ViewScale,
+    (left, right): (&Fit, &Fit),
+) -> Option<Crossing> {
     let (w, h) = (m.width, m.height);
-    if w < 3 || h == 0 || m.combined.len() < w * h {
+    if w < 3 || h == 0 || m.combined.len() < w * h || luma.len() < w * h {
         return None;
     }
     let half = SPAN_HALF_M / s.xm;
@@ -66,16 +85,23 @@ pub fn find_crossing(m: &Masks, s: &ViewScale, (left, right): (&Fit, &Fit)) -> O
     let need = (depth as f64 * STRIPE_COVER).ceil() as u32;
     let widest = ((MAX_STRIPE_M / s.xm).round() as usize).max(1);
     let mut cover = vec![0u32; x1 - x0 + 1];
-    let far_limit = (h as f64 * (1.0 - NEAR_SHARE)).round() as usize;
+    // Per column of the whole view: the window's summed luma (the lines may lie outside the span).
+    let mut lum = vec![0u32; w];
+    let mut road = Vec::with_capacity(cover.len());
     let mut bottom = h;
+    let far_limit = (h as f64 * (1.0 - NEAR_SHARE)).round() as usize;
     while bottom >= depth && bottom - depth >= far_limit {
         cover.fill(0);
+        lum.fill(0);
         for y in bottom - depth..bottom {
             let row = &m.combined[y * w..(y + 1) * w];
             for (c, x) in cover.iter_mut().zip(x0..=x1) {
                 // A column one pixel either side counts too: a bar slants a little when the
                 // view's yaw is off.
                 *c += u32::from(row[x - 1] | row[x] | row[x + 1] != 0);
+            }
+            for (l, &v) in lum.iter_mut().zip(&luma[y * w..(y + 1) * w]) {
+                *l += u32::from(v);
             }
         }
         // Bars and clean road between them, not a dappled patch.
@@ -85,20 +111,66 @@ pub fn find_crossing(m: &Masks, s: &ViewScale, (left, right): (&Fit, &Fit)) -> O
             bottom -= (depth / 2).max(1);
             continue;
         }
-        let centre = (s.vehicle_x.round() as usize).clamp(x0, x1) - x0;
-        let (left_half, right_half) = cover.split_at(centre);
-        // The lane's inside at the window's middle row, where both lines are in the view.
+        // The clean road's level: the median luma of the columns no paint covers.
+        road.clear();
+        road.extend(
+            cover
+                .iter()
+                .zip(&lum[x0..=x1])
+                .filter(|(&c, _)| c <= need / 4)
+                .map(|(_, &l)| l),
+        );
+        if road.is_empty() {
+            bottom -= (depth / 2).max(1);
+            continue;
+        }
+        let mid = road.len() / 2;
+        let road_level = *road.select_nth_unstable(mid).1;
+        // How far the lane's own lines stand above it, at the window's middle row.
         let y = (bottom - depth / 2) as f64;
+        let reach = (LINE_HALF_M / s.xm).ceil() as usize;
+        let peak_over_road = |fit: &Fit| {
+            let x = fit_x(fit, y).round();
+            if !(0.0..w as f64).contains(&x) {
+                return 0;
+            }
+            let x = x as usize;
+            let (a, b) = (x.saturating_sub(reach), (x + reach).min(w - 1));
+            lum[a..=b]
+                .iter()
+                .max()
+                .map_or(0, |&p| p.saturating_sub(road_level))
+        };
+        let lines = (peak_over_road(left) + peak_over_road(right)) / 2;
+        // The road between a crosswalk's bars is one even surface; verges, leaves and
+        // shade beside a bend are a patchwork as uneven as the paint is bright.
+        let (q1, q3) = (road.len() / 4, road.len() * 3 / 4);
+        let spread = *road.select_nth_unstable(q3).1 - *road.select_nth_unstable(q1).1;
+        if f64::from(spread) > ROAD_EVEN * f64::from(lines) {
+            bottom -= (depth / 2).max(1);
+            continue;
+        }
+        // Paint's least summed contrast over the road; at least one code value a row.
+        let paint_over = ((f64::from(lines) * PAINT_SHARE) as u32).max(depth as u32);
+        let paint = |a: usize, b: usize| {
+            // Without the column either side that the cover's slant allowance added.
+            let (a, b) = if b - a > 2 { (a + 1, b - 1) } else { (a, b) };
+            let sum: u32 = lum[x0 + a..x0 + b].iter().sum();
+            sum / (b - a) as u32 >= road_level + paint_over
+        };
+        let count = |from: usize, to: usize| stripes(&cover[from..to], need, widest, from, paint);
+        let centre = (s.vehicle_x.round() as usize).clamp(x0, x1) - x0;
+        // The lane's inside, where both lines are in the view.
         let clear = CLEAR_OF_LINE_M / s.xm;
         let (xl, xr) = (fit_x(left, y) + clear, fit_x(right, y) - clear);
         let inside = if xl >= x0 as f64 && xr <= x1 as f64 && xr > xl {
-            stripes(&cover[xl as usize - x0..=xr as usize - x0], need, widest)
+            count(xl as usize - x0, xr as usize - x0 + 1)
         } else {
             0
         };
         if inside >= MIN_INSIDE
-            && stripes(left_half, need, widest) >= MIN_STRIPES
-            && stripes(right_half, need, widest) >= MIN_STRIPES
+            && count(0, centre) >= MIN_STRIPES
+            && count(centre, cover.len()) >= MIN_STRIPES
         {
             return Some(Crossing {
                 distance_m: (s.y_camera - bottom as f64).max(0.0) * s.ym,
@@ -109,15 +181,23 @@ pub fn find_crossing(m: &Masks, s: &ViewScale, (left, right): (&Fit, &Fit)) -> O
     None
 }
 
-/// Runs of columns covered at least `need` times, at most `widest` columns wide.
-fn stripes(cover: &[u32], need: u32, widest: usize) -> usize {
+/// Runs of columns covered at least `need` times, at most `widest` columns wide, that
+/// `paint(start, end)` (span columns, `cover` starting at span column `offset`) calls paint.
+fn stripes(
+    cover: &[u32],
+    need: u32,
+    widest: usize,
+    offset: usize,
+    paint: impl Fn(usize, usize) -> bool,
+) -> usize {
     let mut n = 0;
     let mut run = 0;
-    for c in cover.iter().chain(std::iter::once(&0)) {
+    for (i, c) in cover.iter().chain(std::iter::once(&0)).enumerate() {
         if *c >= need {
             run += 1;
         } else {
-            n += usize::from(run > 0 && run <= widest);
+            let start = offset + i - run;
+            n += usize::from(run > 0 && run <= widest && paint(start, start + run));
             run = 0;
         }
     }
@@ -176,9 +256,26 @@ mod tests {
         )
     }
 
+    /// Luma as the mask says: paint at 200 on road at 80.
+    fn luma_of(m: &Masks) -> Vec<u8> {
+        m.combined
+            .iter()
+            .map(|&v| if v != 0 { 200 } else { 80 })
+            .collect()
+    }
+
     fn find(m: &Masks) -> Option<Crossing> {
+        find_with(m, &luma_of(m))
+    }
+
+    fn find_with(m: &Masks, luma: &[u8]) -> Option<Crossing> {
         let (l, r) = fits();
-        find_crossing(m, &S, (&l, &r))
+        find_crossing(m, luma, &S, (&l, &r))
+    }
+
+    /// Bars' edges: stripes 0.1 m wide every 0.6 m, 3 m deep (rows 300..348).
+    fn crosswalk_rows(m: &mut Masks) {
+        paint(m, 300..348, |x| x % 30 < 5);
     }
 
     #[test]
@@ -200,8 +297,7 @@ mod tests {
     #[test]
     fn a_crosswalk_is_found_at_its_distance() {
         let mut m = lane();
-        // Bars' edges: stripes 0.1 m wide every 0.6 m, 3 m deep (rows 300..348).
-        paint(&mut m, 300..348, |x| x % 30 < 5);
+        crosswalk_rows(&mut m);
         let c = find(&m).expect("a crosswalk");
         // Found by the first window holding a metre of it: its near edge within half a window.
         let near = (511.0 - 348.0) * S.ym;
@@ -220,5 +316,55 @@ mod tests {
         }
         paint(&mut m, 100..108, |x| x % 20 < 4);
         assert_eq!(find(&m), None);
+    }
+
+    #[test]
+    fn stripes_fainter_than_the_lane_lines_are_not_a_crosswalk() {
+        let mut m = lane();
+        crosswalk_rows(&mut m);
+        // The same stripes in the mask, but in the picture 12 code values over the road where
+        // the lane's lines stand 120 over it: texture the light adaptation lifted, not paint.
+        let lines = luma_of(&lane());
+        let luma: Vec<u8> = m
+            .combined
+            .iter()
+            .zip(&lines)
+            .map(|(&v, &l)| {
+                if l > 80 {
+                    l
+                } else if v != 0 {
+                    92
+                } else {
+                    80
+                }
+            })
+            .collect();
+        assert_eq!(find_with(&m, &luma), None);
+        // As bright as the lines' half, they are paint again.
+        let luma: Vec<u8> = luma
+            .iter()
+            .map(|&v| if v == 92 { 140 } else { v })
+            .collect();
+        assert!(find_with(&m, &luma).is_some());
+    }
+
+    #[test]
+    fn stripes_on_a_patchwork_are_not_a_crosswalk() {
+        let mut m = lane();
+        crosswalk_rows(&mut m);
+        // Bright stripes, but the ground between them alternates dark and light every 0.3 m
+        // (leaves and sky on a verge the view stretched), not one road surface.
+        let luma: Vec<u8> = luma_of(&m)
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| match (v, (i % W) / 15 % 2) {
+                (200, _) => 200,
+                (_, 0) => 50,
+                _ => 120,
+            })
+            .collect();
+        assert_eq!(find_with(&m, &luma), None);
+        // The same stripes on even road are one.
+        assert!(find(&m).is_some());
     }
 }

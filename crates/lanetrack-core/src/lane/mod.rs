@@ -146,9 +146,11 @@ impl Default for LightTrace {
 }
 
 impl BirdsEyeBuffers {
-    /// Take from `from` what the sequential search reads: the combined mask (and, with
-    /// `view`, the bird's-eye view), leaving out the other masks. The pipeline prepares into
-    /// one set of buffers per worker and keeps this much per frame in flight.
+    /// Take from `from` what the sequential search reads: the combined mask and the view's
+    /// luma (the crosswalk check compares stripes with the lines there), or with `view` the
+    /// whole bird's-eye view (the debug pictures draw it), leaving out the other masks. The
+    /// pipeline prepares into one set of buffers per worker and keeps this much per frame in
+    /// flight. Without `view` the kept view's chroma planes are stale.
     pub fn keep_from(&mut self, from: &BirdsEyeBuffers, view: bool) {
         let (m, f) = (&mut self.masks, &from.masks);
         (m.width, m.height) = (f.width, f.height);
@@ -156,6 +158,10 @@ impl BirdsEyeBuffers {
         self.far.clone_from(&from.far);
         if view {
             self.view.clone_from(&from.view);
+        } else {
+            let (v, f) = (&mut self.view, &from.view);
+            (v.width, v.height) = (f.width, f.height);
+            v.y.clone_from(&f.y);
         }
     }
 }
@@ -348,7 +354,7 @@ impl LaneFinder {
                 self.search.prior_margin,
                 self.search.max_row_spread,
             );
-            let mut meas = self.evaluate(m, accs);
+            let mut meas = self.evaluate(buffers, accs);
             meas.from_prior = true;
             if meas.detected {
                 return meas;
@@ -365,7 +371,7 @@ impl LaneFinder {
                     &self.search,
                     trace,
                 );
-                self.evaluate(m, accs)
+                self.evaluate(buffers, accs)
             }
             None => LaneMeasurement::rejected(Rejection::NoBases),
         };
@@ -377,7 +383,12 @@ impl LaneFinder {
     }
 
     /// Fit both lines, refine the fit on the pixels near it, and run the sanity checks.
-    fn evaluate(&self, m: &Masks, accs: (FitAccumulator, FitAccumulator)) -> LaneMeasurement {
+    fn evaluate(
+        &self,
+        buffers: &BirdsEyeBuffers,
+        accs: (FitAccumulator, FitAccumulator),
+    ) -> LaneMeasurement {
+        let m = &buffers.masks;
         // Decide parallel or not on the broad first set of pixels: the refinement bands are
         // centred on the chosen model and would favour it.
         let (lf, rf, model) = match self.fit_pair(&accs, None) {
@@ -409,7 +420,7 @@ impl LaneFinder {
         if let Some(d) = double::inner_stripe_shift(m, &rf.fit, xm, false) {
             rf.fit[2] += d;
         }
-        self.finish(m, lf, rf)
+        self.finish(buffers, lf, rf)
     }
 
     /// Fit the two lines with `model`, or with the model the pixels support when `None`; also
@@ -465,7 +476,8 @@ impl LaneFinder {
     }
 
     /// Geometry and checks of a fitted pair.
-    fn finish(&self, m: &Masks, lf: LineFit, rf: LineFit) -> LaneMeasurement {
+    fn finish(&self, buffers: &BirdsEyeBuffers, lf: LineFit, rf: LineFit) -> LaneMeasurement {
+        let m = &buffers.masks;
         let (l, r) = (lf.fit, rf.fit);
         let s = &self.scale;
         let centre = geometry::centre_fit(&l, &r);
@@ -487,7 +499,7 @@ impl LaneFinder {
         };
         // First: across a crosswalk there is no lane, whatever the other checks say of the
         // pair (a crosswalk's bars are found as lines), and the track must not coast across.
-        meas.reason = crossing::find_crossing(m, s, (&l, &r))
+        meas.reason = crossing::find_crossing(m, &buffers.view.y, s, (&l, &r))
             .map(|c| Rejection::Crossing {
                 distance_m: c.distance_m,
             })

@@ -102,6 +102,12 @@ impl Tracker {
             TrackStatus::Coasting if now - self.last_accepted > self.config.coast_timeout_s => {
                 self.lose();
             }
+            TrackStatus::Coasting if !self.belief_holds_the_car() => {
+                // The prediction has drifted until the car is outside the lane it predicts: it
+                // is no longer the car's lane (a lane change is relabelled from measurements,
+                // which this frame had none of), so it is not drawn as one.
+                self.lose();
+            }
             TrackStatus::Acquiring if self.belief.is_some() => {
                 // An unconfirmed track that the next frame contradicts was probably started from
                 // a bad pair: drop it and start again from this frame if it can.
@@ -115,6 +121,13 @@ impl Tracker {
             _ => {}
         }
         false
+    }
+
+    /// Whether the car is between the believed lane's two lines (or there is no belief).
+    fn belief_holds_the_car(&self) -> bool {
+        self.belief
+            .as_ref()
+            .is_none_or(|b| b.x[model::CENTRE].abs() <= 0.5 * b.x[model::WIDTH])
     }
 
     /// The road shows the lane ends (a crosswalk): drop the track at once rather

@@ -817,3 +817,43 @@ fn a_road_over_hills_keeps_its_width_and_offset() {
         "width RMS {without:?} without, {with:?} with"
     );
 }
+
+#[test]
+fn a_lane_change_finished_in_a_dropout_is_not_coasted_as_the_cars_lane() {
+    // The car moves one lane to the right over 12.2-13.4 s; the lines vanish half-way (less
+    // than the coast timeout): the prediction carries the car across the old lane's line.
+    let gap = 318..358;
+    let frames = generate(
+        &Scenario {
+            dropouts: vec![gap.clone()],
+            lane_change: Some((12.2, 1.2, 1.0)),
+            ..Scenario::default()
+        },
+        &BirdsEyeScale::UDACITY,
+    );
+    let (_, out) = run(&frames);
+    // Once across, a coasted lane is the one the car has left: metres from the truth. (On the
+    // line itself, within 0.3 m of it, either lane is the car's.)
+    let half = 0.5 * 3.7;
+    let shown_wrong: Vec<usize> = frames[gap.clone()]
+        .iter()
+        .zip(&out[gap.clone()])
+        .filter(|(f, o)| {
+            o.status == TrackStatus::Coasting
+                && f.truth.offset_m.abs() < half - 0.3
+                && (o.offset_m.unwrap() - f.truth.offset_m).abs() > 1.0
+        })
+        .map(|(f, _)| f.index)
+        .collect();
+    assert!(
+        shown_wrong.is_empty(),
+        "coasted the old lane on {shown_wrong:?}"
+    );
+    assert!(out[gap.clone()]
+        .iter()
+        .any(|o| o.status == TrackStatus::Lost));
+    // After the gap the new lane is acquired.
+    assert!(out[gap.end + 25..]
+        .iter()
+        .all(|o| o.status == TrackStatus::Tracking));
+}
