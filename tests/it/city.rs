@@ -2,11 +2,10 @@
 
 use crate::common::*;
 
-/// The shared downtown clip (footage rights unknown: never in the repo). By eye its car crosses
-/// the junction and drives over the far side's crosswalk from about frame 128 to 165; before
-/// the crosswalk check, the line search took its bars for the lane's lines and the track was
-/// coasted across it. (On frames 99-106, on the near side's crosswalk, a lane is still shown:
-/// its bars are then in the far rows of the view, which the check leaves out.)
+/// The shared downtown clip (footage rights unknown: never in the repo). By eye its car drives
+/// onto a crosswalk at about frame 95, across the junction, and over the far side's crosswalk
+/// until about frame 170; before the crosswalk check, the line search took bars at the two ends
+/// of the view for the lane's lines and the track was shown across the junction.
 #[test]
 fn no_lane_is_shown_across_the_city_crosswalk() {
     let Some(clip) = shared_data(
@@ -33,7 +32,7 @@ fn no_lane_is_shown_across_the_city_crosswalk() {
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    let over: Vec<&serde_json::Value> = records[128..=165].iter().collect();
+    let over: Vec<&serde_json::Value> = records[95..=170].iter().collect();
     let shown: Vec<u64> = over
         .iter()
         .filter(|r| matches!(r["status"].as_str(), Some("tracking" | "coasting")))

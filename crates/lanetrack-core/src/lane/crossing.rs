@@ -45,10 +45,12 @@ const MIN_INSIDE: usize = 2;
 const CLEAR_OF_LINE_M: f64 = 0.45;
 /// Share of the lane lines' luma contrast over the road that a stripe must have to be paint.
 const PAINT_SHARE: f64 = 0.5;
-/// Share of the view's rows, from the car, that are searched. The farthest rows are drawn from
-/// a handful of picture rows, so any texture there (leaf shadow, a verge, a dark road's grain)
-/// is stretched into bright streaks that the paint and even-road tests do not always refuse.
-const NEAR_SHARE: f64 = 0.7;
+/// Picture rows a window's metre of road must be drawn from. The far rows of the view stretch
+/// a handful of picture rows over many, so any texture there (leaf shadow, a verge, a dark
+/// road's grain) becomes stripes running a metre unbroken; at 4 rows a metre a crosswalk 3 m
+/// deep is still a dozen picture rows of bars. (Measured: the nearer 45 % of a 31 m view of
+/// 720p frames, the nearer 80 % of a 360-row picture's view that starts closer.)
+const MIN_PICTURE_ROWS: f64 = 4.0;
 /// Interquartile range of the clean road's luma between the stripes, as a share of the
 /// lines' contrast, above which the window is not one road surface.
 const ROAD_EVEN: f64 = 0.4;
@@ -69,6 +71,7 @@ pub fn find_crossing(
     m: &Masks,
     luma: &[u8],
     s: &ViewScale,
+    picture_row: impl Fn(f64) -> Option<f64>,
     (left, right): (&Fit, &Fit),
 ) -> Option<Crossing> {
     let (w, h) = (m.width, m.height);
@@ -89,8 +92,13 @@ pub fn find_crossing(
     let mut lum = vec![0u32; w];
     let mut road = Vec::with_capacity(cover.len());
     let mut bottom = h;
-    let far_limit = (h as f64 * (1.0 - NEAR_SHARE)).round() as usize;
-    while bottom >= depth && bottom - depth >= far_limit {
+    while bottom >= depth {
+        // Farther on, a metre of road comes from too few picture rows to tell stripes from
+        // stretched texture; every window beyond is drawn from fewer still.
+        let rows = picture_row(bottom as f64).zip(picture_row((bottom - depth) as f64));
+        if rows.is_none_or(|(near, far)| near - far < MIN_PICTURE_ROWS) {
+            break;
+        }
         cover.fill(0);
         lum.fill(0);
         for y in bottom - depth..bottom {
@@ -124,8 +132,7 @@ pub fn find_crossing(
             bottom -= (depth / 2).max(1);
             continue;
         }
-        let mid = road.len() / 2;
-        let road_level = *road.select_nth_unstable(mid).1;
+        let (road_level, spread) = level_and_spread(&mut road);
         // How far the lane's own lines stand above it, at the window's middle row.
         let y = (bottom - depth / 2) as f64;
         let reach = (LINE_HALF_M / s.xm).ceil() as usize;
@@ -144,8 +151,6 @@ pub fn find_crossing(
         let lines = (peak_over_road(left) + peak_over_road(right)) / 2;
         // The road between a crosswalk's bars is one even surface; verges, leaves and
         // shade beside a bend are a patchwork as uneven as the paint is bright.
-        let (q1, q3) = (road.len() / 4, road.len() * 3 / 4);
-        let spread = *road.select_nth_unstable(q3).1 - *road.select_nth_unstable(q1).1;
         if f64::from(spread) > ROAD_EVEN * f64::from(lines) {
             bottom -= (depth / 2).max(1);
             continue;
@@ -179,6 +184,15 @@ pub fn find_crossing(
         bottom -= (depth / 2).max(1);
     }
     None
+}
+
+/// The median of `values` (not empty) and their interquartile range; reorders them.
+fn level_and_spread(values: &mut [u32]) -> (u32, u32) {
+    let n = values.len();
+    let median = *values.select_nth_unstable(n / 2).1;
+    let q3 = *values.select_nth_unstable(n * 3 / 4).1;
+    let q1 = *values.select_nth_unstable(n / 4).1;
+    (median, q3 - q1)
 }
 
 /// Runs of columns covered at least `need` times, at most `widest` columns wide, that
@@ -270,7 +284,8 @@ mod tests {
 
     fn find_with(m: &Masks, luma: &[u8]) -> Option<Crossing> {
         let (l, r) = fits();
-        find_crossing(m, luma, &S, (&l, &r))
+        // The picture as the view: a metre is 16 of its rows.
+        find_crossing(m, luma, &S, Some, (&l, &r))
     }
 
     /// Bars' edges: stripes 0.1 m wide every 0.6 m, 3 m deep (rows 300..348).

@@ -499,12 +499,22 @@ impl LaneFinder {
         };
         // First: across a crosswalk there is no lane, whatever the other checks say of the
         // pair (a crosswalk's bars are found as lines), and the track must not coast across.
-        meas.reason = crossing::find_crossing(m, &buffers.view.y, s, (&l, &r))
-            .map(|c| Rejection::Crossing {
-                distance_m: c.distance_m,
-            })
-            .or_else(|| self.check(&lf, &rf, &meas))
-            .or_else(|| self.check_paint(m, &meas));
+        meas.reason = crossing::find_crossing(
+            m,
+            &buffers.view.y,
+            s,
+            |y| {
+                self.warp
+                    .to_target(Target::Undistorted, s.vehicle_x, y)
+                    .map(|p| p.1)
+            },
+            (&l, &r),
+        )
+        .map(|c| Rejection::Crossing {
+            distance_m: c.distance_m,
+        })
+        .or_else(|| self.check(&lf, &rf, &meas))
+        .or_else(|| self.check_paint(m, &meas));
         meas.detected = meas.reason.is_none();
         meas
     }
