@@ -27,11 +27,7 @@ fn no_lane_is_shown_across_the_city_crosswalk() {
         .arg(&report)
         .assert()
         .success();
-    let records: Vec<serde_json::Value> = std::fs::read_to_string(&report)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let records = read_jsonl(&report);
     let over: Vec<&serde_json::Value> = records[95..=170].iter().collect();
     let shown: Vec<u64> = over
         .iter()
