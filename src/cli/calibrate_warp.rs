@@ -10,11 +10,9 @@ use anyhow::Context;
 use clap::Args;
 use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::config::Config;
-use lanetrack::lane::config::WarpConfig;
 use lanetrack::lane::still::yuv420_from_rgb;
-use lanetrack::lane::BirdsEyeWarp;
 use lanetrack::output::PendingFile;
-use lanetrack::view::{estimate_warp, measure_dashes, DASH_PROFILE_ROWS};
+use lanetrack::view::{AutoWarpOptions, ViewEstimator};
 
 #[derive(Args, Debug)]
 #[command(
@@ -82,42 +80,44 @@ pub fn run(args: CalibrateWarpArgs) -> anyhow::Result<ExitCode> {
         lanetrack::camera::undistort_remap(&cam).apply(&frame, &mut und);
         frame = und;
     }
-    let est = estimate_warp(&frame, &config.lane.warp, &config.hough)
-        .with_context(|| format!("{}: cannot find the warp", args.image.display()))?;
     if !(args.dash_period_m.is_finite() && (1.0..=100.0).contains(&args.dash_period_m)) {
         super::usage!(
             "invalid --dash-period-m {} (expected 1 to 100)",
             args.dash_period_m
         );
     }
-    config.lane.warp = est.warp.clone();
-    // Metres along the road: from the dashes seen in the new bird's-eye view when there are
-    // enough of them, else the starting config's value stands (and says so).
-    let warp = &mut config.lane.warp;
-    // Read at the video estimate's profile height, not the lane finder's: a row is the
-    // period's resolution.
-    let profile = WarpConfig {
-        height: DASH_PROFILE_ROWS,
-        ..warp.clone()
+    let opts = AutoWarpOptions {
+        dash_period_m: args.dash_period_m,
+        ..AutoWarpOptions::default()
     };
-    let birdseye = BirdsEyeWarp::new(&profile, frame.width, frame.height, None)
+    let estimator = ViewEstimator::new(
+        frame.width,
+        frame.height,
+        &config.lane.warp,
+        &config.hough,
+        &opts,
+    );
+    let est = estimator
+        .straight_road(&frame)
+        .with_context(|| format!("{}: cannot find the warp", args.image.display()))?;
+    config.lane.warp = est.warp.clone();
+    // Metres along the road: from the dashes seen in the new bird's-eye view when a dashed
+    // line shows a clear period, as the automatic view measures them; else the starting
+    // config's value stands (and says so).
+    let warp = &mut config.lane.warp;
+    let length = estimator
+        .dash_length(&frame, warp)
         .with_context(|| format!("{}: the warp found is unusable", args.image.display()))?;
-    let mut view = lanetrack::frame::Yuv420::new(0, 0, frame.color);
-    birdseye.remap.apply(&frame, &mut view);
-    let cols = [
-        warp.dst_margin * warp.width as f64,
-        (1.0 - warp.dst_margin) * warp.width as f64,
-    ];
-    match measure_dashes(&view, cols, (warp.width / 40).max(2), args.dash_period_m) {
-        Some(m) if (5.0..=200.0).contains(&m.view_length_m) => {
+    match length {
+        Some(m) if (5.0..=200.0).contains(&m) => {
             eprintln!(
-                "lanetrack: view length {:.1} m from the dashes ({} period(s) of {:.0} rows at {} m)",
-                m.view_length_m, m.periods, m.period_rows, args.dash_period_m
+                "lanetrack: view length {m:.1} m from the dashes (a period of {} m)",
+                args.dash_period_m
             );
-            warp.view_length_m = m.view_length_m;
+            warp.view_length_m = m;
         }
         _ => eprintln!(
-            "lanetrack: no two whole dashes in view; view_length_m stays {} m",
+            "lanetrack: no dashed line with a clear period in view; view_length_m stays {} m",
             warp.view_length_m
         ),
     }
@@ -152,7 +152,7 @@ pub fn run(args: CalibrateWarpArgs) -> anyhow::Result<ExitCode> {
 
 /// `calibrate-warp` on a video: the automatic view from 40 points of the chosen stretch.
 fn run_video(args: &CalibrateWarpArgs, mut config: Config) -> anyhow::Result<ExitCode> {
-    use lanetrack::view::{estimate_video_warp, AutoWarpOptions, SamplePlan};
+    use lanetrack::view::{video_view, SamplePlan};
     if let Some(f) = args.fov {
         if !(f.is_finite() && (20.0..=170.0).contains(&f)) {
             super::usage!("invalid --fov {f} (expected 20 to 170 degrees)");
@@ -208,16 +208,16 @@ fn run_video(args: &CalibrateWarpArgs, mut config: Config) -> anyhow::Result<Exi
     if let Some(f) = args.fov {
         opts.hfov_deg = f;
     }
-    let est = estimate_video_warp(
-        &args.image,
-        (info.width, info.height),
-        camera.as_ref(),
+    let estimator = ViewEstimator::new(
+        info.width,
+        info.height,
         &config.lane.warp,
         &config.hough,
-        &plan,
         &opts,
     )
-    .with_context(|| format!("{}: cannot find the warp", args.image.display()))?;
+    .camera_focal(camera.as_ref().map(|c| c.fx));
+    let est = video_view(&estimator, &args.image, &plan, camera.as_ref())
+        .with_context(|| format!("{}: cannot find the warp", args.image.display()))?;
     config.lane.warp = est.warp.clone();
     config
         .lane

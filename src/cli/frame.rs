@@ -163,7 +163,7 @@ fn picture_view(
     frame: &Yuv420,
     camera: Option<&lanetrack::camera::CameraModel>,
 ) -> Result<LaneConfig, String> {
-    use lanetrack::view::{estimate_picture_warp, AutoWarpOptions};
+    use lanetrack::view::{AutoWarpOptions, ViewEstimator};
     use lanetrack::WarpMode;
     let mut config = full.lane.clone();
     let auto = match args.warp.unwrap_or_default() {
@@ -193,7 +193,15 @@ fn picture_view(
     if let Some(f) = args.fov {
         opts.hfov_deg = f;
     }
-    match estimate_picture_warp(picture, camera, &config.warp, &full.hough, &opts) {
+    let estimator = ViewEstimator::new(
+        picture.width,
+        picture.height,
+        &config.warp,
+        &full.hough,
+        &opts,
+    )
+    .camera_focal(camera.map(|c| c.fx));
+    match estimator.picture(picture) {
         Ok(est) => {
             let (vx, vy) = est.vanishing_point;
             eprintln!(

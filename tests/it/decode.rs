@@ -168,7 +168,7 @@ fn a_clip_read_through_is_sampled_every_fifth_of_a_second() {
     let dir = tempfile::tempdir().unwrap();
     let clip = b_frame_clip(dir.path());
     let plan = lanetrack::view::SamplePlan::default();
-    let sampled = lanetrack::view::sample_video(&clip, &plan, None).unwrap();
+    let sampled = lanetrack::view::sample_video(&clip, &plan, None, None).unwrap();
     assert!(!sampled.spread, "one keyframe: read through");
     let times: Vec<f64> = sampled.samples.iter().map(|s| s.pts_s).collect();
     let grid: Vec<f64> = (0..24).map(|k| k as f64 * 0.2).collect();
@@ -224,7 +224,7 @@ fn a_clip_with_a_keyframe_a_second_is_sampled_from_each_keyframe_on() {
     let dir = tempfile::tempdir().unwrap();
     let clip = keyframe_a_second_clip(dir.path());
     let plan = lanetrack::view::SamplePlan::default();
-    let sampled = lanetrack::view::sample_video(&clip, &plan, None).unwrap();
+    let sampled = lanetrack::view::sample_video(&clip, &plan, None, None).unwrap();
     assert!(sampled.spread, "five keyframes: spread over the clip");
     let times: Vec<f64> = sampled.samples.iter().map(|s| s.pts_s).collect();
     // Five landings (one per keyframe, none taken twice), each giving five frames three apart.

@@ -435,6 +435,7 @@ impl<'a> Pipeline<'a> {
                 &mut config,
                 camera.as_ref(),
                 &info,
+                (threads, self.stop),
                 &mut warnings,
             )?;
             (Some(record), later)

@@ -22,9 +22,11 @@ use super::bonnet::bonnet_row;
 use super::consensus::{car_vanishing_point, consensus};
 use super::dashes::dash_view_length;
 pub use super::types::{
-    AutoWarpOptions, LumaSample, ViewError, DEFAULT_HFOV_DEG, MAX_VIEW_LENGTH_M, MIN_FRAMES,
+    AutoWarpOptions, LumaSample, ViewError, ViewEstimator, DEFAULT_HFOV_DEG, MAX_VIEW_LENGTH_M,
+    MIN_FRAMES,
 };
 use super::types::{FAR_EDGE_FRACTION, MIN_SHARE, MIN_VIEW_LENGTH_M};
+use crate::frame::Yuv420;
 use crate::hough::{HoughConfig, HoughDetector, Line};
 use crate::lane::config::WarpConfig;
 use crate::markings::PAINT_SHARE_OF_LANE;
@@ -82,213 +84,221 @@ const LONG_DASH_VIEW_FRACTION: f64 = 0.06;
 /// The least share of the way from the horizon to the near edge (as first found) that a view
 /// raised to keep its near corners inside the picture must still span.
 const MIN_VIEW_SHARE: f64 = 0.25;
-/// Estimate the bird's-eye view of the camera that took `samples` (undistorted when a camera
-/// model is known), for frames of `frame_w x frame_h`. `base` gives the view's size and margin;
-/// `hough` the line finder's thresholds (its region of interest is replaced).
-///
-/// # Errors
-/// [`ViewError::NoRoad`] when too few frames show a plausible pair of lane lines.
-pub fn estimate_auto_warp(
-    samples: &[LumaSample],
-    frame_w: usize,
-    frame_h: usize,
-    base: &WarpConfig,
-    hough: &HoughConfig,
-    opts: &AutoWarpOptions,
-) -> Result<AutoWarp, ViewError> {
-    estimate_auto_warp_after(samples, frame_w, frame_h, base, hough, opts, None)
-}
-
-/// [`estimate_auto_warp`], given the first search's pairs when they were already found on
-/// exactly these samples (`handed`; `None`: found here).
-// Over 120 lines: the estimate's steps in their order (bonnet, line search, vanishing point,
-// trapezoid, length from the dashes or the focal length, lengthening), sharing the samples,
-// their scale and the search's pairs. One view estimator, built once with a method per input,
-// is where its steps are to go.
-pub fn estimate_auto_warp_after(
-    samples: &[LumaSample],
-    frame_w: usize,
-    frame_h: usize,
-    base: &WarpConfig,
-    hough: &HoughConfig,
-    opts: &AutoWarpOptions,
-    handed: Option<&FirstPass>,
-) -> Result<AutoWarp, ViewError> {
-    let first = samples.first().ok_or(ViewError::NoFrames)?;
-    let (sw, sh, scale) = (first.width, first.height, first.scale);
-    let samples: Vec<&LumaSample> = samples
-        .iter()
-        .filter(|s| s.width == sw && s.height == sh && s.y.len() >= sw * sh)
-        .collect();
-    // (Fewer samples than `MIN_FRAMES`, a still picture: every one must show the road.)
-    let needed =
-        ((MIN_SHARE * samples.len() as f64).ceil() as usize).max(MIN_FRAMES.min(samples.len()));
-    let no_road = |found| ViewError::NoRoad {
-        sampled: samples.len(),
-        found,
-        needed,
-    };
-    let bonnet = bonnet_row(&samples, sw, sh);
-    let (fsw, fsh) = (sw as f64, sh as f64);
-    let (bottom, first_cfg, first_pass, c1) = match handed {
-        // Found on every one of these samples (none was of another size), with the same
-        // bonnet row and so the same searches.
-        Some(f) if f.samples == samples.len() => (
-            f.bottom,
-            f.search.clone(),
-            f.pass.clone(),
-            f.consensus.clone(),
-        ),
-        _ => first_pass(&samples, bonnet, scale, hough, needed)?,
-    };
-    let Some(c1) = c1 else {
-        return Err(no_road(first_pass.pairs.iter().flatten().count()));
-    };
-    if c1.kept < needed {
-        return Err(no_road(c1.kept));
+impl ViewEstimator<'_> {
+    /// The automatic view from one picture (`lanetrack frame` without a configured warp),
+    /// already undistorted when a camera model is known. With one picture no bonnet can be
+    /// told from the road and no dash period measured, so the view's length comes from the
+    /// focal length.
+    ///
+    /// # Errors
+    /// [`ViewError::NoRoad`] when the picture does not show two lane lines meeting above the
+    /// road.
+    pub fn picture(&self, frame: &Yuv420) -> Result<AutoWarp, ViewError> {
+        self.samples(&[super::luma::reduce(frame, 0.0)])
     }
-    // The second search: the region the consensus lines give, half a lane wider on each side,
-    // from a little below the horizon (about two lanes wide: the paint test's own assumption).
-    let (vx, vy) = c1.vp;
-    let lane_b = c1.xr - c1.xl;
-    let top = vy + 0.08 * (bottom - vy);
-    let on_ray = |xb: f64, y: f64| vx + (xb - vx) * (y - vy) / (bottom - vy);
-    let (bl, br) = (c1.xl - 0.5 * lane_b, c1.xr + 0.5 * lane_b);
-    let clamp_x = |x: f64| (x / fsw).clamp(0.0, 1.0);
-    let roi = [
-        [clamp_x(on_ray(bl, top)), top / fsh],
-        [clamp_x(on_ray(br, top)), top / fsh],
-        [clamp_x(br), bottom / fsh],
-        [clamp_x(bl), bottom / fsh],
-    ];
-    let second_cfg = Search {
-        cfg: HoughConfig {
-            roi,
-            ..first_cfg.cfg.clone()
-        },
-        region_lanes: 1.0,
-    };
-    let second_pass = match HoughDetector::new(&second_cfg.cfg, sw, sh) {
-        Ok(_) => detect_all(&samples, &second_cfg, sw, sh, bottom)?,
-        // A region too thin to search (a very low horizon): the first search stands.
-        Err(_) => first_pass.clone(),
-    };
-    let (c, pass) = match consensus(&second_pass.pairs, fsw) {
-        Some(c) if c.kept >= needed => (c, &second_pass),
-        _ => (c1, &first_pass),
-    };
-    // The lanes at the car where they can be traced; else the pairs' vanishing point with the
-    // bends' shift taken back as the pieces of their lines measure it.
-    let (vp, spread, used, traces) =
-        match car_vanishing_point(&samples, &pass.pairs, &pass.lines, &c, bottom) {
-            Some(found) => (found.vp, found.spread, found.frames, found.traces),
-            None => (c.vp, c.spread, c.kept, Vec::new()),
-        };
 
-    // Everything below in frame pixels (a sample pixel's centre is `scale` frame pixels'
-    // centre).
-    let to_frame = |v: f64| v * scale + (scale - 1.0) / 2.0;
-    let (vx, vy) = (to_frame(vp.0), to_frame(vp.1));
-    let near = to_frame(bottom);
-    let (xl, xr) = (to_frame(c.xl), to_frame(c.xr));
-    let line = |xb: f64| {
-        let dxdy = (xb - vx) / (near - vy);
-        Line {
-            x0: vx - dxdy * vy,
-            dxdy,
+    /// The bird's-eye view of the camera that took `samples` (undistorted when a camera model
+    /// is known).
+    ///
+    /// # Errors
+    /// [`ViewError::NoRoad`] when too few frames show a plausible pair of lane lines.
+    pub fn samples(&self, samples: &[LumaSample]) -> Result<AutoWarp, ViewError> {
+        self.samples_after(samples, None)
+    }
+
+    /// [`ViewEstimator::samples`], given the first search's pairs when they were already found
+    /// on exactly these samples (`handed`, from [`ViewEstimator::vanishing_points`]; `None`:
+    /// found here).
+    ///
+    /// # Errors
+    /// As [`ViewEstimator::samples`].
+    // Over 120 lines: the estimate's steps in their order (bonnet, line search, vanishing
+    // point, trapezoid, length from the dashes or the focal length, lengthening), sharing the
+    // samples, their scale and the search's pairs.
+    pub fn samples_after(
+        &self,
+        samples: &[LumaSample],
+        handed: Option<&FirstPass>,
+    ) -> Result<AutoWarp, ViewError> {
+        let (frame_w, frame_h, base, opts) = (self.frame_w, self.frame_h, &self.base, &self.opts);
+        let first = samples.first().ok_or(ViewError::NoFrames)?;
+        let (sw, sh, scale) = (first.width, first.height, first.scale);
+        let samples: Vec<&LumaSample> = samples
+            .iter()
+            .filter(|s| s.width == sw && s.height == sh && s.y.len() >= sw * sh)
+            .collect();
+        // (Fewer samples than `MIN_FRAMES`, a still picture: every one must show the road.)
+        let needed =
+            ((MIN_SHARE * samples.len() as f64).ceil() as usize).max(MIN_FRAMES.min(samples.len()));
+        let no_road = |found| ViewError::NoRoad {
+            sampled: samples.len(),
+            found,
+            needed,
+        };
+        let bonnet = bonnet_row(&samples, sw, sh);
+        let (fsw, fsh) = (sw as f64, sh as f64);
+        let (bottom, first_cfg, first_pass, c1) = match handed {
+            // Found on every one of these samples (none was of another size), with the same
+            // bonnet row and so the same searches.
+            Some(f) if f.samples == samples.len() => (
+                f.bottom,
+                f.search.clone(),
+                f.pass.clone(),
+                f.consensus.clone(),
+            ),
+            _ => self.first_pass(&samples, bonnet, scale, needed)?,
+        };
+        let Some(c1) = c1 else {
+            return Err(no_road(first_pass.pairs.iter().flatten().count()));
+        };
+        if c1.kept < needed {
+            return Err(no_road(c1.kept));
         }
-    };
-    let (left, right) = (line(xl), line(xr));
-    let far = far_row(vy, near, right.dxdy - left.dxdy);
-    let (fw, fh) = (frame_w as f64, frame_h as f64);
-    let pt = |l: &Line, y: f64| [l.x_at(y) / fw, y / fh];
-    // A camera that sees less of the road beside the car than the lane's width (a narrow lens, a
-    // 4:3 picture) has the lane's lines leave the picture's sides above its bottom: the near edge
-    // is raised to where both are inside, so the view is sampled from the picture only (the far
-    // edge stays, so the view is shorter).
-    let near = near_inside(&[left, right], near, vy, fw);
-    if near - far < MIN_VIEW_SHARE * (to_frame(bottom) - vy) {
-        let corners = [
+        // The second search: the region the consensus lines give, half a lane wider on each side,
+        // from a little below the horizon (about two lanes wide: the paint test's own assumption).
+        let (vx, vy) = c1.vp;
+        let lane_b = c1.xr - c1.xl;
+        let top = vy + 0.08 * (bottom - vy);
+        let on_ray = |xb: f64, y: f64| vx + (xb - vx) * (y - vy) / (bottom - vy);
+        let (bl, br) = (c1.xl - 0.5 * lane_b, c1.xr + 0.5 * lane_b);
+        let clamp_x = |x: f64| (x / fsw).clamp(0.0, 1.0);
+        let roi = [
+            [clamp_x(on_ray(bl, top)), top / fsh],
+            [clamp_x(on_ray(br, top)), top / fsh],
+            [clamp_x(br), bottom / fsh],
+            [clamp_x(bl), bottom / fsh],
+        ];
+        let second_cfg = Search {
+            cfg: HoughConfig {
+                roi,
+                ..first_cfg.cfg.clone()
+            },
+            region_lanes: 1.0,
+        };
+        let second_pass = match HoughDetector::new(&second_cfg.cfg, sw, sh) {
+            Ok(_) => self.detect_all(&samples, &second_cfg, sw, sh, bottom)?,
+            // A region too thin to search (a very low horizon): the first search stands.
+            Err(_) => first_pass.clone(),
+        };
+        let (c, pass) = match consensus(&second_pass.pairs, fsw) {
+            Some(c) if c.kept >= needed => (c, &second_pass),
+            _ => (c1, &first_pass),
+        };
+        // The lanes at the car where they can be traced; else the pairs' vanishing point with the
+        // bends' shift taken back as the pieces of their lines measure it.
+        let (vp, spread, used, traces) =
+            match car_vanishing_point(&samples, &pass.pairs, &pass.lines, &c, bottom) {
+                Some(found) => (found.vp, found.spread, found.frames, found.traces),
+                None => (c.vp, c.spread, c.kept, Vec::new()),
+            };
+
+        // Everything below in frame pixels (a sample pixel's centre is `scale` frame pixels'
+        // centre).
+        let to_frame = |v: f64| v * scale + (scale - 1.0) / 2.0;
+        let (vx, vy) = (to_frame(vp.0), to_frame(vp.1));
+        let near = to_frame(bottom);
+        let (xl, xr) = (to_frame(c.xl), to_frame(c.xr));
+        let line = |xb: f64| {
+            let dxdy = (xb - vx) / (near - vy);
+            Line {
+                x0: vx - dxdy * vy,
+                dxdy,
+            }
+        };
+        let (left, right) = (line(xl), line(xr));
+        let far = far_row(vy, near, right.dxdy - left.dxdy);
+        let (fw, fh) = (frame_w as f64, frame_h as f64);
+        let pt = |l: &Line, y: f64| [l.x_at(y) / fw, y / fh];
+        // A camera that sees less of the road beside the car than the lane's width (a narrow lens, a
+        // 4:3 picture) has the lane's lines leave the picture's sides above its bottom: the near edge
+        // is raised to where both are inside, so the view is sampled from the picture only (the far
+        // edge stays, so the view is shorter).
+        let near = near_inside(&[left, right], near, vy, fw);
+        if near - far < MIN_VIEW_SHARE * (to_frame(bottom) - vy) {
+            let corners = [
+                pt(&left, far),
+                pt(&right, far),
+                pt(&right, near),
+                pt(&left, near),
+            ];
+            return Err(ViewError::OutsidePicture(corners));
+        }
+        let mut warp = base.clone();
+        warp.src = [
             pt(&left, far),
             pt(&right, far),
             pt(&right, near),
             pt(&left, near),
         ];
-        return Err(ViewError::OutsidePicture(corners));
-    }
-    let mut warp = base.clone();
-    warp.src = [
-        pt(&left, far),
-        pt(&right, far),
-        pt(&right, near),
-        pt(&left, near),
-    ];
-    warp.lane_width_m = opts.lane_width_m;
-    // Depth of a ground row from the lane's width in pixels there: Z = f · W / width_px.
-    let focal_px = opts
-        .focal_px
-        .unwrap_or_else(|| fw / 2.0 / (opts.hfov_deg.to_radians() / 2.0).tan());
-    let k = right.dxdy - left.dxdy;
-    let depth = |y: f64| focal_px * opts.lane_width_m / (k * (y - vy));
-    let focal_length_m = depth(far) - depth(near);
-    let (dash_length, dash_frames) =
-        match dash_view_length(&samples, &traces, &warp, frame_w, frame_h, opts)? {
-            // A wide lens low on the car sees the road near it large, and its view (5.7 near-edge
-            // distances long) can be shorter than one dash and gap: 10 m for 100° at 1.1 m. The
-            // dashes are then looked for in a longer view on the same lines, and its length carried
-            // over to this one: a ground row's distance goes as 1 / (row - horizon).
-            (None, _) => {
-                let far_long = vy + LONG_DASH_VIEW_FRACTION * (near - vy);
-                let mut long = warp.clone();
-                long.src[0] = pt(&left, far_long);
-                long.src[1] = pt(&right, far_long);
-                let span = |f: f64| 1.0 / (f - vy) - 1.0 / (near - vy);
-                match dash_view_length(&samples, &traces, &long, frame_w, frame_h, opts)? {
-                    (Some(l), n) => (Some(l * span(far) / span(far_long)), n),
-                    none => none,
+        warp.lane_width_m = opts.lane_width_m;
+        // Depth of a ground row from the lane's width in pixels there: Z = f · W / width_px.
+        let focal_px = opts
+            .focal_px
+            .unwrap_or_else(|| fw / 2.0 / (opts.hfov_deg.to_radians() / 2.0).tan());
+        let k = right.dxdy - left.dxdy;
+        let depth = |y: f64| focal_px * opts.lane_width_m / (k * (y - vy));
+        let focal_length_m = depth(far) - depth(near);
+        let (dash_length, dash_frames) =
+            match dash_view_length(&samples, &traces, &warp, frame_w, frame_h, opts, MIN_FRAMES)? {
+                // A wide lens low on the car sees the road near it large, and its view (5.7 near-edge
+                // distances long) can be shorter than one dash and gap: 10 m for 100° at 1.1 m. The
+                // dashes are then looked for in a longer view on the same lines, and its length carried
+                // over to this one: a ground row's distance goes as 1 / (row - horizon).
+                (None, _) => {
+                    let far_long = vy + LONG_DASH_VIEW_FRACTION * (near - vy);
+                    let mut long = warp.clone();
+                    long.src[0] = pt(&left, far_long);
+                    long.src[1] = pt(&right, far_long);
+                    let span = |f: f64| 1.0 / (f - vy) - 1.0 / (near - vy);
+                    match dash_view_length(
+                        &samples, &traces, &long, frame_w, frame_h, opts, MIN_FRAMES,
+                    )? {
+                        (Some(l), n) => (Some(l * span(far) / span(far_long)), n),
+                        none => none,
+                    }
                 }
-            }
-            found => found,
+                found => found,
+            };
+        let (length, length_source) = match dash_length {
+            Some(l) => (l, LengthSource::Dashes),
+            None => (focal_length_m, LengthSource::FocalLength),
         };
-    let (length, length_source) = match dash_length {
-        Some(l) => (l, LengthSource::Dashes),
-        None => (focal_length_m, LengthSource::FocalLength),
-    };
-    // The far edge, now that the rows' distances are known, moved out where the share of the
-    // way to the horizon left the view short; its length carried over as the long view's is.
-    let (far, length) = lengthened(
-        (vy, near, far),
-        length,
-        right.dxdy - left.dxdy,
-        opts.dash_period_m,
-    );
-    warp.src[0] = pt(&left, far);
-    warp.src[1] = pt(&right, far);
-    warp.view_length_m = length.clamp(MIN_VIEW_LENGTH_M, MAX_VIEW_LENGTH_M);
-    let spread = (spread.0 * scale, spread.1 * scale);
-    Ok(AutoWarp {
-        warp,
-        vanishing_point: (vx, vy),
-        vp_spread_px: spread,
-        bonnet_row: if bonnet >= fsh {
-            frame_h as f64
-        } else {
-            to_frame(bonnet)
-        },
-        near_row: near,
-        far_row: far,
-        left,
-        right,
-        length_source,
-        focal_px,
-        frames_sampled: samples.len(),
-        frames_used: used,
-        dash_frames: if dash_length.is_some() {
-            dash_frames
-        } else {
-            0
-        },
-    })
+        // The far edge, now that the rows' distances are known, moved out where the share of the
+        // way to the horizon left the view short; its length carried over as the long view's is.
+        let (far, length) = lengthened(
+            (vy, near, far),
+            length,
+            right.dxdy - left.dxdy,
+            opts.dash_period_m,
+        );
+        warp.src[0] = pt(&left, far);
+        warp.src[1] = pt(&right, far);
+        warp.view_length_m = length.clamp(MIN_VIEW_LENGTH_M, MAX_VIEW_LENGTH_M);
+        let spread = (spread.0 * scale, spread.1 * scale);
+        Ok(AutoWarp {
+            warp,
+            vanishing_point: (vx, vy),
+            vp_spread_px: spread,
+            bonnet_row: if bonnet >= fsh {
+                frame_h as f64
+            } else {
+                to_frame(bonnet)
+            },
+            near_row: near,
+            far_row: far,
+            left,
+            right,
+            length_source,
+            focal_px,
+            frames_sampled: samples.len(),
+            frames_used: used,
+            dash_frames: if dash_length.is_some() {
+                dash_frames
+            } else {
+                0
+            },
+        })
+    }
 }
 
 /// The trapezoid's far edge for a horizon at row `vy`, its near edge at `near`, and a lane
@@ -370,8 +380,8 @@ fn near_inside(lines: &[Line], near: f64, vy: f64, width: f64) -> f64 {
 }
 
 mod search;
-use search::{detect_all, first_pass, Search};
-pub use search::{sample_vanishing_points, FirstPass};
+use search::Search;
+pub use search::{FirstPass, VanishingPoint};
 
 #[cfg(test)]
 mod tests;

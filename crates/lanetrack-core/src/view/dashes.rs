@@ -6,7 +6,8 @@ use crate::lane::warp::Homography;
 use crate::markings::{peak_over_road, PAINT_CONTRAST};
 
 use super::ridge::CarDirection;
-use super::types::{AutoWarpOptions, LumaSample, ViewError, MAX_VIEW_LENGTH_M, MIN_FRAMES};
+use super::types::{AutoWarpOptions, LumaSample, ViewError, ViewEstimator, MAX_VIEW_LENGTH_M};
+use crate::frame::Yuv420;
 
 /// Rows of the bird's-eye profiles the dashes are read in, whatever the height the lane finder
 /// works at: the period is found to a row, so a finer profile measures the length finer (a
@@ -14,7 +15,31 @@ use super::types::{AutoWarpOptions, LumaSample, ViewError, MAX_VIEW_LENGTH_M, MI
 /// the processing size.
 pub const DASH_PROFILE_ROWS: usize = 480;
 
-/// The view's length from the dashes seen in the samples' bird's-eye views.
+impl ViewEstimator<'_> {
+    /// The length of road the bird's-eye view of `warp` covers, measured from the period of a
+    /// dashed line in one undistorted picture (`calibrate-warp`'s), as the automatic view
+    /// measures it in many: metres, with the options' dash period. `None` when neither of the
+    /// view's lines is dashed with a clear period.
+    ///
+    /// # Errors
+    /// [`ViewError::Degenerate`] when `warp`'s trapezoid has no bird's-eye view.
+    pub fn dash_length(&self, frame: &Yuv420, warp: &WarpConfig) -> Result<Option<f64>, ViewError> {
+        let sample = super::luma::reduce(frame, 0.0);
+        let (length, _) = dash_view_length(
+            &[&sample],
+            &[],
+            warp,
+            frame.width,
+            frame.height,
+            &self.opts,
+            1,
+        )?;
+        Ok(length)
+    }
+}
+
+/// The view's length from the dashes seen in the samples' bird's-eye views: metres, and how
+/// many samples showed a dashed line (at least `min_frames` must).
 ///
 /// Along each of the two lines, a profile of paint contrast per bird's-eye row; its
 /// autocorrelation, summed over the frames, peaks at the dash period (rows are proportional to
@@ -33,7 +58,10 @@ pub const DASH_PROFILE_ROWS: usize = 480;
 /// sample at its near edge and no period in the video's samples, and a wrong one, 20.7 m of
 /// 96.6, in the same drive's frames as rendered).
 // Over 120 lines: the view's homographies, the lags to try and the per-sample profiles are
-// built once and read by one loop over the samples; its parts share all of them.
+// built once and read by one loop over the samples; its parts share all of them. Over 7
+// parameters: the samples and their traces, the view, the frame's size and the options are
+// what every caller has apart; `min_frames` is one picture's 1 or many samples' consensus.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn dash_view_length(
     samples: &[&LumaSample],
     traces: &[Option<CarDirection>],
@@ -41,6 +69,7 @@ pub(super) fn dash_view_length(
     frame_w: usize,
     frame_h: usize,
     opts: &AutoWarpOptions,
+    min_frames: usize,
 ) -> Result<(Option<f64>, usize), ViewError> {
     let (bw, bh) = (warp.width, DASH_PROFILE_ROWS);
     let src = warp
@@ -132,7 +161,7 @@ pub(super) fn dash_view_length(
         }
     }
     let best = (0..2)
-        .filter(|&side| dashed_frames[side] >= MIN_FRAMES && ac[side][0] > 0.0)
+        .filter(|&side| dashed_frames[side] >= min_frames && ac[side][0] > 0.0)
         .filter_map(|side| {
             let a = &ac[side];
             // The highest local maximum in the lag range that follows a trough: a period's
@@ -262,5 +291,53 @@ impl SideLookup {
                 .iter()
                 .map(|i| i.map_or(0, |i| s.y.get(i as usize).copied().unwrap_or(0))),
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::color::ColorInfo;
+    use crate::hough::HoughConfig;
+
+    /// A 400x480 picture that is its own bird's-eye view (a rectangle for trapezoid): a solid
+    /// line at column 80 and, at column 320, dashes on for 25 rows of every 100 (3 m + 9 m at
+    /// 12 m per 100 rows).
+    fn flat(dashes: bool) -> (Yuv420, WarpConfig) {
+        let (w, h) = (400, 480);
+        let mut f = Yuv420::new(w, h, ColorInfo::default());
+        f.y.fill(60);
+        for y in 0..h {
+            f.y[y * w + 77..y * w + 84].fill(200);
+            if dashes && (y + 40) % 100 < 25 {
+                f.y[y * w + 317..y * w + 324].fill(200);
+            }
+        }
+        let warp = WarpConfig {
+            src: [[0.2, 0.0], [0.8, 0.0], [0.8, 1.0], [0.2, 1.0]],
+            ..WarpConfig::default()
+        };
+        (f, warp)
+    }
+
+    #[test]
+    fn one_picture_s_dashes_give_the_view_length_and_a_solid_line_none() {
+        let (f, warp) = flat(true);
+        let est = ViewEstimator::new(
+            f.width,
+            f.height,
+            &warp,
+            &HoughConfig::default(),
+            &AutoWarpOptions::default(),
+        );
+        // 480 picture rows are 480 profile rows (less one): 12 m per 100 of them.
+        let length = est.dash_length(&f, &warp).unwrap().expect("a period");
+        let truth = 12.0 * 480.0 / 100.0;
+        assert!(
+            (length - truth).abs() < 0.01 * truth,
+            "{length} m, truth {truth} m"
+        );
+        let (solid, warp) = flat(false);
+        assert_eq!(est.dash_length(&solid, &warp).unwrap(), None);
     }
 }

@@ -16,8 +16,9 @@ mod ridge;
 mod types;
 
 pub use auto::{
-    estimate_auto_warp, AutoWarp, AutoWarpOptions, LengthSource, LumaSample, ViewError,
+    AutoWarp, AutoWarpOptions, FirstPass, LengthSource, LumaSample, VanishingPoint, ViewError,
+    ViewEstimator,
 };
 pub use dashes::DASH_PROFILE_ROWS;
-pub use estimate::{estimate_warp, measure_dashes, AutoWarpError, DashMeasurement, WarpEstimate};
+pub use estimate::{StraightRoadError, WarpEstimate};
 pub use moves::Move;

@@ -1,6 +1,13 @@
 //! The automatic view's shared vocabulary: the samples it reads, what it assumes, why it fails,
 //! and the geometry rules every step of it (and `calibrate-warp`'s single-picture estimate)
-//! obeys. A leaf: the orchestrator (`auto`) and its helpers import it, never the other way.
+//! obeys, and the estimator itself ([`ViewEstimator`]: its settings here, its entry points
+//! beside the steps they start from). A leaf: the orchestrator (`auto`) and its helpers import
+//! it, never the other way.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::hough::HoughConfig;
+use crate::lane::config::WarpConfig;
 
 /// One sampled frame's luma, possibly reduced: `scale` frame pixels per sample pixel.
 #[derive(Clone, Debug)]
@@ -63,6 +70,112 @@ pub enum ViewError {
     OutsidePicture([[f64; 2]; 4]),
     #[error("the view found is unusable: {0}")]
     Degenerate(#[from] crate::lane::LaneError),
+    #[error("stopped before the view was found")]
+    Stopped,
+    #[error("cannot start a thread for the view's line search: {0}")]
+    Thread(std::io::Error),
+}
+
+/// The bird's-eye view's estimator for one camera: the size of its frames, the view to start
+/// from (`base`: the view's size and margin), the line finder's thresholds (its region of
+/// interest is replaced), what is assumed where the pictures do not say, and the CPU budget
+/// and stop flag of the run it serves. Built once; its entry points are
+/// [`ViewEstimator::picture`] and [`ViewEstimator::samples`] (the automatic view),
+/// [`ViewEstimator::vanishing_points`] (each sample's own, for the move check),
+/// [`ViewEstimator::straight_road`] (`calibrate-warp`'s single picture) and
+/// [`ViewEstimator::dash_length`]; the video crate adds a video file's.
+#[derive(Clone, Debug)]
+pub struct ViewEstimator<'a> {
+    pub(crate) frame_w: usize,
+    pub(crate) frame_h: usize,
+    pub(crate) base: WarpConfig,
+    pub(crate) hough: HoughConfig,
+    pub(crate) opts: AutoWarpOptions,
+    pub(crate) threads: usize,
+    pub(crate) stop: Option<&'a AtomicBool>,
+}
+
+impl<'a> ViewEstimator<'a> {
+    /// The estimator for frames of `frame_w x frame_h`, on as many threads as there are cores
+    /// and with no stop flag.
+    pub fn new(
+        frame_w: usize,
+        frame_h: usize,
+        base: &WarpConfig,
+        hough: &HoughConfig,
+        opts: &AutoWarpOptions,
+    ) -> Self {
+        ViewEstimator {
+            frame_w,
+            frame_h,
+            base: base.clone(),
+            hough: hough.clone(),
+            opts: opts.clone(),
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            stop: None,
+        }
+    }
+
+    /// The camera model's focal length (frame pixels) where the options gave none.
+    pub fn camera_focal(mut self, focal_px: Option<f64>) -> Self {
+        self.opts.focal_px = self.opts.focal_px.or(focal_px);
+        self
+    }
+
+    /// At most `n` threads for the line searches (the run's CPU budget; at least one).
+    pub fn threads(mut self, n: usize) -> Self {
+        self.threads = n.max(1);
+        self
+    }
+
+    /// Give up with [`ViewError::Stopped`] once `stop` is set.
+    pub fn stop_flag(mut self, stop: &'a AtomicBool) -> Self {
+        self.stop = Some(stop);
+        self
+    }
+
+    /// What is assumed where the pictures do not say (with the camera's focal length).
+    pub fn options(&self) -> &AutoWarpOptions {
+        &self.opts
+    }
+
+    /// The stop flag it gives up on, for the steps before it (the sampling of a video).
+    pub fn stop(&self) -> Option<&'a AtomicBool> {
+        self.stop
+    }
+
+    /// The frames' size (width, height).
+    pub fn frame_size(&self) -> (usize, usize) {
+        (self.frame_w, self.frame_h)
+    }
+
+    /// [`ViewError::Stopped`] once the stop flag is set.
+    pub(crate) fn check_stop(&self) -> Result<(), ViewError> {
+        match self.stop {
+            Some(s) if s.load(Ordering::Relaxed) => Err(ViewError::Stopped),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Whether two lines crossing at `vp`, `xl` and `xr` apart at the near edge (row `bottom`) of
+/// a picture `w x h`, can be a lane's: they meet above the road, well up from the near edge,
+/// roughly ahead, and are a plausible lane apart at the bottom. The one rule for every
+/// estimate of the view, from many frames or one picture.
+pub(crate) fn plausible_pair(
+    vp: (f64, f64),
+    xl: f64,
+    xr: f64,
+    bottom: f64,
+    w: f64,
+    h: f64,
+) -> bool {
+    let (vx, vy) = vp;
+    vy.is_finite()
+        && vy > 0.1 * h
+        && vy < bottom - 0.15 * h
+        && (-0.25 * w..1.25 * w).contains(&vx)
+        && xr - xl > 0.15 * w
 }
 
 /// The trapezoid's far edge, as a share of the way from the near edge's distance to the

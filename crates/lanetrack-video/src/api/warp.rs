@@ -10,7 +10,7 @@ use crate::config::Config;
 use crate::lane::config::WarpConfig;
 use crate::report::{Reestimate, WarpOrigin, WarpRecord};
 use crate::view::{
-    estimate_video_views, AutoWarp, AutoWarpOptions, SamplePlan, VideoViewError, ViewError,
+    video_views, AutoWarp, AutoWarpOptions, SamplePlan, VideoViewError, ViewError, ViewEstimator,
 };
 
 /// Which bird's-eye view a run uses.
@@ -44,7 +44,12 @@ pub(super) type LaterViews = Vec<(f64, WarpConfig)>;
 /// the video before the first frame (so the lane is there from the first frame on; nothing
 /// needs processing twice), with the views estimated again where the camera moved (each
 /// announced in `warnings`). An estimate that finds no road says so in `warnings` and the
-/// record ([`WarpOrigin::NoRoad`]), and the run then measures no lane.
+/// record ([`WarpOrigin::NoRoad`]), and the run then measures no lane. The estimate runs on
+/// the run's `budget` of threads and gives up once `stop` is set.
+// Over 7 parameters: how the view is chosen (mode, options), the input and what is known of
+// it (camera, stream), the config it settles, the run's CPU budget and stop flag, and where
+// its warnings go; a run validated once into a plan is where they are to meet.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn choose_warp(
     mode: WarpMode,
     auto_opts: &AutoWarpOptions,
@@ -52,6 +57,7 @@ pub(super) fn choose_warp(
     config: &mut Config,
     camera: Option<&CameraModel>,
     info: &crate::video::VideoInfo,
+    budget: (usize, Option<&std::sync::atomic::AtomicBool>),
     warnings: &mut Vec<String>,
 ) -> Result<(WarpRecord, LaterViews), RunError> {
     let auto = match mode {
@@ -94,57 +100,27 @@ pub(super) fn choose_warp(
             Err(ViewError::OutsidePicture(src))
         }
     };
-    let estimate = estimate_video_views(
-        input,
-        (info.width, info.height),
-        camera,
+    let mut estimator = ViewEstimator::new(
+        info.width,
+        info.height,
         &config.lane.warp,
         &config.hough,
-        &SamplePlan {
-            stream: Some(info.stream_index),
-            ..SamplePlan::default()
-        },
         &opts,
-        &inside,
-    );
+    )
+    .camera_focal(camera.map(|c| c.fx))
+    .threads(budget.0);
+    if let Some(stop) = budget.1 {
+        estimator = estimator.stop_flag(stop);
+    }
+    let plan = SamplePlan {
+        stream: Some(info.stream_index),
+        ..SamplePlan::default()
+    };
+    let estimate = video_views(&estimator, input, &plan, camera, &inside);
     let secs = started.elapsed().as_secs_f64();
     release_freed_memory();
     match estimate {
-        Ok(segments) => {
-            let mut later = Vec::new();
-            let mut record = None::<WarpRecord>;
-            for seg in segments {
-                match (&mut record, seg.moved) {
-                    (Some(first), Some(m)) => {
-                        first.reestimated.push(Reestimate {
-                            from_s: seg.from_s,
-                            moved_between_s: [m.between_s.0, m.between_s.1],
-                            vp_shift_px: [m.shift_px.0, m.shift_px.1],
-                            view: WarpRecord {
-                                estimate_s: None,
-                                ..auto_record(&seg.estimate, secs)
-                            },
-                        });
-                        later.push((seg.from_s, seg.estimate.warp));
-                    }
-                    _ => {
-                        config.lane.warp = seg.estimate.warp.clone();
-                        record = Some(auto_record(&seg.estimate, secs));
-                    }
-                }
-            }
-            let record = record.ok_or(RunError::View {
-                input: input.to_path_buf(),
-                source: ViewError::NoFrames.into(),
-            })?;
-            warnings.extend(
-                record
-                    .reestimate_lines()
-                    .into_iter()
-                    .map(|l| format!("{}: {l}", input.display())),
-            );
-            Ok((record, later))
-        }
+        Ok(segments) => settle(segments, secs, input, config, warnings),
         Err(VideoViewError::Video(source)) => Err(RunError::View {
             input: input.to_path_buf(),
             source: VideoViewError::Video(source),
@@ -164,6 +140,50 @@ pub(super) fn choose_warp(
             Ok((r, Vec::new()))
         }
     }
+}
+
+/// The run's first view put into `config`, its record (with the later ones in it, each
+/// announced in `warnings`), and the later views.
+fn settle(
+    segments: Vec<crate::view::ViewSegment>,
+    secs: f64,
+    input: &Path,
+    config: &mut Config,
+    warnings: &mut Vec<String>,
+) -> Result<(WarpRecord, LaterViews), RunError> {
+    let mut later = Vec::new();
+    let mut record = None::<WarpRecord>;
+    for seg in segments {
+        match (&mut record, seg.moved) {
+            (Some(first), Some(m)) => {
+                first.reestimated.push(Reestimate {
+                    from_s: seg.from_s,
+                    moved_between_s: [m.between_s.0, m.between_s.1],
+                    vp_shift_px: [m.shift_px.0, m.shift_px.1],
+                    view: WarpRecord {
+                        estimate_s: None,
+                        ..auto_record(&seg.estimate, secs)
+                    },
+                });
+                later.push((seg.from_s, seg.estimate.warp));
+            }
+            _ => {
+                config.lane.warp = seg.estimate.warp.clone();
+                record = Some(auto_record(&seg.estimate, secs));
+            }
+        }
+    }
+    let record = record.ok_or(RunError::View {
+        input: input.to_path_buf(),
+        source: ViewError::NoFrames.into(),
+    })?;
+    warnings.extend(
+        record
+            .reestimate_lines()
+            .into_iter()
+            .map(|l| format!("{}: {l}", input.display())),
+    );
+    Ok((record, later))
 }
 
 /// The summary's record of an estimated view.

@@ -8,6 +8,4 @@ pub mod sample;
 pub mod video;
 
 pub use sample::{sample_video, SamplePlan, Sampled};
-pub use video::{
-    estimate_picture_warp, estimate_video_views, estimate_video_warp, VideoViewError, ViewSegment,
-};
+pub use video::{video_view, video_views, VideoViewError, ViewSegment};

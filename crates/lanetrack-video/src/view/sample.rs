@@ -4,6 +4,7 @@
 //! resolution. Inputs that cannot seek give their first seconds instead.
 
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use crossbeam_channel::{bounded, Receiver, Sender};
 
@@ -79,7 +80,8 @@ pub struct Sampled {
 }
 
 /// Sample `path` per `plan`; with `camera` (already scaled to the video) the frames are
-/// undistorted first, so the lines are straight where the warp is defined.
+/// undistorted first, so the lines are straight where the warp is defined. Once `stop` is set
+/// no more frames are decoded, and the samples so far are returned.
 ///
 /// # Errors
 /// The file cannot be opened or decoded.
@@ -89,7 +91,9 @@ pub fn sample_video(
     path: &Path,
     plan: &SamplePlan,
     camera: Option<&CameraModel>,
+    stop: Option<&AtomicBool>,
 ) -> Result<Sampled, VideoError> {
+    let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
     // One decoding thread per reader: a frame thread pool would decode ahead past the few
     // frames taken at each point, and a seek throws that work away.
     let reader = VideoReader::open_stream(path, 1, plan.stream)?;
@@ -128,6 +132,7 @@ pub fn sample_video(
             duration: d,
             fps,
             undistort: undistort.as_ref(),
+            stop,
         };
         // Decoding the keyframes is most of the estimate's cost, and it holds up the first
         // frame, when the run's other cores are idle: the points are split between `READERS`
@@ -196,7 +201,7 @@ pub fn sample_video(
     if spread && samples.len() < WANTED / 2 {
         spread = false;
     }
-    if !spread {
+    if !spread && !stopped() {
         // From the start, one frame every `gap` (at least a fifth of a second).
         let mut reader = VideoReader::open_stream(path, 2, plan.stream)?;
         let mut frame = DecodedFrame::new();
@@ -245,7 +250,7 @@ pub fn sample_video(
         // A frame is taken at or after each `every`-th slot (counted by time, so the skipped
         // frames, and any missing from the stream, count too), from the first frame shown.
         let (mut origin, mut due) = (None::<f64>, 0usize);
-        while samples.len() < want {
+        while samples.len() < want && !stopped() {
             let Some(time) = reader.next_decoded(&mut frame, &mut |_| {})? else {
                 break;
             };
@@ -311,6 +316,7 @@ struct Stretch<'a> {
     duration: f64,
     fps: f64,
     undistort: Option<&'a Yuv420Remap>,
+    stop: Option<&'a AtomicBool>,
 }
 
 /// One reader's frames.
@@ -349,6 +355,9 @@ impl Stretch<'_> {
         let mut limit = None::<f64>;
         'points: for i in points {
             let t = d * (plan.from + (plan.to - plan.from) * (i as f64 + 0.5) / plan.points as f64);
+            if self.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                break;
+            }
             // The keyframe taken last already stands for this point.
             if t <= pos {
                 continue;

@@ -6,16 +6,11 @@
 use std::path::Path;
 
 use crate::camera::CameraModel;
-use crate::hough::HoughConfig;
-use crate::lane::config::WarpConfig;
 
 use super::sample::{sample_video, SamplePlan};
 use crate::video::VideoError;
-use lanetrack_core::view::auto::{
-    estimate_auto_warp, estimate_auto_warp_after, sample_vanishing_points, AutoWarp,
-    AutoWarpOptions, LumaSample, ViewError,
-};
 use lanetrack_core::view::moves::{find_moves, Move};
+use lanetrack_core::view::{AutoWarp, LumaSample, ViewError, ViewEstimator};
 
 /// Why a video's view was not found: the file could not be read, or what was read showed no
 /// usable road. (The core's [`ViewError`] knows nothing of video files.)
@@ -27,32 +22,21 @@ pub enum VideoViewError {
     View(#[from] ViewError),
 }
 
-/// Estimate the view of the camera that filmed `path` from frames spread over it, for frames
-/// of `size` (width, height); `camera` (scaled to the video) undistorts them and gives the focal
-/// length.
+/// The view of the camera that filmed `path`, by `estimator`, from frames spread over it;
+/// `camera` (scaled to the video) undistorts them (its focal length is the estimator's to
+/// know: [`ViewEstimator::camera_focal`]).
 ///
 /// # Errors
 /// [`VideoViewError::Video`] when the file cannot be read, [`ViewError::NoRoad`] (as
 /// [`VideoViewError::View`]) when too few frames show a lane.
-pub fn estimate_video_warp(
+pub fn video_view(
+    estimator: &ViewEstimator,
     path: &Path,
-    size: (usize, usize),
-    camera: Option<&CameraModel>,
-    base: &WarpConfig,
-    hough: &HoughConfig,
     plan: &SamplePlan,
-    opts: &AutoWarpOptions,
+    camera: Option<&CameraModel>,
 ) -> Result<AutoWarp, VideoViewError> {
-    let sampled = sample_video(path, plan, camera)?;
-    let opts = with_camera_focal(opts, camera);
-    Ok(estimate_auto_warp(
-        &sampled.samples,
-        size.0,
-        size.1,
-        base,
-        hough,
-        &opts,
-    )?)
+    let sampled = sample_video(path, plan, camera, estimator.stop())?;
+    Ok(estimator.samples(&sampled.samples)?)
 }
 
 /// One stretch of a file seen from one mount, and its view.
@@ -66,36 +50,32 @@ pub struct ViewSegment {
     pub estimate: AutoWarp,
 }
 
-/// Estimate the views of the camera that filmed `path`, as [`estimate_video_warp`] does, but
-/// one per stretch between the places where the camera moved for good ([`super::moves`]): the
-/// first from the beginning, each later one from half way between the samples around its move.
-/// A file sampled from its first seconds only (it cannot seek) gets one view. `accept` says
+/// The views of the camera that filmed `path`, as [`video_view`] finds one, but one per
+/// stretch between the places where the camera moved for good ([`super::moves`]): the first
+/// from the beginning, each later one from half way between the samples around its move. A
+/// file sampled from its first seconds only (it cannot seek) gets one view. `accept` says
 /// whether a view can be used (its trapezoid lies inside the picture); a later stretch whose
 /// view cannot be found or used is taken as part of the stretch before it.
 ///
 /// # Errors
-/// As [`estimate_video_warp`], for a file in which no view is found at all (or the first
-/// stretch's cannot be used: then [`ViewError::OutsidePicture`]).
-// Over 7 parameters: the view estimators' shared list (size, camera, base warp, line finder,
-// plan, options) and the caller's test; one estimator built once is where they are to go.
-#[allow(clippy::too_many_arguments)]
-pub fn estimate_video_views(
+/// As [`video_view`], for a file in which no view is found at all (or the first stretch's
+/// cannot be used: then [`ViewError::OutsidePicture`]).
+pub fn video_views(
+    estimator: &ViewEstimator,
     path: &Path,
-    size: (usize, usize),
-    camera: Option<&CameraModel>,
-    base: &WarpConfig,
-    hough: &HoughConfig,
     plan: &SamplePlan,
-    opts: &AutoWarpOptions,
+    camera: Option<&CameraModel>,
     accept: &dyn Fn(&AutoWarp) -> Result<(), ViewError>,
 ) -> Result<Vec<ViewSegment>, VideoViewError> {
-    let sampled = sample_video(path, plan, camera)?;
-    let opts = with_camera_focal(opts, camera);
+    let sampled = sample_video(path, plan, camera, estimator.stop())?;
     let samples = &sampled.samples;
     let (mut moves, first_pass) = if sampled.spread {
-        let (vps, first_pass) = sample_vanishing_points(samples, hough)?;
+        let (vps, first_pass) = estimator.vanishing_points(samples)?;
         let times: Vec<f64> = samples.iter().map(|s| s.pts_s).collect();
-        (find_moves(&vps, &times, size.0), first_pass)
+        (
+            find_moves(&vps, &times, estimator.frame_size().0),
+            first_pass,
+        )
     } else {
         (Vec::new(), None)
     };
@@ -103,7 +83,7 @@ pub fn estimate_video_views(
         // The move check's line search is the estimate's first on the whole file (the usual
         // case, no move); a stretch has its own bonnet row and so its own search.
         let first = first_pass.as_ref().filter(|_| s.len() == samples.len());
-        let e = estimate_auto_warp_after(s, size.0, size.1, base, hough, &opts, first)?;
+        let e = estimator.samples_after(s, first)?;
         accept(&e).map(|()| e)
     };
     'again: loop {
@@ -132,32 +112,5 @@ pub fn estimate_video_views(
             }
         }
         return Ok(out);
-    }
-}
-
-/// The automatic view from one picture (`lanetrack frame` without a configured warp): the
-/// estimator of a video's view on a single frame, `frame` already undistorted when `camera`
-/// is given (which then also gives the focal length). With one picture no bonnet can be told
-/// from the road and no dash period measured, so the view's length comes from the focal length.
-///
-/// # Errors
-/// [`ViewError::NoRoad`] when the picture does not show two lane lines meeting above the road.
-pub fn estimate_picture_warp(
-    frame: &crate::frame::Yuv420,
-    camera: Option<&CameraModel>,
-    base: &WarpConfig,
-    hough: &HoughConfig,
-    opts: &AutoWarpOptions,
-) -> Result<AutoWarp, ViewError> {
-    let sample = lanetrack_core::view::luma::reduce(frame, 0.0);
-    let opts = with_camera_focal(opts, camera);
-    estimate_auto_warp(&[sample], frame.width, frame.height, base, hough, &opts)
-}
-
-/// `opts` with the camera model's focal length where none was given.
-fn with_camera_focal(opts: &AutoWarpOptions, camera: Option<&CameraModel>) -> AutoWarpOptions {
-    AutoWarpOptions {
-        focal_px: opts.focal_px.or(camera.map(|c| c.fx)),
-        ..opts.clone()
     }
 }

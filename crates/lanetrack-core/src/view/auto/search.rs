@@ -1,6 +1,6 @@
 //! The automatic view's first search for the lane's lines in the samples (the usual one, and
 //! the retry for a road small in the picture), each sample's own vanishing point from it, and
-//! the line finder run over every sample: what [`super::estimate_auto_warp_after`] starts from
+//! the line finder run over every sample: what [`ViewEstimator::samples_after`] starts from
 //! and what the move check ([`crate::view::moves`]) looks at.
 
 use crate::hough::{HoughBuffers, HoughConfig, HoughDetector, Line};
@@ -8,12 +8,13 @@ use crate::view::bend::bend_bias_px;
 use crate::view::bonnet::bonnet_row;
 use crate::view::consensus::{consensus, Consensus, Pair};
 use crate::view::types::{
-    LumaSample, ViewError, MIN_FRAMES, MIN_SHARE, NEAR_EDGE_ABOVE_BONNET, NEAR_EDGE_MAX,
+    plausible_pair, LumaSample, ViewError, ViewEstimator, MIN_FRAMES, MIN_SHARE,
+    NEAR_EDGE_ABOVE_BONNET, NEAR_EDGE_MAX,
 };
 
 /// The first (wide) search's pair of lane lines in each of a set of samples, as
-/// [`super::estimate_auto_warp`] finds them on the same samples ([`sample_vanishing_points`] makes
-/// it): a file's move check and the estimate of a file without moves both need it, and it is
+/// [`ViewEstimator::samples`] finds them on the same samples ([`ViewEstimator::vanishing_points`]
+/// makes it): a file's move check and the estimate of a file without moves both need it, and it is
 /// a third of the estimate's line searches.
 #[derive(Clone, Debug)]
 pub struct FirstPass {
@@ -94,159 +95,175 @@ fn first_searches(bonnet: f64, sh: usize, scale: f64, hough: &HoughConfig) -> (f
     )
 }
 
-/// The first search that finds the road in `needed` samples (its consensus keeps that many):
-/// the usual one, else the one for a road small in the picture, which costs up to four times as
-/// much (frames narrower than 1280, whose usual search is at half resolution) and is only run
-/// where the usual one found no road. Where neither does, the usual one's.
-pub(super) fn first_pass(
-    samples: &[&LumaSample],
-    bonnet: f64,
-    scale: f64,
-    hough: &HoughConfig,
-    needed: usize,
-) -> Result<(f64, Search, Pass, Option<Consensus>), ViewError> {
-    let Some(first) = samples.first() else {
-        return Err(ViewError::NoFrames);
-    };
-    let (sw, sh) = (first.width, first.height);
-    let (bottom, searches) = first_searches(bonnet, sh, scale, hough);
-    let mut best: Option<(Search, Pass, Option<Consensus>)> = None;
-    for (i, search) in searches.into_iter().enumerate() {
-        // The small-road search's paint test is looser (more edges pass for paint), so what it
-        // finds is only taken where several frames agree on it: never on fewer than
-        // `MIN_FRAMES` pictures (on one Udacity still, test1.jpg, where the usual search finds
-        // no road, it found a wrong one, its vanishing point 30 rows above the horizon of the project
-        // video, taken by the same camera).
-        let wanted = if i == 0 {
-            needed
-        } else {
-            needed.max(MIN_FRAMES)
+impl ViewEstimator<'_> {
+    /// The first search that finds the road in `needed` samples (its consensus keeps that many):
+    /// the usual one, else the one for a road small in the picture, which costs up to four times as
+    /// much (frames narrower than 1280, whose usual search is at half resolution) and is only run
+    /// where the usual one found no road. Where neither does, the usual one's.
+    pub(super) fn first_pass(
+        &self,
+        samples: &[&LumaSample],
+        bonnet: f64,
+        scale: f64,
+        needed: usize,
+    ) -> Result<(f64, Search, Pass, Option<Consensus>), ViewError> {
+        let Some(first) = samples.first() else {
+            return Err(ViewError::NoFrames);
         };
-        if samples.len() < wanted {
-            break;
+        let (sw, sh) = (first.width, first.height);
+        let (bottom, searches) = first_searches(bonnet, sh, scale, &self.hough);
+        let mut best: Option<(Search, Pass, Option<Consensus>)> = None;
+        for (i, search) in searches.into_iter().enumerate() {
+            // The small-road search's paint test is looser (more edges pass for paint), so what it
+            // finds is only taken where several frames agree on it: never on fewer than
+            // `MIN_FRAMES` pictures (on one Udacity still, test1.jpg, where the usual search finds
+            // no road, it found a wrong one, its vanishing point 30 rows above the horizon of the project
+            // video, taken by the same camera).
+            let wanted = if i == 0 {
+                needed
+            } else {
+                needed.max(MIN_FRAMES)
+            };
+            if samples.len() < wanted {
+                break;
+            }
+            let pass = self.detect_all(samples, &search, sw, sh, bottom)?;
+            let c = consensus(&pass.pairs, sw as f64);
+            let kept = |c: &Option<Consensus>| c.as_ref().map_or(0, |c| c.kept);
+            let found = kept(&c) >= wanted;
+            if best.is_none() || found {
+                best = Some((search, pass, c));
+            }
+            if found {
+                break;
+            }
         }
-        let pass = detect_all(samples, &search, sw, sh, bottom)?;
-        let c = consensus(&pass.pairs, sw as f64);
-        let kept = |c: &Option<Consensus>| c.as_ref().map_or(0, |c| c.kept);
-        let found = kept(&c) >= wanted;
-        if best.is_none() || found {
-            best = Some((search, pass, c));
-        }
-        if found {
-            break;
-        }
+        let (search, pass, c) = best.ok_or(ViewError::NoFrames)?;
+        Ok((bottom, search, pass, c))
     }
-    let (search, pass, c) = best.ok_or(ViewError::NoFrames)?;
-    Ok((bottom, search, pass, c))
-}
 
-/// Each sample's own vanishing point from the first (wide) search, in frame pixels, with the
-/// sideways shift its bend gave it taken back where that could be measured; `None` where the
-/// sample showed no plausible pair of lane lines. In the samples' order: what
-/// [`crate::view::moves`] looks at to tell a camera that moved from one that did not.
-///
-/// # Errors
-/// The line finder cannot be set up for samples this size.
-/// Also returns the first search's pairs, for [`super::estimate_auto_warp_after`] on the same samples
-/// (`None` when the samples are of different sizes).
-pub fn sample_vanishing_points(
-    samples: &[LumaSample],
-    hough: &HoughConfig,
-) -> Result<(Vec<Option<VanishingPoint>>, Option<FirstPass>), ViewError> {
-    let Some(first) = samples.first() else {
-        return Ok((Vec::new(), None));
-    };
-    let (sw, sh, scale) = (first.width, first.height, first.scale);
-    let same: Vec<&LumaSample> = samples
-        .iter()
-        .filter(|s| s.width == sw && s.height == sh && s.y.len() >= sw * sh)
-        .collect();
-    if same.len() != samples.len() {
-        // Samples of another size (a stream that changed size): not comparable, so nothing
-        // is said to have moved.
-        return Ok((vec![None; samples.len()], None));
-    }
-    let bonnet = bonnet_row(&same, sw, sh);
-    let needed = ((MIN_SHARE * same.len() as f64).ceil() as usize).max(MIN_FRAMES.min(same.len()));
-    let (bottom, search, pass, consensus) = first_pass(&same, bonnet, scale, hough, needed)?;
-    let to_frame = |v: f64| v * scale + (scale - 1.0) / 2.0;
-    let vps = pass
-        .pairs
-        .iter()
-        .map(|p| {
-            p.as_ref().map(|p| {
-                let x = p.vp.0 - p.bend_bias.unwrap_or(0.0);
-                (to_frame(x), to_frame(p.vp.1))
-            })
-        })
-        .collect();
-    Ok((
-        vps,
-        Some(FirstPass {
-            samples: same.len(),
-            bottom,
-            search,
-            pass,
-            consensus,
-        }),
-    ))
-}
-
-pub(super) fn detect_all(
-    samples: &[&LumaSample],
-    search: &Search,
-    sw: usize,
-    sh: usize,
-    bottom: f64,
-) -> Result<Pass, ViewError> {
-    let detector = HoughDetector::new(&search.cfg, sw, sh)?.with_region_lanes(search.region_lanes);
-    let (fsw, fsh) = (sw as f64, sh as f64);
-    // Near and far pieces of each line: below and above the middle of the searched rows.
-    let split = {
-        let (top, bottom) = detector.roi_rows();
-        (top + bottom) / 2.0
-    };
-    let look = |s: &LumaSample, buf: &mut HoughBuffers| {
-        let m = detector.detect(&s.y, buf);
-        let lines = [m.lines.left, m.lines.right];
-        let pair = (|| {
-            let (l, r) = (m.lines.left?, m.lines.right?);
-            let (vx, vy) = l.intersection(&r)?;
-            let (xl, xr) = (l.x_at(bottom), r.x_at(bottom));
-            // A pair of lane lines meets above the road, well up from the near edge, roughly
-            // ahead, and is a plausible lane apart at the bottom.
-            let ok = vy.is_finite()
-                && vy > 0.1 * fsh
-                && vy < bottom - 0.15 * fsh
-                && (-0.25 * fsw..1.25 * fsw).contains(&vx)
-                && xr - xl > 0.15 * fsw;
-            ok.then(|| Pair {
-                vp: (vx, vy),
-                xl,
-                xr,
-                bend_bias: bend_bias_px(&m.lines.segments, split, vy, [&l, &r]),
-            })
-        })();
-        (pair, lines)
-    };
-    // The frames are independent: one thread per core (the run has not started yet), so the
-    // estimate holds up the first frame as little as it can.
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(samples.len().max(1));
-    let chunk = samples.len().div_ceil(threads).max(1);
-    let mut out = vec![(None, [None; 2]); samples.len()];
-    std::thread::scope(|scope| {
-        for (part, slots) in samples.chunks(chunk).zip(out.chunks_mut(chunk)) {
-            let look = &look;
-            scope.spawn(move || {
-                let mut buf = HoughBuffers::default();
-                for (s, slot) in part.iter().zip(slots) {
-                    *slot = look(s, &mut buf);
-                }
-            });
+    /// Each sample's own vanishing point from the first (wide) search, in frame pixels, with the
+    /// sideways shift its bend gave it taken back where that could be measured; `None` where the
+    /// sample showed no plausible pair of lane lines. In the samples' order: what
+    /// [`crate::view::moves`] looks at to tell a camera that moved from one that did not.
+    ///
+    /// # Errors
+    /// The line finder cannot be set up for samples this size.
+    /// Also returns the first search's pairs, for [`ViewEstimator::samples_after`] on the same
+    /// samples (`None` when the samples are of different sizes).
+    pub fn vanishing_points(
+        &self,
+        samples: &[LumaSample],
+    ) -> Result<(Vec<Option<VanishingPoint>>, Option<FirstPass>), ViewError> {
+        let Some(first) = samples.first() else {
+            return Ok((Vec::new(), None));
+        };
+        let (sw, sh, scale) = (first.width, first.height, first.scale);
+        let same: Vec<&LumaSample> = samples
+            .iter()
+            .filter(|s| s.width == sw && s.height == sh && s.y.len() >= sw * sh)
+            .collect();
+        if same.len() != samples.len() {
+            // Samples of another size (a stream that changed size): not comparable, so nothing
+            // is said to have moved.
+            return Ok((vec![None; samples.len()], None));
         }
-    });
-    let (pairs, lines) = out.into_iter().unzip();
-    Ok(Pass { pairs, lines })
+        let bonnet = bonnet_row(&same, sw, sh);
+        let needed =
+            ((MIN_SHARE * same.len() as f64).ceil() as usize).max(MIN_FRAMES.min(same.len()));
+        let (bottom, search, pass, consensus) = self.first_pass(&same, bonnet, scale, needed)?;
+        let to_frame = |v: f64| v * scale + (scale - 1.0) / 2.0;
+        let vps = pass
+            .pairs
+            .iter()
+            .map(|p| {
+                p.as_ref().map(|p| {
+                    let x = p.vp.0 - p.bend_bias.unwrap_or(0.0);
+                    (to_frame(x), to_frame(p.vp.1))
+                })
+            })
+            .collect();
+        Ok((
+            vps,
+            Some(FirstPass {
+                samples: same.len(),
+                bottom,
+                search,
+                pass,
+                consensus,
+            }),
+        ))
+    }
+
+    /// Every sample's pair of lines found by `search`, on up to the estimator's threads; the
+    /// samples' near edge is at row `bottom`.
+    pub(super) fn detect_all(
+        &self,
+        samples: &[&LumaSample],
+        search: &Search,
+        sw: usize,
+        sh: usize,
+        bottom: f64,
+    ) -> Result<Pass, ViewError> {
+        let detector =
+            HoughDetector::new(&search.cfg, sw, sh)?.with_region_lanes(search.region_lanes);
+        let (fsw, fsh) = (sw as f64, sh as f64);
+        // Near and far pieces of each line: below and above the middle of the searched rows.
+        let split = {
+            let (top, bottom) = detector.roi_rows();
+            (top + bottom) / 2.0
+        };
+        let look = |s: &LumaSample, buf: &mut HoughBuffers| {
+            let m = detector.detect(&s.y, buf);
+            let lines = [m.lines.left, m.lines.right];
+            let pair = (|| {
+                let (l, r) = (m.lines.left?, m.lines.right?);
+                let (vx, vy) = l.intersection(&r)?;
+                let (xl, xr) = (l.x_at(bottom), r.x_at(bottom));
+                plausible_pair((vx, vy), xl, xr, bottom, fsw, fsh).then(|| Pair {
+                    vp: (vx, vy),
+                    xl,
+                    xr,
+                    bend_bias: bend_bias_px(&m.lines.segments, split, vy, [&l, &r]),
+                })
+            })();
+            (pair, lines)
+        };
+        // The frames are independent: one thread per core of the run's budget (the run has not
+        // started yet), so the estimate holds up the first frame as little as it can.
+        let threads = self.threads.min(samples.len()).max(1);
+        let chunk = samples.len().div_ceil(threads).max(1);
+        let mut out = vec![(None, [None; 2]); samples.len()];
+        let spawned = std::thread::scope(|scope| {
+            let handles: Vec<_> = samples
+                .chunks(chunk)
+                .zip(out.chunks_mut(chunk))
+                .enumerate()
+                .map(|(k, (part, slots))| {
+                    let look = &look;
+                    // Named, as the pipeline's threads are, so a profiler or a stack dump says
+                    // which one it is.
+                    std::thread::Builder::new()
+                        .name(format!("view-search-{k}"))
+                        .spawn_scoped(scope, move || {
+                            let mut buf = HoughBuffers::default();
+                            for (s, slot) in part.iter().zip(slots) {
+                                if self.check_stop().is_err() {
+                                    return;
+                                }
+                                *slot = look(s, &mut buf);
+                            }
+                        })
+                })
+                .collect();
+            handles.into_iter().try_for_each(|h| {
+                h.map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            })
+        });
+        spawned.map_err(ViewError::Thread)?;
+        // A search cut short by the stop flag found too little to go on with.
+        self.check_stop()?;
+        let (pairs, lines) = out.into_iter().unzip();
+        Ok(Pass { pairs, lines })
+    }
 }

@@ -38,14 +38,7 @@ fn estimate(
     h: usize,
     opts: &AutoWarpOptions,
 ) -> Result<AutoWarp, ViewError> {
-    estimate_auto_warp(
-        samples,
-        w,
-        h,
-        &WarpConfig::default(),
-        &HoughConfig::default(),
-        opts,
-    )
+    ViewEstimator::new(w, h, &WarpConfig::default(), &HoughConfig::default(), opts).samples(samples)
 }
 
 /// Ground distance seen at frame row `y` by a pinhole camera `f`/`cy` at `mount`.
@@ -137,7 +130,9 @@ fn a_turned_camera_on_a_bend_is_aligned_with_the_lane_not_the_bend() {
     assert!(e.frames_used >= 15, "{e:?}");
     // The samples' own vanishing points, even with each line's near and far pieces
     // extrapolated to the car, still lie round the bend.
-    let (own, first) = sample_vanishing_points(&samples, &HoughConfig::default()).unwrap();
+    let (base, hough) = (WarpConfig::default(), HoughConfig::default());
+    let est = ViewEstimator::new(w, h, &base, &hough, &AutoWarpOptions::default());
+    let (own, first) = est.vanishing_points(&samples).unwrap();
     let bent = median(own.iter().flatten().map(|p| p.0));
     assert!(
         bent < truth.0 - 6.0,
@@ -145,9 +140,7 @@ fn a_turned_camera_on_a_bend_is_aligned_with_the_lane_not_the_bend() {
         truth.0
     );
     // The move check's line search handed on to the estimate changes nothing.
-    let (base, hough) = (WarpConfig::default(), HoughConfig::default());
-    let opts = AutoWarpOptions::default();
-    let after = estimate_auto_warp_after(&samples, w, h, &base, &hough, &opts, first.as_ref());
+    let after = est.samples_after(&samples, first.as_ref());
     assert_eq!(after.unwrap(), e);
 }
 
@@ -315,7 +308,9 @@ fn the_view_does_not_depend_on_the_height_the_lane_finder_works_at() {
             ..WarpConfig::default()
         };
         let opts = AutoWarpOptions::default();
-        estimate_auto_warp(&samples, w, h, &base, &HoughConfig::default(), &opts).unwrap()
+        ViewEstimator::new(w, h, &base, &HoughConfig::default(), &opts)
+            .samples(&samples)
+            .unwrap()
     };
     let (full, half) = (view(480), view(240));
     assert_eq!(full.length_source, LengthSource::Dashes);
@@ -390,4 +385,24 @@ fn only_a_short_view_is_lengthened_and_only_as_far_as_the_picture_resolves() {
     let (row, longer) = lengthened((0.0, 100.0, 15.0), 17.0, 10.0, period);
     assert!((row - 200f64.sqrt()).abs() < 1e-9, "far edge {row:.2}");
     assert!(longer > 17.0 && longer < 18.5, "{longer:.1} m");
+}
+
+#[test]
+fn the_view_is_the_same_on_one_thread_or_four_and_a_stop_flag_ends_it() {
+    let (f, cx, cy) = (800.0, 480.0, 270.0);
+    let cam = CameraModel::pinhole(f, f, cx, cy, 960, 540);
+    let mount = Mount {
+        height_m: 1.4,
+        pitch_rad: 0.0,
+        yaw_rad: 0.02,
+    };
+    let (samples, w, h) = synth_samples(Scenario::Straight, cam, mount, 12, 10);
+    let (base, hough) = (WarpConfig::default(), HoughConfig::default());
+    let est = ViewEstimator::new(w, h, &base, &hough, &AutoWarpOptions::default());
+    let one = est.clone().threads(1).samples(&samples).unwrap();
+    let four = est.clone().threads(4).samples(&samples).unwrap();
+    assert_eq!(one, four);
+    let stop = std::sync::atomic::AtomicBool::new(true);
+    let e = est.stop_flag(&stop).samples(&samples).unwrap_err();
+    assert!(matches!(e, ViewError::Stopped), "{e}");
 }
