@@ -60,7 +60,7 @@ fn bench(c: &mut Criterion) {
     let rows = lanetrack::report::h_samples(720);
     g.bench_function("report points (both lines, followed past the view)", |b| {
         b.iter(|| {
-            [meas.left_fit, meas.right_fit].map(|fit| finder.line_points(&buffers, &fit, &rows))
+            [meas.fit.left, meas.fit.right].map(|fit| finder.line_points(&buffers, &fit, &rows))
         })
     });
     g.bench_function("draw", |b| {

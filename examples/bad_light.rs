@@ -51,7 +51,7 @@ fn main() -> anyhow::Result<()> {
             let rgb = rgb_from_yuv420(&und);
             let worst = check_rows(
                 &finder,
-                [&m.left_fit, &m.right_fit],
+                [&m.fit.left, &m.fit.right],
                 &rgb,
                 (500..=685).step_by(5),
             )

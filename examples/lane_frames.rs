@@ -75,17 +75,17 @@ fn main() -> anyhow::Result<()> {
             m.radius_m,
             m.offset_m,
             m.lane_width_m,
-            m.left_pixels,
-            m.right_pixels,
+            m.pixels.left,
+            m.pixels.right,
             m.reason.map(|r| r.to_string()).unwrap_or_default()
         );
         if let Some(o) = &out {
             std::fs::create_dir_all(o)?;
             lanetrack::overlay::draw_measurement(&mut frame, lf, &m);
             let style = lanetrack::overlay::OverlayStyle::of_finder(lf, color);
-            let fits = m.left_fit[0]
+            let fits = m.fit.left[0]
                 .is_finite()
-                .then_some((&m.left_fit, &m.right_fit));
+                .then_some((&m.fit.left, &m.fit.right));
             let thumb_h = frame.height / 3;
             draw_debug_pip(
                 &mut frame,

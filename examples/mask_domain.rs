@@ -150,7 +150,8 @@ fn still_errors(
     m: &LaneMeasurement,
     rgb: &image::RgbImage,
 ) -> Option<[f64; 2]> {
-    let (l, r) = m.fits()?;
+    let fit = m.fits()?;
+    let (l, r) = (fit.left, fit.right);
     let mut worst = [0.0f64; 2];
     for c in check_rows(finder, [&l, &r], rgb, (500..=685).step_by(5)) {
         worst[c.line] = worst[c.line].max(c.error());
@@ -218,8 +219,8 @@ fn tusimple_dir(dir: &Path) {
         let (bird, full, _) = measure_both(finder, undistort, &frame);
         let truth = label.ego_lines(img.width());
         for (i, m) in [bird, full].iter().enumerate() {
-            let lanes = m.fits().map_or(Vec::new(), |(l, r)| {
-                [l, r]
+            let lanes = m.fits().map_or(Vec::new(), |fit| {
+                [fit.left, fit.right]
                     .map(|f| {
                         finder
                             .warp

@@ -106,9 +106,9 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
         let style = lanetrack::overlay::OverlayStyle::of_finder(&finder, STILL_COLOR);
         let view = &buffers.view;
         let mut wide = Yuv420::new(2 * view.width + 24, view.height + 16, STILL_COLOR);
-        let fits = meas.left_fit[0]
+        let fits = meas.fit.left[0]
             .is_finite()
-            .then_some((&meas.left_fit, &meas.right_fit));
+            .then_some((&meas.fit.left, &meas.fit.right));
         draw_debug_pip(&mut wide, view, m, &trace, fits, &style, view.height);
         save_rgb(&rgb_from_yuv420(&wide), &dir.join("7-windows-fits.png"))?;
     }
@@ -129,7 +129,7 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
     if meas.detected {
         println!(
             "detected: radius {:.0} m, offset {:+.2} m, width {:.2} m, pixels {}/{}",
-            meas.radius_m, meas.offset_m, meas.lane_width_m, meas.left_pixels, meas.right_pixels
+            meas.radius_m, meas.offset_m, meas.lane_width_m, meas.pixels.left, meas.pixels.right
         );
     } else {
         let reason = meas.reason.map(|r| r.to_string()).unwrap_or_default();

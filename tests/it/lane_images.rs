@@ -52,8 +52,8 @@ fn drawn_lane_lies_on_the_painted_lines() {
         let bottom = (finder.warp.height - 1) as f64;
         println!(
             "{name}: detected {} radius {:.0} m offset {:+.3} m width {:.2} m px {}/{} {:?} x(top,bottom) L {:.1},{:.1} R {:.1},{:.1}",
-            m.detected, m.radius_m, m.offset_m, m.lane_width_m, m.left_pixels, m.right_pixels, m.reason,
-            fit_x(&m.left_fit, 0.0), fit_x(&m.left_fit, bottom), fit_x(&m.right_fit, 0.0), fit_x(&m.right_fit, bottom)
+            m.detected, m.radius_m, m.offset_m, m.lane_width_m, m.pixels.left, m.pixels.right, m.reason,
+            fit_x(&m.fit.left, 0.0), fit_x(&m.fit.left, bottom), fit_x(&m.fit.right, 0.0), fit_x(&m.fit.right, bottom)
         );
         if !m.detected {
             failures.push(format!("{name}: not detected: {:?}", m.reason));
@@ -101,7 +101,7 @@ fn paint_errors(
     let mut errors = Vec::new();
     for c in check_rows(
         finder,
-        [&m.left_fit, &m.right_fit],
+        [&m.fit.left, &m.fit.right],
         &rgb,
         (500..=685).step_by(5),
     ) {
@@ -185,13 +185,13 @@ fn straight_lines1_warps_to_parallel_lines() {
     let m = measure(&finder, &load("straight_lines1"));
     assert!(m.detected, "{:?}", m.reason);
     let h = (finder.warp.height - 1) as f64;
-    let top = (fit_x(&m.right_fit, 0.0) - fit_x(&m.left_fit, 0.0)) * finder.scale.xm;
-    let bottom = (fit_x(&m.right_fit, h) - fit_x(&m.left_fit, h)) * finder.scale.xm;
+    let top = (fit_x(&m.fit.right, 0.0) - fit_x(&m.fit.left, 0.0)) * finder.scale.xm;
+    let bottom = (fit_x(&m.fit.right, h) - fit_x(&m.fit.left, h)) * finder.scale.xm;
     assert!(
         (top - bottom).abs() < 0.15,
         "width top {top:.2} m, bottom {bottom:.2} m"
     );
-    for f in [m.left_fit, m.right_fit] {
+    for f in [m.fit.left, m.fit.right] {
         let drift = (fit_x(&f, 0.0) - fit_x(&f, h)).abs() * finder.scale.xm;
         assert!(drift < 0.15, "line leans by {drift:.2} m over the view");
     }
@@ -230,7 +230,10 @@ fn bad_frames_are_not_detected() {
         assert!(!m.detected, "{name}: {m:?}");
         let mut b = BirdsEyeBuffers::default();
         finder.prepare(f, &mut b);
-        let prior = Some(([0.0, 0.0, 100.0], [0.0, 0.0, 300.0]));
+        let prior = Some(lanetrack::track::PerSide::new(
+            [0.0, 0.0, 100.0],
+            [0.0, 0.0, 300.0],
+        ));
         assert!(!finder.measure(&b, prior).detected, "{name} with prior");
         // Drawing a rejected measurement is a no-op, not a panic.
         let mut out = f.clone();

@@ -118,15 +118,13 @@ impl Birdseye {
                 relabelled: track.lane_change.is_some(),
             }),
         );
-        if let (Some(lf), Some(rf), true) =
-            (track.left_fit, track.right_fit, track.status.shows_lane())
-        {
+        if let (Some(fit), true) = (track.fit, track.status.shows_lane()) {
             // Points in the decoded picture, as labelled datasets (and `lanetrack synth`) give them.
             let finder = &self.finder;
             record.h_samples = self.h_samples.clone();
             record.lanes = vec![
-                finder.line_points(buffers, &lf, &self.h_samples),
-                finder.line_points(buffers, &rf, &self.h_samples),
+                finder.line_points(buffers, &fit.left, &self.h_samples),
+                finder.line_points(buffers, &fit.right, &self.h_samples),
             ];
         }
         Frame { track, trace }
@@ -146,10 +144,17 @@ impl Birdseye {
         debug_view: bool,
     ) {
         let t = &f.track;
-        if let (Some(lf), Some(rf), true) = (t.left_fit, t.right_fit, t.status.shows_lane()) {
+        if let (Some(fit), true) = (t.fit, t.status.shows_lane()) {
             let mut style = OverlayStyle::of_finder(&self.finder, frame.color);
             style.lane = frame.color.yuv_from_rgb(overlay::status_rgb(t.status));
-            overlay::draw_lane(frame, &self.finder.warp, onto, &lf, &rf, &style);
+            overlay::draw_lane(
+                frame,
+                &self.finder.warp,
+                onto,
+                &fit.left,
+                &fit.right,
+                &style,
+            );
         }
         hud.draw_text_lines(frame, &overlay::track_lines(t));
         if let Some(side) = record.departure {
@@ -157,8 +162,7 @@ impl Birdseye {
         }
         if let (true, Some(trace)) = (debug_view, &f.trace) {
             let style = OverlayStyle::of_finder(&self.finder, frame.color);
-            let fits = t.left_fit.zip(t.right_fit);
-            let fits = fits.as_ref().map(|(a, b)| (a, b));
+            let fits = t.fit.as_ref().map(|f| (&f.left, &f.right));
             overlay::draw_debug_pip(
                 frame,
                 &buffers.view,
@@ -193,7 +197,7 @@ pub fn observation(meas: &LaneMeasurement) -> LaneObservation {
             })
     };
     LaneObservation {
-        left: line(meas.left_fit, meas.left_pixels, meas.left_residual_px),
-        right: line(meas.right_fit, meas.right_pixels, meas.right_residual_px),
+        left: line(meas.fit.left, meas.pixels.left, meas.residual_px.left),
+        right: line(meas.fit.right, meas.pixels.right, meas.residual_px.right),
     }
 }

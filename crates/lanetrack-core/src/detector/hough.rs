@@ -21,7 +21,7 @@ use crate::lane::geometry::ViewScale;
 use crate::lane::{birdseye_view, BirdsEyeWarp, LaneError, Target};
 use crate::overlay::{self, Hud, NO_LANE};
 use crate::report::{h_samples, FrameRecord};
-use crate::track::TrackStatus;
+use crate::track::{PerSide, TrackStatus};
 
 use super::error::DetectorError;
 
@@ -35,8 +35,8 @@ pub struct Hough {
     scale: ViewScale,
     h_samples: Vec<u32>,
     /// `[draw]`: the two lines' colours and opacity (1/256ths).
-    left_rgb: Rgb,
-    right_rgb: Rgb,
+    /// Each line's colour.
+    line_rgb: PerSide<Rgb>,
     line_alpha: u32,
 }
 
@@ -76,8 +76,7 @@ impl Hough {
             warp,
             scale,
             h_samples: h_samples(height as u32),
-            left_rgb: rgb(d.left_rgb),
-            right_rgb: rgb(d.right_rgb),
+            line_rgb: PerSide::new(rgb(d.left_rgb), rgb(d.right_rgb)),
             line_alpha: (d.line_alpha * 256.0).round() as u32,
         }))
     }
@@ -180,7 +179,7 @@ impl Hough {
         let vp_y = l.intersection(&r).map_or(0.0, |p| p.1);
         let (top, bottom) = (self.top_row(vp_y), self.detector.roi_rows().1);
         let half = (frame.height as f64 * 0.006).max(1.5);
-        for (line, c) in [(l, self.left_rgb), (r, self.right_rgb)] {
+        for (line, c) in [(l, self.line_rgb.left), (r, self.line_rgb.right)] {
             let c = frame.color.yuv_from_rgb(c);
             match (&self.camera, onto) {
                 // The lines were found where they are straight; the decoded picture still has

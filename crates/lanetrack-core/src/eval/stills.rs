@@ -199,7 +199,7 @@ pub fn evaluate_stills(
         let meas = finder.measure(&buffers, None);
         let truth = label.ego_lines(img.width());
         let lanes = if meas.detected {
-            [&meas.left_fit, &meas.right_fit]
+            [&meas.fit.left, &meas.fit.right]
                 .map(|fit| finder.line_points(&buffers, fit, &label.h_samples))
                 .to_vec()
         } else {

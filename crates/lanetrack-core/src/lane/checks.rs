@@ -15,7 +15,7 @@ impl LaneFinder {
         if min <= 0.0 {
             return None;
         }
-        for (side, fit) in [(Side::Left, &meas.left_fit), (Side::Right, &meas.right_fit)] {
+        for (side, fit) in [(Side::Left, &meas.fit.left), (Side::Right, &meas.fit.right)] {
             let contrast = stripe_contrast(m, fit, self.scale.xm);
             if contrast < min {
                 return Some(Rejection::NotPaint {
@@ -119,7 +119,7 @@ impl LaneFinder {
             });
         }
         // Each line must be plausibly curved on its own, not only their mean.
-        for f in [&meas.left_fit, &meas.right_fit] {
+        for f in [&meas.fit.left, &meas.fit.right] {
             let k = geometry::curvature_per_m(f, h, &self.scale);
             let r = geometry::radius_from_curvature(k);
             if r < c.min_radius_m {

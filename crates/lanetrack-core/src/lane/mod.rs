@@ -30,6 +30,7 @@ pub mod warp;
 use crate::camera::CameraModel;
 use crate::color::ColorInfo;
 use crate::frame::{Planes, Yuv420};
+use crate::track::PerSide;
 use far::{FarBand, FarGeometry};
 
 pub use config::LaneConfig;
@@ -55,9 +56,8 @@ pub struct LaneMeasurement {
     pub detected: bool,
     /// Why not detected; `None` when detected.
     pub reason: Option<Rejection>,
-    /// `[a, b, c]` of `x = a·y² + b·y + c` in bird's-eye pixels, row 0 at the top.
-    pub left_fit: Fit,
-    pub right_fit: Fit,
+    /// Each line's `[a, b, c]` of `x = a·y² + b·y + c` in bird's-eye pixels, row 0 at the top.
+    pub fit: PerSide<Fit>,
     /// Radius of curvature of the lane centre at the car, metres (infinite when straight).
     pub radius_m: f64,
     /// Signed curvature at the car, 1/m, positive = bending right (finite, for filters).
@@ -66,11 +66,10 @@ pub struct LaneMeasurement {
     pub offset_m: f64,
     /// Lane width at the car, metres.
     pub lane_width_m: f64,
-    pub left_pixels: usize,
-    pub right_pixels: usize,
+    /// Each line's pixels.
+    pub pixels: PerSide<usize>,
     /// RMS distance of each line's pixels from its fit, bird's-eye pixels.
-    pub left_residual_px: f64,
-    pub right_residual_px: f64,
+    pub residual_px: PerSide<f64>,
     /// Whether the result came from the narrow search around the prior.
     pub from_prior: bool,
 }
@@ -80,23 +79,20 @@ impl LaneMeasurement {
         LaneMeasurement {
             detected: false,
             reason: Some(reason),
-            left_fit: [f64::NAN; 3],
-            right_fit: [f64::NAN; 3],
+            fit: PerSide::new([f64::NAN; 3], [f64::NAN; 3]),
             radius_m: f64::NAN,
             curvature_per_m: f64::NAN,
             offset_m: f64::NAN,
             lane_width_m: f64::NAN,
-            left_pixels: 0,
-            right_pixels: 0,
-            left_residual_px: f64::NAN,
-            right_residual_px: f64::NAN,
+            pixels: PerSide::new(0, 0),
+            residual_px: PerSide::new(f64::NAN, f64::NAN),
             from_prior: false,
         }
     }
 
     /// Both fits, when the measurement is `detected`.
-    pub fn fits(&self) -> Option<(Fit, Fit)> {
-        self.detected.then_some((self.left_fit, self.right_fit))
+    pub fn fits(&self) -> Option<PerSide<Fit>> {
+        self.detected.then_some(self.fit)
     }
 }
 
@@ -320,7 +316,11 @@ impl LaneFinder {
     /// Sequential part: find, fit and check the lines. With a `prior` (the previous or predicted
     /// fits) the narrow band around it is searched first; if that fails the checks, a full
     /// sliding-window search from the histogram is tried.
-    pub fn measure(&self, buffers: &BirdsEyeBuffers, prior: Option<(Fit, Fit)>) -> LaneMeasurement {
+    pub fn measure(
+        &self,
+        buffers: &BirdsEyeBuffers,
+        prior: Option<PerSide<Fit>>,
+    ) -> LaneMeasurement {
         self.measure_traced(buffers, prior, None)
     }
 
@@ -334,7 +334,7 @@ impl LaneFinder {
     pub fn measure_traced(
         &self,
         buffers: &BirdsEyeBuffers,
-        prior: Option<(Fit, Fit)>,
+        prior: Option<PerSide<Fit>>,
         mut trace: Option<&mut SearchTrace>,
     ) -> LaneMeasurement {
         let m = &buffers.masks;
@@ -346,7 +346,7 @@ impl LaneFinder {
             return LaneMeasurement::rejected(Rejection::NoBases);
         }
         let mut from_prior = None;
-        if let Some((l, r)) = prior {
+        if let Some(PerSide { left: l, right: r }) = prior {
             let accs = search::search_around(
                 &m.combined,
                 (m.width, m.height),
@@ -485,16 +485,13 @@ impl LaneFinder {
         let mut meas = LaneMeasurement {
             detected: true,
             reason: None,
-            left_fit: l,
-            right_fit: r,
+            fit: PerSide::new(l, r),
             radius_m: geometry::radius_from_curvature(k),
             curvature_per_m: k,
             offset_m: geometry::offset_m(&l, &r, s),
             lane_width_m: geometry::width_m(&l, &r, s.y_car, s),
-            left_pixels: lf.pixels,
-            right_pixels: rf.pixels,
-            left_residual_px: lf.rms_px,
-            right_residual_px: rf.rms_px,
+            pixels: PerSide::new(lf.pixels, rf.pixels),
+            residual_px: PerSide::new(lf.rms_px, rf.rms_px),
             from_prior: false,
         };
         // First: across a crosswalk there is no lane, whatever the other checks say of the

@@ -58,7 +58,8 @@ fn blank_frames_are_not_detected() {
         let m = lf.measure(&b, None);
         assert!(!m.detected);
         assert!(m.reason.is_some());
-        let m = lf.measure(&b, Some(([0.0, 0.0, 100.0], [0.0, 0.0, 300.0])));
+        let prior = crate::track::PerSide::new([0.0, 0.0, 100.0], [0.0, 0.0, 300.0]);
+        let m = lf.measure(&b, Some(prior));
         assert!(!m.detected);
     }
 }

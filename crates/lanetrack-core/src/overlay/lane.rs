@@ -134,9 +134,16 @@ pub fn draw_lane(
 /// Draw a detected measurement's lane onto `frame`, a decoded picture (nothing when not
 /// detected): what `lanetrack frame` shows for a still.
 pub fn draw_measurement(frame: &mut Yuv420, finder: &LaneFinder, meas: &LaneMeasurement) {
-    if let Some((l, r)) = meas.fits() {
+    if let Some(fit) = meas.fits() {
         let style = OverlayStyle::of_finder(finder, frame.color);
-        draw_lane(frame, &finder.warp, Target::Decoded, &l, &r, &style);
+        draw_lane(
+            frame,
+            &finder.warp,
+            Target::Decoded,
+            &fit.left,
+            &fit.right,
+            &style,
+        );
     }
 }
 

@@ -99,8 +99,8 @@ impl FrameRecord {
         let finite = |v: f64| v.is_finite().then_some(v);
         self.detected = m.detected;
         self.rejection = m.reason.map(|r| r.to_string());
-        self.left_pixels = m.left_pixels;
-        self.right_pixels = m.right_pixels;
+        self.left_pixels = m.pixels.left;
+        self.right_pixels = m.pixels.right;
         if m.detected {
             // Signed like the tracker's: positive = bending right.
             self.measured_radius_m = finite(m.radius_m).map(|r| r.copysign(m.curvature_per_m));
@@ -119,8 +119,9 @@ impl FrameRecord {
         // Numbers only while a lane is shown: an unconfirmed (acquiring) or given-up (lost)
         // track's estimate is not an answer.
         if t.status.shows_lane() {
-            self.left_fit = t.left_fit;
-            self.right_fit = t.right_fit;
+            // The report's flat `left_fit` / `right_fit` columns.
+            self.left_fit = t.fit.map(|f| f.left);
+            self.right_fit = t.fit.map(|f| f.right);
             self.radius_m = t.radius_m;
             self.curvature_per_m = t.curvature_per_m;
             self.offset_m = t.offset_m;

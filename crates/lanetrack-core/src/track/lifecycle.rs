@@ -4,6 +4,7 @@
 use super::model::{self, State};
 use super::observation::{LineObservation, RawGeometry};
 use super::output::{LineVerdict, TrackStatus};
+use super::side::PerSide;
 use super::step::{is_plausible, mark_lines, FrameReport};
 use super::tracker::Tracker;
 use crate::track::ekf::Gaussian;
@@ -17,13 +18,7 @@ impl Tracker {
         report: &mut FrameReport,
     ) -> bool {
         let (Some(l), Some(r)) = (left, right) else {
-            mark_lines(
-                report,
-                left,
-                right,
-                LineVerdict::Unused,
-                LineVerdict::Unused,
-            );
+            mark_lines(report, left, right, PerSide::both(LineVerdict::Unused));
             return false;
         };
         let g = RawGeometry::from_pair(&l.fit, &r.fit, &self.scale);
@@ -38,13 +33,7 @@ impl Tracker {
             0.0,
         ]);
         if !width_ok || !is_plausible(&x) {
-            mark_lines(
-                report,
-                left,
-                right,
-                LineVerdict::Unused,
-                LineVerdict::Unused,
-            );
+            mark_lines(report, left, right, PerSide::both(LineVerdict::Unused));
             return false;
         }
         let i = &self.config.initial;
@@ -62,13 +51,7 @@ impl Tracker {
         });
         self.status = TrackStatus::Acquiring;
         self.consecutive_accepted = 0;
-        mark_lines(
-            report,
-            left,
-            right,
-            LineVerdict::Accepted,
-            LineVerdict::Accepted,
-        );
+        mark_lines(report, left, right, PerSide::both(LineVerdict::Accepted));
         true
     }
 

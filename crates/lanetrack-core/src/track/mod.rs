@@ -79,13 +79,15 @@
 //! # Per frame
 //!
 //! ```
-//! use lanetrack_core::track::{BirdsEyeScale, LaneObservation, LineObservation, Tracker, TrackerConfig};
+//! use lanetrack_core::track::{
+//!     BirdsEyeScale, LaneObservation, LineObservation, PerSide, Tracker, TrackerConfig,
+//! };
 //!
 //! let scale = BirdsEyeScale::UDACITY; // 640x720, 3.7 m ≈ 600 px, 30 m ahead
 //! let mut tracker = Tracker::new(TrackerConfig::default(), scale)?;
 //! for (i, pts_s) in [0.0, 0.04, 0.08].into_iter().enumerate() {
 //!     // Before lane finding: a band to search around, or `None` for a full search.
-//!     let _seed: Option<([f64; 3], [f64; 3])> = tracker.search_seed(pts_s);
+//!     let _seed: Option<PerSide<[f64; 3]>> = tracker.search_seed(pts_s);
 //!     let line = |c| LineObservation { fit: [0.0, 0.0, c], pixels: 4000, residual_px: 2.0 };
 //!     let obs = LaneObservation { left: Some(line(20.0)), right: Some(line(620.0)) };
 //!     let out = tracker.step(pts_s, &obs);
@@ -112,7 +114,7 @@ mod tracker;
 pub use config::{InitialSigma, MeasurementNoise, ProcessNoise, TrackerConfig};
 pub use observation::{BirdsEyeScale, LaneObservation, LineObservation, RawGeometry, ScaleError};
 pub use output::{LaneChange, LineReport, LineVerdict, TrackOutput, TrackStatus, TrackerError};
-pub use side::Side;
+pub use side::{PerSide, Side};
 pub use tracker::{Tracker, MAX_RADIUS_M};
 
 #[cfg(test)]

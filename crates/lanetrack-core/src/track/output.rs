@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::observation::ScaleError;
+use super::side::PerSide;
 use crate::range::RangeError;
 
 /// Why a [`Tracker`](super::Tracker) cannot be built.
@@ -104,9 +105,8 @@ pub struct TrackOutput {
     pub right: LineReport,
     /// Set on the frame where the track was relabelled onto a neighbouring lane.
     pub lane_change: Option<LaneChange>,
-    /// Filtered left boundary `[a, b, c]`, bird's-eye px.
-    pub left_fit: Option<[f64; 3]>,
-    pub right_fit: Option<[f64; 3]>,
+    /// The filtered boundaries' `[a, b, c]`, bird's-eye px.
+    pub fit: Option<PerSide<[f64; 3]>>,
     /// Signed radius of the lane centre at the car, metres, positive = bending right; its
     /// magnitude is capped at [`MAX_RADIUS_M`](super::MAX_RADIUS_M) so that a straight road stays a finite number.
     pub radius_m: Option<f64>,

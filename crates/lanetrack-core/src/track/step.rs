@@ -7,6 +7,7 @@ use super::ekf::Innovation;
 use super::model::{State, CENTRE, CURVATURE, CURVATURE_RATE, N, PITCH, SLOPE, WIDTH};
 use super::observation::{LaneObservation, LineObservation};
 use super::output::{LaneChange, LineReport, LineVerdict};
+use super::side::PerSide;
 
 /// States no road produces; an update that lands on one is refused, which also keeps huge but
 /// finite inputs from pushing the state towards overflow.
@@ -24,19 +25,28 @@ pub(super) fn is_plausible(x: &State) -> bool {
 /// Per-line gating results against one prior.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Gated {
-    pub(super) left: Option<Innovation<N, 3>>,
-    pub(super) right: Option<Innovation<N, 3>>,
-    pub(super) left_ok: bool,
-    pub(super) right_ok: bool,
+    /// Each line's innovation (`None`: no valid line on that side).
+    pub(super) innovation: PerSide<Option<Innovation<N, 3>>>,
+    /// Whether it is within the gate.
+    pub(super) ok: PerSide<bool>,
 }
 
 impl Gated {
     pub(super) fn accepted(&self) -> usize {
-        usize::from(self.left_ok) + usize::from(self.right_ok)
+        usize::from(self.ok.left) + usize::from(self.ok.right)
     }
 
     pub(super) fn total_d2(&self) -> f64 {
-        self.left.map_or(0.0, |g| g.d2) + self.right.map_or(0.0, |g| g.d2)
+        let d2 = self.innovation.map(|g| g.map_or(0.0, |g| g.d2));
+        d2.left + d2.right
+    }
+
+    /// The innovations of the lines within the gate.
+    pub(super) fn accepted_innovations(&self) -> impl Iterator<Item = Innovation<N, 3>> {
+        let (i, ok) = (self.innovation, self.ok);
+        [i.left.filter(|_| ok.left), i.right.filter(|_| ok.right)]
+            .into_iter()
+            .flatten()
     }
 }
 
@@ -78,13 +88,12 @@ pub(super) fn mark_lines(
     report: &mut FrameReport,
     left: &Option<LineObservation>,
     right: &Option<LineObservation>,
-    left_verdict: LineVerdict,
-    right_verdict: LineVerdict,
+    verdict: PerSide<LineVerdict>,
 ) {
     if left.is_some() {
-        report.left.verdict = left_verdict;
+        report.left.verdict = verdict.left;
     }
     if right.is_some() {
-        report.right.verdict = right_verdict;
+        report.right.verdict = verdict.right;
     }
 }

@@ -251,7 +251,7 @@ fn long_dropout_goes_lost_then_reacquires() {
     for f in &frames {
         let o = t.step(f.pts_s, &f.obs);
         if o.status == TrackStatus::Lost {
-            assert!(o.offset_m.is_none() && o.left_fit.is_none() && o.radius_m.is_none());
+            assert!(o.offset_m.is_none() && o.fit.is_none() && o.radius_m.is_none());
             assert_eq!(o.confidence, 0.0);
             assert!(t.wants_full_search());
             assert!(t.search_seed(f.pts_s + 0.04).is_none());
@@ -490,8 +490,8 @@ fn all_finite(o: &TrackOutput) -> bool {
         && opt(o.innovation)
         && opt(o.left.innovation)
         && opt(o.right.innovation)
-        && fit(o.left_fit)
-        && fit(o.right_fit)
+        && fit(o.fit.map(|f| f.left))
+        && fit(o.fit.map(|f| f.right))
         && opt(o.radius_m)
         && opt(o.curvature_per_m)
         && opt(o.offset_m)

@@ -15,6 +15,7 @@ use super::model::{
 };
 use super::observation::{BirdsEyeScale, LaneObservation, LineObservation, RawGeometry};
 use super::output::{LaneChange, LineVerdict, TrackOutput, TrackStatus, TrackerError};
+use super::side::PerSide;
 use super::step::{is_plausible, mark_lines, FrameReport, Gated};
 
 /// Radii beyond this are reported as this: the road is straight for any drawing purpose.
@@ -124,16 +125,17 @@ impl Tracker {
         }
     }
 
-    /// The predicted `(left, right)` fits at `pts_s`, to seed a narrow search of that frame, or
+    /// The predicted fits at `pts_s`, to seed a narrow search of that frame, or
     /// `None` when a full search is wanted. Does not change the tracker.
-    pub fn search_seed(&self, pts_s: f64) -> Option<([f64; 3], [f64; 3])> {
+    pub fn search_seed(&self, pts_s: f64) -> Option<PerSide<[f64; 3]>> {
         if self.wants_full_search() {
             return None;
         }
         let belief = self.belief.as_ref()?;
         let dt = self.interval_to(pts_s).min(self.config.coast_timeout_s);
         let predicted = ekf::predict(belief, &self.transition, dt);
-        Some(fits_of(&predicted.x, &self.scale))
+        let (l, r) = fits_of(&predicted.x, &self.scale);
+        Some(PerSide::new(l, r))
     }
 
     /// Forget the track (e.g. after a seek).
@@ -235,11 +237,11 @@ impl Tracker {
             }
             report.innovation = self.joint_innovation(&prior, left, right);
         }
-        report.left.innovation = gated.left.map(|g| g.d2.sqrt());
-        report.right.innovation = gated.right.map(|g| g.d2.sqrt());
+        report.left.innovation = gated.innovation.left.map(|g| g.d2.sqrt());
+        report.right.innovation = gated.innovation.right.map(|g| g.d2.sqrt());
 
-        let use_left = left.filter(|_| gated.left_ok);
-        let use_right = right.filter(|_| gated.right_ok);
+        let use_left = left.filter(|_| gated.ok.left);
+        let use_right = right.filter(|_| gated.ok.right);
         let posterior = match (use_left, use_right) {
             (Some(l), Some(r)) => {
                 let pair = PairModel {
@@ -260,13 +262,7 @@ impl Tracker {
                     .and_then(|inn| ekf::update(&prior, &inn))
             }
             (None, None) => {
-                mark_lines(
-                    report,
-                    left,
-                    right,
-                    LineVerdict::Rejected,
-                    LineVerdict::Rejected,
-                );
+                mark_lines(report, left, right, PerSide::both(LineVerdict::Rejected));
                 self.belief = Some(prior);
                 return false;
             }
@@ -274,13 +270,7 @@ impl Tracker {
         match posterior.ok().filter(|p| is_plausible(&p.x)) {
             Some(p) => {
                 self.belief = Some(p);
-                for g in [
-                    gated.left.filter(|_| gated.left_ok),
-                    gated.right.filter(|_| gated.right_ok),
-                ]
-                .into_iter()
-                .flatten()
-                {
+                for g in gated.accepted_innovations() {
                     self.nis_ratio += NIS_AVERAGE_WEIGHT * (g.d2 / 3.0 - self.nis_ratio);
                 }
                 let v = |ok| {
@@ -290,20 +280,14 @@ impl Tracker {
                         LineVerdict::Rejected
                     }
                 };
-                mark_lines(report, left, right, v(gated.left_ok), v(gated.right_ok));
+                mark_lines(report, left, right, gated.ok.map(v));
                 true
             }
             None => {
                 // The update itself failed (numbers out of range): keep the prediction, and do
                 // not keep a relabelling that nothing confirmed.
                 report.lane_change = None;
-                mark_lines(
-                    report,
-                    left,
-                    right,
-                    LineVerdict::Rejected,
-                    LineVerdict::Rejected,
-                );
+                mark_lines(report, left, right, PerSide::both(LineVerdict::Rejected));
                 false
             }
         }
@@ -395,10 +379,8 @@ impl Tracker {
         let bound = self.gate_bound();
         let ok = |g: &Option<Innovation<N, 3>>| g.is_some_and(|g| g.d2 <= bound);
         Gated {
-            left_ok: ok(&left),
-            right_ok: ok(&right),
-            left,
-            right,
+            ok: PerSide::new(ok(&left), ok(&right)),
+            innovation: PerSide::new(left, right),
         }
     }
 
@@ -498,8 +480,7 @@ impl Tracker {
             left: report.left,
             right: report.right,
             lane_change: report.lane_change,
-            left_fit: fits.map(|f| f.0),
-            right_fit: fits.map(|f| f.1),
+            fit: fits.map(|(l, r)| PerSide::new(l, r)),
             radius_m: curvature.map(radius_of),
             curvature_per_m: curvature,
             offset_m: estimate.map(|b| -b.x[CENTRE]),
