@@ -29,6 +29,7 @@ mod identity;
 mod lane_images;
 mod lanes;
 mod library;
+mod live;
 mod long_run;
 mod never_lose;
 mod open_timeout;

@@ -344,7 +344,6 @@ fn udp_with_default_flags_failed_binding_its_port_twice() {
     let (code, stderr) = wait_within(&mut child, Duration::from_secs(120), "UDP run");
     assert!(!stderr.contains("bind failed"), "{stderr}");
     assert_eq!(code, Some(0), "{stderr}");
-    assert!(stderr.contains("can be read only once"), "{stderr}");
     let n = video_frames(&out);
     assert!(n > 100, "{n} frames of 125 arrived and were kept: {stderr}");
 }

@@ -16,7 +16,7 @@ mod record;
 mod stats;
 
 pub use self::csv::{CsvRecords, CSV_COLUMNS, CSV_OMITTED};
-pub use file::{ReportError, ReportFile, ReportFormat};
+pub use file::{is_stdout, ReportError, ReportFile, ReportFormat};
 pub use input_file::InputFile;
 pub use jsonl::JsonLines;
 pub use record::{FrameRecord, FrameSink};
@@ -97,6 +97,57 @@ pub struct Summary {
     /// The bird's-eye view the run used and where it came from (`None` for the straight-lane
     /// detector, which has none).
     pub warp: Option<WarpRecord>,
+    /// What a run on a live input adds (standard input, a FIFO, a stream URL: an input read
+    /// once, as it comes); left out for a file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub live: Option<LiveSummary>,
+}
+
+/// The summary's `live` section (`docs/report.md`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct LiveSummary {
+    /// The stream's first seconds held in memory while its view was estimated from them, then
+    /// processed (`None` when the view was not estimated: `[warp]` in the config, or the
+    /// straight-lane detector).
+    pub buffered: Option<BufferedSummary>,
+    /// Wall seconds from the start of the run until the view was known (the wait for the
+    /// stream's first seconds included).
+    pub view_known_s: Option<f64>,
+    /// Wall seconds from the start of the run until the first frame's report line.
+    pub first_record_s: Option<f64>,
+}
+
+/// How much of a stream was held while its view was estimated (`live.buffered`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct BufferedSummary {
+    /// Frames (video packets) held.
+    pub frames: usize,
+    /// Stream time from the first of them to the last, seconds.
+    pub seconds: f64,
+    /// Bytes held (compressed packets, video and audio).
+    pub bytes: usize,
+    /// The bound on the bytes held was reached before the frames the estimate wants.
+    pub full: bool,
+}
+
+impl LiveSummary {
+    /// One line for the screen.
+    pub fn one_line(&self) -> String {
+        let first = self.first_record_s.map_or_else(
+            || "no frame".to_string(),
+            |s| format!("first frame's line after {s:.2} s"),
+        );
+        match (&self.buffered, self.view_known_s) {
+            (Some(b), Some(v)) => format!(
+                "live: the stream's first {:.1} s ({} frames, {:.1} MB) held while its view \
+                 was estimated; view known after {v:.2} s, {first}",
+                b.seconds,
+                b.frames,
+                b.bytes as f64 / 1e6
+            ),
+            _ => format!("live: {first}"),
+        }
+    }
 }
 
 /// Where a run's bird's-eye view came from.
@@ -107,8 +158,6 @@ pub enum WarpOrigin {
     Config,
     /// Estimated from the video itself before the first frame.
     Auto,
-    /// The input could not be sampled ahead (a pipe): the built-in (Udacity) view was used.
-    BuiltIn,
     /// The estimate found no road: no lane was measured (a view made for another camera would
     /// draw one in the wrong place).
     NoRoad,
@@ -216,10 +265,6 @@ impl WarpRecord {
                 self.bonnet_row.unwrap_or(f64::NAN),
                 self.length_from.as_deref().unwrap_or("?").replace('_', " "),
                 self.lane_width_m
-            ),
-            (WarpOrigin::BuiltIn, _) => format!(
-                "warp: the built-in one ({})",
-                self.note.as_deref().unwrap_or("no reason recorded")
             ),
             (WarpOrigin::NoRoad, _) => format!(
                 "warp: NO ROAD FOUND, no lane measured ({}; a [warp] in --config, or \

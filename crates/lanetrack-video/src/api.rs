@@ -15,11 +15,14 @@ use crate::hough::DetectorKind;
 use crate::output::PendingFile;
 use crate::pipeline::{self, Fault, NoProgress, OutputView, Processing, Progress, RunOptions};
 use crate::plot::{self, PlotFormat, PlotSeries};
-use crate::report::{FrameRecord, FrameSink, LaneStats, ReportFile, Summary, Tee};
+use crate::report::{FrameRecord, FrameSink, LaneStats, LiveSummary, ReportFile, Summary, Tee};
 use crate::video::{EncodeSettings, InputDamage, VideoReader, VideoWriter};
 use crate::view::AutoWarpOptions;
+use camera::CameraSource;
 
+mod camera;
 mod error;
+mod live;
 mod stop;
 mod threads;
 mod warp;
@@ -56,11 +59,6 @@ impl RunSummary {
     pub fn input_cut_short(&self) -> bool {
         self.damage.iter().any(|d| d.kind.cuts_input_short())
     }
-}
-
-enum CameraSource {
-    Model(CameraModel),
-    File(PathBuf),
 }
 
 enum ConfigSource {
@@ -161,7 +159,7 @@ impl<'a> Pipeline<'a> {
     }
 
     /// Write one record per frame here (`docs/report.md`): JSON Lines for `.jsonl`, CSV for
-    /// `.csv`.
+    /// `.csv`; `-` writes JSON Lines to standard output, each line flushed as its frame is done.
     pub fn report(mut self, path: impl Into<PathBuf>) -> Self {
         self.report = Some(path.into());
         self
@@ -333,6 +331,7 @@ impl<'a> Pipeline<'a> {
     // Over 120 lines: it checks the settings, loads the files, chooses the view and runs the
     // pipeline; a run validated once into a plan that is only executed is where this is to go.
     fn run_watched(mut self, watch: crate::video::ReadWatch) -> Result<RunSummary, RunError> {
+        let started = std::time::Instant::now();
         let threads = match self.threads {
             Some(n) if n == 0 || n > MAX_THREADS => return Err(RunError::Threads(n)),
             Some(n) => n,
@@ -402,45 +401,23 @@ impl<'a> Pipeline<'a> {
         let mut report = self.report.as_deref().map(ReportFile::create).transpose()?;
 
         let mut warnings = Vec::new();
-        let camera = match self.camera.take() {
-            Some(source) => {
-                let (model, name) = match source {
-                    CameraSource::Model(m) => (m, "camera".to_string()),
-                    CameraSource::File(p) => {
-                        let m =
-                            CameraModel::load(&p).map_err(|e| RunError::CameraFile(Box::new(e)))?;
-                        (m, p.display().to_string())
-                    }
-                };
-                let (model, warning) = model
-                    .scaled_to(info.width as u32, info.height as u32)
-                    .map_err(|source| RunError::CameraSize {
-                        camera: name.clone(),
-                        source: Box::new(source),
-                    })?;
-                if let Some(w) = warning {
-                    warnings.push(format!("{name}: {w}"));
-                }
-                Some(model)
-            }
-            None => None,
-        };
+        let camera = camera::load(self.camera.take(), &info, &mut warnings)?;
         let detector = self.detector.unwrap_or(config.hough.detector);
         let mut config = config;
-        let (warp_record, later_views) = if detector == DetectorKind::Birdseye {
-            let (record, later) = warp::choose_warp(
+        let (warp_record, later_views, buffered) = if detector == DetectorKind::Birdseye {
+            let chosen = warp::choose_warp(
                 self.warp_mode,
                 &self.auto_opts,
-                &self.input,
+                &mut reader,
                 &mut config,
                 camera.as_ref(),
-                &info,
                 &mut warnings,
             )?;
-            (Some(record), later)
+            (Some(chosen.record), chosen.later, chosen.buffered)
         } else {
-            (None, Vec::new())
+            (None, Vec::new(), None)
         };
+        let view_known_s = started.elapsed().as_secs_f64();
         let mut processing = Processing::new(&info, camera.as_ref(), &config, detector, self.view)
             .and_then(|p| {
                 p.with_later_views(&info, camera.as_ref(), &config, detector, &later_views)
@@ -470,8 +447,10 @@ impl<'a> Pipeline<'a> {
         // and the caller's sinks.
         let mut stats = LaneStats::new();
         let mut series = self.plot.as_ref().map(|_| PlotSeries::new());
+        let mut first = live::FirstRecord::new(started);
         let mut tee = Tee::new();
         tee.push(&mut stats);
+        tee.push(&mut first);
         if let Some(r) = report.as_mut() {
             tee.push(r);
         }
@@ -487,6 +466,12 @@ impl<'a> Pipeline<'a> {
                 source,
             })?;
         drop(tee);
+        if let Some(n) = report.as_ref().and_then(ReportFile::reader_gone_at) {
+            warnings.push(format!(
+                "standard output (--report -) was closed by the program reading it at frame \
+                 {n}; the report lines from there on were not written"
+            ));
+        }
         if result.frames == 0 && !result.interrupted {
             // The pending outputs are dropped, and so removed, on the way out.
             return Err(RunError::NoFrames {
@@ -533,6 +518,11 @@ impl<'a> Pipeline<'a> {
             input_damage: result.damage.iter().map(describe_damage).collect(),
             lane: Some(stats.finish()),
             warp: warp_record,
+            live: (!VideoReader::can_reopen(&self.input)).then(|| LiveSummary {
+                buffered: buffered.map(live::buffered_summary),
+                view_known_s: buffered.map(|_| view_known_s),
+                first_record_s: first.at_s(),
+            }),
         };
         Ok(RunSummary {
             summary,

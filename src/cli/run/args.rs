@@ -13,6 +13,7 @@ use lanetrack::shard::ShardArg;
     lanetrack run drive.mp4 -o drive.lanes.mp4 --report drive.jsonl\n  \
     lanetrack run drive.mp4 --report drive.csv --plot drive.png --summary drive.json\n  \
     lanetrack run drive.mp4 --no-video --summary speed.json   # throughput only\n  \
+    camera-feed | lanetrack run - --no-video --report - | jq .offset_m   # live, line by line\n  \
     lanetrack run clips/ -o out/ --camera camera.toml          # batch: every video in clips/\n  \
     lanetrack run a.mp4 b.mov -o out/ --report 'reports/{name}.jsonl' --jobs 2\n  \
     lanetrack run --inputs-from s3://b/list.txt -o s3://b/out/ --shard auto --skip-existing"
@@ -26,9 +27,10 @@ pub struct RunArgs {
     /// output directory (created if missing; default: the current directory).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Write one record per frame to this file: JSON Lines (.jsonl) or CSV (.csv). In a batch:
-    /// a directory, or a path with {name} in it (default: OUTDIR/{name}.jsonl).
-    #[arg(long, value_name = "FRAMES.jsonl|.csv")]
+    /// Write one record per frame to this file: JSON Lines (.jsonl) or CSV (.csv); `-`: JSON
+    /// Lines to standard output, each line as soon as its frame is done. In a batch: a
+    /// directory, or a path with {name} in it (default: OUTDIR/{name}.jsonl).
+    #[arg(long, value_name = "FRAMES.jsonl|.csv|-")]
     pub report: Option<PathBuf>,
     /// Plot offset, radius and confidence over time, lost stretches shaded (.png or .svg). In a
     /// batch: a directory (one NAME.png each), or a path with {name} in it.

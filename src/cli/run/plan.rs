@@ -280,6 +280,13 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
             outdir.display()
         );
     }
+    if args
+        .report
+        .as_deref()
+        .is_some_and(lanetrack::report::is_stdout)
+    {
+        usage!("--report - (standard output) is for one input: a batch writes a report per file");
+    }
     let report = per_file_target(args.report.as_deref(), "--report", &outdir, ".jsonl")?;
     if let Template::Pattern(p) = &report {
         check_report_path(Path::new(p))?;

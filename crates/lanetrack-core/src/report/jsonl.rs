@@ -21,6 +21,14 @@ impl<W: Write> JsonLines<W> {
         self.out.write_all(b"\n")
     }
 
+    /// Hand what was written so far on (a line-by-line reader sees it).
+    ///
+    /// # Errors
+    /// The underlying writer fails to flush.
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
+
     /// # Errors
     /// The underlying writer fails to flush.
     pub fn into_inner(mut self) -> std::io::Result<W> {

@@ -1,6 +1,7 @@
 //! Which bird's-eye view a run uses: the configured one, or one estimated from the video
-//! before the first frame ([`crate::view`]; another from each place the camera moved for good),
-//! and the summary's record of it.
+//! before the first frame ([`crate::view`]; another from each place the camera moved for good;
+//! a stream's from its first seconds, held in memory and then processed), and the summary's
+//! record of it.
 
 use std::path::Path;
 
@@ -9,8 +10,10 @@ use crate::camera::CameraModel;
 use crate::config::Config;
 use crate::lane::config::WarpConfig;
 use crate::report::{Reestimate, WarpOrigin, WarpRecord};
+use crate::video::{Buffered, VideoReader};
 use crate::view::{
-    estimate_video_views, AutoWarp, AutoWarpOptions, SamplePlan, VideoViewError, ViewError,
+    estimate_video_views, estimate_views_from, sample_stream, AutoWarp, AutoWarpOptions,
+    SamplePlan, VideoViewError, ViewError, ViewSegment,
 };
 
 /// Which bird's-eye view a run uses.
@@ -40,20 +43,30 @@ impl std::str::FromStr for WarpMode {
 /// order: one per place where the camera moved for good.
 pub(super) type LaterViews = Vec<(f64, WarpConfig)>;
 
+/// The view a run uses ([`choose_warp`]).
+pub(super) struct Chosen {
+    pub record: WarpRecord,
+    pub later: LaterViews,
+    /// What a stream's lookahead held in memory while its view was estimated.
+    pub buffered: Option<Buffered>,
+}
+
 /// Settle the run's bird's-eye view in `config`: the configured one, or one estimated from
 /// the video before the first frame (so the lane is there from the first frame on; nothing
 /// needs processing twice), with the views estimated again where the camera moved (each
-/// announced in `warnings`). An estimate that finds no road says so in `warnings` and the
-/// record ([`WarpOrigin::NoRoad`]), and the run then measures no lane.
+/// announced in `warnings`). A file is sampled by readers of its own, spread over it; a stream
+/// that can be read only once (standard input, a FIFO, a live URL) is sampled from its first
+/// seconds through the run's `reader`, which then gives those frames again from the first. An
+/// estimate that finds no road says so in `warnings` and the record ([`WarpOrigin::NoRoad`]),
+/// and the run then measures no lane.
 pub(super) fn choose_warp(
     mode: WarpMode,
     auto_opts: &AutoWarpOptions,
-    input: &Path,
+    reader: &mut VideoReader,
     config: &mut Config,
     camera: Option<&CameraModel>,
-    info: &crate::video::VideoInfo,
     warnings: &mut Vec<String>,
-) -> Result<(WarpRecord, LaterViews), RunError> {
+) -> Result<Chosen, RunError> {
     let auto = match mode {
         WarpMode::Auto => true,
         WarpMode::Config => false,
@@ -61,23 +74,14 @@ pub(super) fn choose_warp(
     };
     if !auto {
         let origin = WarpOrigin::Config;
-        return Ok((WarpRecord::fixed(origin, &config.lane.warp), Vec::new()));
+        return Ok(Chosen {
+            record: WarpRecord::fixed(origin, &config.lane.warp),
+            later: Vec::new(),
+            buffered: None,
+        });
     }
-    if !crate::video::VideoReader::can_reopen(input) {
-        // Standard input, a pipe or a FIFO is read once: nothing can be sampled ahead of the
-        // run without taking the frames it is about to process.
-        let why = "the input is a stream that can be read only once, so no frames could be \
-                   sampled ahead for the view";
-        warnings.push(format!(
-            "{}: {why}; using the configured bird's-eye view (the built-in one, made for the \
-             Udacity camera, unless the config has a [warp]; `lanetrack run FILE --save-warp \
-             view.toml` on a recording from the same camera makes one)",
-            input.display()
-        ));
-        let mut r = WarpRecord::fixed(WarpOrigin::BuiltIn, &config.lane.warp);
-        r.note = Some(why.to_string());
-        return Ok((r, Vec::new()));
-    }
+    let input = reader.path().to_path_buf();
+    let info = reader.info().clone();
     let started = std::time::Instant::now();
     hand_large_blocks_back();
     let opts = AutoWarpOptions {
@@ -94,21 +98,61 @@ pub(super) fn choose_warp(
             Err(ViewError::OutsidePicture(src))
         }
     };
-    let estimate = estimate_video_views(
-        input,
-        (info.width, info.height),
-        camera,
-        &config.lane.warp,
-        &config.hough,
-        &SamplePlan {
-            stream: Some(info.stream_index),
-            ..SamplePlan::default()
-        },
-        &opts,
-        &inside,
-    );
+    let size = (info.width, info.height);
+    let plan = SamplePlan {
+        stream: Some(info.stream_index),
+        ..SamplePlan::default()
+    };
+    let (estimate, buffered) = if VideoReader::can_reopen(&input) {
+        let views = estimate_video_views(
+            &input,
+            size,
+            camera,
+            &config.lane.warp,
+            &config.hough,
+            &plan,
+            &opts,
+            &inside,
+        );
+        (views, None)
+    } else {
+        // Read once: its first seconds are sampled through the run's own reader and kept, to
+        // be decoded again by the run.
+        let (sampled, buffered) =
+            sample_stream(reader, &plan, camera).map_err(|e| RunError::View {
+                input: input.clone(),
+                source: VideoViewError::Video(e),
+            })?;
+        let views = estimate_views_from(
+            &sampled,
+            size,
+            camera,
+            &config.lane.warp,
+            &config.hough,
+            &opts,
+            &inside,
+        )
+        .map_err(VideoViewError::View);
+        (views, buffered)
+    };
     let secs = started.elapsed().as_secs_f64();
     release_freed_memory();
+    let (record, later) = record_views(estimate, secs, &input, config, warnings)?;
+    Ok(Chosen {
+        record,
+        later,
+        buffered,
+    })
+}
+
+/// The record of the views estimated (their first set in `config`), or of none found.
+fn record_views(
+    estimate: Result<Vec<ViewSegment>, VideoViewError>,
+    secs: f64,
+    input: &Path,
+    config: &mut Config,
+    warnings: &mut Vec<String>,
+) -> Result<(WarpRecord, LaterViews), RunError> {
     match estimate {
         Ok(segments) => {
             let mut later = Vec::new();

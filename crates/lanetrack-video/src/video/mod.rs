@@ -21,7 +21,7 @@ mod watch;
 
 use ffmpeg_next as ffmpeg;
 
-pub use decode::{VideoReader, WantedFrames};
+pub use decode::{Buffered, VideoReader, WantedFrames};
 pub use decoded::DecodedFrame;
 pub use encode::{EncodeSettings, VideoWriter, X264_PRESETS};
 pub use error::VideoError;

@@ -7,7 +7,8 @@ pub use lanetrack_core::view::*;
 pub mod sample;
 pub mod video;
 
-pub use sample::{sample_video, SamplePlan, Sampled};
+pub use sample::{sample_stream, sample_video, SamplePlan, Sampled};
 pub use video::{
-    estimate_picture_warp, estimate_video_views, estimate_video_warp, VideoViewError, ViewSegment,
+    estimate_picture_warp, estimate_video_views, estimate_video_warp, estimate_views_from,
+    VideoViewError, ViewSegment,
 };

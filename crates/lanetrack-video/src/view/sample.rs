@@ -10,7 +10,7 @@ use crossbeam_channel::{bounded, Receiver, Sender};
 use crate::camera::CameraModel;
 use crate::frame::Yuv420;
 use crate::remap::Yuv420Remap;
-use crate::video::{DecodedFrame, VideoError, VideoReader};
+use crate::video::{Buffered, DecodedFrame, VideoError, VideoReader};
 
 use lanetrack_core::view::auto::LumaSample;
 use lanetrack_core::view::luma::reduce;
@@ -197,82 +197,141 @@ pub fn sample_video(
         spread = false;
     }
     if !spread {
-        // From the start, one frame every `gap` (at least a fifth of a second).
         let mut reader = VideoReader::open_stream(path, 2, plan.stream)?;
-        let mut frame = DecodedFrame::new();
-        let mut corrected = Yuv420::new(0, 0, info.color);
         samples.clear();
-        let every = plan.gap.max((fps / 5.0).round() as usize).max(1);
-        let want = WANTED.max(plan.points * plan.per_point);
-        // The chosen stretch still counts (`calibrate-warp --start` on a short clip): frames
-        // before it are passed over (a seek would land on the one keyframe at 0).
-        // (The whole file, the usual case, is not cut by a duration that may be a little off.)
-        let (from_s, to_s) = match duration {
-            Some(d) => (
-                if plan.from > 0.0 {
-                    d * plan.from - 0.5 / fps
-                } else {
-                    f64::NEG_INFINITY
-                },
-                if plan.to < 1.0 {
-                    d * plan.to + 0.5 / fps
-                } else {
-                    f64::INFINITY
-                },
-            ),
-            None => (f64::NEG_INFINITY, f64::INFINITY),
-        };
-        // Frame slots from the first frame of the stretch, by the frames' times.
-        let slot_of = move |origin: f64, t: f64| ((t - origin) * fps).round();
-        // Most of the frames in between are never taken, and those nothing else is predicted
-        // from need not be decoded at all: on the bench's x264 clips (B-frames) that is half of
-        // them (docs/benchmarks.md); a stream without B-frames still decodes every frame. The
-        // frames on the samples' grid are decoded whatever they are. Its origin here is the
-        // first packet of the stretch, which in decoding order is the frame a stream starts
-        // with, so the frames taken are the ones a full decode gives; where it is not (a
-        // stretch starting mid-stream on a B-frame) the samples are the decoded frames next to
-        // the grid's.
-        let mut first_packet = None::<f64>;
-        reader.decode_only(Some(Box::new(move |t: Option<f64>| {
-            // A packet without a time may be anything: decode it.
-            let Some(t) = t else { return true };
-            if t < from_s {
-                return false;
-            }
-            let slot = slot_of(*first_packet.get_or_insert(t), t);
-            slot < 0.0 || (slot as usize).is_multiple_of(every)
-        })));
-        // A frame is taken at or after each `every`-th slot (counted by time, so the skipped
-        // frames, and any missing from the stream, count too), from the first frame shown.
-        let (mut origin, mut due) = (None::<f64>, 0usize);
-        while samples.len() < want {
-            let Some(time) = reader.next_decoded(&mut frame, &mut |_| {})? else {
-                break;
-            };
-            decoded += 1;
-            if time.pts_s < from_s {
-                continue;
-            }
-            if time.pts_s > to_s {
-                break;
-            }
-            let slot = slot_of(*origin.get_or_insert(time.pts_s), time.pts_s).max(0.0) as usize;
-            if slot >= due {
-                samples.extend(keep(
-                    undistort.as_ref(),
-                    &mut frame,
-                    &mut corrected,
-                    time.pts_s,
-                ));
-                due = (slot / every + 1) * every;
-            }
-        }
+        let (taken, n) = read_through(&mut reader, plan, undistort.as_ref(), duration, None)?;
+        samples = taken;
+        decoded += n;
     }
     Ok(Sampled {
         samples,
         spread,
         decoded,
     })
+}
+
+/// The frames of a read from the start (an input that cannot seek, or has too few keyframes to
+/// land on), one every `plan.gap` frames (at least a fifth of a second), up to the samples
+/// the plan wants, within its stretch of `duration` when that is known and within `max_s`
+/// seconds of the first frame when that is given; a reader keeping a lookahead stops when that
+/// is full. The samples, and the frames decoded to get them.
+fn read_through(
+    reader: &mut VideoReader,
+    plan: &SamplePlan,
+    undistort: Option<&Yuv420Remap>,
+    duration: Option<f64>,
+    max_s: Option<f64>,
+) -> Result<(Vec<LumaSample>, usize), VideoError> {
+    let info = reader.info().clone();
+    let fps = f64::from(info.frame_rate).max(1.0);
+    let mut frame = DecodedFrame::new();
+    let mut corrected = Yuv420::new(0, 0, info.color);
+    let mut samples = Vec::new();
+    let mut decoded = 0usize;
+    let every = plan.gap.max((fps / 5.0).round() as usize).max(1);
+    let want = WANTED.max(plan.points * plan.per_point);
+    // The chosen stretch still counts (`calibrate-warp --start` on a short clip): frames
+    // before it are passed over (a seek would land on the one keyframe at 0).
+    // (The whole file, the usual case, is not cut by a duration that may be a little off.)
+    let (from_s, to_s) = match duration {
+        Some(d) => (
+            if plan.from > 0.0 {
+                d * plan.from - 0.5 / fps
+            } else {
+                f64::NEG_INFINITY
+            },
+            if plan.to < 1.0 {
+                d * plan.to + 0.5 / fps
+            } else {
+                f64::INFINITY
+            },
+        ),
+        None => (f64::NEG_INFINITY, f64::INFINITY),
+    };
+    // Frame slots from the first frame of the stretch, by the frames' times.
+    let slot_of = move |origin: f64, t: f64| ((t - origin) * fps).round();
+    // Most of the frames in between are never taken, and those nothing else is predicted
+    // from need not be decoded at all: on the bench's x264 clips (B-frames) that is half of
+    // them (docs/benchmarks.md); a stream without B-frames still decodes every frame. The
+    // frames on the samples' grid are decoded whatever they are. Its origin here is the
+    // first packet of the stretch, which in decoding order is the frame a stream starts
+    // with, so the frames taken are the ones a full decode gives; where it is not (a
+    // stretch starting mid-stream on a B-frame) the samples are the decoded frames next to
+    // the grid's.
+    let mut first_packet = None::<f64>;
+    reader.decode_only(Some(Box::new(move |t: Option<f64>| {
+        // A packet without a time may be anything: decode it.
+        let Some(t) = t else { return true };
+        if t < from_s {
+            return false;
+        }
+        let slot = slot_of(*first_packet.get_or_insert(t), t);
+        slot < 0.0 || (slot as usize).is_multiple_of(every)
+    })));
+    // A frame is taken at or after each `every`-th slot (counted by time, so the skipped
+    // frames, and any missing from the stream, count too), from the first frame shown.
+    let (mut origin, mut due) = (None::<f64>, 0usize);
+    while samples.len() < want && !reader.lookahead_full() {
+        let Some(time) = reader.next_decoded(&mut frame, &mut |_| {})? else {
+            break;
+        };
+        decoded += 1;
+        if time.pts_s < from_s {
+            continue;
+        }
+        if time.pts_s > to_s {
+            break;
+        }
+        let first = *origin.get_or_insert(time.pts_s);
+        if max_s.is_some_and(|m| time.pts_s - first > m) {
+            break;
+        }
+        let slot = slot_of(first, time.pts_s).max(0.0) as usize;
+        if slot >= due {
+            samples.extend(keep(undistort, &mut frame, &mut corrected, time.pts_s));
+            due = (slot / every + 1) * every;
+        }
+    }
+    Ok((samples, decoded))
+}
+
+/// Bytes of packets a stream's lookahead may keep ([`sample_stream`]): a 4K stream at 50
+/// Mbit/s sends 31 MB in the five seconds sampled, a 720p dashcam at 8 Mbit/s 5 MB.
+pub const LOOKAHEAD_BYTES: usize = 64 << 20;
+/// Stream time a lookahead may cover, seconds: the samples a read-through wants take 4.8 s at
+/// 10 fps and more (one every fifth of a second); a slower stream is sampled from fewer frames
+/// rather than held back longer.
+pub const LOOKAHEAD_S: f64 = 6.0;
+
+/// Sample the first seconds of a stream that can be read only once (standard input, a FIFO, a
+/// live URL) through the run's own `reader`, as [`sample_video`] samples a file it cannot
+/// seek in, then set the reader to give the same frames again from the first
+/// ([`VideoReader::replay_lookahead`]): the compressed packets read meanwhile are kept in
+/// memory, at most [`LOOKAHEAD_BYTES`] and [`LOOKAHEAD_S`] of stream time. With `camera` the
+/// frames are undistorted first. `None` for what was kept when the reader could not keep a
+/// lookahead (it had already given frames): nothing was sampled then.
+///
+/// # Errors
+/// The stream cannot be decoded.
+pub fn sample_stream(
+    reader: &mut VideoReader,
+    plan: &SamplePlan,
+    camera: Option<&CameraModel>,
+) -> Result<(Sampled, Option<Buffered>), VideoError> {
+    let mut sampled = Sampled {
+        samples: Vec::new(),
+        spread: false,
+        decoded: 0,
+    };
+    if !reader.start_lookahead(LOOKAHEAD_BYTES) {
+        return Ok((sampled, None));
+    }
+    let undistort: Option<Yuv420Remap> = camera.map(crate::camera::undistort_remap);
+    let taken = read_through(reader, plan, undistort.as_ref(), None, Some(LOOKAHEAD_S));
+    // Replayed whatever the sampling met, so the run reads what it would have without it.
+    let buffered = reader.replay_lookahead();
+    (sampled.samples, sampled.decoded) = taken?;
+    Ok((sampled, buffered))
 }
 
 /// Readers that sample a file at once (fewer on a plan of few points): two, this machine's

@@ -9,7 +9,7 @@ use crate::camera::CameraModel;
 use crate::hough::HoughConfig;
 use crate::lane::config::WarpConfig;
 
-use super::sample::{sample_video, SamplePlan};
+use super::sample::{sample_video, SamplePlan, Sampled};
 use crate::video::VideoError;
 use lanetrack_core::view::auto::{
     estimate_auto_warp, estimate_auto_warp_after, sample_vanishing_points, AutoWarp,
@@ -90,6 +90,27 @@ pub fn estimate_video_views(
     accept: &dyn Fn(&AutoWarp) -> Result<(), ViewError>,
 ) -> Result<Vec<ViewSegment>, VideoViewError> {
     let sampled = sample_video(path, plan, camera)?;
+    Ok(estimate_views_from(
+        &sampled, size, camera, base, hough, opts, accept,
+    )?)
+}
+
+/// [`estimate_video_views`] on frames already sampled (a stream's first seconds,
+/// [`super::sample::sample_stream`]): one view per stretch between the camera's moves when the
+/// samples are spread over the file, else one view.
+///
+/// # Errors
+/// [`ViewError::NoRoad`] when too few frames show a lane, [`ViewError::OutsidePicture`] when the
+/// first stretch's view cannot be used.
+pub fn estimate_views_from(
+    sampled: &Sampled,
+    size: (usize, usize),
+    camera: Option<&CameraModel>,
+    base: &WarpConfig,
+    hough: &HoughConfig,
+    opts: &AutoWarpOptions,
+    accept: &dyn Fn(&AutoWarp) -> Result<(), ViewError>,
+) -> Result<Vec<ViewSegment>, ViewError> {
     let opts = with_camera_focal(opts, camera);
     let samples = &sampled.samples;
     let (mut moves, first_pass) = if sampled.spread {
@@ -123,7 +144,7 @@ pub fn estimate_video_views(
                     estimate,
                 }),
                 // The first stretch, or the whole file, without a view: nothing to fall back on.
-                (Err(e), None) if moves.is_empty() => return Err(e.into()),
+                (Err(e), None) if moves.is_empty() => return Err(e),
                 // The stretch joins the one before it (the first joins the second).
                 (Err(_), _) => {
                     moves.remove(i.saturating_sub(1));

@@ -14,13 +14,16 @@
 //! The reader's state (demuxer, decoder, frame count, damage log, skipping) is one struct
 //! (`reader`), used by every step of reading a packet; each step is a file of methods on it:
 //! opening an input (`open`), reading packets into frames (`read`), the audio side
-//! (`audio_side`) and the conversion of pictures to what the stages read (`conform`).
+//! (`audio_side`), the conversion of pictures to what the stages read (`conform`) and a
+//! stream's first packets kept and decoded again after it was sampled (`lookahead`).
 
 mod audio_side;
 mod conform;
 mod continuity;
+mod lookahead;
 mod open;
 mod read;
 mod reader;
 
+pub use lookahead::Buffered;
 pub use reader::{VideoReader, WantedFrames};

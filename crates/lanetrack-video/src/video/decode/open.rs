@@ -8,7 +8,7 @@ use ffmpeg::{ffi, media};
 use ffmpeg_next as ffmpeg;
 
 use super::continuity::Continuity;
-use super::reader::{AudioSide, VideoReader};
+use super::reader::{AudioSide, Lookahead, VideoReader};
 use crate::video::decoded::DecodedFrame;
 use crate::video::error::VideoError;
 use crate::video::info::VideoInfo;
@@ -315,6 +315,7 @@ impl VideoReader {
             key_after: None,
             watch,
             continuity: Continuity::default(),
+            lookahead: Lookahead::default(),
             _pipe: pipe,
         })
     }

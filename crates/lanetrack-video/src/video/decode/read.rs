@@ -230,15 +230,17 @@ impl VideoReader {
             if self.watch.stopped() && self.frames_out == 0 {
                 return self.send_eof();
             }
-            let mut packet = ffmpeg::Packet::empty();
-            self.watch.begin_read();
-            let read = packet.read(&mut self.input);
-            self.watch.end_read();
+            let Some((mut packet, read, replayed)) = self.next_packet() else {
+                return self.send_eof();
+            };
             match read {
                 Ok(()) => {
                     self.consecutive_read_errors = 0;
                     let in_tb = self.input.stream(packet.stream()).map(|s| s.time_base());
-                    let jump = in_tb.and_then(|tb| self.continuity.fix(&mut packet, tb));
+                    let jump = in_tb
+                        .filter(|_| !replayed)
+                        .and_then(|tb| self.continuity.fix(&mut packet, tb));
+                    self.keep_packet(&packet);
                     if let (Some(j), true) = (jump, packet.stream() == self.stream_index) {
                         self.warnings.push(format!(
                             "timestamps jump {} by {:.3} s at input time {:.3} s (near frame \
@@ -332,7 +334,25 @@ impl VideoReader {
         }
     }
 
+    /// The next packet, whether reading it succeeded, and whether it is a lookahead's kept
+    /// packet given again (its timestamps already made continuous) rather than one read from
+    /// the input. `None`: a replay has reached the place where the input had ended.
+    fn next_packet(&mut self) -> Option<(ffmpeg::Packet, Result<(), ffmpeg::Error>, bool)> {
+        if let Some(p) = self.replayed_packet() {
+            return Some((p, Ok(()), true));
+        }
+        if self.replay_ended() {
+            return None;
+        }
+        let mut packet = ffmpeg::Packet::empty();
+        self.watch.begin_read();
+        let read = packet.read(&mut self.input);
+        self.watch.end_read();
+        Some((packet, read, false))
+    }
+
     fn send_eof(&mut self) -> Result<(), VideoError> {
+        self.note_input_end();
         self.eof_sent = true;
         match self.decoder.send_eof() {
             Ok(()) => Ok(()),

@@ -62,8 +62,32 @@ pub struct VideoReader {
     pub(super) watch: ReadWatch,
     /// Keeps the timestamps going on where the input's jump (joined segments).
     pub(super) continuity: Continuity,
+    /// The packets kept while a stream is sampled, to be decoded again (`lookahead`).
+    pub(super) lookahead: Lookahead,
     /// The FIFO FFmpeg reads as `pipe:N`, closed only after `input` (fields drop in order).
     pub(super) _pipe: Option<Pipe>,
+}
+
+/// A stream's first packets, kept as they are read while its first seconds are sampled for the
+/// view, then decoded again from the first one, so the run still starts at the first frame of
+/// an input that can be read only once ([`VideoReader::start_lookahead`]). Compressed packets,
+/// not pictures: a 720p stream's five seconds are a few megabytes, where its decoded frames
+/// would be 170 MB (and would grow FFmpeg's frame pool for the rest of the run).
+#[derive(Default)]
+pub(super) struct Lookahead {
+    /// Packets are being kept as they are read.
+    pub(super) recording: bool,
+    /// Kept packets, in the order read; during the replay, those not yet decoded again.
+    pub(super) packets: std::collections::VecDeque<ffmpeg::Packet>,
+    /// Bytes kept, and the most that may be.
+    pub(super) bytes: usize,
+    pub(super) limit: usize,
+    /// Video packets kept, and the first and last of their times (seconds).
+    pub(super) video_packets: usize,
+    pub(super) span_s: Option<(f64, f64)>,
+    /// The input ended (its end, a stop, the timeout, too many errors) while packets were kept:
+    /// the replay ends there too, without reading the input again.
+    pub(super) input_ended: bool,
 }
 
 /// Which frames a reader decodes besides the reference frames ([`VideoReader::decode_only`]):
