@@ -263,3 +263,80 @@ fn another_cars_camera_piped_as_mpeg_ts_has_a_lane_from_the_first_second() {
     );
     assert_eq!(video_frames(&out), 221);
 }
+
+/// The sample, small and light (320 px wide, 300 kbit/s) as MPEG-TS, so UDP on a loaded
+/// machine loses none of it.
+fn small_ts(d: &Path) -> std::path::PathBuf {
+    from_sample(
+        d,
+        "small.ts",
+        &[
+            "-vf",
+            "scale=320:-2",
+            "-c:v",
+            "libx264",
+            "-preset",
+            "veryfast",
+            "-b:v",
+            "300k",
+            "-g",
+            "31",
+            "-an",
+            "-f",
+            "mpegts",
+        ],
+    )
+}
+
+#[test]
+fn a_feed_that_stops_sending_ends_the_run_with_an_error_keeping_what_came() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let ts = small_ts(d);
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let url = format!("udp://127.0.0.1:{port}");
+    let (out, report) = (d.join("u.mp4"), d.join("u.jsonl"));
+    let mut child = bin()
+        .args(["run", &url, "--quiet", "--timeout", "3", "-o"])
+        .arg(&out)
+        .arg("--report")
+        .arg(&report)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    crate::never_lose::wait_for_udp_listener(port, Duration::from_secs(60));
+    // The sender plays the clip in real time, then stops; UDP has no end of stream, so the
+    // socket just goes quiet, as a camera that died does.
+    let sent = std::process::Command::new("ffmpeg")
+        .args(["-v", "error", "-nostdin", "-re", "-i"])
+        .arg(&ts)
+        .args(["-c", "copy", "-f", "mpegts"])
+        .arg(format!("{url}?pkt_size=1316"))
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let silent = std::time::Instant::now();
+    let (code, stderr) = wait_within(&mut child, Duration::from_secs(60), "UDP feed gone");
+    let ended = silent.elapsed();
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "error: {url}: no data came for 3 s (--timeout): the feed went silent; the "
+        )),
+        "{stderr}"
+    );
+    // The bound: the timeout and two seconds to finish.
+    assert!(
+        ended < Duration::from_secs(5),
+        "ended {ended:?} after the feed stopped"
+    );
+    // What came is kept, valid, and the report has a line per frame of the video.
+    assert!(decode_errors(&out).is_empty());
+    let n = video_frames(&out);
+    assert!(n > 100, "{n} of 125 frames kept: {stderr}");
+    assert_eq!(read_jsonl(&report).len() as i64, n);
+}

@@ -280,9 +280,13 @@ fn stalled_live_input_never_ended_without_a_timeout() {
         Duration::from_secs(240),
         "stalled input with --timeout 2",
     );
-    assert_eq!(code, Some(0), "{stderr}");
+    // A dead feed is an error, and what came before it is kept.
+    assert_eq!(code, Some(1), "{stderr}");
     assert!(
-        stderr.contains("no data came for 2 s (--timeout)"),
+        stderr.contains(
+            "error: -: no data came for 2 s (--timeout): the feed went silent; the 125 frames \
+             received were processed and kept"
+        ),
         "{stderr}"
     );
     let out = d.join("x.mp4");
@@ -343,14 +347,19 @@ fn udp_with_default_flags_failed_binding_its_port_twice() {
     assert!(sent.success());
     let (code, stderr) = wait_within(&mut child, Duration::from_secs(120), "UDP run");
     assert!(!stderr.contains("bind failed"), "{stderr}");
-    assert_eq!(code, Some(0), "{stderr}");
+    // UDP has no end of stream: the feed going quiet ends the run, as a dead feed (exit 1).
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("no data came for 3 s (--timeout)"),
+        "{stderr}"
+    );
     let n = video_frames(&out);
     assert!(n > 100, "{n} frames of 125 arrived and were kept: {stderr}");
 }
 
 /// Waits until some socket on this machine is bound to UDP `port`, reading the kernel's own
 /// table (binding the port here to test it would race the program under test for it).
-fn wait_for_udp_listener(port: u16, limit: Duration) {
+pub(crate) fn wait_for_udp_listener(port: u16, limit: Duration) {
     let wanted = format!(":{port:04X}");
     let start = Instant::now();
     loop {

@@ -294,8 +294,10 @@ impl<'a> Pipeline<'a> {
     }
 
     /// End the input when a single read waits longer than `timeout` for data (a live stream
-    /// whose sender stopped): the frames read until then are finished and kept, and a warning
-    /// says so. Default: reads wait as long as it takes (the stop flag still ends them).
+    /// whose sender stopped; connecting counts as a read): the frames read until then are
+    /// finished and kept, and the damage records it ([`DamageKind::TimedOut`](crate::video::DamageKind),
+    /// so [`RunSummary::input_cut_short`] is true). Default: reads wait as long as it takes (the
+    /// stop flag still ends them).
     pub fn read_timeout(mut self, timeout: Option<std::time::Duration>) -> Self {
         self.read_timeout = timeout;
         self

@@ -53,9 +53,10 @@ pub struct RunArgs {
     /// picture-only work (lens correction of the whole frame, drawing).
     #[arg(long)]
     pub no_video: bool,
-    /// End the input when no data has come for this many seconds (a live stream whose sender
-    /// stopped): the frames received are finished and kept, with a warning. Default: wait as
-    /// long as it takes (Ctrl-C still stops the run at once, keeping what was received).
+    /// End the input when no data has come for this many seconds (connecting to a stream, or
+    /// a live stream whose sender stopped): an error (exit 1), the frames received finished and
+    /// kept. Default: wait as long as it takes (Ctrl-C still stops the run at once, keeping
+    /// what was received).
     #[arg(long, value_name = "SECS")]
     pub timeout: Option<f64>,
     /// Drop the audio streams instead of copying them.

@@ -47,8 +47,15 @@ pub(crate) fn run(settings: &Settings, job: &Job) -> anyhow::Result<ExitCode> {
     if !settings.quiet {
         print_summary(&done.summary);
     }
-    for d in &done.summary.input_damage {
-        eprintln!("lanetrack: warning: {}: {d}", job.input.display());
+    let timed_out = done
+        .damage
+        .iter()
+        .find(|d| d.kind == lanetrack::video::DamageKind::TimedOut);
+    for (d, text) in done.damage.iter().zip(&done.summary.input_damage) {
+        // A timeout is the error below.
+        if d.kind != lanetrack::video::DamageKind::TimedOut {
+            eprintln!("lanetrack: warning: {}: {text}", job.input.display());
+        }
     }
     if done.interrupted() {
         match done.summary.frames {
@@ -57,7 +64,16 @@ pub(crate) fn run(settings: &Settings, job: &Job) -> anyhow::Result<ExitCode> {
         }
         return Ok(interrupted_exit_code());
     }
-    // A cut-off or unreadable input is an error even though what could be read was kept.
+    // A cut-off, unreadable or silent input is an error even though what came was kept.
+    if let Some(d) = timed_out {
+        eprintln!(
+            "lanetrack: error: {}: {}; the {} frames received were processed and kept",
+            job.input.display(),
+            d.message,
+            done.summary.frames
+        );
+        return Ok(ExitCode::from(1));
+    }
     if done.input_cut_short() {
         eprintln!(
             "lanetrack: error: {}: input is damaged or truncated; the {} frames read were processed",

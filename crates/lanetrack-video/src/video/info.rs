@@ -99,13 +99,25 @@ pub enum DamageKind {
     ReadError,
     /// The container promised more frames than it delivered: the file was cut off.
     EndsEarly,
+    /// A live input sent nothing for longer than the read timeout (`--timeout`): the feed is
+    /// dead, and the input ends there.
+    TimedOut,
 }
 
 impl DamageKind {
     /// The input could not be read to its end: what was read was processed and kept, but the
     /// run is not a success. Skipped packets in the middle are not this.
     pub fn cuts_input_short(self) -> bool {
-        matches!(self, DamageKind::ReadError | DamageKind::EndsEarly)
+        matches!(
+            self,
+            DamageKind::ReadError | DamageKind::EndsEarly | DamageKind::TimedOut
+        )
+    }
+
+    /// Met reading the input itself rather than in a packet: what a replay of kept packets
+    /// cannot meet again.
+    pub fn of_the_input(self) -> bool {
+        matches!(self, DamageKind::ReadError | DamageKind::TimedOut)
     }
 }
 

@@ -90,3 +90,39 @@ pub(super) fn is_stored_url(path: &Path) -> bool {
     s.split_once("://")
         .is_some_and(|(scheme, _)| STORED_SCHEMES.contains(&scheme.to_ascii_lowercase().as_str()))
 }
+
+/// FFmpeg's options for opening `path`: RTSP over TCP (FFmpeg tries UDP first, whose lost
+/// packets tear a dashcam's frames on a busy network and which many cameras behind NAT never
+/// deliver at all; `?rtsp_transport=` is not something FFmpeg reads from the URL, so this is the
+/// default here).
+pub(super) fn input_options(path: &Path) -> ffmpeg_next::Dictionary<'static> {
+    let mut options = ffmpeg_next::Dictionary::new();
+    let s = path.to_string_lossy();
+    let scheme = s
+        .split_once("://")
+        .map(|(scheme, _)| scheme.to_ascii_lowercase());
+    if matches!(scheme.as_deref(), Some("rtsp" | "rtsps")) {
+        options.set("rtsp_transport", "tcp");
+    }
+    options
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rtsp_goes_over_tcp_and_nothing_else_gets_options() {
+        let opts = |p: &str| input_options(Path::new(p));
+        assert_eq!(opts("rtsp://cam/live").get("rtsp_transport"), Some("tcp"));
+        assert_eq!(opts("RTSPS://cam/live").get("rtsp_transport"), Some("tcp"));
+        for p in [
+            "udp://127.0.0.1:5000",
+            "drive.mp4",
+            "-",
+            "http://x/rtsp://y",
+        ] {
+            assert_eq!(opts(p).iter().count(), 0, "{p}");
+        }
+    }
+}

@@ -5,7 +5,6 @@
 use ffmpeg_next as ffmpeg;
 
 use super::reader::{AudioSide, Lookahead, VideoReader};
-use crate::video::info::DamageKind;
 
 /// What a lookahead kept: how much of the stream was held in memory before its view was known.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -48,7 +47,7 @@ impl VideoReader {
     /// again, with the same time, and after the kept packets reading goes on from the input
     /// (or ends where it ended). The frame choice of [`Self::decode_only`] and any skipping are
     /// undone. What was found wrong with the packets is found again as they are decoded again,
-    /// so only read errors of the input itself are kept from the first pass. `None` when no
+    /// so only the input's own trouble (read errors, a timeout) is kept from the first pass. `None` when no
     /// lookahead was started.
     pub fn replay_lookahead(&mut self) -> Option<Buffered> {
         let l = &mut self.lookahead;
@@ -71,7 +70,7 @@ impl VideoReader {
         self.last_pts = None;
         self.key_after = None;
         self.decode_only(None);
-        self.damage.retain(|d| d.kind == DamageKind::ReadError);
+        self.damage.retain(|d| d.kind.of_the_input());
         Some(buffered)
     }
 

@@ -15,7 +15,7 @@ use crate::video::info::VideoInfo;
 use crate::video::log;
 use crate::video::pipe::{open_ended, Pipe};
 use crate::video::rotate::Rotation;
-use crate::video::source::{check_readable_file, Source};
+use crate::video::source::{check_readable_file, input_options, Source};
 use crate::video::stream::{
     choose_video_stream, coded_size, color_info, describe_stream, describe_streams, display_matrix,
     is_attached_picture, set_discard,
@@ -126,15 +126,19 @@ impl VideoReader {
             let name = pipe
                 .as_ref()
                 .map_or_else(|| path.to_path_buf(), Pipe::ffmpeg_name);
-            ffmpeg::format::input_with_interrupt(&name, watch.callback())
-                .map(|input| (input, pipe))
-                .map_err(|e| match e {
-                    // Ended by the watch: FFmpeg says only "Immediate exit requested".
-                    ffmpeg::Error::Exit if watch.timed_out() || watch.stopped() => {
-                        open_ended(path, &watch)
-                    }
-                    e => VideoError::ffmpeg(path, "cannot open as video", e),
-                })
+            ffmpeg::format::input_with_interrupt_and_dictionary(
+                &name,
+                watch.callback(),
+                input_options(path),
+            )
+            .map(|input| (input, pipe))
+            .map_err(|e| match e {
+                // Ended by the watch: FFmpeg says only "Immediate exit requested".
+                ffmpeg::Error::Exit if watch.timed_out() || watch.stopped() => {
+                    open_ended(path, &watch)
+                }
+                e => VideoError::ffmpeg(path, "cannot open as video", e),
+            })
         });
         watch.end_read();
         let (input, pipe) = input?;

@@ -312,11 +312,13 @@ impl VideoReader {
                 // here, and what was read is decoded and kept.
                 Err(ffmpeg::Error::Exit) if self.watch.stopped() || self.watch.timed_out() => {
                     if self.watch.timed_out() && !self.watch.stopped() {
+                        // A dead feed: the run ends as one cut short, keeping what came.
                         let secs = self.watch.timeout().map_or(0.0, |t| t.as_secs_f64());
-                        self.warnings.push(format!(
-                            "no data came for {secs} s (--timeout); the input ends there and \
-                             every frame received was kept"
-                        ));
+                        self.note_damage(
+                            DamageKind::TimedOut,
+                            None,
+                            format!("no data came for {secs} s (--timeout): the feed went silent"),
+                        );
                     }
                     return self.send_eof();
                 }
