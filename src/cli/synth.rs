@@ -180,6 +180,7 @@ pub fn run(args: SynthArgs) -> anyhow::Result<std::process::ExitCode> {
         crf: 18.0,
         copy_audio: false,
         threads: 0,
+        fragmented: false,
     };
     let mut writer = VideoWriter::create(
         pending.temp_path(),

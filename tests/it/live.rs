@@ -340,3 +340,69 @@ fn a_feed_that_stops_sending_ends_the_run_with_an_error_keeping_what_came() {
     assert!(n > 100, "{n} of 125 frames kept: {stderr}");
     assert_eq!(read_jsonl(&report).len() as i64, n);
 }
+
+/// Whether an MP4 is fragmented (holds a movie fragment box).
+fn has_fragments(path: &Path) -> bool {
+    std::fs::read(path)
+        .unwrap()
+        .windows(4)
+        .any(|w| w == b"moof")
+}
+
+#[test]
+fn a_run_killed_outright_leaves_every_finished_fragment_playable() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let ts = sample_ts(d);
+    let out = d.join("live.mp4");
+    // A live input: fragmented by default, written at its path from the start.
+    let mut child = bin()
+        .args(["run", "-", "--quiet", "--report", "-", "-o"])
+        .arg(&out)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let lines = lines_as_they_come(&mut child);
+    let _held = feed_held_open(&mut child, std::fs::read(&ts).unwrap());
+    // Tracked until the run waits for more input (the decoder and x264 hold back their last
+    // few frames while the input stays open): no new line for 3 s.
+    let first = lines
+        .recv_timeout(Duration::from_secs(120))
+        .expect("a first report line");
+    let mut tracked = 1;
+    assert_eq!(parse(&first)["frame"], 0);
+    while let Ok(line) = lines.recv_timeout(Duration::from_secs(3)) {
+        assert_eq!(parse(&line)["frame"], tracked);
+        tracked += 1;
+    }
+    assert!(tracked >= 100, "{tracked} frames tracked");
+    assert!(out.exists(), "the video is at its path while it is written");
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // What the kill left: a file ffprobe reads and ffmpeg decodes cleanly, with the frames of
+    // the fragments finished (a second each; x264 holds back a few frames, so at least the
+    // fragments up to two seconds before the last frame tracked).
+    assert!(has_fragments(&out));
+    assert!(decode_errors(&out).is_empty(), "{}", decode_errors(&out));
+    let n = video_frames(&out) as usize;
+    assert!(
+        n >= 50 && n <= tracked,
+        "{n} of {tracked} frames survived the kill"
+    );
+}
+
+#[test]
+fn fragmented_asked_for_a_file_keeps_every_frame_and_a_file_is_not_fragmented_by_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (frag, plain) = (d.join("frag.mp4"), d.join("plain.mp4"));
+    run_cmd(&sample_clip(), &frag, &["--fragmented", "--no-audio"]).success();
+    run_cmd(&sample_clip(), &plain, &["--no-audio"]).success();
+    assert!(has_fragments(&frag) && !has_fragments(&plain));
+    assert_eq!(video_frames(&frag), 125);
+    assert!(decode_errors(&frag).is_empty());
+    // The same frames at the same times as the unfragmented file.
+    assert_eq!(frame_times(&frag), frame_times(&plain));
+}

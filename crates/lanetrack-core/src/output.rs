@@ -160,6 +160,44 @@ impl PendingFile {
         Ok(pending)
     }
 
+    /// Write straight at `target` (emptied now) instead of a temporary: for a file that is valid
+    /// wherever it is cut (a fragmented MP4 holds every fragment finished), so a run killed
+    /// outright, or a power cut, leaves what it had written there. Dropped uncommitted (a failed
+    /// run), it is removed, as a temporary is; [`commit`](Self::commit) leaves it in place.
+    ///
+    /// # Errors
+    /// The target is a directory or cannot be created, or another process is writing it.
+    pub fn in_place(target: &Path) -> Result<Self, OutputError> {
+        let err = |source| OutputError {
+            path: target.to_path_buf(),
+            source,
+        };
+        if target.is_dir() {
+            return Err(err(std::io::Error::other("is a directory")));
+        }
+        // Opened without truncating, so another writer's file is not emptied before its lock
+        // is seen.
+        let lock = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(target)
+            .map_err(err)?;
+        if !try_lock(&lock).map_err(err)? {
+            return Err(err(std::io::Error::other(
+                "another process is writing it right now; not overwriting its work",
+            )));
+        }
+        lock.set_len(0).map_err(err)?;
+        live().push(target.to_path_buf());
+        Ok(PendingFile {
+            target: target.to_path_buf(),
+            temp: target.to_path_buf(),
+            done: false,
+            _lock: lock,
+        })
+    }
+
     /// Reserve the temporary file and open it for buffered writing.
     ///
     /// # Errors
@@ -190,7 +228,14 @@ impl PendingFile {
     /// # Errors
     /// The rename fails (the temporary file is then removed).
     pub fn commit(mut self) -> Result<PathBuf, OutputError> {
-        std::fs::rename(&self.temp, &self.target).map_err(|e| OutputError {
+        // Written in place: already there.
+        let in_place = self.temp == self.target;
+        let renamed = if in_place {
+            Ok(())
+        } else {
+            std::fs::rename(&self.temp, &self.target)
+        };
+        renamed.map_err(|e| OutputError {
             path: self.target.clone(),
             source: e,
         })?;
@@ -221,6 +266,25 @@ impl Drop for PendingFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn in_place_file_is_at_its_target_while_written_and_removed_only_on_failure() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.mp4");
+        std::fs::write(&target, b"old").unwrap();
+        let p = PendingFile::in_place(&target).unwrap();
+        assert_eq!(p.temp_path(), target);
+        assert_eq!(std::fs::read(&target).unwrap(), b"", "emptied at once");
+        // A second writer of the same target refuses while the first holds it.
+        let e = PendingFile::in_place(&target).err().unwrap().to_string();
+        assert!(e.contains("another process"), "{e}");
+        std::fs::write(&target, b"frames").unwrap();
+        assert_eq!(p.commit().unwrap(), target);
+        assert_eq!(std::fs::read(&target).unwrap(), b"frames");
+        let failed = PendingFile::in_place(&target).unwrap();
+        drop(failed);
+        assert!(!target.exists());
+    }
 
     #[test]
     fn dropped_pending_file_leaves_nothing() {

@@ -388,8 +388,15 @@ impl<'a> Pipeline<'a> {
         let info = reader.info().clone();
 
         // Outputs are created before the first frame, so a bad path fails at once, and written
-        // to temporary files that only replace the targets when the run succeeds.
-        let pending_video = self.output.as_deref().map(PendingFile::new).transpose()?;
+        // to temporary files that only replace the targets when the run succeeds; but for a
+        // live input, or when asked, the video is a fragmented MP4 written in place, so a run
+        // killed outright still leaves what it recorded.
+        self.encode.fragmented |= !VideoReader::can_reopen(&self.input);
+        let pending_video = match (&self.output, self.encode.fragmented) {
+            (Some(p), true) => Some(PendingFile::in_place(p)?),
+            (Some(p), false) => Some(PendingFile::new(p)?),
+            (None, _) => None,
+        };
         let writer = match &pending_video {
             Some(p) => Some(VideoWriter::create(
                 p.temp_path(),
@@ -553,31 +560,4 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The builder's handle must be movable to a thread (the CLI runs several at once).
-    #[test]
-    fn pipeline_is_send() {
-        fn send<T: Send>() {}
-        send::<Pipeline<'static>>();
-    }
-
-    #[test]
-    fn bad_thread_count_is_refused_before_opening_anything() {
-        let e = Pipeline::new("/nonexistent.mp4")
-            .threads(0)
-            .run()
-            .unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            format!("invalid thread count 0 (expected 1 to {MAX_THREADS})")
-        );
-    }
-
-    #[test]
-    fn missing_input_names_the_file() {
-        let e = Pipeline::new("/nonexistent/x.mp4").run().unwrap_err();
-        assert!(e.to_string().contains("/nonexistent/x.mp4"), "{e}");
-    }
-}
+mod tests;

@@ -59,6 +59,11 @@ pub struct RunArgs {
     /// what was received).
     #[arg(long, value_name = "SECS")]
     pub timeout: Option<f64>,
+    /// Write the MP4 fragmented, at its path from the start: a run killed outright (or a power
+    /// cut) leaves a file that plays up to its last finished fragment (one a second). The
+    /// default for a live input (standard input, a FIFO, a stream URL).
+    #[arg(long)]
+    pub fragmented: bool,
     /// Drop the audio streams instead of copying them.
     #[arg(long)]
     pub no_audio: bool,

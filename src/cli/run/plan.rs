@@ -145,6 +145,7 @@ impl Plan {
                 crf: args.crf,
                 copy_audio: !args.no_audio,
                 threads: 0,
+                fragmented: args.fragmented,
             },
             config: args.config,
             detector: args.detector,

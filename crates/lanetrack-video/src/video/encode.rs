@@ -42,6 +42,9 @@ pub struct EncodeSettings {
     pub copy_audio: bool,
     /// libx264's threads; 0: one per core (its `auto`).
     pub threads: usize,
+    /// Write the MP4 fragmented (a fragment a second, each starting at a keyframe), so a file
+    /// cut anywhere (a process killed, a power cut) plays up to its last finished fragment.
+    pub fragmented: bool,
 }
 
 impl Default for EncodeSettings {
@@ -51,6 +54,7 @@ impl Default for EncodeSettings {
             crf: 20.0,
             copy_audio: true,
             threads: 0,
+            fragmented: false,
         }
     }
 }
@@ -178,6 +182,11 @@ impl VideoWriter {
         if global_header {
             enc.set_flags(codec::Flags::GLOBAL_HEADER);
         }
+        if settings.fragmented {
+            // A keyframe, and so a fragment, every second: what a cut can lose.
+            let fps = f64::from(frame_rate).round().max(1.0);
+            enc.set_gop(fps as u32);
+        }
         let mut opts = Dictionary::new();
         opts.set("preset", &settings.preset);
         opts.set("crf", &format!("{}", settings.crf));
@@ -210,7 +219,10 @@ impl VideoWriter {
                     continue;
                 };
                 let id = ist.parameters().id();
-                let copy = carries(&octx, id);
+                // A fragmented MP4 refuses AAC as MPEG-TS carries it (ADTS headers; FFmpeg's
+                // automatic aac_adtstoasc does not reach the fragmented muxer): encoded again,
+                // it is raw AAC with its configuration in the stream header.
+                let copy = carries(&octx, id) && !settings.fragmented;
                 let transcode = if copy {
                     None
                 } else {
@@ -272,7 +284,22 @@ impl VideoWriter {
             let start_s = info.start_pts.unwrap_or(0) as f64 * f64::from(info.time_base);
             carry_chapters(&mut octx, input, start_s);
         }
-        octx.write_header()
+        let mut muxer = Dictionary::new();
+        if settings.fragmented {
+            // No index at the end to wait for: a moov without samples, then one moof and mdat
+            // per keyframe, each offset from its own start (what players and ffprobe read).
+            // `delay_moov`: the moov comes with the first fragment, once the encoder's delay is
+            // known, so the video still starts at time 0 (an empty moov written up front has no
+            // edit list, and put the first frame at 0.08 s: x264's B-frame delay).
+            muxer.set(
+                "movflags",
+                "frag_keyframe+empty_moov+delay_moov+default_base_moof",
+            );
+            // Each fragment reaches the file when it is cut, not when FFmpeg's 32 kB write
+            // buffer next fills: a kill otherwise left the last fragment half there.
+            muxer.set("flush_packets", "1");
+        }
+        octx.write_header_with(muxer)
             .map_err(|e| VideoError::ffmpeg(path, "write output header", e))?;
         // The muxer picks its own time bases in write_header (MP4: e.g. 1/12800).
         let ost_tb = octx
