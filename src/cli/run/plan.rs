@@ -145,6 +145,7 @@ impl Plan {
                 crf: args.crf,
                 copy_audio: !args.no_audio,
                 threads: 0,
+                fragmented: args.fragmented,
             },
             config: args.config,
             detector: args.detector,
@@ -279,6 +280,13 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
             "-o {}: with several inputs, -o is a directory",
             outdir.display()
         );
+    }
+    if args
+        .report
+        .as_deref()
+        .is_some_and(lanetrack::report::is_stdout)
+    {
+        usage!("--report - (standard output) is for one input: a batch writes a report per file");
     }
     let report = per_file_target(args.report.as_deref(), "--report", &outdir, ".jsonl")?;
     if let Template::Pattern(p) = &report {

@@ -7,5 +7,5 @@ pub use lanetrack_core::view::*;
 pub mod sample;
 pub mod video;
 
-pub use sample::{sample_video, SamplePlan, Sampled};
-pub use video::{video_view, video_views, VideoViewError, ViewSegment};
+pub use sample::{sample_stream, sample_video, SamplePlan, Sampled};
+pub use video::{video_view, video_views, views_from, VideoViewError, ViewSegment};

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use crate::camera::CameraModel;
 
-use super::sample::{sample_video, SamplePlan};
+use super::sample::{sample_video, SamplePlan, Sampled};
 use crate::video::VideoError;
 use lanetrack_core::view::moves::{find_moves, Move};
 use lanetrack_core::view::{AutoWarp, LumaSample, ViewError, ViewEstimator};
@@ -68,6 +68,21 @@ pub fn video_views(
     accept: &dyn Fn(&AutoWarp) -> Result<(), ViewError>,
 ) -> Result<Vec<ViewSegment>, VideoViewError> {
     let sampled = sample_video(path, plan, camera, estimator.stop())?;
+    Ok(views_from(estimator, &sampled, accept)?)
+}
+
+/// [`video_views`] on frames already sampled (a stream's first seconds,
+/// [`super::sample::sample_stream`]): one view per stretch between the camera's moves when the
+/// samples are spread over the file, else one view.
+///
+/// # Errors
+/// [`ViewError::NoRoad`] when too few frames show a lane, [`ViewError::OutsidePicture`] when the
+/// first stretch's view cannot be used.
+pub fn views_from(
+    estimator: &ViewEstimator,
+    sampled: &Sampled,
+    accept: &dyn Fn(&AutoWarp) -> Result<(), ViewError>,
+) -> Result<Vec<ViewSegment>, ViewError> {
     let samples = &sampled.samples;
     let (mut moves, first_pass) = if sampled.spread {
         let (vps, first_pass) = estimator.vanishing_points(samples)?;
@@ -103,7 +118,7 @@ pub fn video_views(
                     estimate,
                 }),
                 // The first stretch, or the whole file, without a view: nothing to fall back on.
-                (Err(e), None) if moves.is_empty() => return Err(e.into()),
+                (Err(e), None) if moves.is_empty() => return Err(e),
                 // The stretch joins the one before it (the first joins the second).
                 (Err(_), _) => {
                     moves.remove(i.saturating_sub(1));
