@@ -65,6 +65,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    cli::alloc::keep_mmap_threshold();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

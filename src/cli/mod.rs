@@ -1,5 +1,6 @@
 //! Subcommands of the binary: each turns raw flags into library calls.
 
+pub mod alloc;
 pub mod calibrate;
 pub mod calibrate_warp;
 pub mod completions;

@@ -158,6 +158,9 @@ pub(crate) struct Bar(pub ProgressBar);
 
 impl Progress for Bar {
     fn start(&self, frames_hint: Option<u64>) {
+        // The view's sampling is done: what its readers freed goes back before the run
+        // allocates its own.
+        crate::cli::alloc::release_freed_memory();
         self.0.set_length(frames_hint.unwrap_or(0));
     }
 

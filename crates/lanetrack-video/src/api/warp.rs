@@ -85,7 +85,6 @@ pub(super) fn choose_warp(
     let input = reader.path().to_path_buf();
     let info = reader.info().clone();
     let started = std::time::Instant::now();
-    hand_large_blocks_back();
     let opts = AutoWarpOptions {
         lane_width_m: config.lane.warp.lane_width_m,
         ..auto_opts.clone()
@@ -131,7 +130,6 @@ pub(super) fn choose_warp(
         (views, buffered)
     };
     let secs = started.elapsed().as_secs_f64();
-    release_freed_memory();
     let (record, later) = record_views(estimate, secs, &input, config, warnings)?;
     Ok(Chosen {
         record,
@@ -225,33 +223,4 @@ pub fn auto_record(est: &AutoWarp, estimate_s: f64) -> WarpRecord {
     r.frames_used = Some(est.frames_used);
     r.estimate_s = Some(estimate_s);
     r
-}
-
-/// Keep glibc's threshold for serving a block by `mmap` at its default (128 KiB) instead of
-/// letting it rise. glibc raises it to the size of each `mmap`ed block freed (up to 32 MiB):
-/// once the sampling's readers free their pictures, the run's pictures and FFmpeg's frame
-/// pools come from the heap arenas instead, where freed memory stays resident. Measured with
-/// video written (two alternating runs each, GNU time, load 6-12): peak RSS on project_video
-/// 205.9 / 209.6 MB without this, 201.0 / 201.2 with it; on the bench's 1080p25 clip 383.9 /
-/// 386.7 against 362.8 / 361.5 MB; CPU time the same within noise (docs/benchmarks.md).
-/// Process-wide, like the trim below: it only stops the threshold from moving.
-fn hand_large_blocks_back() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only sets a glibc tuning parameter; it has no preconditions.
-    unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 128 * 1024);
-    }
-}
-
-/// Hand the memory the sampling freed back to the system before the run allocates its own.
-/// The sampling readers decode on threads of their own, and glibc keeps what a thread freed in
-/// that thread's arena, where the run's threads do not reuse it. Measured on the project video
-/// writing video, three alternating runs each: peak RSS 199.0–200.5 MB with this, 199.5–209.1 MB
-/// without (the bench script quotes the largest of its runs), CPU time the same within noise.
-fn release_freed_memory() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: malloc_trim only walks glibc's own free lists; it has no preconditions.
-    unsafe {
-        libc::malloc_trim(0);
-    }
 }
