@@ -223,3 +223,73 @@ pub fn eval_json(report: &Path, truth: &Path, json: &Path) -> serde_json::Value 
         .success();
     serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
 }
+
+/// The bundled sample, small and light (320 px wide, about 0.3 Mbit/s) as MPEG-TS in `dir`:
+/// UDP drops what the receiver's socket buffer cannot hold, and on a loaded machine the
+/// sample's own 4 Mbit/s overran it.
+pub fn small_ts(dir: &Path) -> PathBuf {
+    from_sample(
+        dir,
+        "small.ts",
+        &[
+            "-vf",
+            "scale=320:-2",
+            "-c:v",
+            "libx264",
+            "-preset",
+            "veryfast",
+            "-b:v",
+            "300k",
+            "-g",
+            "31",
+            "-an",
+            "-f",
+            "mpegts",
+        ],
+    )
+}
+
+/// A UDP port nobody uses right now on 127.0.0.1.
+pub fn free_udp_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .expect("a free UDP port")
+        .port()
+}
+
+/// Send `ts` to the UDP `url` in real time with the ffmpeg CLI, then stop: UDP has no end of
+/// stream, so the socket just goes quiet, as a camera that died does.
+pub fn play_over_udp(ts: &Path, url: &str) {
+    let sent = Command::new("ffmpeg")
+        .args(["-v", "error", "-nostdin", "-re", "-i"])
+        .arg(ts)
+        .args(["-c", "copy", "-f", "mpegts"])
+        .arg(format!("{url}?pkt_size=1316"))
+        .status()
+        .expect("ffmpeg CLI");
+    assert!(sent.success(), "ffmpeg sending {} to {url}", ts.display());
+}
+
+/// Waits until some socket on this machine is bound to UDP `port`, reading the kernel's own
+/// table (binding the port here to test it would race the program under test for it).
+pub fn wait_for_udp_listener(port: u16, limit: std::time::Duration) {
+    let wanted = format!(":{port:04X}");
+    let start = std::time::Instant::now();
+    loop {
+        let table = std::fs::read_to_string("/proc/net/udp").unwrap_or_default();
+        // Each row after the header: "sl local_address rem_address ...", addresses as HEX:PORT.
+        let bound = table
+            .lines()
+            .skip(1)
+            .filter_map(|row| row.split_whitespace().nth(1))
+            .any(|local| local.ends_with(&wanted));
+        if bound {
+            return;
+        }
+        assert!(
+            start.elapsed() < limit,
+            "nothing bound UDP port {port} within {limit:?}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}

@@ -264,40 +264,12 @@ fn another_cars_camera_piped_as_mpeg_ts_has_a_lane_from_the_first_second() {
     assert_eq!(video_frames(&out), 221);
 }
 
-/// The sample, small and light (320 px wide, 300 kbit/s) as MPEG-TS, so UDP on a loaded
-/// machine loses none of it.
-fn small_ts(d: &Path) -> std::path::PathBuf {
-    from_sample(
-        d,
-        "small.ts",
-        &[
-            "-vf",
-            "scale=320:-2",
-            "-c:v",
-            "libx264",
-            "-preset",
-            "veryfast",
-            "-b:v",
-            "300k",
-            "-g",
-            "31",
-            "-an",
-            "-f",
-            "mpegts",
-        ],
-    )
-}
-
 #[test]
 fn a_feed_that_stops_sending_ends_the_run_with_an_error_keeping_what_came() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let ts = small_ts(d);
-    let port = std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    let port = free_udp_port();
     let url = format!("udp://127.0.0.1:{port}");
     let (out, report) = (d.join("u.mp4"), d.join("u.jsonl"));
     let mut child = bin()
@@ -308,17 +280,10 @@ fn a_feed_that_stops_sending_ends_the_run_with_an_error_keeping_what_came() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    crate::never_lose::wait_for_udp_listener(port, Duration::from_secs(60));
+    wait_for_udp_listener(port, Duration::from_secs(60));
     // The sender plays the clip in real time, then stops; UDP has no end of stream, so the
     // socket just goes quiet, as a camera that died does.
-    let sent = std::process::Command::new("ffmpeg")
-        .args(["-v", "error", "-nostdin", "-re", "-i"])
-        .arg(&ts)
-        .args(["-c", "copy", "-f", "mpegts"])
-        .arg(format!("{url}?pkt_size=1316"))
-        .status()
-        .unwrap();
-    assert!(sent.success());
+    play_over_udp(&ts, &url);
     let silent = std::time::Instant::now();
     let (code, stderr) = wait_within(&mut child, Duration::from_secs(60), "UDP feed gone");
     let ended = silent.elapsed();

@@ -298,33 +298,8 @@ fn stalled_live_input_never_ended_without_a_timeout() {
 fn udp_with_default_flags_failed_binding_its_port_twice() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    // Small and light (about 0.3 Mbit/s): UDP drops what the receiver's socket buffer cannot
-    // hold, and under a loaded machine the sample's 4 Mbit/s overran it.
-    let ts = from_sample(
-        d,
-        "small.ts",
-        &[
-            "-vf",
-            "scale=320:-2",
-            "-c:v",
-            "libx264",
-            "-preset",
-            "veryfast",
-            "-b:v",
-            "300k",
-            "-g",
-            "31",
-            "-an",
-            "-f",
-            "mpegts",
-        ],
-    );
-    // A port nobody uses right now.
-    let port = std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    let ts = small_ts(d);
+    let port = free_udp_port();
     let url = format!("udp://127.0.0.1:{port}");
     let out = d.join("u.mp4");
     // Default flags: the automatic view, which samples a file ahead, must not open it again.
@@ -337,14 +312,7 @@ fn udp_with_default_flags_failed_binding_its_port_twice() {
     // UDP keeps nothing sent before the port is bound, and a loaded machine can take seconds
     // to start the run: send only once the socket is there.
     wait_for_udp_listener(port, Duration::from_secs(60));
-    let sent = Command::new("ffmpeg")
-        .args(["-v", "error", "-nostdin", "-re", "-i"])
-        .arg(&ts)
-        .args(["-c", "copy", "-f", "mpegts"])
-        .arg(format!("{url}?pkt_size=1316"))
-        .status()
-        .unwrap();
-    assert!(sent.success());
+    play_over_udp(&ts, &url);
     let (code, stderr) = wait_within(&mut child, Duration::from_secs(120), "UDP run");
     assert!(!stderr.contains("bind failed"), "{stderr}");
     // UDP has no end of stream: the feed going quiet ends the run, as a dead feed (exit 1).
@@ -355,30 +323,6 @@ fn udp_with_default_flags_failed_binding_its_port_twice() {
     );
     let n = video_frames(&out);
     assert!(n > 100, "{n} frames of 125 arrived and were kept: {stderr}");
-}
-
-/// Waits until some socket on this machine is bound to UDP `port`, reading the kernel's own
-/// table (binding the port here to test it would race the program under test for it).
-pub(crate) fn wait_for_udp_listener(port: u16, limit: Duration) {
-    let wanted = format!(":{port:04X}");
-    let start = Instant::now();
-    loop {
-        let table = std::fs::read_to_string("/proc/net/udp").unwrap_or_default();
-        // Each row after the header: "sl local_address rem_address ...", addresses as HEX:PORT.
-        let bound = table
-            .lines()
-            .skip(1)
-            .filter_map(|row| row.split_whitespace().nth(1))
-            .any(|local| local.ends_with(&wanted));
-        if bound {
-            return;
-        }
-        assert!(
-            start.elapsed() < limit,
-            "nothing bound UDP port {port} within {limit:?}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
 }
 
 /// A one-second clip of `frames` frames, starting `from` seconds into the sample.
