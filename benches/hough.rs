@@ -11,9 +11,9 @@ use criterion::{criterion_group, criterion_main, Criterion};
 
 use lanetrack::color::{ColorInfo, Matrix};
 use lanetrack::hough::{HoughBuffers, HoughConfig, HoughDetector};
-use lanetrack::internals::{canny, CannyScratch, EDGE};
-use lanetrack::internals::{segments, PhtParams, PhtScratch};
 use lanetrack::lane::still::yuv420_from_rgb;
+use lanetrack_core::internals::{canny, CannyScratch, EDGE};
+use lanetrack_core::internals::{segments, PhtParams, PhtScratch};
 
 fn bench(c: &mut Criterion) {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/test_images/straight_lines1.jpg");
@@ -77,12 +77,12 @@ fn bench(c: &mut Criterion) {
     });
     let mut angles = Vec::new();
     canny(&gray, w, h, lo, hi, &mut scratch, &mut edges);
-    lanetrack::internals::normal_angles(&edges, w, &scratch, &mut angles);
+    lanetrack_core::internals::normal_angles(&edges, w, &scratch, &mut angles);
     g.bench_function(
         "probabilistic hough, gradient-restricted votes (ours, as used)",
         |bch| {
             bch.iter(|| {
-                lanetrack::internals::normal_angles(&edges, w, &scratch, &mut angles);
+                lanetrack_core::internals::normal_angles(&edges, w, &scratch, &mut angles);
                 segments(&edges, Some(&angles), w, h, &params, &mut pht, &mut segs)
             })
         },

@@ -3,8 +3,8 @@
 //! stay in the microseconds.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use lanetrack::track::sim::{generate, Scenario};
 use lanetrack::track::{BirdsEyeScale, LaneObservation, Tracker, TrackerConfig};
+use lanetrack_core::track::sim::{generate, Scenario};
 use std::hint::black_box;
 
 fn step(c: &mut Criterion) {

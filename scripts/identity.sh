@@ -5,6 +5,8 @@
 # videos frame by frame (decoded-frame MD5s, so container metadata such as the encoder's
 # version string does not count).
 #   scripts/identity.sh record BIN DIR    run BIN, keep its outputs in DIR
+# BIN must be built with the test hooks (`cargo build --release --features test-hooks`), which
+# read LANETRACK_FIXED_FPS; without them the drawn throughput figure differs between runs.
 #   scripts/identity.sh compare DIR_A DIR_B
 # Used for restructuring commits, which must not change a single output.
 set -euo pipefail

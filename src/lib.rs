@@ -23,8 +23,7 @@ pub mod remote;
 pub mod shard;
 
 pub use lanetrack_video::{
-    Fault, NoProgress, OutputView, Pipeline, PipelineError, Progress, RunError, RunSummary,
-    WarpMode, FAULT_ENV, FIXED_FPS_ENV,
+    NoProgress, OutputView, Pipeline, PipelineError, Progress, RunError, RunSummary, WarpMode,
 };
 
 // The README's library example, compiled and run by `cargo test` as a doctest, so that it stays
@@ -32,8 +31,3 @@ pub use lanetrack_video::{
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 struct ReadmeExample;
-
-/// Kernels re-exported for the criterion benches and the integration tests, which are separate
-/// crates. Not part of the API: they change without notice.
-#[doc(hidden)]
-pub use lanetrack_core::internals;

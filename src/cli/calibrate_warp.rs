@@ -154,9 +154,7 @@ pub fn run(args: CalibrateWarpArgs) -> anyhow::Result<ExitCode> {
 fn run_video(args: &CalibrateWarpArgs, mut config: Config) -> anyhow::Result<ExitCode> {
     use lanetrack::view::{video_view, SamplePlan};
     if let Some(f) = args.fov {
-        if !(f.is_finite() && (20.0..=170.0).contains(&f)) {
-            super::usage!("invalid --fov {f} (expected 20 to 170 degrees)");
-        }
+        super::check_flag("--fov", f, lanetrack::view::HFOV_DEG_RANGE)?;
     }
     if !(args.start.is_finite() && args.start >= 0.0) {
         super::usage!(

@@ -50,9 +50,7 @@ pub fn run(args: FrameArgs) -> anyhow::Result<ExitCode> {
         None => lanetrack::config::Config::default(),
     };
     if let Some(f) = args.fov {
-        if !(f.is_finite() && (20.0..=170.0).contains(&f)) {
-            super::usage!("invalid --fov {f} (expected 20 to 170 degrees)");
-        }
+        super::check_flag("--fov", f, lanetrack::view::HFOV_DEG_RANGE)?;
     }
     let img = image::open(&args.image)
         .with_context(|| format!("read picture {}", args.image.display()))?

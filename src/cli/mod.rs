@@ -37,6 +37,18 @@ macro_rules! usage {
 }
 pub(crate) use usage;
 
+/// A flag's value checked against the range the library states for it (the one rule, written
+/// once in `range` terms): out of range is a usage error, `invalid --fov 10 (expected 20 <= x
+/// <= 170)`.
+pub(crate) fn check_flag(
+    flag: &str,
+    value: impl Into<f64> + Copy,
+    expected: lanetrack::range::Expected,
+) -> anyhow::Result<()> {
+    lanetrack::range::check_setting(flag, value, expected)
+        .map_err(|e| anyhow::Error::new(UsageError(e.to_string())))
+}
+
 /// The bundled calibration of the Udacity camera (made by `lanetrack calibrate` from
 /// `assets/camera_cal`), used with the bundled sample clip.
 pub const SAMPLE_CAMERA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/udacity_camera.toml");

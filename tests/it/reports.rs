@@ -412,7 +412,7 @@ fn a_failed_run_leaves_no_csv_report_summary_or_plot() {
     let dir = tempfile::tempdir().unwrap();
     for plot in ["p.png", "p.svg"] {
         lanetrack()
-            .env(lanetrack::FAULT_ENV, "track:30")
+            .env(lanetrack_video::hooks::FAULT_ENV, "track:30")
             .args(["run", "--no-video", "--quiet", "--report"])
             .arg(dir.path().join("r.csv"))
             .arg("--summary")

@@ -41,6 +41,7 @@ pub use remap::Yuv420Remap;
 
 /// Kernels re-exported for the criterion benches and the integration tests, which are separate
 /// crates. Not part of the API: they change without notice.
+#[cfg(feature = "test-hooks")]
 #[doc(hidden)]
 pub mod internals {
     pub use crate::hough::canny::{canny, normal_angles, CannyScratch, EDGE};

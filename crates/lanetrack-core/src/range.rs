@@ -34,31 +34,31 @@ pub enum Expected {
 
 impl Expected {
     /// `min <= x <= max`.
-    pub fn closed(min: f64, max: f64) -> Expected {
+    pub const fn closed(min: f64, max: f64) -> Expected {
         Expected::between(Bound::Inclusive(min), Bound::Inclusive(max))
     }
 
     /// `min < x <= max`.
-    pub fn left_open(min: f64, max: f64) -> Expected {
+    pub const fn left_open(min: f64, max: f64) -> Expected {
         Expected::between(Bound::Exclusive(min), Bound::Inclusive(max))
     }
 
     /// `min < x < max`.
-    pub fn open(min: f64, max: f64) -> Expected {
+    pub const fn open(min: f64, max: f64) -> Expected {
         Expected::between(Bound::Exclusive(min), Bound::Exclusive(max))
     }
 
     /// `x >= min`.
-    pub fn at_least(min: f64) -> Expected {
+    pub const fn at_least(min: f64) -> Expected {
         Expected::between(Bound::Inclusive(min), Bound::Unbounded)
     }
 
     /// `x > min` (and finite).
-    pub fn above(min: f64) -> Expected {
+    pub const fn above(min: f64) -> Expected {
         Expected::between(Bound::Exclusive(min), Bound::Unbounded)
     }
 
-    pub fn between(low: Bound, high: Bound) -> Expected {
+    pub const fn between(low: Bound, high: Bound) -> Expected {
         Expected::Interval {
             low,
             high,
@@ -237,9 +237,53 @@ impl Section {
     }
 }
 
+/// A run's setting (a command-line flag, a builder call) outside what it allows, worded as
+/// the config's errors are: `invalid --fov 10 (expected 20 <= x <= 170)`.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("invalid {name} {value} (expected {expected})")]
+pub struct SettingError {
+    /// The setting as the caller knows it (`--threads`, or `threads` for the library).
+    pub name: String,
+    pub value: String,
+    pub expected: Box<Expected>,
+}
+
+/// `Ok` when setting `name`'s `value` is in `expected`.
+///
+/// # Errors
+/// [`SettingError`] naming the setting, its value and what is allowed.
+pub fn check_setting(
+    name: impl Into<String>,
+    value: impl Into<f64> + Copy,
+    expected: Expected,
+) -> Result<(), SettingError> {
+    let v: f64 = value.into();
+    if expected.contains(v) {
+        Ok(())
+    } else {
+        Err(SettingError {
+            name: name.into(),
+            value: v.to_string(),
+            expected: Box::new(expected),
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn setting_message_names_the_setting_value_and_range() {
+        assert_eq!(
+            check_setting("--fov", 90.0, Expected::closed(20.0, 170.0)),
+            Ok(())
+        );
+        let e = check_setting("--fov", 10.0, Expected::closed(20.0, 170.0)).unwrap_err();
+        assert_eq!(e.to_string(), "invalid --fov 10 (expected 20 <= x <= 170)");
+        let nan = check_setting("--timeout", f64::NAN, Expected::left_open(0.0, 1.0));
+        assert!(nan.is_err());
+    }
 
     #[test]
     fn message_names_section_key_value_and_range() {

@@ -1,10 +1,11 @@
 //! The library's front door: [`Pipeline`] does to one video what `lanetrack run` does.
 //!
-//! It opens the input, creates the outputs as [`PendingFile`]s (so a failed run leaves nothing
-//! behind), loads the camera and the config, sets up the processing (the run's
-//! `crate::detector`), runs the threaded pipeline and moves the finished files into place. Each frame's [`FrameRecord`] can be
-//! handed to a closure or any [`FrameSink`] as it is produced, in frame order. The binary is a
-//! thin layer over this: flags, signals, progress bars and exit codes stay there.
+//! A run is described once, by the [`Pipeline`] builder; [`Pipeline::plan`] checks it and loads
+//! its files into an immutable [`RunPlan`], and [`RunPlan::execute`] opens the input, creates
+//! the outputs as `PendingFile`s (so a failed run leaves nothing behind), runs the threaded
+//! pipeline and moves the finished files into place. Each frame's [`FrameRecord`] can be handed
+//! to a closure or any [`FrameSink`] as it is produced, in frame order. The binary is a thin
+//! layer over this: flags, signals, progress bars and exit codes stay there.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -12,23 +13,26 @@ use std::sync::atomic::AtomicBool;
 use crate::camera::CameraModel;
 use crate::config::Config;
 use crate::hough::DetectorKind;
-use crate::output::PendingFile;
-use crate::pipeline::{self, Fault, NoProgress, OutputView, Processing, Progress, RunOptions};
-use crate::plot::{self, PlotFormat, PlotSeries};
-use crate::report::{FrameRecord, FrameSink, LaneStats, LiveSummary, ReportFile, Summary, Tee};
-use crate::video::{EncodeSettings, InputDamage, VideoReader, VideoWriter};
-use crate::view::AutoWarpOptions;
+use crate::pipeline::{Fault, OutputView, Progress};
+use crate::plot::PlotFormat;
+use crate::report::{FrameRecord, FrameSink, Summary};
+use crate::video::{EncodeSettings, InputDamage};
+use crate::view::{AutoWarpOptions, HFOV_DEG_RANGE};
 use camera::CameraSource;
+use lanetrack_core::range::check_setting;
+use threads::ffmpeg_threads;
 
 mod camera;
 mod error;
+mod execute;
 mod live;
+mod plan;
 mod stop;
 mod threads;
 mod warp;
 pub use error::RunError;
-pub use threads::MAX_THREADS;
-use threads::{ffmpeg_threads, numbers_only_decode_threads};
+pub use plan::{RunPlan, READ_TIMEOUT_S_RANGE};
+pub use threads::{MAX_THREADS, THREADS_RANGE};
 pub use warp::{auto_record, WarpMode};
 
 /// What a finished (or gracefully stopped) run did.
@@ -121,7 +125,6 @@ pub struct Pipeline<'a> {
     stop: Option<&'a AtomicBool>,
     read_timeout: Option<std::time::Duration>,
     progress: Option<&'a dyn Progress>,
-    fault: Option<Fault>,
 }
 
 impl<'a> Pipeline<'a> {
@@ -148,7 +151,6 @@ impl<'a> Pipeline<'a> {
             stop: None,
             read_timeout: None,
             progress: None,
-            fault: None,
         }
     }
 
@@ -181,6 +183,14 @@ impl<'a> Pipeline<'a> {
     /// The same, loaded from a camera file (lanetrack TOML, OpenCV YAML/XML, ROS camera_info).
     pub fn camera_file(mut self, path: impl Into<PathBuf>) -> Self {
         self.camera = Some(CameraSource::File(path.into()));
+        self
+    }
+
+    /// A camera model loaded from `path` by the caller (once for several runs, say): as
+    /// [`camera`](Self::camera), with messages naming the file.
+    pub fn camera_loaded(mut self, path: impl AsRef<Path>, model: CameraModel) -> Self {
+        let name = path.as_ref().display().to_string();
+        self.camera = Some(CameraSource::Named(model, name));
         self
     }
 
@@ -309,38 +319,40 @@ impl<'a> Pipeline<'a> {
         self
     }
 
-    /// Test hook: make a stage fail at a frame (see [`Fault`]).
-    #[doc(hidden)]
-    pub fn fault(mut self, fault: Option<Fault>) -> Self {
-        self.fault = fault;
-        self
-    }
-
-    /// Run to the end of the input (or until stopped) and move the outputs into place.
+    /// Run to the end of the input (or until stopped) and move the outputs into place: the
+    /// same as [`plan`](Self::plan) and then [`RunPlan::execute`].
     ///
     /// # Errors
     /// A bad setting, an input that cannot be opened, an output that cannot be created, or a
     /// failure while processing (the root cause, naming the file). On error no output file is
     /// left behind.
     pub fn run(self) -> Result<RunSummary, RunError> {
-        let watch = crate::video::ReadWatch::new(self.read_timeout);
-        let Some(stop) = self.stop else {
-            return self.run_watched(watch);
-        };
-        stop::forwarded(stop, &watch.clone(), || self.run_watched(watch))
+        self.plan()?.execute()
     }
+}
 
-    // Over 120 lines: it checks the settings, loads the files, chooses the view and runs the
-    // pipeline; a run validated once into a plan that is only executed is where this is to go.
-    fn run_watched(mut self, watch: crate::video::ReadWatch) -> Result<RunSummary, RunError> {
-        let started = std::time::Instant::now();
+impl<'a> Pipeline<'a> {
+    /// Check every setting and load the files the run needs, without opening the input or
+    /// creating any output.
+    ///
+    /// # Errors
+    /// A setting out of range, an output that would overwrite the input, a plot path of an
+    /// unknown kind, or a config or camera file that cannot be read.
+    pub fn plan(self) -> Result<RunPlan<'a>, RunError> {
         let threads = match self.threads {
-            Some(n) if n == 0 || n > MAX_THREADS => return Err(RunError::Threads(n)),
-            Some(n) => n,
-            None => std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1),
+            Some(n) => {
+                check_setting("threads", n as f64, THREADS_RANGE)?;
+                n
+            }
+            None => std::thread::available_parallelism().map_or(1, |n| n.get()),
         };
+        if let Some(n) = self.cpu_limit {
+            check_setting("cpu_limit", n as f64, THREADS_RANGE)?;
+        }
+        check_setting("fov_deg", self.auto_opts.hfov_deg, HFOV_DEG_RANGE)?;
+        if let Some(t) = self.read_timeout {
+            check_setting("read_timeout", t.as_secs_f64(), READ_TIMEOUT_S_RANGE)?;
+        }
         if let Some(out) = &self.output {
             if same_file(&self.input, out) {
                 return Err(RunError::OutputIsInput(out.clone()));
@@ -349,197 +361,63 @@ impl<'a> Pipeline<'a> {
         if let Some(p) = &self.plot {
             PlotFormat::from_path(p)?;
         }
-        let config = match &self.config {
-            ConfigSource::Value(c) => (**c).clone(),
-            ConfigSource::File(p) => Config::load(p)?,
+        let config = match self.config {
+            ConfigSource::Value(c) => *c,
+            ConfigSource::File(p) => Config::load(&p)?,
         };
-        let cpu_limit = match self.cpu_limit {
-            Some(n) if n == 0 || n > MAX_THREADS => return Err(RunError::Threads(n)),
-            limit => limit,
-        };
-        if let Some(n) = cpu_limit {
-            let (decode, encode) = ffmpeg_threads(n);
-            if self.decode_threads == 0 {
-                self.decode_threads = decode;
-            }
-            if self.encode.threads == 0 {
-                self.encode.threads = encode;
-            }
-        }
-        let numbers_only = self.decode_threads == 0 && cpu_limit.is_none() && self.output.is_none();
-        let asked = self.decode_threads;
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let mut reader = VideoReader::open_watched(
-            &self.input,
-            |size| {
-                if numbers_only {
-                    numbers_only_decode_threads(cores, size)
-                } else {
-                    asked
-                }
-            },
-            self.stream,
-            watch,
-        )?;
-        if self.output.is_none() || !self.encode.copy_audio {
-            // Audio that is not written is not read either (nor can it stop the video).
-            reader.without_audio();
-        }
-        let info = reader.info().clone();
-
-        // Outputs are created before the first frame, so a bad path fails at once, and written
-        // to temporary files that only replace the targets when the run succeeds; but for a
-        // live input, or when asked, the video is a fragmented MP4 written in place, so a run
-        // killed outright still leaves what it recorded.
-        self.encode.fragmented |= !VideoReader::can_reopen(&self.input);
-        let pending_video = match (&self.output, self.encode.fragmented) {
-            (Some(p), true) => Some(PendingFile::in_place(p)?),
-            (Some(p), false) => Some(PendingFile::new(p)?),
-            (None, _) => None,
-        };
-        let writer = match &pending_video {
-            Some(p) => Some(VideoWriter::create(
-                p.temp_path(),
-                p.target(),
-                &info,
-                Some(reader.input()),
-                &self.encode,
-            )?),
+        let camera = match self.camera {
             None => None,
+            Some(CameraSource::Model(m)) => Some((m, "camera".to_string())),
+            Some(CameraSource::Named(m, name)) => Some((m, name)),
+            Some(CameraSource::File(p)) => {
+                let m = CameraModel::load(&p).map_err(|e| RunError::CameraFile(Box::new(e)))?;
+                Some((m, p.display().to_string()))
+            }
         };
-        let mut report = self.report.as_deref().map(ReportFile::create).transpose()?;
-
-        let mut warnings = Vec::new();
-        let camera = camera::load(self.camera.take(), &info, &mut warnings)?;
+        let (mut decode_threads, mut encode) = (self.decode_threads, self.encode);
+        if let Some(n) = self.cpu_limit {
+            let (decode, x264) = ffmpeg_threads(n);
+            if decode_threads == 0 {
+                decode_threads = decode;
+            }
+            if encode.threads == 0 {
+                encode.threads = x264;
+            }
+        }
         let detector = self.detector.unwrap_or(config.hough.detector);
-        let mut config = config;
-        let (warp_record, later_views, buffered) = if detector == DetectorKind::Birdseye {
-            let chosen = warp::choose_warp(
-                self.warp_mode,
-                &self.auto_opts,
-                &mut reader,
-                &mut config,
-                camera.as_ref(),
-                (threads, self.stop),
-                &mut warnings,
-            )?;
-            (Some(chosen.record), chosen.later, chosen.buffered)
-        } else {
-            (None, Vec::new(), None)
+        let estimate_view = detector == DetectorKind::Birdseye
+            && match self.warp_mode {
+                WarpMode::Auto => true,
+                WarpMode::Config => false,
+                WarpMode::ConfigElseAuto => !config.warp_src_given,
+            };
+        let auto_opts = AutoWarpOptions {
+            lane_width_m: config.lane.warp.lane_width_m,
+            ..self.auto_opts
         };
-        let view_known_s = started.elapsed().as_secs_f64();
-        let mut processing = Processing::new(&info, camera.as_ref(), &config, detector, self.view)
-            .and_then(|p| {
-                p.with_later_views(&info, camera.as_ref(), &config, detector, &later_views)
-            })
-            .map_err(|source| RunError::Processing {
-                input: self.input.clone(),
-                source,
-            })?;
-        processing.debug_view = self.debug_view;
-        if let Some(w) = warp_record
-            .as_ref()
-            .filter(|w| w.source == crate::report::WarpOrigin::NoRoad)
-        {
-            let why = w.note.as_deref().unwrap_or("no road found");
-            processing = processing.without_lane(format!("no view: {why}"));
-        }
-        let opts = RunOptions {
+        Ok(RunPlan {
+            numbers_only: decode_threads == 0 && self.cpu_limit.is_none() && self.output.is_none(),
+            input: self.input,
+            output: self.output,
+            report: self.report,
+            plot: self.plot,
+            camera,
+            config,
+            detector,
+            estimate_view,
+            auto_opts,
             threads,
-            cpu_limit,
+            cpu_limit: self.cpu_limit,
+            decode_threads,
+            encode,
+            debug_view: self.debug_view,
+            view: self.view,
+            stream: self.stream,
+            sinks: self.sinks,
             stop: self.stop,
-            fault: self.fault.take(),
-        };
-        let progress = self.progress.unwrap_or(&NoProgress);
-        progress.start(info.frames_hint);
-
-        // One pass over the records feeds the report file, the summary's statistics, the plot
-        // and the caller's sinks.
-        let mut stats = LaneStats::new();
-        let mut series = self.plot.as_ref().map(|_| PlotSeries::new());
-        let mut first = live::FirstRecord::new(started);
-        let mut tee = Tee::new();
-        tee.push(&mut stats);
-        tee.push(&mut first);
-        if let Some(r) = report.as_mut() {
-            tee.push(r);
-        }
-        if let Some(s) = series.as_mut() {
-            tee.push(s);
-        }
-        for s in self.sinks.iter_mut() {
-            tee.push(s.as_mut());
-        }
-        let result = pipeline::run(reader, writer, &processing, Some(&mut tee), &opts, progress)
-            .map_err(|source| RunError::Pipeline {
-                input: self.input.clone(),
-                source,
-            })?;
-        drop(tee);
-        if let Some(n) = report.as_ref().and_then(ReportFile::reader_gone_at) {
-            warnings.push(format!(
-                "standard output (--report -) was closed by the program reading it at frame \
-                 {n}; the report lines from there on were not written"
-            ));
-        }
-        if result.frames == 0 && !result.interrupted {
-            // The pending outputs are dropped, and so removed, on the way out.
-            return Err(RunError::NoFrames {
-                input: self.input.clone(),
-                damage: result.damage,
-            });
-        }
-        warnings.extend(
-            result
-                .warnings
-                .iter()
-                .map(|w| format!("{}: {w}", self.input.display())),
-        );
-
-        // Stopped before the first frame: there is nothing to keep, and an MP4 without a single
-        // frame is not a playable video, so the outputs are dropped (and removed) instead.
-        let (pending_video, report, series) = if result.interrupted && result.frames == 0 {
-            (None, None, None)
-        } else {
-            (pending_video, report, series)
-        };
-        // Success (or a graceful stop): move the files into place.
-        let output = pending_video.map(|p| p.commit()).transpose()?;
-        let report_path = report.map(ReportFile::commit).transpose()?;
-        if let (Some(path), Some(series)) = (&self.plot, &series) {
-            let title = self.input.file_name().unwrap_or_default().to_string_lossy();
-            plot::write_plot(path, series, &title)?;
-        }
-        let wall_s = result.wall.as_secs_f64();
-        let summary = Summary {
-            input: self.input.display().to_string(),
-            input_file: crate::report::InputFile::of(&self.input),
-            output: output.as_ref().map(|p| p.display().to_string()),
-            frames: result.frames,
-            wall_s,
-            fps: result.frames as f64 / wall_s.max(1e-9),
-            stages: result.stages,
-            threads,
-            width: info.width,
-            height: info.height,
-            video_stream: info.stream_description.clone(),
-            rotation: info.rotation,
-            interrupted: result.interrupted,
-            input_damage: result.damage.iter().map(describe_damage).collect(),
-            lane: Some(stats.finish()),
-            warp: warp_record,
-            live: (!VideoReader::can_reopen(&self.input)).then(|| LiveSummary {
-                buffered: buffered.map(live::buffered_summary),
-                view_known_s: buffered.map(|_| view_known_s),
-                first_record_s: first.at_s(),
-            }),
-        };
-        Ok(RunSummary {
-            summary,
-            damage: result.damage,
-            warnings,
-            report: report_path,
-            warp: (detector == DetectorKind::Birdseye).then(|| config.lane.warp.clone()),
+            read_timeout: self.read_timeout,
+            progress: self.progress,
+            fault: Fault::from_env(),
         })
     }
 }

@@ -18,6 +18,17 @@ pub mod video;
 pub mod view;
 
 pub use api::{Pipeline, RunError, RunSummary, WarpMode};
-pub use pipeline::{
-    Fault, NoProgress, OutputView, PipelineError, Progress, FAULT_ENV, FIXED_FPS_ENV,
-};
+pub use pipeline::{NoProgress, OutputView, PipelineError, Progress};
+
+/// The test hooks the integration tests drive the binary with (the `test-hooks` feature).
+#[cfg(feature = "test-hooks")]
+pub mod hooks {
+    pub use crate::pipeline::{FAULT_ENV, FIXED_FPS_ENV};
+}
+
+/// Whether the test hook `LANETRACK_FAULT` names `stage` (for the stages the binary runs itself,
+/// such as writing the summary); always false without the `test-hooks` feature.
+#[doc(hidden)]
+pub fn fault_injected(stage: &str) -> bool {
+    pipeline::Fault::from_env().is_some_and(|f| f.stage == stage)
+}

@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::plan::{Job, Settings};
 use lanetrack::output::PendingFile;
-use lanetrack::{Fault, Progress};
+use lanetrack::Progress;
 use lanetrack::{Pipeline, RunSummary};
 
 /// Process `job` with `settings` and write its summary.
@@ -33,16 +33,15 @@ pub(crate) fn run_one(
         .stream(settings.stream)
         .stop_flag(stop)
         .read_timeout(settings.read_timeout)
-        .progress(progress)
-        .fault(Fault::from_env());
-    if let Some(p) = &settings.config {
-        pipeline = pipeline.config_file(p);
+        .progress(progress);
+    if let Some((_, c)) = &settings.config {
+        pipeline = pipeline.config(c.clone());
     }
     if let Some(f) = settings.fov_deg {
         pipeline = pipeline.fov_deg(f);
     }
-    if let Some(p) = &job.camera {
-        pipeline = pipeline.camera_file(p);
+    if let Some((path, model)) = &settings.camera {
+        pipeline = pipeline.camera_loaded(path, *model);
     }
     if let Some(p) = &job.output {
         pipeline = pipeline.output(p);
@@ -58,7 +57,7 @@ pub(crate) fn run_one(
     let summary = job.summary.as_deref().map(PendingFile::new).transpose()?;
     let done = pipeline.run()?;
     if let Some(pending) = summary {
-        let injected = Fault::from_env().is_some_and(|f| f.stage == "summary");
+        let injected = lanetrack_video::fault_injected("summary");
         let written = if injected {
             // Test hook (LANETRACK_FAULT=summary:0): a write failing after the others were done.
             Err(anyhow::anyhow!(
@@ -97,7 +96,8 @@ pub(crate) fn run_one(
                 path.display()
             );
         } else {
-            save_warp(path, settings.config.as_deref(), warp, &done.summary)?;
+            let config = settings.config.as_ref().map(|(p, _)| p.as_path());
+            save_warp(path, config, warp, &done.summary)?;
         }
     }
     Ok(done)

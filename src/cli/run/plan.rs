@@ -7,9 +7,11 @@ use std::path::{Path, PathBuf};
 use super::args::RunArgs;
 use super::clash;
 use super::scale::Scale;
-use crate::cli::usage;
-use lanetrack::api::{same_file, MAX_THREADS};
+use crate::cli::{check_flag, usage};
+use lanetrack::api::{same_file, READ_TIMEOUT_S_RANGE, THREADS_RANGE};
 use lanetrack::batch::{unique_names, VIDEO_EXTENSIONS};
+use lanetrack::camera::CameraModel;
+use lanetrack::config::Config;
 use lanetrack::hough::DetectorKind;
 use lanetrack::plot::PlotFormat;
 use lanetrack::report::ReportFormat;
@@ -21,7 +23,10 @@ pub const SAMPLE_CLIP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sampl
 /// What every input of a run shares.
 pub(crate) struct Settings {
     pub encode: EncodeSettings,
-    pub config: Option<PathBuf>,
+    /// `--config`, as named (for `--save-warp`) and loaded, once for every input.
+    pub config: Option<(PathBuf, Config)>,
+    /// `--camera` (or the bundled sample's), as named and loaded, once for every input.
+    pub camera: Option<(PathBuf, CameraModel)>,
     pub detector: Option<DetectorKind>,
     pub warp: lanetrack::WarpMode,
     pub fov_deg: Option<f64>,
@@ -44,7 +49,6 @@ pub(crate) struct Job {
     pub report: Option<PathBuf>,
     pub plot: Option<PathBuf>,
     pub summary: Option<PathBuf>,
-    pub camera: Option<PathBuf>,
     pub threads: usize,
     /// Bound on the cores the run uses (`Pipeline::cpu_limit`); `None`: all of them.
     pub cpu_limit: Option<usize>,
@@ -98,11 +102,10 @@ impl Plan {
             usage!("invalid --crf {} (expected 0 to 51)", args.crf);
         }
         let threads = match args.threads {
-            Some(0) => usage!("invalid --threads 0 (expected at least 1)"),
-            Some(n) if n > MAX_THREADS => {
-                usage!("invalid --threads {n} (expected at most {MAX_THREADS})")
+            Some(n) => {
+                check_flag("--threads", n as f64, THREADS_RANGE)?;
+                n
             }
-            Some(n) => n,
             None => std::thread::available_parallelism()
                 .map(|n| n.get())
                 .unwrap_or(1),
@@ -118,26 +121,44 @@ impl Plan {
                 .chain(&args.output)
                 .any(|p| lanetrack::remote::is_url(&p.to_string_lossy()));
         if let Some(f) = args.fov {
-            if !(f.is_finite() && (20.0..=170.0).contains(&f)) {
-                usage!("invalid --fov {f} (expected 20 to 170 degrees)");
-            }
+            check_flag("--fov", f, lanetrack::view::HFOV_DEG_RANGE)?;
         }
-        let read_timeout = match args.timeout {
-            Some(t) if !(t.is_finite() && t > 0.0 && t <= 86_400.0) => {
-                usage!("invalid --timeout {t} (expected more than 0 and at most 86400 seconds)")
-            }
-            t => t.map(std::time::Duration::from_secs_f64),
-        };
+        if let Some(t) = args.timeout {
+            check_flag("--timeout", t, READ_TIMEOUT_S_RANGE)?;
+        }
+        let read_timeout = args.timeout.map(std::time::Duration::from_secs_f64);
         if batch && args.save_warp.is_some() {
             usage!("--save-warp is for one input (each file of a batch gets its own view)");
         }
+        // The bundled sample comes with its camera.
+        let camera = match (&args.camera, args.inputs.is_empty()) {
+            (Some(p), _) => Some(p.clone()),
+            (None, true) => Some(PathBuf::from(crate::cli::SAMPLE_CAMERA)),
+            (None, false) => None,
+        };
         let work = if batch {
             Work::Batch(Box::new(batch_plan(&args, threads)?))
         } else {
             if args.batch_summary.is_some() || args.jobs.is_some() {
                 usage!("--batch-summary and --jobs are for several inputs or a directory");
             }
-            Work::Single(single_job(&args, threads)?)
+            Work::Single(single_job(&args, threads, camera.as_deref())?)
+        };
+        // Loaded once here, after every flag was checked: a batch reads them once for all its
+        // files, and a bad file fails the run before any input is opened.
+        let config = match args.config {
+            Some(p) => {
+                let c = Config::load(&p)?;
+                Some((p, c))
+            }
+            None => None,
+        };
+        let camera = match camera {
+            Some(p) => {
+                let m = CameraModel::load(&p)?;
+                Some((p, m))
+            }
+            None => None,
         };
         let settings = Settings {
             encode: EncodeSettings {
@@ -147,7 +168,8 @@ impl Plan {
                 threads: 0,
                 fragmented: args.fragmented,
             },
-            config: args.config,
+            config,
+            camera,
             detector: args.detector,
             warp: args.warp.unwrap_or_default(),
             fov_deg: args.fov,
@@ -163,7 +185,7 @@ impl Plan {
 }
 
 /// The one job of a single-input run: the flags name the files, as they always have.
-fn single_job(args: &RunArgs, threads: usize) -> anyhow::Result<Job> {
+fn single_job(args: &RunArgs, threads: usize, camera: Option<&Path>) -> anyhow::Result<Job> {
     let input = args
         .inputs
         .first()
@@ -184,15 +206,9 @@ fn single_job(args: &RunArgs, threads: usize) -> anyhow::Result<Job> {
     if let Some(p) = &args.plot {
         check_plot_path(p)?;
     }
-    // The bundled sample comes with its camera.
-    let camera = match (&args.camera, args.inputs.is_empty()) {
-        (Some(p), _) => Some(p.clone()),
-        (None, true) => Some(PathBuf::from(crate::cli::SAMPLE_CAMERA)),
-        (None, false) => None,
-    };
     let mut inputs = shared_inputs(args);
     inputs.add("input video", &input);
-    if let Some(c) = &camera {
+    if let Some(c) = camera {
         inputs.add("--camera", c);
     }
     let outputs = [
@@ -213,7 +229,6 @@ fn single_job(args: &RunArgs, threads: usize) -> anyhow::Result<Job> {
         report: args.report.clone(),
         plot: args.plot.clone(),
         summary: args.summary.clone(),
-        camera,
         threads,
         // An explicit --threads bounds the whole run: the stages, the decoder and libx264.
         cpu_limit: args.threads,
@@ -326,7 +341,6 @@ fn batch_plan(args: &RunArgs, threads: usize) -> anyhow::Result<BatchPlan> {
             report: Some(report.path(name)),
             plot: plot.as_ref().map(|t| t.path(name)),
             summary: Some(summary.path(name)),
-            camera: args.camera.clone(),
             threads: threads_per_file,
             cpu_limit,
         })

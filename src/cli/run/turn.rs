@@ -78,7 +78,6 @@ impl Scale {
             report: job.report.clone(),
             plot: job.plot.clone(),
             summary: job.summary.clone(),
-            camera: job.camera.clone(),
             threads: job.threads,
             cpu_limit: job.cpu_limit,
         };

@@ -180,7 +180,7 @@ impl Birdseye {
 /// or nothing. A pair that failed any check never reaches the filter, whatever the track's
 /// state: a wrong line that happens to sit inside the gate would otherwise pull the estimate
 /// towards it with the confidence of a checked one.
-pub fn observation(meas: &LaneMeasurement) -> LaneObservation {
+pub(super) fn observation(meas: &LaneMeasurement) -> LaneObservation {
     if !meas.detected {
         return LaneObservation {
             left: None,

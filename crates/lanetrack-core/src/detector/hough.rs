@@ -270,6 +270,6 @@ impl Hough {
     }
 }
 
-pub fn round2(v: f64) -> f64 {
+pub(super) fn round2(v: f64) -> f64 {
     (v * 100.0).round() / 100.0
 }

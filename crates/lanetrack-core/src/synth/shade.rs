@@ -332,7 +332,7 @@ impl Scene<'_> {
 // Over 7 parameters: the world, the vehicle, the view table, the colour and the looks (grain,
 // glare) are kept apart by the generator, which changes each on its own schedule.
 #[allow(clippy::too_many_arguments)]
-pub fn render(
+pub(super) fn render(
     world: &World,
     veh: &VehicleState,
     table: &ViewTable,

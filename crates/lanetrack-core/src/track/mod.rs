@@ -107,6 +107,7 @@ pub mod model;
 pub mod observation;
 mod output;
 mod side;
+#[cfg(any(test, feature = "test-hooks"))]
 pub mod sim;
 mod step;
 mod tracker;

@@ -22,3 +22,4 @@ pub use auto::{
 pub use dashes::DASH_PROFILE_ROWS;
 pub use estimate::{StraightRoadError, WarpEstimate};
 pub use moves::Move;
+pub use types::HFOV_DEG_RANGE;

@@ -37,7 +37,7 @@ pub(super) struct CarDirection {
 impl CarDirection {
     /// Where the fitted line `side` (0 left, 1 right) is at sample row `y`: `None` for a side
     /// traced on too few rows to be fitted (its `b` is 0), or at or above the horizon.
-    pub fn column_at(&self, side: usize, y: f64) -> Option<f64> {
+    pub(super) fn column_at(&self, side: usize, y: f64) -> Option<f64> {
         let t = y - self.horizon;
         (self.b[side] != 0.0 && t >= 1.0)
             .then(|| self.column + self.bend * 100.0 / t + self.b[side] * t)

@@ -37,6 +37,10 @@ pub struct AutoWarpOptions {
 /// distortion-free (the Udacity camera's 1156 px focal length at 1280 px is 58°).
 pub const DEFAULT_HFOV_DEG: f64 = 60.0;
 
+/// The fields of view an estimate may assume, degrees: from a narrow telephoto dashcam to a
+/// fisheye's picture taken as distortion-free (past 170° the pinhole focal length is near 0).
+pub const HFOV_DEG_RANGE: crate::range::Expected = crate::range::Expected::closed(20.0, 170.0);
+
 impl Default for AutoWarpOptions {
     fn default() -> Self {
         AutoWarpOptions {
@@ -181,15 +185,15 @@ pub(crate) fn plausible_pair(
 /// The trapezoid's far edge, as a share of the way from the near edge's distance to the
 /// horizon in rows: 0.15 puts it about 5.7 near-edge distances ahead (about 30 m for a
 /// car-mounted camera), as the built-in Udacity warp does.
-pub const FAR_EDGE_FRACTION: f64 = 0.15;
+pub(super) const FAR_EDGE_FRACTION: f64 = 0.15;
 /// The near edge: just above the bonnet (this share of the frame height above its top edge),
 /// and never below this share of the frame height.
-pub const NEAR_EDGE_ABOVE_BONNET: f64 = 0.005;
-pub const NEAR_EDGE_MAX: f64 = 0.95;
+pub(super) const NEAR_EDGE_ABOVE_BONNET: f64 = 0.005;
+pub(super) const NEAR_EDGE_MAX: f64 = 0.95;
 /// Frames needed to trust a consensus: this share of the samples, and at least `MIN_FRAMES`.
-pub const MIN_SHARE: f64 = 0.2;
+pub(super) const MIN_SHARE: f64 = 0.2;
 pub const MIN_FRAMES: usize = 3;
 /// The view lengths an estimate may give, metres (the dashes' shortest lag is one period in the
 /// longest).
-pub const MIN_VIEW_LENGTH_M: f64 = 5.0;
+pub(super) const MIN_VIEW_LENGTH_M: f64 = 5.0;
 pub const MAX_VIEW_LENGTH_M: f64 = 200.0;

@@ -1,4 +1,5 @@
-//! The run's camera model: given, or loaded from its file, and scaled to the video's size.
+//! The run's camera model: given, or loaded from its file (when the run is planned), and
+//! scaled to the video's size (once it is open).
 
 use std::path::PathBuf;
 
@@ -9,33 +10,26 @@ use crate::video::VideoInfo;
 /// Where the camera model comes from.
 pub(super) enum CameraSource {
     Model(CameraModel),
+    /// A model with the name (its file) that messages use.
+    Named(CameraModel, String),
     File(PathBuf),
 }
 
-/// The camera model for a video of `info`'s size, scaled from the size it was calibrated at
-/// (said in `warnings`); `None` without one.
+/// `model` (named `name` in messages) for a video of `info`'s size, scaled from the size it was
+/// calibrated at (said in `warnings`).
 ///
 /// # Errors
-/// The camera file cannot be read, or the model cannot be scaled to the video.
-pub(super) fn load(
-    source: Option<CameraSource>,
+/// The model cannot be scaled to the video.
+pub(super) fn scaled(
+    model: CameraModel,
+    name: &str,
     info: &VideoInfo,
     warnings: &mut Vec<String>,
 ) -> Result<Option<CameraModel>, RunError> {
-    let Some(source) = source else {
-        return Ok(None);
-    };
-    let (model, name) = match source {
-        CameraSource::Model(m) => (m, "camera".to_string()),
-        CameraSource::File(p) => {
-            let m = CameraModel::load(&p).map_err(|e| RunError::CameraFile(Box::new(e)))?;
-            (m, p.display().to_string())
-        }
-    };
     let (model, warning) = model
         .scaled_to(info.width as u32, info.height as u32)
         .map_err(|source| RunError::CameraSize {
-            camera: name.clone(),
+            camera: name.to_string(),
             source: Box::new(source),
         })?;
     if let Some(w) = warning {

@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 
-use super::threads::MAX_THREADS;
 use crate::camera::CameraError;
 use crate::config::ConfigFileError;
 use crate::detector::DetectorError;
@@ -16,8 +15,8 @@ use crate::view::VideoViewError;
 /// Why a run could not start or did not finish. Each variant names the file concerned.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
-    #[error("invalid thread count {0} (expected 1 to {MAX_THREADS})")]
-    Threads(usize),
+    #[error(transparent)]
+    Setting(#[from] lanetrack_core::range::SettingError),
     #[error("{}: output would overwrite the input", .0.display())]
     OutputIsInput(PathBuf),
     #[error(transparent)]

@@ -2,8 +2,13 @@
 //! would pick for the cores the run may use, and more decoder frame threads when no video is
 //! written; and the most worker threads a run accepts.
 
+use lanetrack_core::range::Expected;
+
 /// Most worker threads one run accepts: more only costs memory (each holds frames in flight).
 pub const MAX_THREADS: usize = 256;
+
+/// What `threads` and `cpu_limit` accept.
+pub const THREADS_RANGE: Expected = Expected::closed(1.0, MAX_THREADS as f64);
 
 /// FFmpeg's decoder and libx264 threads for a run bounded to `cores`: what their automatic
 /// settings pick on a machine with that many cores (the decoder `cores + 1` frame threads,

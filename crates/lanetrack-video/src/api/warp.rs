@@ -43,52 +43,44 @@ impl std::str::FromStr for WarpMode {
 /// order: one per place where the camera moved for good.
 pub(super) type LaterViews = Vec<(f64, WarpConfig)>;
 
-/// The view a run uses ([`choose_warp`]).
+/// The view a run uses ([`estimate`] or [`configured`]; none for the straight-lane detector).
+#[derive(Default)]
 pub(super) struct Chosen {
-    pub record: WarpRecord,
+    /// The view of the file's beginning, when it was estimated (else the config's is used).
+    pub first: Option<WarpConfig>,
+    pub record: Option<WarpRecord>,
     pub later: LaterViews,
     /// What a stream's lookahead held in memory while its view was estimated.
     pub buffered: Option<Buffered>,
 }
 
-/// Settle the run's bird's-eye view in `config`: the configured one, or one estimated from
-/// the video before the first frame (so the lane is there from the first frame on; nothing
-/// needs processing twice), with the views estimated again where the camera moved (each
-/// announced in `warnings`). A file is sampled by readers of its own, spread over it; a stream
-/// that can be read only once (standard input, a FIFO, a live URL) is sampled from its first
-/// seconds through the run's `reader`, which then gives those frames again from the first. An
-/// estimate that finds no road says so in `warnings` and the record ([`WarpOrigin::NoRoad`]),
-/// and the run then measures no lane. The estimate runs on the run's `budget` of threads and
-/// gives up once its stop flag is set.
-pub(super) fn choose_warp(
-    mode: WarpMode,
-    auto_opts: &AutoWarpOptions,
+/// The config's view, as it is.
+pub(super) fn configured(config: &Config) -> Chosen {
+    Chosen {
+        record: Some(WarpRecord::fixed(WarpOrigin::Config, &config.lane.warp)),
+        ..Chosen::default()
+    }
+}
+
+/// The run's bird's-eye view estimated from the video before the first frame (so the lane is
+/// there from the first frame on; nothing needs processing twice), with the views estimated
+/// again where the camera moved (each announced in `warnings`). A file is sampled by readers of
+/// its own, spread over it; a stream that can be read only once (standard input, a FIFO, a live
+/// URL) is sampled from its first seconds through the run's `reader`, which then gives those
+/// frames again from the first. An estimate that finds no road says so in `warnings` and the
+/// record ([`WarpOrigin::NoRoad`]), and the run then measures no lane. The estimate runs on the
+/// run's `budget` of threads and gives up once its stop flag is set.
+pub(super) fn estimate(
+    opts: &AutoWarpOptions,
     reader: &mut VideoReader,
-    config: &mut Config,
+    config: &Config,
     camera: Option<&CameraModel>,
     budget: (usize, Option<&std::sync::atomic::AtomicBool>),
     warnings: &mut Vec<String>,
 ) -> Result<Chosen, RunError> {
-    let auto = match mode {
-        WarpMode::Auto => true,
-        WarpMode::Config => false,
-        WarpMode::ConfigElseAuto => !config.warp_src_given,
-    };
-    if !auto {
-        let origin = WarpOrigin::Config;
-        return Ok(Chosen {
-            record: WarpRecord::fixed(origin, &config.lane.warp),
-            later: Vec::new(),
-            buffered: None,
-        });
-    }
     let input = reader.path().to_path_buf();
     let info = reader.info().clone();
     let started = std::time::Instant::now();
-    let opts = AutoWarpOptions {
-        lane_width_m: config.lane.warp.lane_width_m,
-        ..auto_opts.clone()
-    };
     // A trapezoid reaching outside the picture cannot be warped from: treat it as no road
     // rather than failing the run on a range check of a view the user never wrote.
     let inside = |est: &AutoWarp| {
@@ -104,7 +96,7 @@ pub(super) fn choose_warp(
         info.height,
         &config.lane.warp,
         &config.hough,
-        &opts,
+        opts,
     )
     .camera_focal(camera.map(|c| c.fx))
     .threads(budget.0);
@@ -130,25 +122,27 @@ pub(super) fn choose_warp(
         (views, buffered)
     };
     let secs = started.elapsed().as_secs_f64();
-    let (record, later) = record_views(estimate, secs, &input, config, warnings)?;
+    let (first, record, later) = record_views(estimate, secs, &input, config, warnings)?;
     Ok(Chosen {
-        record,
+        first,
+        record: Some(record),
         later,
         buffered,
     })
 }
 
-/// The record of the views estimated (their first set in `config`), or of none found.
+/// The first of the views estimated, and the record of them all; or the record of none found.
 fn record_views(
     estimate: Result<Vec<ViewSegment>, VideoViewError>,
     secs: f64,
     input: &Path,
-    config: &mut Config,
+    config: &Config,
     warnings: &mut Vec<String>,
-) -> Result<(WarpRecord, LaterViews), RunError> {
+) -> Result<(Option<WarpConfig>, WarpRecord, LaterViews), RunError> {
     match estimate {
         Ok(segments) => {
             let mut later = Vec::new();
+            let mut first = None::<WarpConfig>;
             let mut record = None::<WarpRecord>;
             for seg in segments {
                 match (&mut record, seg.moved) {
@@ -165,7 +159,7 @@ fn record_views(
                         later.push((seg.from_s, seg.estimate.warp));
                     }
                     _ => {
-                        config.lane.warp = seg.estimate.warp.clone();
+                        first = Some(seg.estimate.warp.clone());
                         record = Some(auto_record(&seg.estimate, secs));
                     }
                 }
@@ -180,7 +174,7 @@ fn record_views(
                     .into_iter()
                     .map(|l| format!("{}: {l}", input.display())),
             );
-            Ok((record, later))
+            Ok((first, record, later))
         }
         Err(VideoViewError::Video(source)) => Err(RunError::View {
             input: input.to_path_buf(),
@@ -198,7 +192,7 @@ fn record_views(
             let mut r = WarpRecord::fixed(WarpOrigin::NoRoad, &config.lane.warp);
             r.note = Some(e.to_string());
             r.estimate_s = Some(secs);
-            Ok((r, Vec::new()))
+            Ok((None, r, Vec::new()))
         }
     }
 }

@@ -14,19 +14,19 @@ use std::sync::{Condvar, Mutex, PoisonError};
 
 /// Permits for computing; `None` limit means no bound (and no locking at all).
 #[derive(Debug)]
-pub struct CpuBudget {
+pub(super) struct CpuBudget {
     free: Option<(Mutex<usize>, Condvar)>,
 }
 
 impl CpuBudget {
-    pub fn new(limit: Option<usize>) -> Self {
+    pub(super) fn new(limit: Option<usize>) -> Self {
         CpuBudget {
             free: limit.map(|n| (Mutex::new(n.max(1)), Condvar::new())),
         }
     }
 
     /// Run `f` holding a permit (waiting for one first if all are taken).
-    pub fn run<R>(&self, f: impl FnOnce() -> R) -> R {
+    pub(super) fn run<R>(&self, f: impl FnOnce() -> R) -> R {
         let Some((free, cv)) = &self.free else {
             return f();
         };

@@ -1,8 +1,8 @@
 //! Test-only fault injection: make a named stage fail or panic at a given frame.
 //!
-//! Set `LANETRACK_FAULT=STAGE:FRAME[:panic]` (e.g. `worker:10`, `track:5:panic`). The check is a
-//! single comparison per frame when unset, so it stays compiled into release builds, where the
-//! integration tests need it.
+//! With the `test-hooks` feature, `LANETRACK_FAULT=STAGE:FRAME[:panic]` (e.g. `worker:10`,
+//! `track:5:panic`) is read when a run is planned; without it the variable is ignored. The check
+//! is a single comparison per frame when unset.
 
 use super::error::PipelineError;
 
@@ -10,7 +10,7 @@ use super::error::PipelineError;
 pub const FAULT_ENV: &str = "LANETRACK_FAULT";
 
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Fault {
+pub(crate) struct Fault {
     pub stage: String,
     pub frame: u64,
     pub panic: bool,
@@ -18,11 +18,15 @@ pub struct Fault {
 
 impl Fault {
     /// Parse [`FAULT_ENV`]; malformed values are ignored (this is a test hook, not a user knob).
-    pub fn from_env() -> Option<Fault> {
-        Self::parse(&std::env::var(FAULT_ENV).ok()?)
+    pub(crate) fn from_env() -> Option<Fault> {
+        if cfg!(feature = "test-hooks") {
+            Self::parse(&std::env::var(FAULT_ENV).ok()?)
+        } else {
+            None
+        }
     }
 
-    pub fn parse(s: &str) -> Option<Fault> {
+    pub(crate) fn parse(s: &str) -> Option<Fault> {
         let mut parts = s.split(':');
         let stage = parts.next()?.to_string();
         let frame = parts.next()?.parse().ok()?;
@@ -36,7 +40,11 @@ impl Fault {
 }
 
 /// Fail (or panic) if `fault` targets this stage and frame.
-pub fn check(fault: &Option<Fault>, stage: &'static str, frame: u64) -> Result<(), PipelineError> {
+pub(super) fn check(
+    fault: &Option<Fault>,
+    stage: &'static str,
+    frame: u64,
+) -> Result<(), PipelineError> {
     match fault {
         Some(f) if f.frame == frame && stage.starts_with(f.stage.as_str()) => {
             if f.panic {

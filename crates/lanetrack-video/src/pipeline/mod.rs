@@ -34,8 +34,10 @@ use crate::detector::FrameLane;
 use crate::frame::Yuv420;
 use crate::report::StageStat;
 pub use error::PipelineError;
-pub use fault::{Fault, FAULT_ENV};
-pub use options::RunOptions;
+pub(crate) use fault::Fault;
+#[cfg(feature = "test-hooks")]
+pub use fault::FAULT_ENV;
+pub(crate) use options::RunOptions;
 pub use process::OutputView;
 pub(crate) use process::Processing;
 use process::WorkItem;
@@ -75,7 +77,7 @@ impl Progress for NoProgress {
 
 /// What a finished (or gracefully stopped) run did.
 #[derive(Debug)]
-pub struct RunResult {
+pub(crate) struct RunResult {
     pub frames: u64,
     pub wall: Duration,
     pub stages: std::collections::BTreeMap<String, StageStat>,
@@ -100,7 +102,7 @@ struct Tracked {
 /// propagated. On error the writer is not finished: the caller must discard its output.
 // Over 120 lines: the stages start on named threads inside one scope, wired by their channels,
 // and are joined in shutdown order with their errors ranked; each part borrows from the scope.
-pub fn run(
+pub(crate) fn run(
     mut reader: VideoReader,
     writer: Option<VideoWriter>,
     processing: &Processing,
@@ -418,12 +420,17 @@ fn track_stage(
     Ok(())
 }
 
-/// Test hook: `LANETRACK_FIXED_FPS=25` draws that figure instead of the measured throughput, so
-/// two runs' videos can be compared frame for frame (the measured figure differs every run).
+/// Test hook (the `test-hooks` feature): `LANETRACK_FIXED_FPS=25` draws that figure instead of
+/// the measured throughput, so two runs' videos can be compared frame for frame (the measured
+/// figure differs every run).
 pub const FIXED_FPS_ENV: &str = "LANETRACK_FIXED_FPS";
 
 fn fixed_fps_from_env() -> Option<f64> {
-    std::env::var(FIXED_FPS_ENV).ok()?.parse().ok()
+    if cfg!(feature = "test-hooks") {
+        std::env::var(FIXED_FPS_ENV).ok()?.parse().ok()
+    } else {
+        None
+    }
 }
 
 fn render_stage(

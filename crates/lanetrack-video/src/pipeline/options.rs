@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 use super::fault::Fault;
 
 /// Options of one run that are not part of the processing itself.
-pub struct RunOptions<'a> {
+pub(crate) struct RunOptions<'a> {
     /// Workers for the stateless per-frame stage (at least 1).
     pub threads: usize,
     /// At most this many stages compute at once (`budget`); `None`: no bound. `lanetrack run

@@ -76,7 +76,7 @@ const _: fn() = || {
 };
 
 impl WorkItem {
-    pub fn new(info: &VideoInfo) -> Self {
+    pub(crate) fn new(info: &VideoInfo) -> Self {
         WorkItem {
             index: 0,
             time: FrameTime { pts: 0, pts_s: 0.0 },
@@ -151,7 +151,7 @@ impl Processing {
     ///
     /// # Errors
     /// A configuration that cannot work for this video (bad warp, camera of another aspect ratio).
-    pub fn new(
+    pub(crate) fn new(
         info: &VideoInfo,
         camera: Option<&CameraModel>,
         config: &Config,
@@ -186,7 +186,7 @@ impl Processing {
     ///
     /// # Errors
     /// A view that cannot work for this video.
-    pub fn with_later_views(
+    pub(crate) fn with_later_views(
         mut self,
         info: &VideoInfo,
         camera: Option<&CameraModel>,
@@ -211,7 +211,7 @@ impl Processing {
     /// is reported undetected with `why` as its rejection and drawn with [`crate::overlay::NO_ROAD`].
     /// A view made for another camera would put a lane on the picture with the confidence of a
     /// measured one, in the wrong place and with wrong metres; "no lane" is the honest result.
-    pub fn without_lane(mut self, why: String) -> Self {
+    pub(crate) fn without_lane(mut self, why: String) -> Self {
         self.detector = None;
         self.later.clear();
         self.no_lane = Some(why);
@@ -240,7 +240,7 @@ impl Processing {
     ///
     /// # Panics
     /// If the item holds no decoded frame (the decoder always fills it).
-    pub fn prepare(&self, item: &mut WorkItem, picture: bool, worker: &mut WorkerScratch) {
+    pub(crate) fn prepare(&self, item: &mut WorkItem, picture: bool, worker: &mut WorkerScratch) {
         let Some(decoded) = item.decoded.planes() else {
             panic!(
                 "work item {} reached a worker without a decoded frame",
@@ -282,7 +282,7 @@ impl Processing {
     /// Otherwise, in the original view, the picture is a plain copy of the decoded frame, which
     /// `finish_picture` makes just before drawing: a frame between decode and render then holds
     /// FFmpeg's picture only, not a copy as well (docs/benchmarks.md, "Memory end to end").
-    pub fn picture_in_worker(&self, picture: bool) -> bool {
+    pub(crate) fn picture_in_worker(&self, picture: bool) -> bool {
         let reads_picture = self.detector.as_ref().is_some_and(Detector::needs_picture);
         (picture && self.undistort.is_some()) || (reads_picture && self.undistort_luma.is_none())
     }
@@ -290,7 +290,7 @@ impl Processing {
     /// Make the picture of an item whose worker left it to the renderer (see
     /// [`Self::picture_in_worker`]): the decoded frame copied into `spare`, which becomes the
     /// item's frame, and FFmpeg's picture released. Nothing when the worker made it.
-    pub fn finish_picture(&self, item: &mut WorkItem, spare: Yuv420) {
+    pub(crate) fn finish_picture(&self, item: &mut WorkItem, spare: Yuv420) {
         if let Some(decoded) = item.decoded.planes() {
             item.frame = spare;
             item.frame.copy_from(&decoded);
@@ -308,7 +308,7 @@ impl Processing {
     }
 
     /// In-order work: sees frames strictly by index.
-    pub fn sequential(
+    pub(crate) fn sequential(
         &self,
         seq: &mut Sequential,
         item: &mut WorkItem,
@@ -332,7 +332,13 @@ impl Processing {
     }
 
     /// Draw the overlay onto the frame.
-    pub fn render(&self, item: &mut WorkItem, record: &FrameRecord, lane: &FrameLane, fps: f64) {
+    pub(crate) fn render(
+        &self,
+        item: &mut WorkItem,
+        record: &FrameRecord,
+        lane: &FrameLane,
+        fps: f64,
+    ) {
         let onto = if self.undistort.is_some() {
             Target::Undistorted
         } else {

@@ -6,13 +6,13 @@ use std::collections::BTreeMap;
 ///
 /// Its size is bounded by the number of frames in flight, which the pipeline caps.
 #[derive(Debug)]
-pub struct Reorder<T> {
+pub(super) struct Reorder<T> {
     next: u64,
     waiting: BTreeMap<u64, T>,
 }
 
 impl<T> Reorder<T> {
-    pub fn new() -> Self {
+    pub(super) fn new() -> Self {
         Reorder {
             next: 0,
             waiting: BTreeMap::new(),
@@ -20,19 +20,19 @@ impl<T> Reorder<T> {
     }
 
     /// Accept item `index`; indices must be unique and start at 0.
-    pub fn push(&mut self, index: u64, item: T) {
+    pub(super) fn push(&mut self, index: u64, item: T) {
         self.waiting.insert(index, item);
     }
 
     /// The next item in order, if it has arrived.
-    pub fn pop_ready(&mut self) -> Option<T> {
+    pub(super) fn pop_ready(&mut self) -> Option<T> {
         let item = self.waiting.remove(&self.next)?;
         self.next += 1;
         Some(item)
     }
 
     /// Items still waiting for an earlier index (non-zero at the end means a frame went missing).
-    pub fn pending(&self) -> usize {
+    pub(super) fn pending(&self) -> usize {
         self.waiting.len()
     }
 }

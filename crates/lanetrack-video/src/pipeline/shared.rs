@@ -30,7 +30,7 @@ pub(super) struct Shared<'a> {
 }
 
 impl Shared<'_> {
-    pub fn fail(&self, e: PipelineError) {
+    pub(super) fn fail(&self, e: PipelineError) {
         self.abort.store(true, Ordering::SeqCst);
         if let Ok(mut slot) = self.error.lock() {
             if slot.as_ref().is_none_or(|old| e.rank() > old.rank()) {
@@ -39,16 +39,16 @@ impl Shared<'_> {
         }
     }
 
-    pub fn aborted(&self) -> bool {
+    pub(super) fn aborted(&self) -> bool {
         self.abort.load(Ordering::Relaxed)
     }
 
-    pub fn stopping(&self) -> bool {
+    pub(super) fn stopping(&self) -> bool {
         self.opts.stop.is_some_and(|s| s.load(Ordering::Relaxed))
     }
 
     /// Send, waking to check the abort flag. `false`: the receiver is gone or the run aborted.
-    pub fn send<T>(&self, tx: &Sender<T>, mut msg: T) -> bool {
+    pub(super) fn send<T>(&self, tx: &Sender<T>, mut msg: T) -> bool {
         loop {
             match tx.send_timeout(msg, POLL) {
                 Ok(()) => return true,
@@ -64,7 +64,7 @@ impl Shared<'_> {
     }
 
     /// Receive, waking to check the abort flag. `None`: end of input or abort.
-    pub fn recv<T>(&self, rx: &Receiver<T>) -> Option<T> {
+    pub(super) fn recv<T>(&self, rx: &Receiver<T>) -> Option<T> {
         loop {
             match rx.recv_timeout(POLL) {
                 Ok(m) => return Some(m),
@@ -79,7 +79,11 @@ impl Shared<'_> {
     }
 
     /// Run one stage body, turning a panic into a reported error.
-    pub fn stage(&self, name: &'static str, body: impl FnOnce() -> Result<(), PipelineError>) {
+    pub(super) fn stage(
+        &self,
+        name: &'static str,
+        body: impl FnOnce() -> Result<(), PipelineError>,
+    ) {
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(body));
         match r {
             Ok(Ok(())) => {}

@@ -8,12 +8,12 @@ use crate::report::StageStat;
 
 /// Shared collector; each stage adds its totals once, when it ends.
 #[derive(Debug, Default)]
-pub struct Stats {
+pub(super) struct Stats {
     stages: Mutex<BTreeMap<&'static str, (Duration, u64)>>,
 }
 
 impl Stats {
-    pub fn add(&self, stage: &'static str, busy: Duration, frames: u64) {
+    pub(super) fn add(&self, stage: &'static str, busy: Duration, frames: u64) {
         if let Ok(mut m) = self.stages.lock() {
             let e = m.entry(stage).or_default();
             e.0 += busy;
@@ -21,7 +21,7 @@ impl Stats {
         }
     }
 
-    pub fn snapshot(&self) -> BTreeMap<String, StageStat> {
+    pub(super) fn snapshot(&self) -> BTreeMap<String, StageStat> {
         let m = match self.stages.lock() {
             Ok(m) => m.clone(),
             Err(p) => p.into_inner().clone(),
@@ -49,13 +49,13 @@ impl Stats {
 
 /// A stage's local stopwatch: accumulates busy time without touching shared state per frame.
 #[derive(Debug)]
-pub struct Busy {
+pub(super) struct Busy {
     total: Duration,
     pub frames: u64,
 }
 
 impl Busy {
-    pub fn new() -> Self {
+    pub(super) fn new() -> Self {
         Busy {
             total: Duration::ZERO,
             frames: 0,
@@ -63,7 +63,7 @@ impl Busy {
     }
 
     /// Time `f` as one frame's work.
-    pub fn time<T>(&mut self, f: impl FnOnce() -> T) -> T {
+    pub(super) fn time<T>(&mut self, f: impl FnOnce() -> T) -> T {
         let t = Instant::now();
         let r = f();
         self.total += t.elapsed();
@@ -72,14 +72,14 @@ impl Busy {
     }
 
     /// Time `f` as work that belongs to no single frame (start-up, flushing).
-    pub fn time_extra<T>(&mut self, f: impl FnOnce() -> T) -> T {
+    pub(super) fn time_extra<T>(&mut self, f: impl FnOnce() -> T) -> T {
         let t = Instant::now();
         let r = f();
         self.total += t.elapsed();
         r
     }
 
-    pub fn report(self, stats: &Stats, stage: &'static str) {
+    pub(super) fn report(self, stats: &Stats, stage: &'static str) {
         stats.add(stage, self.total, self.frames);
     }
 }

@@ -86,7 +86,7 @@ pub(crate) fn opening() -> MutexGuard<'static, ()> {
 }
 
 /// Take (and forget) the lines logged since the last call, joined with "; ".
-pub fn take_recent() -> Option<String> {
+pub(super) fn take_recent() -> Option<String> {
     let mut lines = LINES.lock().ok()?;
     if lines.is_empty() {
         return None;
@@ -96,7 +96,7 @@ pub fn take_recent() -> Option<String> {
 }
 
 /// Forget anything logged so far (before starting an operation whose errors we want to quote).
-pub fn clear() {
+pub(super) fn clear() {
     if let Ok(mut lines) = LINES.lock() {
         lines.clear();
     }

@@ -7,7 +7,7 @@
 
 /// A turn by a multiple of 90°, clockwise, as displaying the stream needs it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Rotation {
+pub(super) enum Rotation {
     None,
     Clockwise90,
     Half,
@@ -18,7 +18,7 @@ impl Rotation {
     /// The turn a display matrix asks for (FFmpeg's layout: nine 32-bit values, the first four
     /// of the 2x2 part 16.16 fixed point). `None` for no turn, and for what is not a multiple of
     /// 90° or has a mirror in it (left as it is; the caller may warn).
-    pub fn from_display_matrix(m: &[i32; 9]) -> Option<Rotation> {
+    pub(super) fn from_display_matrix(m: &[i32; 9]) -> Option<Rotation> {
         let (a, b, c, d) = (
             f64::from(m[0]),
             f64::from(m[1]),
@@ -46,7 +46,7 @@ impl Rotation {
     }
 
     /// The size of a `w x h` picture after the turn.
-    pub fn size(self, w: usize, h: usize) -> (usize, usize) {
+    pub(super) fn size(self, w: usize, h: usize) -> (usize, usize) {
         match self {
             Rotation::None | Rotation::Half => (w, h),
             Rotation::Clockwise90 | Rotation::Clockwise270 => (h, w),
@@ -54,7 +54,7 @@ impl Rotation {
     }
 
     /// Degrees clockwise, for messages.
-    pub fn degrees(self) -> u32 {
+    pub(super) fn degrees(self) -> u32 {
         match self {
             Rotation::None => 0,
             Rotation::Clockwise90 => 90,
@@ -69,7 +69,7 @@ impl Rotation {
 ///
 /// # Panics
 /// If a buffer is too small for its plane (a caller bug: both come from FFmpeg's frames).
-pub fn rotate_plane(
+pub(super) fn rotate_plane(
     src: &[u8],
     src_stride: usize,
     w: usize,

@@ -43,13 +43,13 @@ pub(super) struct Continuity {
 
 impl Continuity {
     /// Forget every stream's past (after a seek, whose jump is wanted).
-    pub fn reset(&mut self) {
+    pub(super) fn reset(&mut self) {
         self.clocks.clear();
     }
 
     /// Shift `packet` (of a stream with time base `tb`) onto its stream's continuous timeline;
     /// `Some` where a new stretch starts.
-    pub fn fix(&mut self, packet: &mut ffmpeg::Packet, tb: Rational) -> Option<Jump> {
+    pub(super) fn fix(&mut self, packet: &mut ffmpeg::Packet, tb: Rational) -> Option<Jump> {
         let t = packet.dts().or(packet.pts())?;
         let secs = |v: i64| v as f64 * f64::from(tb);
         let stream = packet.stream();
