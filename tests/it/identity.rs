@@ -225,6 +225,8 @@ fn summary_without_timings(path: &Path) -> Value {
     let top = v.as_object_mut().expect("summary is an object");
     top.remove("wall_s").expect("summary has wall_s");
     top.remove("fps").expect("summary has fps");
+    // Milliseconds measured on the clock, like the stage times.
+    top.remove("latency").expect("summary has latency");
     for stage in top["stages"].as_object_mut().expect("stages").values_mut() {
         let stage = stage.as_object_mut().expect("a stage is an object");
         stage

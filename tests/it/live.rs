@@ -303,7 +303,12 @@ fn a_feed_that_stops_sending_ends_the_run_with_an_error_keeping_what_came() {
     assert!(decode_errors(&out).is_empty());
     let n = video_frames(&out);
     assert!(n > 100, "{n} of 125 frames kept: {stderr}");
-    assert_eq!(read_jsonl(&report).len() as i64, n);
+    // A line per frame of the video, besides any frame dropped because the run fell behind.
+    let processed = read_jsonl(&report)
+        .iter()
+        .filter(|r| r["dropped"] != true)
+        .count();
+    assert_eq!(processed as i64, n);
 }
 
 /// Whether an MP4 is fragmented (holds a movie fragment box).

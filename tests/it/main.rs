@@ -30,6 +30,7 @@ mod lane_images;
 mod lanes;
 mod library;
 mod live;
+mod live_realtime;
 mod long_run;
 mod never_lose;
 mod open_timeout;

@@ -48,6 +48,11 @@ fn json_for<'a>(line: &'a Value, column: &str) -> &'a Value {
     if let Some(v) = line.get(column) {
         return v;
     }
+    // The JSON leaves `dropped` out when it is false; the CSV always has the column.
+    static FALSE: Value = Value::Bool(false);
+    if column == "dropped" {
+        return &FALSE;
+    }
     let (base, idx) = column.rsplit_once('_').expect("array column");
     let i = ["a", "b", "c"]
         .iter()

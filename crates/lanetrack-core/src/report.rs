@@ -12,6 +12,7 @@ mod csv;
 mod file;
 mod input_file;
 mod jsonl;
+mod latency;
 mod record;
 mod stats;
 
@@ -19,6 +20,7 @@ pub use self::csv::{CsvRecords, CSV_COLUMNS, CSV_OMITTED};
 pub use file::{is_stdout, ReportError, ReportFile, ReportFormat};
 pub use input_file::InputFile;
 pub use jsonl::JsonLines;
+pub use latency::{LatencyHistogram, LatencySummary};
 pub use record::{FrameRecord, FrameSink};
 pub use stats::{
     Departures, Distribution, LaneStats, LaneSummary, NoLaneStretch, StateTime, States,
@@ -97,6 +99,9 @@ pub struct Summary {
     /// The bird's-eye view the run used and where it came from (`None` for the straight-lane
     /// detector, which has none).
     pub warp: Option<WarpRecord>,
+    /// Milliseconds from each processed frame's arrival to its report line (`None` when no
+    /// frame was processed).
+    pub latency: Option<LatencySummary>,
     /// What a run on a live input adds (standard input, a FIFO, a stream URL: an input read
     /// once, as it comes); left out for a file.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -115,6 +120,26 @@ pub struct LiveSummary {
     pub view_known_s: Option<f64>,
     /// Wall seconds from the start of the run until the first frame's report line.
     pub first_record_s: Option<f64>,
+    /// Frames dropped before the lane work because processing could not keep up with the
+    /// input's own clock (each has a report line with `"dropped": true`).
+    pub dropped: u64,
+    /// Where the input was lost and opened again (`--reconnect`).
+    pub reconnects: Vec<Reconnect>,
+}
+
+/// One dropped connection and its reopening (`live.reconnects`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Reconnect {
+    /// Why the input was lost ("no data came for 3 s", "end of stream", a read error).
+    pub reason: String,
+    /// Wall seconds without frames: from the last packet read before to the first after.
+    pub gap_s: f64,
+    /// The last frame decoded before the gap and the first after it (report indices; `None`
+    /// where there was none).
+    pub last_frame_before: Option<u64>,
+    pub first_frame_after: Option<u64>,
+    /// Input time (`pts_s`) where the stream goes on after the gap.
+    pub resumed_at_s: f64,
 }
 
 /// How much of a stream was held while its view was estimated (`live.buffered`).
@@ -137,7 +162,7 @@ impl LiveSummary {
             || "no frame".to_string(),
             |s| format!("first frame's line after {s:.2} s"),
         );
-        match (&self.buffered, self.view_known_s) {
+        let line = match (&self.buffered, self.view_known_s) {
             (Some(b), Some(v)) => format!(
                 "live: the stream's first {:.1} s ({} frames, {:.1} MB) held while its view \
                  was estimated; view known after {v:.2} s, {first}",
@@ -146,7 +171,24 @@ impl LiveSummary {
                 b.bytes as f64 / 1e6
             ),
             _ => format!("live: {first}"),
+        };
+        let mut line = line;
+        if self.dropped > 0 {
+            line += &format!(
+                "; {} frames dropped (processing fell behind the input)",
+                self.dropped
+            );
         }
+        for r in &self.reconnects {
+            line += &format!(
+                "; reconnected after {:.1} s without data ({}), frames {} to {}",
+                r.gap_s,
+                r.reason,
+                r.last_frame_before.map_or("-".into(), |f| f.to_string()),
+                r.first_frame_after.map_or("-".into(), |f| f.to_string())
+            );
+        }
+        line
     }
 }
 

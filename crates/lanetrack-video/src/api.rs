@@ -122,6 +122,8 @@ pub struct Pipeline<'a> {
     read_timeout: Option<std::time::Duration>,
     progress: Option<&'a dyn Progress>,
     fault: Option<Fault>,
+    realtime: bool,
+    reconnect: bool,
 }
 
 impl<'a> Pipeline<'a> {
@@ -149,6 +151,8 @@ impl<'a> Pipeline<'a> {
             read_timeout: None,
             progress: None,
             fault: None,
+            realtime: false,
+            reconnect: false,
         }
     }
 
@@ -303,6 +307,22 @@ impl<'a> Pipeline<'a> {
         self
     }
 
+    /// Hand frames on no faster than their timestamps say, so a file plays as a camera would
+    /// send it; like a live stream's, a frame that finds the pipeline full is then dropped
+    /// (reported as such) rather than waited for.
+    pub fn realtime(mut self, on: bool) -> Self {
+        self.realtime = on;
+        self
+    }
+
+    /// Open a live stream URL again when its connection drops (its end, read errors, or
+    /// [`Self::read_timeout`] without data) and go on; the gaps are in the summary's
+    /// `live.reconnects`. No effect on other inputs.
+    pub fn reconnect(mut self, on: bool) -> Self {
+        self.reconnect = on;
+        self
+    }
+
     /// Told about every finished frame; it can also stop the run.
     pub fn progress(mut self, progress: &'a dyn Progress) -> Self {
         self.progress = Some(progress);
@@ -385,6 +405,7 @@ impl<'a> Pipeline<'a> {
             // Audio that is not written is not read either (nor can it stop the video).
             reader.without_audio();
         }
+        reader.reconnect_on_drop(self.reconnect);
         let info = reader.info().clone();
 
         // Outputs are created before the first frame, so a bad path fails at once, and written
@@ -449,6 +470,8 @@ impl<'a> Pipeline<'a> {
             cpu_limit,
             stop: self.stop,
             fault: self.fault.take(),
+            realtime: self.realtime,
+            drop_when_behind: self.realtime || VideoReader::is_live_stream(&self.input),
         };
         let progress = self.progress.unwrap_or(&NoProgress);
         progress.start(info.frames_hint);
@@ -528,10 +551,13 @@ impl<'a> Pipeline<'a> {
             input_damage: result.damage.iter().map(describe_damage).collect(),
             lane: Some(stats.finish()),
             warp: warp_record,
-            live: (!VideoReader::can_reopen(&self.input)).then(|| LiveSummary {
+            latency: result.latency,
+            live: (self.realtime || !VideoReader::can_reopen(&self.input)).then(|| LiveSummary {
                 buffered: buffered.map(live::buffered_summary),
                 view_known_s: buffered.map(|_| view_known_s),
                 first_record_s: first.at_s(),
+                dropped: result.dropped,
+                reconnects: result.reconnects,
             }),
         };
         Ok(RunSummary {

@@ -59,6 +59,16 @@ pub struct RunArgs {
     /// what was received).
     #[arg(long, value_name = "SECS")]
     pub timeout: Option<f64>,
+    /// Hand frames on at the input's own frame rate (by their timestamps), so a file plays as a
+    /// camera would send it; as for a live stream, a frame that finds the pipeline still busy
+    /// is dropped before the lane work (its report line says `"dropped": true`).
+    #[arg(long)]
+    pub realtime: bool,
+    /// A live stream URL (udp, rtsp, rtmp, srt…) whose connection drops (its end, read errors,
+    /// or --timeout without data) is opened again and read on, up to 5 tries each waiting at
+    /// most --timeout; the gaps are in the summary (`live.reconnects`).
+    #[arg(long)]
+    pub reconnect: bool,
     /// Write the MP4 fragmented, at its path from the start: a run killed outright (or a power
     /// cut) leaves a file that plays up to its last finished fragment (one a second). The
     /// default for a live input (standard input, a FIFO, a stream URL).

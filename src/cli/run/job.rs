@@ -33,6 +33,8 @@ pub(crate) fn run_one(
         .stream(settings.stream)
         .stop_flag(stop)
         .read_timeout(settings.read_timeout)
+        .realtime(settings.realtime)
+        .reconnect(settings.reconnect)
         .progress(progress)
         .fault(Fault::from_env());
     if let Some(p) = &settings.config {

@@ -35,6 +35,10 @@ pub(crate) struct Settings {
     pub quiet: bool,
     /// `--timeout`: how long one read may wait for data.
     pub read_timeout: Option<std::time::Duration>,
+    /// `--realtime`: frames handed on at the input's frame rate.
+    pub realtime: bool,
+    /// `--reconnect`: a live stream is opened again when its connection drops.
+    pub reconnect: bool,
 }
 
 /// One input and where its results go.
@@ -157,6 +161,8 @@ impl Plan {
             view: args.view.unwrap_or_default(),
             quiet: args.quiet,
             read_timeout,
+            realtime: args.realtime,
+            reconnect: args.reconnect,
         };
         Ok(Plan { settings, work })
     }

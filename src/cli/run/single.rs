@@ -107,6 +107,9 @@ fn print_summary(s: &Summary) {
     if let Some(l) = &s.lane {
         eprintln!("lanetrack: {}", l.one_line());
     }
+    if let Some(l) = &s.latency {
+        eprintln!("lanetrack: {}", l.one_line());
+    }
     if let Some(l) = &s.live {
         eprintln!("lanetrack: {}", l.one_line());
     }

@@ -51,6 +51,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "vanishing_point_x",
     "vanishing_point_y",
     "turn",
+    "dropped",
 ];
 
 /// JSON fields with no CSV column (see the module doc for why).
@@ -113,6 +114,7 @@ impl<W: Write> CsvRecords<W> {
             row.push(num(r.vanishing_point.map(|p| p[i])));
         }
         row.push(r.turn.map(|t| t.name().to_string()).unwrap_or_default());
+        row.push(r.dropped.to_string());
         debug_assert_eq!(row.len(), CSV_COLUMNS.len());
         self.out.write_record(row.iter())?;
         Ok(())
@@ -161,6 +163,7 @@ mod tests {
         r.turn = Some(crate::hough::Turn::Straight);
         r.h_samples = vec![240, 250];
         r.lanes = vec![vec![1.0, 2.0], vec![3.0, 4.0]];
+        r.dropped = true;
         r
     }
 

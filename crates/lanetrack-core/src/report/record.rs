@@ -59,6 +59,10 @@ pub struct FrameRecord {
     /// in decoded pixels, and the turn hint it gives.
     pub vanishing_point: Option<[f64; 2]>,
     pub turn: Option<Turn>,
+    /// A live input's frame dropped before the lane work because processing had fallen behind
+    /// the input's clock: nothing was measured or tracked (left out of the JSON when false).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub dropped: bool,
 }
 
 impl FrameRecord {
@@ -91,6 +95,15 @@ impl FrameRecord {
             lanes: Vec::new(),
             vanishing_point: None,
             turn: None,
+            dropped: false,
+        }
+    }
+
+    /// A frame dropped before the lane work (see [`Self::dropped`]).
+    pub fn dropped(frame: u64, pts_s: f64) -> Self {
+        FrameRecord {
+            dropped: true,
+            ..Self::new(frame, pts_s)
         }
     }
 

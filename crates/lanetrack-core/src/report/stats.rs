@@ -172,6 +172,11 @@ impl LaneStats {
 
     /// Take in one record (in frame order).
     pub fn add(&mut self, r: &FrameRecord) {
+        if r.dropped {
+            // Nothing was measured: the frame counts neither for nor against detection, and
+            // the time until the next processed frame goes to the state the last one was in.
+            return;
+        }
         if let Some(p) = self.prev {
             // Timestamps that repeat or go backwards give the frame no time rather than negative.
             let dt = (r.pts_s - p.pts_s).max(0.0);

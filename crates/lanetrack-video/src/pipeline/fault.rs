@@ -1,6 +1,9 @@
-//! Test-only fault injection: make a named stage fail or panic at a given frame.
+//! Test-only fault injection: make a named stage fail or panic at a given frame, or make it slow
+//! from a frame on.
 //!
-//! Set `LANETRACK_FAULT=STAGE:FRAME[:panic]` (e.g. `worker:10`, `track:5:panic`). The check is a
+//! Set `LANETRACK_FAULT=STAGE:FRAME[:panic|:slowMS]` (e.g. `worker:10`, `track:5:panic`,
+//! `track:0:slow80`: every frame from 0 on takes 80 ms more in `track`, which is how the tests
+//! make a run fall behind a live input). The check is a
 //! single comparison per frame when unset, so it stays compiled into release builds, where the
 //! integration tests need it.
 
@@ -14,6 +17,8 @@ pub struct Fault {
     pub stage: String,
     pub frame: u64,
     pub panic: bool,
+    /// Instead of failing, sleep this long on every frame from `frame` on.
+    pub slow_ms: Option<u64>,
 }
 
 impl Fault {
@@ -26,11 +31,17 @@ impl Fault {
         let mut parts = s.split(':');
         let stage = parts.next()?.to_string();
         let frame = parts.next()?.parse().ok()?;
-        let panic = parts.next() == Some("panic");
+        let how = parts.next();
+        let panic = how == Some("panic");
+        let slow_ms = match how.and_then(|h| h.strip_prefix("slow")) {
+            Some(ms) => Some(ms.parse().ok()?),
+            None => None,
+        };
         Some(Fault {
             stage,
             frame,
             panic,
+            slow_ms,
         })
     }
 }
@@ -38,7 +49,18 @@ impl Fault {
 /// Fail (or panic) if `fault` targets this stage and frame.
 pub fn check(fault: &Option<Fault>, stage: &'static str, frame: u64) -> Result<(), PipelineError> {
     match fault {
-        Some(f) if f.frame == frame && stage.starts_with(f.stage.as_str()) => {
+        Some(f) if !stage.starts_with(f.stage.as_str()) => Ok(()),
+        Some(Fault {
+            slow_ms: Some(ms),
+            frame: from,
+            ..
+        }) => {
+            if frame >= *from {
+                std::thread::sleep(std::time::Duration::from_millis(*ms));
+            }
+            Ok(())
+        }
+        Some(f) if f.frame == frame => {
             if f.panic {
                 panic!("injected panic in stage {stage} at frame {frame}");
             }
@@ -59,9 +81,12 @@ mod tests {
             Some(Fault {
                 stage: "track".into(),
                 frame: 5,
-                panic: true
+                panic: true,
+                slow_ms: None,
             })
         );
+        assert_eq!(Fault::parse("track:3:slow40").unwrap().slow_ms, Some(40));
+        assert_eq!(Fault::parse("track:3:slowly"), None);
         assert_eq!(Fault::parse("worker:x"), None);
     }
 
@@ -74,5 +99,16 @@ mod tests {
             check(&f, "worker", 3),
             Err(PipelineError::Injected { frame: 3, .. })
         ));
+    }
+
+    #[test]
+    fn a_slow_stage_waits_from_its_frame_on_and_never_fails() {
+        let f = Fault::parse("track:2:slow30");
+        let t = std::time::Instant::now();
+        assert!(check(&f, "track", 1).is_ok());
+        assert!(t.elapsed() < std::time::Duration::from_millis(30));
+        assert!(check(&f, "track", 5).is_ok());
+        assert!(t.elapsed() >= std::time::Duration::from_millis(30));
+        assert!(check(&f, "worker", 5).is_ok());
     }
 }

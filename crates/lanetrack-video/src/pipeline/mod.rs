@@ -18,6 +18,7 @@
 mod budget;
 mod error;
 mod fault;
+mod live;
 mod options;
 mod process;
 mod reorder;
@@ -83,6 +84,12 @@ pub struct RunResult {
     pub damage: Vec<InputDamage>,
     /// Trouble that did not stop the run (audio that could not be read or kept).
     pub warnings: Vec<String>,
+    /// Arrival to report line, over the frames processed (`None`: none was).
+    pub latency: Option<crate::report::LatencySummary>,
+    /// Frames dropped before the lane work because the pipeline was full (`live`).
+    pub dropped: u64,
+    /// Where a live stream was lost and opened again (`--reconnect`).
+    pub reconnects: Vec<crate::report::Reconnect>,
 }
 
 /// A frame between `track` and the end: its buffers plus the record the tracker made.
@@ -117,6 +124,9 @@ pub fn run(
         opts,
         started: Instant::now(),
         warnings: Mutex::new(Vec::new()),
+        tail_dropped: Mutex::new(None),
+        latency: Mutex::new(None),
+        dropped: std::sync::atomic::AtomicU64::new(0),
     };
     // One frame waiting per worker keeps them all busy; more only adds latency and memory.
     let (work_tx, work_rx) = bounded::<Box<WorkItem>>(threads);
@@ -174,6 +184,7 @@ pub fn run(
         {
             let (work_tx, token_tx, recycle_rx, audio_tx) =
                 (work_tx, token_tx, recycle_rx, audio_tx);
+            let token_rx = token_rx.clone();
             let reader = &mut reader;
             let interrupted = &interrupted;
             handles.push(spawn(s, "decode".into(), move || {
@@ -182,7 +193,7 @@ pub fn run(
                         shared,
                         reader,
                         &work_tx,
-                        &token_tx,
+                        (&token_tx, &token_rx),
                         &recycle_rx,
                         has_writer.then_some(&audio_tx),
                         interrupted,
@@ -269,6 +280,9 @@ pub fn run(
         interrupted: interrupted.load(Ordering::SeqCst),
         damage: reader.damage().to_vec(),
         warnings,
+        latency: shared.latency.lock().ok().and_then(|l| *l),
+        dropped: shared.dropped.load(Ordering::SeqCst),
+        reconnects: reader.reconnects().to_vec(),
     })
 }
 
@@ -281,11 +295,13 @@ fn spawn<'scope, 'env, F: FnOnce() + Send + 'scope>(
     std::thread::Builder::new().name(name).spawn_scoped(s, f)
 }
 
+// Over 120 lines: reading, pacing and the hand-off (with its drops) share the loop's state
+// (the item being decoded into, the frame index, the audio waiting), and each step is a call.
 fn decode_stage(
     shared: &Shared,
     reader: &mut VideoReader,
     work_tx: &Sender<Box<WorkItem>>,
-    token_tx: &Sender<()>,
+    tokens: (&Sender<()>, &Receiver<()>),
     recycle_rx: &Receiver<Box<WorkItem>>,
     audio_tx: Option<&Sender<AudioPacket>>,
     interrupted: &AtomicBool,
@@ -296,6 +312,11 @@ fn decode_stage(
     let mut audio_gone = false;
     let mut audio = Vec::new();
     let on_caller = reader.decodes_on_caller();
+    let mut pace = shared.opts.realtime.then(live::Pace::default);
+    let mut admission = live::Admission::new(shared.opts.drop_when_behind);
+    // A dropped frame's buffers, decoded into again at once.
+    let mut spare_item: Option<Box<WorkItem>> = None;
+    let mut sent = 0u64;
     let result = loop {
         if shared.aborted() {
             break Err(PipelineError::Aborted);
@@ -306,9 +327,10 @@ fn decode_stage(
             // already holds are still taken: a stop keeps everything received.
             reader.stop_reading();
         }
-        let mut item = recycle_rx
-            .try_recv()
-            .unwrap_or_else(|_| Box::new(WorkItem::new(&info)));
+        let mut item = spare_item
+            .take()
+            .or_else(|| recycle_rx.try_recv().ok())
+            .unwrap_or_else(|| Box::new(WorkItem::new(&info)));
         // Audio met while demuxing waits here and is sent after decoding: a send may block,
         // and no stage waits on a channel while it holds a compute permit.
         let mut decode =
@@ -335,17 +357,28 @@ fn decode_stage(
             Err(e) => break Err(e.into()),
         };
         fault::check(&shared.opts.fault, "decode", index)?;
+        if let Some(p) = pace.as_mut() {
+            p.wait(shared, time.pts_s);
+        }
+        let replayed = reader.replaying();
         item.index = index;
+        item.seq = sent;
         item.time = time;
-        if !shared.send(token_tx, ()) || !shared.send(work_tx, item) {
-            break if shared.aborted() {
-                Err(PipelineError::Aborted)
-            } else {
-                Ok(())
-            };
+        item.arrived = (!replayed).then(Instant::now);
+        match admission.hand_off(shared, tokens, work_tx, item, replayed) {
+            live::Handoff::Sent => sent += 1,
+            live::Handoff::Dropped(item) => spare_item = Some(item),
+            live::Handoff::Gone => {
+                break if shared.aborted() {
+                    Err(PipelineError::Aborted)
+                } else {
+                    Ok(())
+                };
+            }
         }
         index += 1;
     };
+    admission.finish(shared, index);
     busy.report(&shared.stats, "decode");
     result
 }
@@ -391,12 +424,20 @@ fn track_stage(
     let mut busy = Busy::new();
     let mut reorder = Reorder::new();
     let mut state = processing.new_sequential_state();
+    let mut outcome = live::Outcome::new();
     let mut next = 0u64;
-    while let Some(item) = shared.recv(done_rx) {
-        reorder.push(item.index, item);
+    // Whether the stages after this one went away first (then frames left waiting are theirs).
+    let downstream_gone = 'frames: loop {
+        let Some(item) = shared.recv(done_rx) else {
+            break false;
+        };
+        reorder.push(item.seq, item);
         while let Some(mut item) = reorder.pop_ready() {
             // The frame has left the fan-out: give its in-flight token back.
             let _ = token_rx.try_recv();
+            outcome
+                .report_dropped(item.index, &mut item.dropped_before, report.as_deref_mut())
+                .map_err(PipelineError::Report)?;
             fault::check(&shared.opts.fault, "track", item.index)?;
             let (record, lane) = shared
                 .budget
@@ -404,17 +445,30 @@ fn track_stage(
             if let Some(r) = report.as_deref_mut() {
                 r.frame(&record).map_err(PipelineError::Report)?;
             }
+            outcome.written(item.arrived);
             next = item.index + 1;
             if !shared.send(tracked_tx, Tracked { item, record, lane }) {
-                busy.report(&shared.stats, "track");
-                return Ok(());
+                break 'frames true;
             }
         }
-    }
+    };
     busy.report(&shared.stats, "track");
+    if downstream_gone {
+        outcome.finish(shared);
+        return Ok(());
+    }
     if reorder.pending() > 0 && !shared.aborted() {
         return Err(PipelineError::LostFrame(next));
     }
+    // The decoder has ended (its queue closed): the frames it dropped after the last one.
+    let tail = shared.tail_dropped.lock().ok().and_then(|mut t| t.take());
+    if let Some((first, mut times)) = tail {
+        let end = first + times.len() as u64;
+        outcome
+            .report_dropped(end, &mut times, report.as_deref_mut())
+            .map_err(PipelineError::Report)?;
+    }
+    outcome.finish(shared);
     Ok(())
 }
 

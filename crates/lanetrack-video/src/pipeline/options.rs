@@ -15,4 +15,10 @@ pub struct RunOptions<'a> {
     /// Set from a signal handler: stop reading, finish what was read, keep a valid output.
     pub stop: Option<&'a AtomicBool>,
     pub fault: Option<Fault>,
+    /// `--realtime`: hand frames on no faster than their timestamps say, so a file stands in
+    /// for a camera (`live`).
+    pub realtime: bool,
+    /// The input cannot wait for the run (a live stream, or a paced file): a frame that finds
+    /// the pipeline full is dropped before the lane work instead of waiting (`live`).
+    pub drop_when_behind: bool,
 }

@@ -56,6 +56,9 @@ impl std::str::FromStr for OutputView {
 #[derive(Debug)]
 pub(crate) struct WorkItem {
     pub index: u64,
+    /// Place among the frames handed on to the workers, from 0: the order the tracker puts
+    /// them back in. The same as `index` unless frames were dropped (`live`).
+    pub seq: u64,
     pub time: FrameTime,
     /// FFmpeg's picture, decoded into by the decoder and read in place by the worker, which
     /// releases it (the empty frame stays for the next decode).
@@ -65,6 +68,13 @@ pub(crate) struct WorkItem {
     pub frame: Yuv420,
     /// The detector's buffers and its measurement from `prepare`.
     scratch: Scratch,
+    /// When the frame left the decoder (for `--realtime`, when its time came), from which its
+    /// latency to the report line is measured; `None` for a stream's first seconds given again
+    /// after the view was found from them, whose wait is the view's, not the pipeline's.
+    pub arrived: Option<std::time::Instant>,
+    /// The times (`pts_s`) of the frames dropped just before this one, which the tracking
+    /// stage reports in order before it (`live`); empty but for a live input that fell behind.
+    pub dropped_before: Vec<f64>,
 }
 
 /// `Send` is required: items, FFmpeg's picture inside, go from the decoder to the workers and on
@@ -79,11 +89,14 @@ impl WorkItem {
     pub fn new(info: &VideoInfo) -> Self {
         WorkItem {
             index: 0,
+            seq: 0,
             time: FrameTime { pts: 0, pts_s: 0.0 },
             decoded: DecodedFrame::new(),
             // Sized when first written: a run without video never touches it.
             frame: Yuv420::new(0, 0, info.color),
             scratch: Scratch::default(),
+            arrived: None,
+            dropped_before: Vec::new(),
         }
     }
 }

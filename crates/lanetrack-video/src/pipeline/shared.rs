@@ -2,7 +2,7 @@
 //! statistics and the core budget; and the sends, receives and stage wrapper that honour the
 //! abort flag, so no stage waits forever on a peer that died.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
@@ -12,6 +12,7 @@ use super::budget::CpuBudget;
 use super::error::PipelineError;
 use super::options::RunOptions;
 use super::stats::Stats;
+use crate::report::LatencySummary;
 
 /// How often a blocked send/receive wakes to look at the abort flag. Short enough that an abort
 /// is felt at once, long enough to cost nothing.
@@ -27,6 +28,12 @@ pub(super) struct Shared<'a> {
     pub started: Instant,
     /// The writer's warnings, handed over when it finishes.
     pub warnings: Mutex<Vec<String>>,
+    /// Frames dropped after the last one handed on (the first's index and their times), set
+    /// by the decoder when the input ends and reported by the tracker after the last frame.
+    pub tail_dropped: Mutex<Option<(u64, Vec<f64>)>>,
+    /// Set by the tracker when it ends: the latency figures and the frames dropped.
+    pub latency: Mutex<Option<LatencySummary>>,
+    pub dropped: AtomicU64,
 }
 
 impl Shared<'_> {

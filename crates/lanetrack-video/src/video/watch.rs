@@ -58,6 +58,11 @@ impl ReadWatch {
         self.0.timed_out.load(Ordering::SeqCst)
     }
 
+    /// Forget that a read timed out (the input was opened again and goes on).
+    pub(crate) fn clear_timed_out(&self) {
+        self.0.timed_out.store(false, Ordering::SeqCst);
+    }
+
     pub fn timeout(&self) -> Option<Duration> {
         (self.0.timeout_ms > 0).then(|| Duration::from_millis(self.0.timeout_ms))
     }

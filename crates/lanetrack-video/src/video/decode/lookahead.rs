@@ -74,6 +74,12 @@ impl VideoReader {
         Some(buffered)
     }
 
+    /// Packets kept by a lookahead are still being given again: the frames decoded now were
+    /// received a while ago, held while the stream was sampled.
+    pub fn replaying(&self) -> bool {
+        !self.lookahead.recording && !self.lookahead.packets.is_empty()
+    }
+
     /// During a replay, the next kept packet.
     pub(super) fn replayed_packet(&mut self) -> Option<ffmpeg::Packet> {
         if self.lookahead.recording {

@@ -15,7 +15,8 @@
 //! (`reader`), used by every step of reading a packet; each step is a file of methods on it:
 //! opening an input (`open`), reading packets into frames (`read`), the audio side
 //! (`audio_side`), the conversion of pictures to what the stages read (`conform`) and a
-//! stream's first packets kept and decoded again after it was sampled (`lookahead`).
+//! stream's first packets kept and decoded again after it was sampled (`lookahead`), and a live
+//! stream opened again when its connection drops (`reconnect`).
 
 mod audio_side;
 mod conform;
@@ -24,6 +25,7 @@ mod lookahead;
 mod open;
 mod read;
 mod reader;
+mod reconnect;
 
 pub use lookahead::Buffered;
 pub use reader::{VideoReader, WantedFrames};

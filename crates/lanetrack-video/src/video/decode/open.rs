@@ -47,6 +47,13 @@ impl VideoReader {
         }
     }
 
+    /// Whether `path` is a live stream URL (udp, rtp, rtsp, rtmp, srt…): one whose sender goes
+    /// at its own pace and cannot be made to wait, unlike a pipe's writer (held back while the
+    /// pipe is full) or a stored file.
+    pub fn is_live_stream(path: &Path) -> bool {
+        Source::of(path) == Source::Url && !crate::video::source::is_stored_url(path)
+    }
+
     /// Whether FFmpeg decodes on the calling thread (one decoding thread), so a call to
     /// [`Self::next_frame`] is all computation rather than mostly waiting for its frame threads.
     pub fn decodes_on_caller(&self) -> bool {
@@ -320,6 +327,7 @@ impl VideoReader {
             watch,
             continuity: Continuity::default(),
             lookahead: Lookahead::default(),
+            reconnecting: Default::default(),
             _pipe: pipe,
         })
     }

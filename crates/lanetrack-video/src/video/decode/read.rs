@@ -179,6 +179,7 @@ impl VideoReader {
             match self.decoder.receive_frame(&mut out.frame) {
                 Ok(()) => {
                     let time = self.frame_time(&out.frame);
+                    self.note_frame(self.frames_out, time.pts_s);
                     self.conform(out)?;
                     self.frames_out += 1;
                     return Ok(Some(time));
@@ -241,6 +242,10 @@ impl VideoReader {
                         .filter(|_| !replayed)
                         .and_then(|tb| self.continuity.fix(&mut packet, tb));
                     self.keep_packet(&packet);
+                    if !replayed {
+                        let video = packet.stream() == self.stream_index;
+                        self.note_read(packet.pts().filter(|_| video).map(|p| p as f64 * tb));
+                    }
                     if let (Some(j), true) = (jump, packet.stream() == self.stream_index) {
                         self.warnings.push(format!(
                             "timestamps jump {} by {:.3} s at input time {:.3} s (near frame \
@@ -303,6 +308,7 @@ impl VideoReader {
                         on_audio(packet);
                     }
                 }
+                Err(ffmpeg::Error::Eof) if self.reopen("the stream ended") => {}
                 Err(ffmpeg::Error::Eof) => {
                     // The audio that goes with the last frames (and a little after).
                     self.pump_audio(self.video_read_s + AUDIO_LEAD_S, on_audio);
@@ -311,9 +317,12 @@ impl VideoReader {
                 // The watch ended the read (a stop, or no data for too long): the input ends
                 // here, and what was read is decoded and kept.
                 Err(ffmpeg::Error::Exit) if self.watch.stopped() || self.watch.timed_out() => {
+                    let secs = self.watch.timeout().map_or(0.0, |t| t.as_secs_f64());
+                    if !self.watch.stopped() && self.reopen(&format!("no data came for {secs} s")) {
+                        continue;
+                    }
                     if self.watch.timed_out() && !self.watch.stopped() {
                         // A dead feed: the run ends as one cut short, keeping what came.
-                        let secs = self.watch.timeout().map_or(0.0, |t| t.as_secs_f64());
                         self.note_damage(
                             DamageKind::TimedOut,
                             None,
@@ -327,8 +336,11 @@ impl VideoReader {
                     let why = log::take_recent()
                         .map(|d| format!(" ({d})"))
                         .unwrap_or_default();
-                    self.note_damage(DamageKind::ReadError, None, format!("read error: {e}{why}"));
-                    if self.consecutive_read_errors >= MAX_CONSECUTIVE_READ_ERRORS {
+                    let message = format!("read error: {e}{why}");
+                    self.note_damage(DamageKind::ReadError, None, message.clone());
+                    if self.consecutive_read_errors >= MAX_CONSECUTIVE_READ_ERRORS
+                        && !self.reopen(&message)
+                    {
                         return self.send_eof();
                     }
                 }

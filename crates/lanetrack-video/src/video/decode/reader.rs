@@ -64,6 +64,8 @@ pub struct VideoReader {
     pub(super) continuity: Continuity,
     /// The packets kept while a stream is sampled, to be decoded again (`lookahead`).
     pub(super) lookahead: Lookahead,
+    /// `--reconnect`'s state and the gaps it met (`reconnect`).
+    pub(super) reconnecting: Reconnecting,
     /// The FIFO FFmpeg reads as `pipe:N`, closed only after `input` (fields drop in order).
     pub(super) _pipe: Option<Pipe>,
 }
@@ -88,6 +90,20 @@ pub(super) struct Lookahead {
     /// The input ended (its end, a stop, the timeout, too many errors) while packets were kept:
     /// the replay ends there too, without reading the input again.
     pub(super) input_ended: bool,
+}
+
+/// Where the reader is in the reconnection's bookkeeping.
+#[derive(Debug, Default)]
+pub(super) struct Reconnecting {
+    /// `--reconnect` was asked for (and the input is a live stream).
+    pub(super) enabled: bool,
+    /// When the last packet was read from the input.
+    pub(super) last_read: Option<std::time::Instant>,
+    pub(super) done: Vec<crate::report::Reconnect>,
+    /// The latest reconnection still waits for its first packet (for the gap) or its first
+    /// frame (for the frame numbers).
+    pub(super) awaiting_packet: bool,
+    pub(super) awaiting_frame: bool,
 }
 
 /// Which frames a reader decodes besides the reference frames ([`VideoReader::decode_only`]):
