@@ -241,3 +241,118 @@ fn reconnect_opens_a_dropped_feed_again_and_reports_the_gap() {
     assert_every_frame_in_order(&recs, recs.len());
     assert!(num(&recs[after as usize]["pts_s"]) >= num(&gap["resumed_at_s"]) - 1e-6);
 }
+
+/// Waits until some socket on this machine listens on TCP `port` (the kernel's own table; state
+/// `0A` is LISTEN).
+fn wait_for_tcp_listener(port: u16, limit: Duration) {
+    let wanted = format!(":{port:04X}");
+    let start = Instant::now();
+    loop {
+        let table = std::fs::read_to_string("/proc/net/tcp").unwrap_or_default();
+        let listening = table.lines().skip(1).any(|row| {
+            let cols: Vec<&str> = row.split_whitespace().collect();
+            cols.len() > 3 && cols[1].ends_with(&wanted) && cols[3] == "0A"
+        });
+        if listening {
+            return;
+        }
+        assert!(
+            start.elapsed() < limit,
+            "nothing listens on TCP {port} within {limit:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// A TCP port nobody listens on right now.
+fn free_tcp_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free TCP port")
+        .port()
+}
+
+#[test]
+#[cfg_attr(
+    not(shared_data),
+    ignore = "needs ../shared/data, the footage that is not in the repo"
+)]
+fn solid_white_right_over_rtsp_on_loopback_stopped_after_5_s_keeps_every_frame_received() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/lanelines-p1/solidWhiteRight.mp4");
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let ts = d.join("swr.ts");
+    ffmpeg(&[
+        "-i",
+        src.to_str().unwrap(),
+        "-an",
+        "-c",
+        "copy",
+        "-f",
+        "mpegts",
+        ts.to_str().unwrap(),
+    ]);
+    let port = free_tcp_port();
+    let url = format!("rtsp://127.0.0.1:{port}/live");
+    let (out, report, summary) = (
+        d.join("rtsp.mp4"),
+        d.join("rtsp.jsonl"),
+        d.join("rtsp.json"),
+    );
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    // lanetrack is the RTSP server here (`?listen`): the camera side pushes to it, as a
+    // dashcam's uploader or `ffmpeg -f rtsp` does.
+    let child = spawn_url(
+        &format!("{url}?listen"),
+        &[
+            "--timeout",
+            "30",
+            "-o",
+            &s(&out),
+            "--report",
+            &s(&report),
+            "--summary",
+            &s(&summary),
+        ],
+    );
+    wait_for_tcp_listener(port, Duration::from_secs(60));
+    let mut sender = std::process::Command::new("ffmpeg")
+        .args(["-v", "error", "-nostdin", "-re", "-i"])
+        .arg(&ts)
+        .args(["-c", "copy", "-f", "rtsp", "-rtsp_transport", "tcp"])
+        .arg(&url)
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("ffmpeg CLI");
+    std::thread::sleep(Duration::from_secs(5));
+    crate::never_lose::send_signal(&child, "INT");
+    let (code, stderr, _) = wait_with_peak(child, Duration::from_secs(120));
+    let _ = sender.kill();
+    let _ = sender.wait();
+    assert_eq!(code, Some(130), "{stderr}");
+    // A playable MP4 of what came, and a report line for every frame received, in order.
+    assert!(decode_errors(&out).is_empty(), "{}", decode_errors(&out));
+    let recs = read_jsonl(&report);
+    assert_every_frame_in_order(&recs, recs.len());
+    let kept: Vec<&Value> = recs.iter().filter(|r| r["dropped"] != true).collect();
+    let frames = crate::never_lose::video_frames(&out) as usize;
+    assert_eq!(kept.len(), frames, "{stderr}");
+    // Five seconds of a 25 fps stream, give or take the connection's set-up.
+    assert!(
+        (75..=140).contains(&recs.len()),
+        "{} frames: {stderr}",
+        recs.len()
+    );
+    let detected = kept.iter().filter(|r| r["detected"] == true).count();
+    let rate = detected as f64 / kept.len() as f64;
+    eprintln!(
+        "solidWhiteRight over RTSP: {} frames, detected {:.1} %",
+        recs.len(),
+        100.0 * rate
+    );
+    assert!(rate >= 0.95, "detected {rate:.3}: {stderr}");
+    let sum = read_json(&summary);
+    assert_eq!(sum["interrupted"], true, "{sum}");
+    assert_eq!(sum["warp"]["source"], "auto", "{sum}");
+}

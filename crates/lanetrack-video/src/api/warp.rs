@@ -108,14 +108,18 @@ pub(super) fn choose_warp(
     )
     .camera_focal(camera.map(|c| c.fx))
     .threads(budget.0);
-    if let Some(stop) = budget.1 {
+    let reopenable = VideoReader::can_reopen(&input);
+    // A stream's samples are in memory once read, and the estimate from them takes a fraction
+    // of a second: a stop while its first seconds were read still processes what was held,
+    // which needs their view, so only a file's estimate (sampling it is the long part) stops.
+    if let (Some(stop), true) = (budget.1, reopenable) {
         estimator = estimator.stop_flag(stop);
     }
     let plan = SamplePlan {
         stream: Some(info.stream_index),
         ..SamplePlan::default()
     };
-    let (estimate, buffered) = if VideoReader::can_reopen(&input) {
+    let (estimate, buffered) = if reopenable {
         let views = video_views(&estimator, &input, &plan, camera, &inside);
         (views, None)
     } else {

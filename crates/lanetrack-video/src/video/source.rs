@@ -94,17 +94,55 @@ pub(super) fn is_stored_url(path: &Path) -> bool {
 /// FFmpeg's options for opening `path`: RTSP over TCP (FFmpeg tries UDP first, whose lost
 /// packets tear a dashcam's frames on a busy network and which many cameras behind NAT never
 /// deliver at all; `?rtsp_transport=` is not something FFmpeg reads from the URL, so this is the
-/// default here).
+/// default here), and for an RTSP URL ending in `?listen`, FFmpeg's listen mode: lanetrack is
+/// the server a sender pushes the stream to (`ffmpeg ... -f rtsp rtsp://host:port/path`).
 pub(super) fn input_options(path: &Path) -> ffmpeg_next::Dictionary<'static> {
     let mut options = ffmpeg_next::Dictionary::new();
-    let s = path.to_string_lossy();
-    let scheme = s
-        .split_once("://")
-        .map(|(scheme, _)| scheme.to_ascii_lowercase());
-    if matches!(scheme.as_deref(), Some("rtsp" | "rtsps")) {
+    if is_rtsp(path) {
         options.set("rtsp_transport", "tcp");
+        if rtsp_listen_split(path).is_some() {
+            options.set("rtsp_flags", "listen");
+        }
     }
     options
+}
+
+/// The URL FFmpeg opens for `path`: the path itself, but for an RTSP URL without the `?listen`
+/// that only lanetrack reads (FFmpeg's listener would take it for part of the stream's path).
+pub(super) fn ffmpeg_url(path: &Path) -> std::path::PathBuf {
+    match rtsp_listen_split(path) {
+        Some(url) => url.into(),
+        None => path.to_path_buf(),
+    }
+}
+
+fn is_rtsp(path: &Path) -> bool {
+    let s = path.to_string_lossy();
+    s.split_once("://")
+        .is_some_and(|(scheme, _)| matches!(scheme.to_ascii_lowercase().as_str(), "rtsp" | "rtsps"))
+}
+
+/// An RTSP URL's other parameters with `listen` taken out, when `listen` is one of them.
+fn rtsp_listen_split(path: &Path) -> Option<String> {
+    if !is_rtsp(path) {
+        return None;
+    }
+    let s = path.to_string_lossy();
+    let (base, query) = s.split_once('?')?;
+    let params: Vec<&str> = query.split('&').collect();
+    let rest: Vec<&str> = params
+        .iter()
+        .copied()
+        .filter(|p| *p != "listen" && *p != "listen=1")
+        .collect();
+    if rest.len() == params.len() {
+        return None;
+    }
+    Some(if rest.is_empty() {
+        base.to_string()
+    } else {
+        format!("{base}?{}", rest.join("&"))
+    })
 }
 
 #[cfg(test)]
@@ -116,6 +154,18 @@ mod tests {
         let opts = |p: &str| input_options(Path::new(p));
         assert_eq!(opts("rtsp://cam/live").get("rtsp_transport"), Some("tcp"));
         assert_eq!(opts("RTSPS://cam/live").get("rtsp_transport"), Some("tcp"));
+        let listen = opts("rtsp://127.0.0.1:8554/live?listen");
+        assert_eq!(listen.get("rtsp_flags"), Some("listen"));
+        assert_eq!(listen.get("rtsp_transport"), Some("tcp"));
+        let url = |p: &str| ffmpeg_url(Path::new(p)).to_string_lossy().into_owned();
+        assert_eq!(
+            url("rtsp://127.0.0.1:8554/live?listen"),
+            "rtsp://127.0.0.1:8554/live"
+        );
+        assert_eq!(url("rtsp://h/live?a=1&listen&b=2"), "rtsp://h/live?a=1&b=2");
+        assert_eq!(url("rtsp://h/live?listening"), "rtsp://h/live?listening");
+        assert_eq!(url("udp://h:5000?listen"), "udp://h:5000?listen");
+        assert_eq!(opts("rtsp://h/live?listening").get("rtsp_flags"), None);
         for p in [
             "udp://127.0.0.1:5000",
             "drive.mp4",

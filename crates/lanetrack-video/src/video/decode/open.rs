@@ -15,7 +15,7 @@ use crate::video::info::VideoInfo;
 use crate::video::log;
 use crate::video::pipe::{open_ended, Pipe};
 use crate::video::rotate::Rotation;
-use crate::video::source::{check_readable_file, input_options, Source};
+use crate::video::source::{check_readable_file, ffmpeg_url, input_options, Source};
 use crate::video::stream::{
     choose_video_stream, coded_size, color_info, describe_stream, describe_streams, display_matrix,
     is_attached_picture, set_discard,
@@ -132,7 +132,7 @@ impl VideoReader {
         let input = pipe.and_then(|pipe| {
             let name = pipe
                 .as_ref()
-                .map_or_else(|| path.to_path_buf(), Pipe::ffmpeg_name);
+                .map_or_else(|| ffmpeg_url(path), Pipe::ffmpeg_name);
             ffmpeg::format::input_with_interrupt_and_dictionary(
                 &name,
                 watch.callback(),

@@ -228,7 +228,9 @@ impl VideoReader {
             // while probing (returned without any I/O, so the interrupt callback never sees
             // them), so nothing is written. Later, packets already buffered are still taken
             // (everything received is kept) until a read needs I/O and the callback ends it.
-            if self.watch.stopped() && self.frames_out == 0 {
+            // A stream's first seconds, held while its view was found, were received: a stop
+            // while they were read still processes them.
+            if self.watch.stopped() && self.frames_out == 0 && !self.replaying() {
                 return self.send_eof();
             }
             let Some((mut packet, read, replayed)) = self.next_packet() else {

@@ -8,7 +8,7 @@ use ffmpeg_next as ffmpeg;
 
 use super::reader::{AudioSide, VideoReader};
 use crate::report::Reconnect;
-use crate::video::source::input_options;
+use crate::video::source::{ffmpeg_url, input_options};
 use crate::video::stream::set_discard;
 
 /// Tries at opening the stream again after each drop. Each waits at most `--timeout` for the
@@ -45,7 +45,7 @@ impl VideoReader {
             }
             self.watch.begin_read();
             let opened = ffmpeg::format::input_with_interrupt_and_dictionary(
-                &self.path,
+                &ffmpeg_url(&self.path),
                 self.watch.callback(),
                 input_options(&self.path),
             );
