@@ -149,7 +149,7 @@ fn a_run_too_slow_for_its_input_drops_frames_before_the_lane_work_and_says_which
     let n = dropped.len() as u64;
     assert_eq!(summary["live"]["dropped"].as_u64(), Some(n), "{summary}");
     // Half the frames or so; at least a third however the machine is loaded.
-    assert!(n >= 125 / 3 && n < 125, "{n} of 125 dropped: {stderr}");
+    assert!((125 / 3..125).contains(&n), "{n} of 125 dropped: {stderr}");
     assert_eq!(summary["frames"].as_u64(), Some(125 - n), "{summary}");
     for r in &dropped {
         // Nothing was measured or tracked on a dropped frame.

@@ -78,7 +78,8 @@ impl LatencyHistogram {
             })
             .unwrap_or(BINS - 1);
         let value = match bin {
-            0 => FLOOR_MS / 2.0,
+            // At most 10 µs: as good as none.
+            0 => 0.0,
             b => FLOOR_MS * GROWTH.powf(b as f64 - 0.5),
         };
         // A bin's middle can lie past the largest value in it.

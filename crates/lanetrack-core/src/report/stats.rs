@@ -339,6 +339,24 @@ mod tests {
     }
 
     #[test]
+    fn dropped_frames_count_neither_for_nor_against_the_lane() {
+        // Every other frame of "TTTTTT" dropped: the same as three tracked frames 0.2 s apart.
+        let mut s = LaneStats::new();
+        for r in records("TTTTTT") {
+            let r = if r.frame % 2 == 1 {
+                FrameRecord::dropped(r.frame, r.pts_s)
+            } else {
+                r
+            };
+            s.frame(&r).unwrap();
+        }
+        let sum = s.finish();
+        assert_eq!((sum.frames, sum.detected_frames), (3, 3));
+        assert_eq!(sum.detection_rate, 1.0);
+        assert!(sum.longest_no_lane.is_none(), "{sum:?}");
+    }
+
+    #[test]
     fn states_time_and_stretches_without_a_lane() {
         let mut s = LaneStats::new();
         for r in records("AATTTLLCLLLT") {

@@ -465,7 +465,7 @@ fn track_stage(
     if let Some((first, mut times)) = tail {
         let end = first + times.len() as u64;
         outcome
-            .report_dropped(end, &mut times, report.as_deref_mut())
+            .report_dropped(end, &mut times, report)
             .map_err(PipelineError::Report)?;
     }
     outcome.finish(shared);
