@@ -24,16 +24,16 @@ mod process;
 mod reorder;
 mod shared;
 mod stats;
+mod types;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use crossbeam_channel::{bounded, Receiver, Sender};
 
 use crate::detector::FrameLane;
 use crate::frame::Yuv420;
-use crate::report::StageStat;
 pub use error::PipelineError;
 pub use fault::{Fault, FAULT_ENV};
 pub use options::RunOptions;
@@ -41,9 +41,10 @@ pub use process::OutputView;
 pub(crate) use process::Processing;
 use process::WorkItem;
 use stats::Stats;
+pub use types::{NoProgress, Progress, RunResult};
 
 use crate::report::{FrameRecord, FrameSink};
-use crate::video::{AudioPacket, InputDamage, VideoReader, VideoWriter};
+use crate::video::{AudioPacket, VideoReader, VideoWriter};
 use budget::CpuBudget;
 use reorder::Reorder;
 use shared::{Shared, POLL};
@@ -56,41 +57,6 @@ const FRAME_MEMORY_BUDGET: usize = 768 << 20;
 /// Pictures at least this large (a little under 4K's 12.4 MB; 1440p is 5.5 MB) get the
 /// shallower queues of a run whose encoder is far slower than everything else.
 const LARGE_FRAME_BYTES: usize = 8 << 20;
-
-/// Told about finished frames; return `false` to stop the run gracefully (like Ctrl-C).
-pub trait Progress: Sync {
-    /// Called once before the first frame by [`crate::Pipeline::run`] with the container's
-    /// frame count, when it gives one (to size a progress bar).
-    fn start(&self, _frames_hint: Option<u64>) {}
-    fn frame_done(&self, frames_done: u64) -> bool;
-}
-
-/// Progress that shows nothing.
-pub struct NoProgress;
-
-impl Progress for NoProgress {
-    fn frame_done(&self, _: u64) -> bool {
-        true
-    }
-}
-
-/// What a finished (or gracefully stopped) run did.
-#[derive(Debug)]
-pub struct RunResult {
-    pub frames: u64,
-    pub wall: Duration,
-    pub stages: std::collections::BTreeMap<String, StageStat>,
-    pub interrupted: bool,
-    pub damage: Vec<InputDamage>,
-    /// Trouble that did not stop the run (audio that could not be read or kept).
-    pub warnings: Vec<String>,
-    /// Arrival to report line, over the frames processed (`None`: none was).
-    pub latency: Option<crate::report::LatencySummary>,
-    /// Frames dropped before the lane work because the pipeline was full (`live`).
-    pub dropped: u64,
-    /// Where a live stream was lost and opened again (`--reconnect`).
-    pub reconnects: Vec<crate::report::Reconnect>,
-}
 
 /// A frame between `track` and the end: its buffers plus the record the tracker made.
 struct Tracked {

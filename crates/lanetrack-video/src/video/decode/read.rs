@@ -218,6 +218,9 @@ impl VideoReader {
     }
 
     /// Read packets until one has been sent to the decoder, or the end of input is signalled.
+    // Over 120 lines: each kind of packet and each way a read ends (its end, a stop, the
+    // timeout, an error, each of the last three perhaps a reconnection) is one arm of the loop
+    // over the reader's state; what an arm does beyond a line or two is a call.
     fn feed_decoder(&mut self, on_audio: &mut dyn FnMut(ffmpeg::Packet)) -> Result<(), VideoError> {
         if matches!(self.audio, AudioSide::Pending) {
             self.start_audio();
