@@ -229,9 +229,11 @@ fn reconnect_opens_a_dropped_feed_again_and_reports_the_gap() {
     let gaps = sum["live"]["reconnects"].as_array().unwrap();
     assert_eq!(gaps.len(), 1, "{sum}");
     let gap = &gaps[0];
-    // The silence: two seconds until the timeout plus the wait for the sender to start again.
+    // The silence between the last packet read and the first after: the test's 2.5 s pause,
+    // less how far the reader was behind the sender when it stopped (seen at 1.5 s on a loaded
+    // machine), plus the wait for the stream to be opened again.
     let gap_s = num(&gap["gap_s"]);
-    assert!((2.0..10.0).contains(&gap_s), "{gap}");
+    assert!((1.0..10.0).contains(&gap_s), "{gap}");
     let after = gap["first_frame_after"].as_u64().unwrap();
     assert_eq!(gap["last_frame_before"].as_u64(), Some(after - 1), "{gap}");
     // Both plays are in the report (125 frames each, give or take what UDP lost), numbered on
