@@ -125,6 +125,8 @@ pub struct Pipeline<'a> {
     stop: Option<&'a AtomicBool>,
     read_timeout: Option<std::time::Duration>,
     progress: Option<&'a dyn Progress>,
+    realtime: bool,
+    reconnect: bool,
 }
 
 impl<'a> Pipeline<'a> {
@@ -151,6 +153,8 @@ impl<'a> Pipeline<'a> {
             stop: None,
             read_timeout: None,
             progress: None,
+            realtime: false,
+            reconnect: false,
         }
     }
 
@@ -313,6 +317,22 @@ impl<'a> Pipeline<'a> {
         self
     }
 
+    /// Hand frames on no faster than their timestamps say, so a file plays as a camera would
+    /// send it; like a live stream's, a frame that finds the pipeline full is then dropped
+    /// (reported as such) rather than waited for.
+    pub fn realtime(mut self, on: bool) -> Self {
+        self.realtime = on;
+        self
+    }
+
+    /// Open a live stream URL again when its connection drops (its end, read errors, or
+    /// [`Self::read_timeout`] without data) and go on; the gaps are in the summary's
+    /// `live.reconnects`. No effect on other inputs.
+    pub fn reconnect(mut self, on: bool) -> Self {
+        self.reconnect = on;
+        self
+    }
+
     /// Told about every finished frame; it can also stop the run.
     pub fn progress(mut self, progress: &'a dyn Progress) -> Self {
         self.progress = Some(progress);
@@ -418,6 +438,8 @@ impl<'a> Pipeline<'a> {
             read_timeout: self.read_timeout,
             progress: self.progress,
             fault: Fault::from_env(),
+            realtime: self.realtime,
+            reconnect: self.reconnect,
         })
     }
 }

@@ -172,6 +172,11 @@ impl LaneStats {
 
     /// Take in one record (in frame order).
     pub fn add(&mut self, r: &FrameRecord) {
+        if r.dropped {
+            // Nothing was measured: the frame counts neither for nor against detection, and
+            // the time until the next processed frame goes to the state the last one was in.
+            return;
+        }
         if let Some(p) = self.prev {
             // Timestamps that repeat or go backwards give the frame no time rather than negative.
             let dt = (r.pts_s - p.pts_s).max(0.0);
@@ -331,6 +336,24 @@ mod tests {
                 r
             })
             .collect()
+    }
+
+    #[test]
+    fn dropped_frames_count_neither_for_nor_against_the_lane() {
+        // Every other frame of "TTTTTT" dropped: the same as three tracked frames 0.2 s apart.
+        let mut s = LaneStats::new();
+        for r in records("TTTTTT") {
+            let r = if r.frame % 2 == 1 {
+                FrameRecord::dropped(r.frame, r.pts_s)
+            } else {
+                r
+            };
+            s.frame(&r).unwrap();
+        }
+        let sum = s.finish();
+        assert_eq!((sum.frames, sum.detected_frames), (3, 3));
+        assert_eq!(sum.detection_rate, 1.0);
+        assert!(sum.longest_no_lane.is_none(), "{sum:?}");
     }
 
     #[test]

@@ -78,7 +78,7 @@ impl RunPlan<'_> {
         }
         let view_known_s = started.elapsed().as_secs_f64();
         let processing = self.processing(&info, camera.as_ref(), &chosen)?;
-        let live_input = !VideoReader::can_reopen(&self.input);
+        let live_input = self.realtime || !VideoReader::can_reopen(&self.input);
         let Ran {
             result,
             stats,
@@ -146,10 +146,13 @@ impl RunPlan<'_> {
             input_damage: result.damage.iter().map(describe_damage).collect(),
             lane: Some(stats.finish()),
             warp: chosen.record,
+            latency: result.latency,
             live: live_input.then(|| LiveSummary {
                 buffered: buffered.map(live::buffered_summary),
                 view_known_s: buffered.map(|_| view_known_s),
                 first_record_s: first.at_s(),
+                dropped: result.dropped,
+                reconnects: result.reconnects,
             }),
         };
         Ok(RunSummary {
@@ -184,6 +187,7 @@ impl RunPlan<'_> {
             // Audio that is not written is not read either (nor can it stop the video).
             reader.without_audio();
         }
+        reader.reconnect_on_drop(self.reconnect);
         self.encode.fragmented |= !VideoReader::can_reopen(&self.input);
         let pending_video = match (&self.output, self.encode.fragmented) {
             (Some(p), true) => Some(PendingFile::in_place(p)?),
@@ -251,6 +255,8 @@ impl RunPlan<'_> {
             cpu_limit: self.cpu_limit,
             stop: self.stop,
             fault: self.fault.take(),
+            realtime: self.realtime,
+            drop_when_behind: self.realtime || VideoReader::is_live_stream(&self.input),
         };
         let progress = self.progress.unwrap_or(&NoProgress);
         progress.start(reader.info().frames_hint);

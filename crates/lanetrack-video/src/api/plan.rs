@@ -51,6 +51,10 @@ pub struct RunPlan<'a> {
     pub(super) read_timeout: Option<Duration>,
     pub(super) progress: Option<&'a dyn Progress>,
     pub(super) fault: Option<Fault>,
+    /// Frames handed on no faster than their timestamps ([`Pipeline::realtime`](super::Pipeline::realtime)).
+    pub(super) realtime: bool,
+    /// A dropped stream URL is opened again.
+    pub(super) reconnect: bool,
 }
 
 impl<'a> RunPlan<'a> {

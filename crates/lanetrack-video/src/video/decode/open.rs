@@ -15,7 +15,7 @@ use crate::video::info::VideoInfo;
 use crate::video::log;
 use crate::video::pipe::{open_ended, Pipe};
 use crate::video::rotate::Rotation;
-use crate::video::source::{check_readable_file, input_options, Source};
+use crate::video::source::{check_readable_file, ffmpeg_url, input_options, Source};
 use crate::video::stream::{
     choose_video_stream, coded_size, color_info, describe_stream, describe_streams, display_matrix,
     is_attached_picture, set_discard,
@@ -45,6 +45,13 @@ impl VideoReader {
                     && std::fs::metadata(path).map_or(true, |m| m.is_file())
             }
         }
+    }
+
+    /// Whether `path` is a live stream URL (udp, rtp, rtsp, rtmp, srt…): one whose sender goes
+    /// at its own pace and cannot be made to wait, unlike a pipe's writer (held back while the
+    /// pipe is full) or a stored file.
+    pub fn is_live_stream(path: &Path) -> bool {
+        Source::of(path) == Source::Url && !crate::video::source::is_stored_url(path)
     }
 
     /// Whether FFmpeg decodes on the calling thread (one decoding thread), so a call to
@@ -125,7 +132,7 @@ impl VideoReader {
         let input = pipe.and_then(|pipe| {
             let name = pipe
                 .as_ref()
-                .map_or_else(|| path.to_path_buf(), Pipe::ffmpeg_name);
+                .map_or_else(|| ffmpeg_url(path), Pipe::ffmpeg_name);
             ffmpeg::format::input_with_interrupt_and_dictionary(
                 &name,
                 watch.callback(),
@@ -320,6 +327,7 @@ impl VideoReader {
             watch,
             continuity: Continuity::default(),
             lookahead: Lookahead::default(),
+            reconnecting: Default::default(),
             _pipe: pipe,
         })
     }
