@@ -1,5 +1,5 @@
 //! `lanetrack eval`: score a pipeline report against ground truth, or the still-image detector
-//! against TuSimple-format labels.
+//! against a benchmark's labels (TuSimple, CULane).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -9,56 +9,84 @@ use clap::Args;
 
 #[derive(Args, Debug)]
 #[command(
-    after_help = "Examples:\n  lanetrack synth -o s.mp4 --scenario gentle\n  lanetrack run s.mp4 --camera s.camera.toml --config s.config.toml --no-video --report s.jsonl\n  lanetrack eval --report s.jsonl --truth s.truth.jsonl --json scores.json\n\n  lanetrack synth --tusimple stills/ --frames 20\n  lanetrack eval --tusimple stills/label_data.json --images stills/ --camera stills/camera.toml --config stills/config.toml"
+    after_help = "Examples:\n  lanetrack synth -o s.mp4 --scenario gentle\n  lanetrack run s.mp4 --camera s.camera.toml --config s.config.toml --no-video --report s.jsonl\n  lanetrack eval --report s.jsonl --truth s.truth.jsonl --json scores.json\n\n  lanetrack synth --tusimple stills/ --frames 20\n  lanetrack eval --tusimple stills/label_data.json --images stills/\n  lanetrack eval --culane culane/list/test.txt --images culane/ --predictions preds/"
 )]
 pub struct EvalArgs {
     /// The pipeline's per-frame report (JSON lines).
-    #[arg(long, requires = "truth", required_unless_present = "tusimple")]
+    #[arg(long, requires = "truth", required_unless_present_any = ["tusimple", "culane"])]
     pub report: Option<PathBuf>,
     /// Ground truth (JSON lines, as written by `lanetrack synth`).
     #[arg(long, requires = "report")]
     pub truth: Option<PathBuf>,
     /// TuSimple label file (one JSON object per line: raw_file, h_samples, lanes): run the
     /// still-image detector on each picture and score its two ego lines.
-    #[arg(long, value_name = "LABELS", conflicts_with_all = ["report", "truth"], requires = "images")]
+    #[arg(long, value_name = "LABELS", conflicts_with_all = ["report", "truth", "culane"], requires = "images")]
     pub tusimple: Option<PathBuf>,
-    /// Directory the labels' `raw_file` paths are relative to.
-    #[arg(long, value_name = "DIR", requires = "tusimple")]
+    /// CULane list file (one picture per line, relative to --images; its labels beside it as
+    /// `.lines.txt`): F1 at IoU 0.5 of 30 px wide lines, as CULane's toolkit scores. Repeat for
+    /// per-category lists: each is scored, then all together.
+    #[arg(long, value_name = "LIST", conflicts_with_all = ["report", "truth"], requires = "images")]
+    pub culane: Vec<PathBuf>,
+    /// Directory the labels' picture paths are relative to.
+    #[arg(long, value_name = "DIR")]
     pub images: Option<PathBuf>,
-    /// Camera calibration for the pictures (with --tusimple).
-    #[arg(long, value_name = "FILE", requires = "tusimple")]
+    /// Camera calibration for the pictures (with --tusimple or --culane).
+    #[arg(long, value_name = "FILE")]
     pub camera: Option<PathBuf>,
-    /// Lane config (TOML) for the detector (with --tusimple).
-    #[arg(long, requires = "tusimple")]
+    /// Lane config (TOML) for the detector (with --tusimple or --culane).
+    #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Also write the scores as JSON here.
+    /// The pictures' view: `set` estimates one from the set's pictures together (one camera;
+    /// one view per folder for CULane), `per-picture` each picture's own, `config` the config's
+    /// `[warp]`. Default: `config` when the config sets `[warp] src`, else `set`.
+    #[arg(long, value_name = "set|per-picture|config")]
+    pub view: Option<ViewArg>,
+    /// Write the detector's lines in the benchmark's own format: a TuSimple JSON lines file, or
+    /// a directory of CULane `.lines.txt` files laid out as the pictures are.
+    #[arg(long, value_name = "FILE|DIR")]
+    pub predictions: Option<PathBuf>,
+    /// Pictures measured at once (and threads of the view's search). Default: all cores.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Also write the scores as JSON here (with the stills: one row per picture, the reason
+    /// for every miss).
     #[arg(long)]
     pub json: Option<PathBuf>,
 }
 
-pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
-    if let (Some(labels), Some(images)) = (&args.tusimple, &args.images) {
-        let config = match &args.config {
-            Some(p) => lanetrack::config::Config::load(p)?.lane,
-            None => lanetrack::lane::LaneConfig::default(),
-        };
-        // Rescaled per picture size by the lane finder, as for video.
-        let camera = args
-            .camera
-            .as_deref()
-            .map(lanetrack::camera::CameraModel::load)
-            .transpose()?;
-        let summary =
-            lanetrack::eval::stills::evaluate_stills(labels, images, &config, camera.as_ref())
-                .with_context(|| format!("evaluate stills of {}", labels.display()))?;
-        println!("{summary}");
-        if let Some(path) = &args.json {
-            lanetrack::eval::write_json(&summary, path)?;
+/// `--view` as clap parses it.
+#[derive(Clone, Copy, Debug)]
+pub struct ViewArg(pub lanetrack::eval::still_view::ViewMode);
+
+impl std::str::FromStr for ViewArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        use lanetrack::eval::still_view::ViewMode;
+        match s {
+            "set" => Ok(ViewArg(ViewMode::Set)),
+            "per-picture" => Ok(ViewArg(ViewMode::PerPicture)),
+            "config" => Ok(ViewArg(ViewMode::Config)),
+            _ => Err(format!(
+                "invalid view {s:?} (expected set, per-picture or config)"
+            )),
         }
-        return Ok(ExitCode::SUCCESS);
+    }
+}
+
+pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
+    if args.tusimple.is_some() || !args.culane.is_empty() {
+        return super::eval_stills::run(&args);
+    }
+    if args.predictions.is_some() || args.view.is_some() {
+        super::usage!("--predictions and --view go with --tusimple or --culane");
     }
     let (Some(report), Some(truth)) = (&args.report, &args.truth) else {
-        anyhow::bail!("give --report and --truth, or --tusimple and --images");
+        anyhow::bail!(
+            "give --report and --truth, --tusimple and --images, or --culane and --images"
+        );
     };
     let summary =
         lanetrack::eval::evaluate_files(report, truth).context("evaluate report against truth")?;

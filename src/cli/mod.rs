@@ -6,6 +6,7 @@ pub mod calibrate_warp;
 pub mod completions;
 pub mod config;
 pub mod eval;
+pub mod eval_stills;
 pub mod frame;
 pub mod man;
 pub mod run;

@@ -37,6 +37,11 @@ pub enum EvalError {
         path: PathBuf,
         source: crate::lane::LaneError,
     },
+    #[error("camera for picture {}: {source}", path.display())]
+    Camera {
+        path: PathBuf,
+        source: crate::camera::CameraError,
+    },
     #[error("write {}: {source}", path.display())]
     Write {
         path: PathBuf,

@@ -9,8 +9,11 @@
 pub mod area;
 mod error;
 pub mod paint;
+pub mod predictions;
 pub mod records;
 pub mod reliability;
+pub mod still_run;
+pub mod still_view;
 pub mod stills;
 pub mod tusimple;
 

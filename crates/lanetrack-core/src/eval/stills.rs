@@ -9,18 +9,16 @@
 //! label's rows in the picture as given (lens distortion included), and the points are scored
 //! by [`super::tusimple::score_lanes`] exactly as `eval --truth` scores video frames.
 
-use std::collections::HashMap;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
 use super::error::EvalError;
+use super::still_run::{for_each_picture, SetViews, Tick};
+use super::still_view::{StillsSetup, ViewMode, ViewNote};
 use super::tusimple::{score_lanes, LaneCounts, LaneSet, TusimpleParams};
 use super::TusimpleScores;
-use crate::camera::CameraModel;
-use crate::lane::still::{yuv420_from_rgb, STILL_COLOR};
-use crate::lane::{BirdsEyeBuffers, LaneConfig, LaneFinder};
 
 /// One line of a TuSimple label file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -138,11 +136,15 @@ pub struct StillsSummary {
     pub images: usize,
     pub detection_rate: f64,
     pub tusimple: TusimpleScores,
+    /// Where the view came from, and (one set view) how it was found.
+    pub view: ViewMode,
+    pub views: Vec<ViewNote>,
     pub per_image: Vec<StillScore>,
 }
 
 impl std::fmt::Display for StillsSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        super::still_view::write_view_lines(f, self.view, &self.views)?;
         writeln!(f, "images:           {}", self.images)?;
         writeln!(f, "detection rate:   {:.3}", self.detection_rate)?;
         let t = &self.tusimple;
@@ -155,8 +157,8 @@ impl std::fmt::Display for StillsSummary {
 }
 
 /// Run the still detector on every labelled picture under `images` and score its ego lines.
-/// Pictures of different sizes each get a lane finder of their own (the camera is rescaled to
-/// each size as `--camera` does for video).
+/// The pictures are one camera: without a configured view, one is estimated from a spread of
+/// them together (`setup.view`); pictures of another size get views of their own.
 ///
 /// # Errors
 /// The label file's errors, [`EvalError::Image`] naming a picture that is missing or cannot be
@@ -164,61 +166,33 @@ impl std::fmt::Display for StillsSummary {
 pub fn evaluate_stills(
     labels: &Path,
     images: &Path,
-    config: &LaneConfig,
-    camera: Option<&CameraModel>,
+    setup: &StillsSetup,
+    tick: Option<Tick<'_>>,
 ) -> Result<StillsSummary, EvalError> {
     let labels = read_labels(labels)?;
+    let paths: Vec<PathBuf> = labels.iter().map(|l| images.join(&l.raw_file)).collect();
+    let views = SetViews::estimate(setup, &vec![(String::new(), paths.clone())])?;
     let params = TusimpleParams::default();
-    let mut finders: HashMap<(usize, usize), LaneFinder> = HashMap::new();
-    let mut buffers = BirdsEyeBuffers::default();
-    let mut total = LaneCounts::default();
-    let mut per_image = Vec::with_capacity(labels.len());
-    for label in &labels {
-        let path: PathBuf = images.join(&label.raw_file);
-        let img = image::open(&path)
-            .map_err(|source| EvalError::Image {
-                path: path.clone(),
-                source,
-            })?
-            .to_rgb8();
-        let frame = yuv420_from_rgb(&img, STILL_COLOR);
-        let key = (frame.width, frame.height);
-        let finder = match finders.entry(key) {
-            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-            std::collections::hash_map::Entry::Vacant(e) => {
-                let f = LaneFinder::new(config, key.0, key.1, camera).map_err(|source| {
-                    EvalError::Lane {
-                        path: path.clone(),
-                        source,
-                    }
-                })?;
-                e.insert(f)
-            }
-        };
-        finder.prepare(&frame, &mut buffers);
-        let meas = finder.measure(&buffers, None);
-        let truth = label.ego_lines(img.width());
-        let lanes = if meas.detected {
-            [&meas.fit.left, &meas.fit.right]
-                .map(|fit| finder.line_points(&buffers, fit, &label.h_samples))
-                .to_vec()
-        } else {
-            Vec::new()
-        };
+    let per_image = for_each_picture(setup, &views, labels.len(), tick, |runner, i| {
+        let label = &labels[i];
+        let d = runner.detect("", &paths[i], |_, _| label.h_samples.clone())?;
+        let truth = label.ego_lines(d.width as u32);
         let pred = LaneSet {
             h_samples: label.h_samples.clone(),
-            lanes: lanes.clone(),
+            lanes: d.lines.clone(),
         };
-        let counts = score_lanes(&pred, &truth, &params);
-        total.add(&counts);
-        per_image.push(StillScore {
+        Ok(StillScore {
             raw_file: label.raw_file.clone(),
-            detected: meas.detected,
-            rejection: meas.reason.map(|r| r.to_string()),
-            counts,
+            detected: d.detected,
+            rejection: d.rejection,
+            counts: score_lanes(&pred, &truth, &params),
             truth,
-            lanes,
-        });
+            lanes: d.lines,
+        })
+    })?;
+    let mut total = LaneCounts::default();
+    for s in &per_image {
+        total.add(&s.counts);
     }
     let (accuracy, fp, fn_rate) = total.rates();
     let detected = per_image.iter().filter(|s| s.detected).count();
@@ -231,6 +205,8 @@ pub fn evaluate_stills(
             fn_rate,
             counts: total,
         },
+        view: setup.view,
+        views: views.notes,
         per_image,
     })
 }
@@ -299,7 +275,8 @@ mod tests {
             r#"{"raw_file":"clips/missing.png","h_samples":[1,2],"lanes":[[1,2]]}"#,
         )
         .unwrap();
-        let e = evaluate_stills(&p, dir.path(), &LaneConfig::default(), None)
+        let setup = StillsSetup::new(crate::lane::LaneConfig::default());
+        let e = evaluate_stills(&p, dir.path(), &setup, None)
             .unwrap_err()
             .to_string();
         assert!(e.contains("missing.png"), "{e}");
