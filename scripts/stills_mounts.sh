@@ -10,7 +10,7 @@
 # Prints a Markdown table per mount and the worst of each column (docs/accuracy.md keeps them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BIN=./target/release/lanetrack
+BIN=${BIN:-./target/release/lanetrack}
 [ -x "$BIN" ] || cargo build --release --locked
 OUT=${1:-$(mktemp -d)}
 FRAMES=${2:-20}

@@ -79,7 +79,13 @@ fn main() -> ExitCode {
         Command::Calibrate(args) => cli::calibrate::run(args),
         Command::Config(args) => cli::config::run(args),
         Command::CalibrateWarp(args) => cli::calibrate_warp::run(args),
+        // The benchmarks' stills and the pictures' views live in modules of their own, which
+        // take the flags from the plain commands' modules (not the other way round).
+        Command::Eval(args) if args.tusimple.is_some() || !args.culane.is_empty() => {
+            cli::eval_stills::run(&args)
+        }
         Command::Eval(args) => cli::eval::run(args),
+        Command::Synth(args) if args.culane.is_some() => cli::synth_culane::run(&args),
         Command::Synth(args) => cli::synth::run(args),
         Command::Frame(args) => cli::frame::run(args),
         Command::Completions(args) => cli::completions::run(args, Cli::command()),

@@ -45,6 +45,15 @@ pub struct EvalArgs {
     /// a directory of CULane `.lines.txt` files laid out as the pictures are.
     #[arg(long, value_name = "FILE|DIR")]
     pub predictions: Option<PathBuf>,
+    /// With --tusimple: score this TuSimple predictions file (lanetrack's --predictions, or
+    /// another detector's) against the labels' ego lines instead of running the detector.
+    #[arg(
+        long,
+        value_name = "FILE",
+        requires = "tusimple",
+        conflicts_with = "predictions"
+    )]
+    pub score_predictions: Option<PathBuf>,
     /// Pictures measured at once (and threads of the view's search). Default: all cores.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -77,9 +86,6 @@ impl std::str::FromStr for ViewArg {
 }
 
 pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
-    if args.tusimple.is_some() || !args.culane.is_empty() {
-        return super::eval_stills::run(&args);
-    }
     if args.predictions.is_some() || args.view.is_some() {
         super::usage!("--predictions and --view go with --tusimple or --culane");
     }

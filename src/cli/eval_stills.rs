@@ -59,11 +59,24 @@ fn bar(args: &EvalArgs, n: u64) -> ProgressBar {
     bar
 }
 
+/// `eval --tusimple` or `eval --culane`.
 pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     let setup = setup(args)?;
     let Some(images) = &args.images else {
         super::usage!("--images DIR is needed with --tusimple and --culane");
     };
+    if let (Some(labels), Some(preds)) = (&args.tusimple, &args.score_predictions) {
+        let t = lanetrack::eval::predictions::score_tusimple(labels, preds, images)
+            .with_context(|| format!("score {} against {}", preds.display(), labels.display()))?;
+        println!(
+            "TuSimple (ego):   accuracy {:.3}, FP {:.3}, FN {:.3}",
+            t.accuracy, t.fp, t.fn_rate
+        );
+        if let Some(path) = &args.json {
+            lanetrack::eval::write_json(&t, path)?;
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     if let Some(labels) = &args.tusimple {
         let n = lanetrack::eval::stills::read_labels(labels)?.len();
         let bar = bar(args, n as u64);
@@ -81,5 +94,25 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
-    anyhow::bail!("--culane is not implemented yet")
+    let mut n = 0;
+    for list in &args.culane {
+        n += lanetrack::eval::culane_files::read_list(list)?.len();
+    }
+    let bar = bar(args, n as u64);
+    let tick = || bar.inc(1);
+    let summary = lanetrack::eval::culane::evaluate_culane(
+        &args.culane,
+        images,
+        &setup,
+        args.predictions.as_deref(),
+        Some(&tick),
+    )
+    .context("evaluate CULane stills");
+    bar.finish_and_clear();
+    let summary = summary?;
+    println!("{summary}");
+    if let Some(path) = &args.json {
+        lanetrack::eval::write_json(&summary, path)?;
+    }
+    Ok(ExitCode::SUCCESS)
 }

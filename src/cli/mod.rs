@@ -11,6 +11,7 @@ pub mod frame;
 pub mod man;
 pub mod run;
 pub mod synth;
+pub mod synth_culane;
 
 /// One line with the whole cause chain: "open input x.mp4: Invalid data found ...".
 pub fn error_chain(e: &anyhow::Error) -> String {

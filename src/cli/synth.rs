@@ -20,16 +20,21 @@ use lanetrack::video::{EncodeSettings, VideoInfo, VideoWriter};
 )]
 pub struct SynthArgs {
     /// Output video.
-    #[arg(short, long, required_unless_present_any = ["tusimple", "chessboards"])]
+    #[arg(short, long, required_unless_present_any = ["tusimple", "culane", "chessboards"])]
     pub output: Option<PathBuf>,
     /// Instead of a video, write the frames as PNG stills with a TuSimple label file
     /// (`DIR/label_data.json`, one object per still: raw_file, h_samples, lanes) and the camera
     /// and config to score them with (`lanetrack eval --tusimple`). Use a small --frames.
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["output", "chessboards"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["output", "chessboards", "culane"])]
     pub tusimple: Option<PathBuf>,
+    /// Instead of a video, write the frames as JPEG stills in CULane's layout
+    /// (`DIR/driver_synth/SCENARIO/00000.jpg`, its ego lines beside it as `00000.lines.txt`, the
+    /// list as `DIR/list/test.txt`) with the camera and config (`lanetrack eval --culane`).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["output", "chessboards"])]
+    pub culane: Option<PathBuf>,
     /// Instead of a video, render chessboard views (9x6 inner corners, 25 mm squares) in seeded
     /// poses through the camera as `DIR/board_NN.png`, for `lanetrack calibrate`.
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["output", "tusimple"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["output", "tusimple", "culane"])]
     pub chessboards: Option<PathBuf>,
     /// Number of chessboard views (with --chessboards).
     #[arg(long, default_value_t = 12, value_parser = clap::value_parser!(u32).range(3..=100))]
@@ -107,7 +112,7 @@ impl SynthArgs {
 
     /// Where the camera model the video was rendered through goes (for `run --camera`).
     pub fn camera_path(&self) -> PathBuf {
-        match &self.tusimple {
+        match self.tusimple.as_ref().or(self.culane.as_ref()) {
             Some(dir) => dir.join("camera.toml"),
             None => self.video().with_extension("camera.toml"),
         }
@@ -115,7 +120,7 @@ impl SynthArgs {
 
     /// Where the matching lanetrack config (bird's-eye warp for this camera) goes.
     pub fn config_path(&self) -> PathBuf {
-        match &self.tusimple {
+        match self.tusimple.as_ref().or(self.culane.as_ref()) {
             Some(dir) => dir.join("config.toml"),
             None => self.video().with_extension("config.toml"),
         }
@@ -165,6 +170,7 @@ pub fn run(args: SynthArgs) -> anyhow::Result<std::process::ExitCode> {
     if let Some(dir) = &args.tusimple {
         return run_tusimple(&args, dir);
     }
+
     if let Some(dir) = &args.chessboards {
         return run_chessboards(&args, dir);
     }
@@ -210,7 +216,7 @@ pub fn run(args: SynthArgs) -> anyhow::Result<std::process::ExitCode> {
 /// Write the lanetrack config a user would get from calibrating the warp on this camera (the
 /// exact ground rectangle, so accuracy figures measure the detector, not a guessed warp) and the
 /// camera model the pictures were rendered through.
-fn write_config_and_camera(args: &SynthArgs, cfg: &SynthConfig) -> anyhow::Result<()> {
+pub(super) fn write_config_and_camera(args: &SynthArgs, cfg: &SynthConfig) -> anyhow::Result<()> {
     let mut lane = LaneConfig::default();
     let projector = Projector::new(&cfg.camera, &cfg.mount);
     lane.warp.src = projector

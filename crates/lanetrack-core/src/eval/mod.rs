@@ -7,6 +7,9 @@
 //! [`tusimple::LaneSet`]s, so a TuSimple label file can be scored through the same functions.
 
 pub mod area;
+pub mod culane;
+pub mod culane_files;
+pub mod culane_score;
 mod error;
 pub mod paint;
 pub mod predictions;
