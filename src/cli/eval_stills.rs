@@ -94,6 +94,12 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
+    if let Some(preds) = &args.score_predictions {
+        let summary =
+            lanetrack::eval::culane::score_culane_predictions(&args.culane, images, preds)
+                .with_context(|| format!("score the predictions in {}", preds.display()))?;
+        return print_and_write(args, &summary);
+    }
     let mut n = 0;
     for list in &args.culane {
         n += lanetrack::eval::culane_files::read_list(list)?.len();
@@ -109,10 +115,17 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     )
     .context("evaluate CULane stills");
     bar.finish_and_clear();
-    let summary = summary?;
+    print_and_write(args, &summary?)
+}
+
+/// Print the summary and write it as JSON where asked.
+fn print_and_write<T: std::fmt::Display + serde::Serialize>(
+    args: &EvalArgs,
+    summary: &T,
+) -> anyhow::Result<ExitCode> {
     println!("{summary}");
     if let Some(path) = &args.json {
-        lanetrack::eval::write_json(&summary, path)?;
+        lanetrack::eval::write_json(summary, path)?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -7,6 +7,7 @@ mod common;
 mod audio_timeline;
 mod autowarp;
 mod batch;
+mod benchmarks;
 mod calibrate;
 mod calibrate_warp;
 mod carried;

@@ -69,14 +69,15 @@ pub struct CulaneSummary {
     pub detection_rate: f64,
     pub culane: CulaneScores,
     pub lists: Vec<CulaneList>,
-    pub view: ViewMode,
+    /// Where the view came from (`None`: predictions scored, nothing measured).
+    pub view: Option<ViewMode>,
     pub views: Vec<ViewNote>,
     pub per_image: Vec<CulanePicture>,
 }
 
 impl std::fmt::Display for CulaneSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        if self.view == ViewMode::Set {
+        if self.view == Some(ViewMode::Set) {
             let found = self.views.iter().filter(|v| v.error.is_none()).count();
             writeln!(
                 f,
@@ -87,8 +88,8 @@ impl std::fmt::Display for CulaneSummary {
             for v in self.views.iter().filter(|v| v.error.is_some()).take(5) {
                 writeln!(f, "  {v}")?;
             }
-        } else {
-            super::still_view::write_view_lines(f, self.view, &self.views)?;
+        } else if let Some(mode) = self.view {
+            super::still_view::write_view_lines(f, mode, &self.views)?;
         }
         writeln!(f, "images:           {}", self.images)?;
         writeln!(f, "detection rate:   {:.3}", self.detection_rate)?;
@@ -132,20 +133,9 @@ fn folders(rels: &[String], root: &Path) -> (Groups, Vec<String>) {
     (groups, group_of)
 }
 
-/// Run the still detector on every picture of `lists` under `root` and score it as CULane
-/// does; with `predictions`, also write its lines there as `.lines.txt` files laid out as the
-/// pictures are.
-///
-/// # Errors
-/// A list's or a label file's errors (naming the file and line), [`EvalError::Image`] naming
-/// a picture that is missing or cannot be decoded, [`EvalError::Write`] for a predictions file.
-pub fn evaluate_culane(
-    lists: &[PathBuf],
-    root: &Path,
-    setup: &StillsSetup,
-    predictions: Option<&Path>,
-    tick: Option<Tick<'_>>,
-) -> Result<CulaneSummary, EvalError> {
+/// The pictures of `lists` (each once, in order of first appearance) and, per list, the
+/// indices of its pictures.
+fn gather(lists: &[PathBuf]) -> Result<(Vec<String>, Vec<(PathBuf, Vec<usize>)>), EvalError> {
     let mut per_list = Vec::with_capacity(lists.len());
     let mut rels: Vec<String> = Vec::new();
     let mut seen: HashMap<String, usize> = HashMap::new();
@@ -160,6 +150,56 @@ pub fn evaluate_culane(
         }
         per_list.push((list.clone(), idx));
     }
+    Ok((rels, per_list))
+}
+
+/// The summary of scored pictures: each list's sums and the whole set's.
+fn summarise(
+    per_list: Vec<(PathBuf, Vec<usize>)>,
+    per_image: Vec<CulanePicture>,
+    view: Option<ViewMode>,
+    views: Vec<ViewNote>,
+) -> CulaneSummary {
+    let sum = |idx: &mut dyn Iterator<Item = usize>| {
+        let mut c = CulaneCounts::default();
+        idx.for_each(|i| c.add(&per_image[i].counts));
+        c
+    };
+    let lists = per_list
+        .into_iter()
+        .map(|(list, idx)| CulaneList {
+            list,
+            images: idx.len(),
+            culane: sum(&mut idx.into_iter()).into(),
+        })
+        .collect();
+    let detected = per_image.iter().filter(|p| p.detected).count();
+    CulaneSummary {
+        images: per_image.len(),
+        detection_rate: detected as f64 / per_image.len().max(1) as f64,
+        culane: sum(&mut (0..per_image.len())).into(),
+        lists,
+        view,
+        views,
+        per_image,
+    }
+}
+
+/// Run the still detector on every picture of `lists` under `root` and score it as CULane
+/// does; with `predictions`, also write its lines there as `.lines.txt` files laid out as the
+/// pictures are.
+///
+/// # Errors
+/// A list's or a label file's errors (naming the file and line), [`EvalError::Image`] naming
+/// a picture that is missing or cannot be decoded, [`EvalError::Write`] for a predictions file.
+pub fn evaluate_culane(
+    lists: &[PathBuf],
+    root: &Path,
+    setup: &StillsSetup,
+    predictions: Option<&Path>,
+    tick: Option<Tick<'_>>,
+) -> Result<CulaneSummary, EvalError> {
+    let (rels, per_list) = gather(lists)?;
     let (groups, group_of) = folders(&rels, root);
     let views = SetViews::estimate(setup, &groups)?;
     let per_image = for_each_picture(setup, &views, rels.len(), tick, |runner, i| {
@@ -186,27 +226,48 @@ pub fn evaluate_culane(
             counts: score_picture(&pred, &truth, d.width, d.height),
         })
     })?;
-    let sum = |idx: &mut dyn Iterator<Item = usize>| {
-        let mut c = CulaneCounts::default();
-        idx.for_each(|i| c.add(&per_image[i].counts));
-        c
-    };
-    let lists = per_list
-        .into_iter()
-        .map(|(list, idx)| CulaneList {
-            list,
-            images: idx.len(),
-            culane: sum(&mut idx.into_iter()).into(),
-        })
-        .collect();
-    let detected = per_image.iter().filter(|p| p.detected).count();
-    Ok(CulaneSummary {
-        images: per_image.len(),
-        detection_rate: detected as f64 / per_image.len() as f64,
-        culane: sum(&mut (0..per_image.len())).into(),
-        lists,
-        view: setup.view,
-        views: views.notes,
+    Ok(summarise(
+        per_list,
         per_image,
-    })
+        Some(setup.view),
+        views.notes,
+    ))
+}
+
+/// Score `.lines.txt` predictions under `preds` (laid out as the pictures are under `root`:
+/// lanetrack's `--predictions`, or another detector's) against the labels of `lists`. A
+/// picture without a predictions file scores as nothing found; the pictures are only read
+/// for their size (the masks').
+///
+/// # Errors
+/// As [`evaluate_culane`], and a predictions file that cannot be parsed.
+pub fn score_culane_predictions(
+    lists: &[PathBuf],
+    root: &Path,
+    preds: &Path,
+) -> Result<CulaneSummary, EvalError> {
+    let (rels, per_list) = gather(lists)?;
+    let mut per_image = Vec::with_capacity(rels.len());
+    for rel in &rels {
+        let picture = root.join(rel);
+        let truth = read_lines(&lines_path(&picture))?;
+        let (w, h) = image::image_dimensions(&picture).map_err(|source| EvalError::Image {
+            path: picture.clone(),
+            source,
+        })?;
+        let pred_file = lines_path(&preds.join(rel));
+        let pred = if pred_file.exists() {
+            read_lines(&pred_file)?
+        } else {
+            Vec::new()
+        };
+        per_image.push(CulanePicture {
+            raw_file: rel.clone(),
+            detected: !pred.is_empty(),
+            rejection: None,
+            truth_lanes: truth.len(),
+            counts: score_picture(&pred, &truth, w as usize, h as usize),
+        });
+    }
+    Ok(summarise(per_list, per_image, None, Vec::new()))
 }
