@@ -181,10 +181,15 @@ mod tests {
         let caps = m.area() as i64 - body as i64;
         // Two half discs of radius 15, without their diameters: about pi * 15^2 - 31.
         assert!((caps - 676).abs() < 20, "caps {caps}");
-        // Shifted by 10 px: inter 21 columns, union 41 (the caps shift with them).
-        let n = LaneMask::draw(&vec![(60.0, 20.0), (60.0, 80.0)], 100, 100, 30.0);
-        let iou = m.iou(&n);
-        assert!((iou - 0.53).abs() < 0.03, "iou {iou}");
+        // Two long lines 10 px apart: the bands share 21 of 41 columns over 661 rows, and the
+        // round ends add two discs of radius 15 whose centres are 10 px apart (intersection
+        // 2r^2 acos(d/2r) - (d/2) sqrt(4r^2 - d^2) = 412.5, union 2 pi r^2 - 412.5 = 1001.2).
+        let a = LaneMask::draw(&vec![(50.0, 20.0), (50.0, 680.0)], 100, 700, 30.0);
+        let b = LaneMask::draw(&vec![(60.0, 20.0), (60.0, 680.0)], 100, 700, 30.0);
+        let expected = (21.0 * 661.0 + 412.5) / (41.0 * 661.0 + 1001.2);
+        let iou = a.iou(&b);
+        assert!((iou - expected).abs() < 0.01, "iou {iou} vs {expected}");
+        assert!(iou > 0.5, "a 10 px shift of a long line still matches");
     }
 
     #[test]
