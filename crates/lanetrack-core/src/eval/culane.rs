@@ -133,9 +133,12 @@ fn folders(rels: &[String], root: &Path) -> (Groups, Vec<String>) {
     (groups, group_of)
 }
 
+/// A list file and the indices of its pictures among the set's.
+type ListIndex = (PathBuf, Vec<usize>);
+
 /// The pictures of `lists` (each once, in order of first appearance) and, per list, the
 /// indices of its pictures.
-fn gather(lists: &[PathBuf]) -> Result<(Vec<String>, Vec<(PathBuf, Vec<usize>)>), EvalError> {
+fn gather(lists: &[PathBuf]) -> Result<(Vec<String>, Vec<ListIndex>), EvalError> {
     let mut per_list = Vec::with_capacity(lists.len());
     let mut rels: Vec<String> = Vec::new();
     let mut seen: HashMap<String, usize> = HashMap::new();
@@ -155,7 +158,7 @@ fn gather(lists: &[PathBuf]) -> Result<(Vec<String>, Vec<(PathBuf, Vec<usize>)>)
 
 /// The summary of scored pictures: each list's sums and the whole set's.
 fn summarise(
-    per_list: Vec<(PathBuf, Vec<usize>)>,
+    per_list: Vec<ListIndex>,
     per_image: Vec<CulanePicture>,
     view: Option<ViewMode>,
     views: Vec<ViewNote>,

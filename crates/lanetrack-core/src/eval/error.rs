@@ -37,10 +37,12 @@ pub enum EvalError {
         path: PathBuf,
         source: crate::lane::LaneError,
     },
+    // Boxed: the camera's error is several times the size of the others, and every
+    // `Result<_, EvalError>` would carry its size.
     #[error("camera for picture {}: {source}", path.display())]
     Camera {
         path: PathBuf,
-        source: crate::camera::CameraError,
+        source: Box<crate::camera::CameraError>,
     },
     #[error("write {}: {source}", path.display())]
     Write {

@@ -155,7 +155,7 @@ pub fn spread(len: usize, n: usize) -> Vec<usize> {
 /// size (a remap table costs as much as several pictures' detection).
 #[derive(Default)]
 pub struct Lenses {
-    by_size: HashMap<(usize, usize), Option<(CameraModel, Yuv420Remap)>>,
+    by_size: HashMap<(usize, usize), (CameraModel, Yuv420Remap)>,
 }
 
 impl Lenses {
@@ -171,17 +171,20 @@ impl Lenses {
         path: &Path,
     ) -> Result<Option<&(CameraModel, Yuv420Remap)>, EvalError> {
         let Some(cam) = camera else { return Ok(None) };
-        if !self.by_size.contains_key(&(w, h)) {
-            let (scaled, _) =
-                cam.scaled_to(w as u32, h as u32)
-                    .map_err(|source| EvalError::Camera {
-                        path: path.to_path_buf(),
-                        source,
-                    })?;
-            let remap = crate::camera::undistort_remap(&scaled);
-            self.by_size.insert((w, h), Some((scaled, remap)));
-        }
-        Ok(self.by_size.get(&(w, h)).and_then(Option::as_ref))
+        let entry = match self.by_size.entry((w, h)) {
+            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                let (scaled, _) =
+                    cam.scaled_to(w as u32, h as u32)
+                        .map_err(|source| EvalError::Camera {
+                            path: path.to_path_buf(),
+                            source: Box::new(source),
+                        })?;
+                let remap = crate::camera::undistort_remap(&scaled);
+                e.insert((scaled, remap))
+            }
+        };
+        Ok(Some(&*entry))
     }
 
     /// `frame` undistorted (as it is without a camera), with the camera's focal length.
@@ -224,6 +227,9 @@ pub fn picture_view(
         .map_err(|e| e.to_string())
 }
 
+/// A view and the picture size it was estimated at.
+pub type SizedView = (WarpConfig, (usize, usize));
+
 /// A group's view from a spread of its pictures, and the note saying how it was found. The
 /// view is for the size of the first picture sampled; the others of that size join it.
 ///
@@ -234,7 +240,7 @@ pub fn group_view(
     group: &str,
     pictures: &[PathBuf],
     lenses: &mut Lenses,
-) -> Result<(Option<(WarpConfig, (usize, usize))>, ViewNote), EvalError> {
+) -> Result<(Option<SizedView>, ViewNote), EvalError> {
     let mut note = ViewNote {
         group: group.to_string(),
         pictures: pictures.len(),
