@@ -6,7 +6,7 @@
 # `gentle`, one every 1/FPS s) and a CULane set of the same pictures, and `lanetrack eval`
 # scores both with no --camera and no --config (the set's view estimated from its pictures).
 #   scripts/stills_mounts.sh [OUTDIR] [FRAMES] [FPS] [GRID]
-# GRID `full` (default) or `quick` (the three mounts tests/it/stills_view.rs checks).
+# GRID `full` (default) or `quick` (the three mounts tests/it/benchmarks.rs checks).
 # Prints a Markdown table per mount and the worst of each column (docs/accuracy.md keeps them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -65,9 +65,9 @@ PY
 }
 
 if [ "$GRID" = quick ]; then
+  mount 960x540 800 1.1 0 -0.03
+  mount 1280x720 1200 1.8 0 0.03
   mount 1920x1080 1600 1.1 0 0.03
-  mount 960x540 800 1.8 -0.08 -0.03
-  mount 1280x720 1200 1.5 -0.04 0.02
 else
   for size in 1920x1080 960x540 1280x720; do
     for f in 800 1200 1600; do for h in 1.1 1.8; do for p in -0.08 0; do for y in -0.03 0.03; do
