@@ -6,10 +6,12 @@ pub mod calibrate_warp;
 pub mod completions;
 pub mod config;
 pub mod eval;
+pub mod eval_stills;
 pub mod frame;
 pub mod man;
 pub mod run;
 pub mod synth;
+pub mod synth_culane;
 
 /// One line with the whole cause chain: "open input x.mp4: Invalid data found ...".
 pub fn error_chain(e: &anyhow::Error) -> String {

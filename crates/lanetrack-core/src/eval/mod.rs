@@ -7,10 +7,16 @@
 //! [`tusimple::LaneSet`]s, so a TuSimple label file can be scored through the same functions.
 
 pub mod area;
+pub mod culane;
+pub mod culane_files;
+pub mod culane_score;
 mod error;
 pub mod paint;
+pub mod predictions;
 pub mod records;
 pub mod reliability;
+pub mod still_run;
+pub mod still_view;
 pub mod stills;
 pub mod tusimple;
 
