@@ -215,13 +215,9 @@ fn a_piped_stream_gets_its_own_view_from_its_first_seconds_and_every_frame_from_
 }
 
 #[test]
-#[cfg_attr(
-    not(shared_data),
-    ignore = "needs ../shared/data, the footage that is not in the repo"
-)]
 fn another_cars_camera_piped_as_mpeg_ts_has_a_lane_from_the_first_second() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/lanelines-p1/solidWhiteRight.mp4");
+        .join("assets/solidWhiteRight.mp4");
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let ts = d.join("swr.ts");

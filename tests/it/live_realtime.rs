@@ -275,13 +275,9 @@ fn free_tcp_port() -> u16 {
 }
 
 #[test]
-#[cfg_attr(
-    not(shared_data),
-    ignore = "needs ../shared/data, the footage that is not in the repo"
-)]
 fn solid_white_right_over_rtsp_on_loopback_stopped_after_5_s_keeps_every_frame_received() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/lanelines-p1/solidWhiteRight.mp4");
+        .join("assets/solidWhiteRight.mp4");
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let ts = d.join("swr.ts");
