@@ -293,3 +293,17 @@ pub fn wait_for_udp_listener(port: u16, limit: std::time::Duration) {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
 }
+
+/// `assets/solidWhiteRight.mp4` (another car's camera) remuxed to MPEG-TS in `dir`, as a live
+/// feed carries it; with its audio or without.
+pub fn solid_white_right_ts(dir: &Path, audio: bool) -> PathBuf {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/solidWhiteRight.mp4");
+    let ts = dir.join("swr.ts");
+    let mut args = vec!["-i", src.to_str().unwrap()];
+    if !audio {
+        args.push("-an");
+    }
+    args.extend(["-c", "copy", "-f", "mpegts", ts.to_str().unwrap()]);
+    ffmpeg(&args);
+    ts
+}

@@ -216,20 +216,9 @@ fn a_piped_stream_gets_its_own_view_from_its_first_seconds_and_every_frame_from_
 
 #[test]
 fn another_cars_camera_piped_as_mpeg_ts_has_a_lane_from_the_first_second() {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/solidWhiteRight.mp4");
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let ts = d.join("swr.ts");
-    ffmpeg(&[
-        "-i",
-        src.to_str().unwrap(),
-        "-c",
-        "copy",
-        "-f",
-        "mpegts",
-        ts.to_str().unwrap(),
-    ]);
+    let ts = solid_white_right_ts(d, true);
     let report = d.join("swr.jsonl");
     let out = d.join("swr.mp4");
     let (code, stderr) = run_piped(

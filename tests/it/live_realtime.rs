@@ -276,21 +276,9 @@ fn free_tcp_port() -> u16 {
 
 #[test]
 fn solid_white_right_over_rtsp_on_loopback_stopped_after_5_s_keeps_every_frame_received() {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/solidWhiteRight.mp4");
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let ts = d.join("swr.ts");
-    ffmpeg(&[
-        "-i",
-        src.to_str().unwrap(),
-        "-an",
-        "-c",
-        "copy",
-        "-f",
-        "mpegts",
-        ts.to_str().unwrap(),
-    ]);
+    let ts = solid_white_right_ts(d, false);
     let port = free_tcp_port();
     let url = format!("rtsp://127.0.0.1:{port}/live");
     let (out, report, summary) = (
